@@ -1,0 +1,20 @@
+//! The cross-process contract of the fleet.
+//!
+//! Everything that crosses a process boundary is defined here and nowhere
+//! else: the zero-copy payloads (one file per message flow), the iceoryx2
+//! service names and their sizing, the scenario schema, and the seed
+//! derivation that makes planners reproducible across restarts.
+
+pub mod clock;
+pub mod plan;
+pub mod scenario;
+pub mod seed;
+pub mod services;
+pub mod world_state;
+
+pub use plan::Plan;
+pub use services::{FleetName, FleetNameError};
+pub use world_state::{
+    ObstacleState, Phase, PlannerSettings, RobotState, RobotStatus, WorldBody, WorldHeader,
+    MAX_OBSTACLES, MAX_ROBOTS,
+};

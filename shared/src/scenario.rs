@@ -1,0 +1,519 @@
+//! The scenario schema (TOML). Keys are a contract: scripts write these
+//! files. Every error names the file, the line when it can be found, and the
+//! field, and says what to do.
+
+use crate::world_state::{MAX_OBSTACLES, MAX_ROBOTS};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::Path;
+
+/// A whole scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    pub name: String,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default)]
+    pub world: WorldConfig,
+    #[serde(default)]
+    pub planner: PlannerConfig,
+    pub robots: Vec<RobotSpec>,
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
+}
+
+/// How robots follow their planned points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Kinematics {
+    /// Differential drive: turn toward the point, then drive, with bounded
+    /// speed (`step_radius / dt`) and turn rate (`max_turn_rate`).
+    #[default]
+    Unicycle,
+    /// The robot is at its planned point at the next tick.
+    Point,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldConfig {
+    /// Seconds per tick.
+    pub dt: f64,
+    pub max_ticks: u64,
+    /// Metres; a robot within this of its goal has arrived.
+    pub goal_tolerance: f64,
+    pub kinematics: Kinematics,
+    /// rad/s, for `unicycle`.
+    pub max_turn_rate: f64,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        Self {
+            dt: 1.0,
+            max_ticks: 300,
+            goal_tolerance: 0.1,
+            kinematics: Kinematics::Unicycle,
+            max_turn_rate: std::f64::consts::PI,
+        }
+    }
+}
+
+/// Planner settings; the EABC values default to the paper's (SPEC §2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerConfig {
+    /// c1 (goal), c2 (obstacles), c3 (robots); non-negative, summing to 1.
+    pub weights: [f64; 3],
+    /// drobot: centre-to-centre distance the robot term keeps.
+    pub robot_safety: f64,
+    /// r: metres per tick.
+    pub step_radius: f64,
+    pub population: u32,
+    pub min_population: u32,
+    pub max_population: u32,
+    pub generations: u32,
+    pub similarity_threshold: f64,
+    pub similarity_distance: f64,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            weights: [0.5, 0.25, 0.25],
+            robot_safety: 0.25,
+            step_radius: 0.146,
+            population: 10,
+            min_population: 2,
+            max_population: 20,
+            generations: 20,
+            similarity_threshold: 0.1,
+            similarity_distance: 0.0292,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    pub start: [f64; 2],
+    pub goal: [f64; 2],
+    #[serde(default)]
+    pub heading: f64,
+    #[serde(default = "default_robot_radius")]
+    pub radius: f64,
+}
+
+fn default_robot_radius() -> f64 {
+    0.1
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    pub center: [f64; 2],
+    /// Body radius.
+    pub radius: f64,
+    /// dobs: centre to security boundary.
+    pub safety: f64,
+    /// m/s; obstacles move in straight lines.
+    #[serde(default)]
+    pub velocity: [f64; 2],
+}
+
+/// A scenario that could not be used, located as precisely as possible.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioError {
+    /// The file path, or `builtin:<name>`.
+    pub origin: String,
+    pub line: Option<usize>,
+    /// Dotted path of the offending field, e.g. `robots[2].radius`.
+    pub field: Option<String>,
+    pub message: String,
+    /// What to do about it.
+    pub hint: String,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.origin)?;
+        if let Some(line) = self.line {
+            write!(f, ":{line}")?;
+        }
+        write!(f, ": ")?;
+        if let Some(field) = &self.field {
+            write!(f, "`{field}`: ")?;
+        }
+        write!(f, "{}", self.message)?;
+        if !self.hint.is_empty() {
+            write!(f, "\n  hint: {}", self.hint)?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+/// The scenarios compiled into every binary, so they run with no file.
+pub const BUILTIN: &[(&str, &str)] = &[
+    ("paper-1", include_str!("../../scenarios/paper-1.toml")),
+    ("paper-2", include_str!("../../scenarios/paper-2.toml")),
+    ("paper-3", include_str!("../../scenarios/paper-3.toml")),
+    ("paper-4", include_str!("../../scenarios/paper-4.toml")),
+    ("crowd-20", include_str!("../../scenarios/crowd-20.toml")),
+];
+
+/// The text of a built-in scenario.
+pub fn builtin(name: &str) -> Option<&'static str> {
+    BUILTIN.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
+
+impl Scenario {
+    /// Loads `spec`: an existing file path, else a built-in name.
+    pub fn load(spec: &str) -> Result<Self, ScenarioError> {
+        let path = Path::new(spec);
+        if path.exists() {
+            let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+                origin: spec.to_string(),
+                line: None,
+                field: None,
+                message: format!("cannot read the file: {e}"),
+                hint: String::new(),
+            })?;
+            return Self::parse(&text, spec);
+        }
+        match builtin(spec) {
+            Some(text) => Self::parse(text, &format!("builtin:{spec}")),
+            None => Err(ScenarioError {
+                origin: spec.to_string(),
+                line: None,
+                field: None,
+                message: "no such file and no built-in scenario of that name".into(),
+                hint: format!(
+                    "give a path to a .toml file, or one of: {}",
+                    BUILTIN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                ),
+            }),
+        }
+    }
+
+    /// Parses and validates scenario text; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Self, ScenarioError> {
+        let scenario: Scenario = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| line_of_offset(text, s.start));
+            ScenarioError {
+                origin: origin.to_string(),
+                line,
+                field: None,
+                message: e.message().trim().to_string(),
+                hint: "see scenarios/paper-2.toml for every key with its type".into(),
+            }
+        })?;
+        scenario.validate().map_err(|(field, message, hint)| ScenarioError {
+            origin: origin.to_string(),
+            line: locate_field(text, &field),
+            field: Some(field),
+            message,
+            hint,
+        })?;
+        Ok(scenario)
+    }
+
+    /// The scenario as TOML, for the run directory.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scenario always serialises")
+    }
+
+    /// Semantic checks; an error is (field, what is wrong, what to do).
+    fn validate(&self) -> Result<(), (String, String, String)> {
+        let bad = |field: String, message: String, hint: &str| Err((field, message, hint.to_string()));
+        let mut numbers: Vec<(String, f64)> = vec![
+            ("world.dt".into(), self.world.dt),
+            ("world.goal_tolerance".into(), self.world.goal_tolerance),
+            ("world.max_turn_rate".into(), self.world.max_turn_rate),
+            ("planner.robot_safety".into(), self.planner.robot_safety),
+            ("planner.step_radius".into(), self.planner.step_radius),
+            ("planner.similarity_threshold".into(), self.planner.similarity_threshold),
+            ("planner.similarity_distance".into(), self.planner.similarity_distance),
+        ];
+        for (i, w) in self.planner.weights.iter().enumerate() {
+            numbers.push((format!("planner.weights[{i}]"), *w));
+        }
+        for (i, r) in self.robots.iter().enumerate() {
+            numbers.extend([
+                (format!("robots[{i}].start"), r.start[0] + r.start[1]),
+                (format!("robots[{i}].goal"), r.goal[0] + r.goal[1]),
+                (format!("robots[{i}].heading"), r.heading),
+                (format!("robots[{i}].radius"), r.radius),
+            ]);
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            numbers.extend([
+                (format!("obstacles[{i}].center"), o.center[0] + o.center[1]),
+                (format!("obstacles[{i}].radius"), o.radius),
+                (format!("obstacles[{i}].safety"), o.safety),
+                (format!("obstacles[{i}].velocity"), o.velocity[0] + o.velocity[1]),
+            ]);
+        }
+        if let Some((field, v)) = numbers.iter().find(|(_, v)| !v.is_finite()) {
+            return bad(field.clone(), format!("{v} is not a finite number"), "write a finite number");
+        }
+        let positive = [
+            ("world.dt", self.world.dt),
+            ("world.goal_tolerance", self.world.goal_tolerance),
+            ("world.max_turn_rate", self.world.max_turn_rate),
+            ("planner.robot_safety", self.planner.robot_safety),
+            ("planner.step_radius", self.planner.step_radius),
+            ("planner.similarity_distance", self.planner.similarity_distance),
+        ];
+        for (field, v) in positive {
+            if v <= 0.0 {
+                return bad(field.into(), format!("must be greater than 0, got {v}"), "use a positive value");
+            }
+        }
+        if self.world.max_ticks == 0 {
+            return bad("world.max_ticks".into(), "must be at least 1".into(), "use a positive tick count");
+        }
+        let p = &self.planner;
+        if p.similarity_threshold < 0.0 {
+            return bad("planner.similarity_threshold".into(), "must not be negative".into(), "use a value >= 0 (paper: 0.1)");
+        }
+        if p.min_population < 2 || p.min_population > p.max_population {
+            return bad("planner.min_population".into(),
+                format!("needs 2 <= min_population <= max_population, got {} and {}", p.min_population, p.max_population),
+                "the paper uses 2 and 20");
+        }
+        if p.population < p.min_population || p.population > p.max_population {
+            return bad("planner.population".into(),
+                format!("must lie in [min_population, max_population] = [{}, {}], got {}", p.min_population, p.max_population, p.population),
+                "the paper uses 10");
+        }
+        if p.generations == 0 {
+            return bad("planner.generations".into(), "must be at least 1".into(), "the paper uses 20");
+        }
+        for (i, w) in p.weights.iter().enumerate() {
+            if *w < 0.0 {
+                return bad(format!("planner.weights[{i}]"), format!("c{} = {w} is negative", i + 1), "weights are non-negative and sum to 1");
+            }
+        }
+        let sum: f64 = p.weights.iter().sum();
+        if (sum - 1.0).abs() > 1e-6 {
+            return bad("planner.weights".into(),
+                format!("c1 + c2 + c3 = {} + {} + {} = {sum}, not 1", p.weights[0], p.weights[1], p.weights[2]),
+                "scale the weights so they sum to 1");
+        }
+        if self.robots.is_empty() {
+            return bad("robots".into(), "the scenario has no robots".into(), "add at least one [[robots]] table");
+        }
+        if self.robots.len() > MAX_ROBOTS {
+            return bad("robots".into(), format!("{} robots, the fleet supports at most {MAX_ROBOTS}", self.robots.len()), "split the scenario");
+        }
+        if self.obstacles.len() > MAX_OBSTACLES {
+            return bad("obstacles".into(), format!("{} obstacles, at most {MAX_OBSTACLES} are supported", self.obstacles.len()), "merge or drop obstacles");
+        }
+        for (i, r) in self.robots.iter().enumerate() {
+            if r.radius <= 0.0 {
+                return bad(format!("robots[{i}].radius"), format!("must be greater than 0, got {}", r.radius), "use a positive body radius");
+            }
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            if o.radius <= 0.0 {
+                return bad(format!("obstacles[{i}].radius"), format!("must be greater than 0, got {}", o.radius), "use a positive body radius");
+            }
+            if o.safety < o.radius {
+                return bad(format!("obstacles[{i}].safety"),
+                    format!("security radius {} is smaller than the body radius {}", o.safety, o.radius),
+                    "safety is measured from the centre and must enclose the body");
+            }
+        }
+        let dist = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+        for (i, a) in self.robots.iter().enumerate() {
+            for (j, b) in self.robots.iter().enumerate().skip(i + 1) {
+                let d = dist(a.start, b.start);
+                if d < a.radius + b.radius {
+                    return bad(format!("robots[{j}].start"),
+                        format!("robot {j} starts {d:.3} m from robot {i}, closer than their radii allow ({:.3} m)", a.radius + b.radius),
+                        "move the start apart");
+                }
+                let g = dist(a.goal, b.goal);
+                if g < a.radius + b.radius {
+                    return bad(format!("robots[{j}].goal"),
+                        format!("robot {j}'s goal is {g:.3} m from robot {i}'s, closer than their radii allow ({:.3} m): both cannot arrive", a.radius + b.radius),
+                        "move the goals apart");
+                }
+            }
+            for (k, o) in self.obstacles.iter().enumerate() {
+                let d = dist(a.start, o.center);
+                if d < a.radius + o.radius {
+                    return bad(format!("robots[{i}].start"),
+                        format!("robot {i} starts overlapping obstacle {k} ({d:.3} m apart, bodies need {:.3} m)", a.radius + o.radius),
+                        "move the start or the obstacle");
+                }
+                if dist(a.goal, o.center) < o.radius {
+                    return bad(format!("robots[{i}].goal"),
+                        format!("robot {i}'s goal lies inside obstacle {k}'s body"),
+                        "move the goal out of the obstacle");
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn line_of_offset(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+/// Finds the line of a dotted field path such as `robots[2].radius` or
+/// `planner.weights[1]` in the scenario text. Handles the layout scenario
+/// files use (table headers and `key = value` lines); returns `None` when
+/// the field is not written out (a default), which the message then says.
+fn locate_field(text: &str, field: &str) -> Option<usize> {
+    let mut parts = field.split('.');
+    let first = parts.next()?;
+    let key = parts.next();
+    let (table, index) = match first.split_once('[') {
+        Some((t, rest)) => (t, rest.trim_end_matches(']').parse::<usize>().ok()),
+        None => (first, None),
+    };
+    let strip_index = |k: &str| k.split('[').next().unwrap_or(k).to_string();
+    let (table, key) = match key {
+        Some(k) => (table.to_string(), Some(strip_index(k))),
+        // A top-level key or an array of tables named alone.
+        None => (String::new(), Some(table.to_string())),
+    };
+    let mut current = String::new();
+    let mut seen = 0usize;
+    let mut in_target = table.is_empty();
+    for (n, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if let Some(name) = line.strip_prefix("[[").and_then(|l| l.split("]]").next()) {
+            current = name.trim().to_string();
+            if current == table {
+                in_target = index.is_none_or(|i| i == seen);
+                seen += 1;
+            } else {
+                in_target = false;
+            }
+            if key.as_deref() == Some(current.as_str()) && table.is_empty() {
+                return Some(n + 1);
+            }
+            continue;
+        }
+        if let Some(name) = line.strip_prefix('[').and_then(|l| l.split(']').next()) {
+            current = name.trim().to_string();
+            in_target = current == table;
+            continue;
+        }
+        if in_target && (!table.is_empty() || current.is_empty()) {
+            if let Some(k) = &key {
+                let lhs = line.split('=').next().unwrap_or("").trim();
+                if line.contains('=') && lhs == k {
+                    return Some(n + 1);
+                }
+            }
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = "name = \"t\"\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n";
+
+    fn err(text: &str) -> ScenarioError {
+        Scenario::parse(text, "t.toml").unwrap_err()
+    }
+
+    #[test]
+    fn every_builtin_parses() {
+        for (name, text) in BUILTIN {
+            let s = Scenario::parse(text, name).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(&s.name, name);
+        }
+    }
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let s = Scenario::parse(MINIMAL, "t.toml").unwrap();
+        assert_eq!(s.planner.population, 10);
+        assert_eq!(s.planner.generations, 20);
+        assert_eq!(s.planner.step_radius, 0.146);
+        assert_eq!(s.robots[0].radius, 0.1);
+        assert_eq!(s.seed, 0);
+    }
+
+    #[test]
+    fn unknown_key_names_the_line() {
+        let e = err(&format!("{MINIMAL}speed = 3\n"));
+        assert_eq!(e.line, Some(5), "{e}");
+        assert!(e.message.contains("unknown field"), "{e}");
+    }
+
+    #[test]
+    fn wrong_type_names_the_line() {
+        let e = err("name = \"t\"\n[world]\ndt = \"fast\"\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n");
+        assert_eq!(e.line, Some(3), "{e}");
+    }
+
+    #[test]
+    fn non_finite_numbers_are_refused() {
+        let e = err(&format!("{MINIMAL}radius = nan\n"));
+        assert_eq!(e.field.as_deref(), Some("robots[0].radius"));
+        assert_eq!(e.line, Some(5));
+        let e = err("name = \"t\"\n[world]\ndt = inf\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n");
+        assert_eq!(e.field.as_deref(), Some("world.dt"));
+    }
+
+    #[test]
+    fn non_positive_sizes_are_refused() {
+        let e = err("name = \"t\"\n[planner]\nstep_radius = 0.0\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n");
+        assert_eq!(e.field.as_deref(), Some("planner.step_radius"));
+        assert_eq!(e.line, Some(3));
+        let e = err(&format!("{MINIMAL}radius = -0.1\n"));
+        assert_eq!(e.field.as_deref(), Some("robots[0].radius"));
+    }
+
+    #[test]
+    fn weights_must_be_non_negative_and_sum_to_one() {
+        let e = err("name = \"t\"\n[planner]\nweights = [0.5, 0.6, 0.0]\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n");
+        assert_eq!(e.field.as_deref(), Some("planner.weights"));
+        assert!(e.message.contains("1.1"), "{e}");
+        assert_eq!(e.line, Some(3));
+        let e = err("name = \"t\"\n[planner]\nweights = [1.5, -0.5, 0.0]\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n");
+        assert_eq!(e.field.as_deref(), Some("planner.weights[1]"));
+    }
+
+    #[test]
+    fn robot_count_is_bounded() {
+        assert_eq!(err("name = \"t\"\nrobots = []\n").field.as_deref(), Some("robots"));
+        let mut many = String::from("name = \"t\"\n");
+        for i in 0..=MAX_ROBOTS {
+            many += &format!("[[robots]]\nstart = [{i}.0, 0.0]\ngoal = [{i}.0, 5.0]\n");
+        }
+        assert!(err(&many).message.contains("at most"));
+    }
+
+    #[test]
+    fn overlaps_are_refused_with_the_robot_named() {
+        let two = "name = \"t\"\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n[[robots]]\nstart = [0.1, 0.0]\ngoal = [2.0, 2.0]\n";
+        let e = err(two);
+        assert_eq!(e.field.as_deref(), Some("robots[1].start"));
+        assert_eq!(e.line, Some(6));
+        let obstacle = format!("{MINIMAL}[[obstacles]]\ncenter = [0.05, 0.0]\nradius = 0.1\nsafety = 0.2\n");
+        assert_eq!(err(&obstacle).field.as_deref(), Some("robots[0].start"));
+        let goal_inside = format!("{MINIMAL}[[obstacles]]\ncenter = [1.0, 1.0]\nradius = 0.2\nsafety = 0.3\n");
+        assert_eq!(err(&goal_inside).field.as_deref(), Some("robots[0].goal"));
+        let same_goal = "name = \"t\"\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n[[robots]]\nstart = [3.0, 0.0]\ngoal = [1.05, 1.0]\n";
+        assert_eq!(err(same_goal).field.as_deref(), Some("robots[1].goal"));
+    }
+
+    #[test]
+    fn round_trips_through_toml() {
+        let s = Scenario::parse(builtin("paper-4").unwrap(), "p4").unwrap();
+        assert_eq!(Scenario::parse(&s.to_toml(), "again").unwrap(), s);
+    }
+}

@@ -1,0 +1,301 @@
+//! Service names, isolation and sizing: one fleet name maps to one iceoryx2
+//! prefix, and every service is sized here, once, for the largest fleet.
+//!
+//! The world creates every service; the others open them. Attributes live in
+//! these functions only, so a creator and an opener can never disagree.
+
+use crate::plan::Plan;
+use crate::world_state::{WorldBody, WorldHeader, MAX_ROBOTS};
+use iceoryx2::config::Config;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+use std::fmt;
+
+pub type Ipc = ipc::Service;
+pub type WorldStateService = publish_subscribe::PortFactory<Ipc, WorldBody, WorldHeader>;
+pub type WorldStatePublisher = Publisher<Ipc, WorldBody, WorldHeader>;
+pub type WorldStateSubscriber = Subscriber<Ipc, WorldBody, WorldHeader>;
+pub type PlanService = publish_subscribe::PortFactory<Ipc, Plan, ()>;
+pub type PlanPublisher = Publisher<Ipc, Plan, ()>;
+pub type PlanSubscriber = Subscriber<Ipc, Plan, ()>;
+pub type EventService = event::PortFactory<Ipc>;
+
+/// Room above the fleet for tools that join (a launcher watching ticks, a
+/// second monitor, a planner started by hand while the old one is cleaned).
+const SLACK: usize = 8;
+/// Nodes that may touch a fleet-wide service: the world, every planner, the
+/// monitor, the launcher, plus slack.
+const FLEET_NODES: usize = MAX_ROBOTS + 2 * SLACK;
+/// Samples the monitor may fall behind by before it loses one. Its stream is
+/// separate so this depth costs nothing on the planners' service.
+pub const MONITOR_BUFFER: usize = 256;
+
+/// A validated fleet name: it becomes part of file names in `/dev/shm`.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct FleetName(String);
+
+/// Why a string is not a fleet name.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum FleetNameError {
+    /// The name is empty or longer than 48 bytes.
+    #[error("fleet name must be 1 to 48 characters long, got {0}")]
+    Length(usize),
+    /// The name holds a character outside `[A-Za-z0-9_-]`.
+    #[error("fleet name may only hold letters, digits, '-' and '_', found {0:?}")]
+    Character(char),
+}
+
+impl FleetName {
+    pub fn new(name: &str) -> Result<Self, FleetNameError> {
+        if name.is_empty() || name.len() > 48 {
+            return Err(FleetNameError::Length(name.len()));
+        }
+        if let Some(c) = name
+            .chars()
+            .find(|c| !(c.is_ascii_alphanumeric() || *c == '-' || *c == '_'))
+        {
+            return Err(FleetNameError::Character(c));
+        }
+        Ok(Self(name.to_string()))
+    }
+
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+
+    /// The iceoryx2 file prefix that isolates this fleet from every other.
+    pub fn prefix(&self) -> String {
+        format!("fleet_{}_", self.0)
+    }
+
+    /// An iceoryx2 config that sees only this fleet. Built from defaults, not
+    /// from `config/iceoryx2.toml`, so a stray file cannot change the fleet.
+    pub fn config(&self) -> Config {
+        let mut config = Config::default();
+        config.global.prefix = FileName::new(self.prefix().as_bytes())
+            .expect("a validated fleet name is a valid file name");
+        config
+    }
+
+    pub fn world_state(&self) -> String {
+        format!("{}/world/state", self.0)
+    }
+    pub fn monitor_state(&self) -> String {
+        format!("{}/monitor/state", self.0)
+    }
+    pub fn world_tick(&self) -> String {
+        format!("{}/world/tick", self.0)
+    }
+    pub fn plan(&self, robot: u32) -> String {
+        format!("{}/robot/{}/plan", self.0, robot)
+    }
+    pub fn plans_ready(&self) -> String {
+        format!("{}/plans/ready", self.0)
+    }
+}
+
+impl fmt::Display for FleetName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// Node names, so `Node::list` tells which process a dead node was.
+pub mod node_names {
+    pub const WORLD: &str = "world";
+    pub const MONITOR: &str = "monitor";
+    pub const LAUNCHER: &str = "launcher";
+    pub fn planner(robot: u32) -> String {
+        format!("planner-{robot}")
+    }
+    /// The robot id of a planner node name.
+    pub fn planner_robot(name: &str) -> Option<u32> {
+        name.strip_prefix("planner-")?.parse().ok()
+    }
+}
+
+/// Whether to create a service (the world) or open an existing one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Access {
+    Create,
+    Open,
+}
+
+/// An iceoryx2 failure, already worded for a user (which service, which
+/// fleet, and iceoryx2's own reason).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct TransportError(pub String);
+
+pub type TransportResult<T> = std::result::Result<T, TransportError>;
+
+fn err(msg: String) -> TransportError {
+    TransportError(msg)
+}
+
+fn service_name(name: &str) -> TransportResult<ServiceName> {
+    ServiceName::new(name).map_err(|e| err(format!("bad service name {name:?}: {e:?}")))
+}
+
+macro_rules! finish {
+    ($builder:expr, $access:expr, $name:expr) => {
+        match $access {
+            Access::Create => $builder
+                .create()
+                .map_err(|e| err(format!("cannot create service {}: {e:?}", $name))),
+            Access::Open => $builder
+                .open()
+                .map_err(|e| err(format!("cannot open service {}: {e:?}", $name))),
+        }
+    };
+}
+
+/// World state for planners: shallow buffer, one sample of history so a
+/// planner that (re)joins mid-run gets the current tick at once.
+pub fn world_state(
+    node: &Node<Ipc>,
+    fleet: &FleetName,
+    access: Access,
+) -> TransportResult<WorldStateService> {
+    let name = fleet.world_state();
+    let builder = node
+        .service_builder(&service_name(&name)?)
+        .publish_subscribe::<WorldBody>()
+        .user_header::<WorldHeader>()
+        .max_publishers(1)
+        .max_subscribers(MAX_ROBOTS + SLACK)
+        .max_nodes(FLEET_NODES)
+        .history_size(1)
+        .subscriber_max_buffer_size(2)
+        .subscriber_max_borrowed_samples(2)
+        .enable_safe_overflow(true);
+    finish!(builder, access, name)
+}
+
+/// World state for the monitor: deep buffer so a descheduled monitor still
+/// checks every tick.
+pub fn monitor_state(
+    node: &Node<Ipc>,
+    fleet: &FleetName,
+    access: Access,
+) -> TransportResult<WorldStateService> {
+    let name = fleet.monitor_state();
+    let builder = node
+        .service_builder(&service_name(&name)?)
+        .publish_subscribe::<WorldBody>()
+        .user_header::<WorldHeader>()
+        .max_publishers(1)
+        .max_subscribers(2)
+        .max_nodes(4)
+        .history_size(0)
+        .subscriber_max_buffer_size(MONITOR_BUFFER)
+        .subscriber_max_borrowed_samples(2)
+        .enable_safe_overflow(true);
+    finish!(builder, access, name)
+}
+
+/// One robot's plans. `max_publishers(1)` is the rule that refuses a second
+/// live planner for the same robot: its publisher cannot be created.
+pub fn plan(
+    node: &Node<Ipc>,
+    fleet: &FleetName,
+    robot: u32,
+    access: Access,
+) -> TransportResult<PlanService> {
+    let name = fleet.plan(robot);
+    let builder = node
+        .service_builder(&service_name(&name)?)
+        .publish_subscribe::<Plan>()
+        .max_publishers(1)
+        .max_subscribers(4)
+        .max_nodes(8)
+        .history_size(0)
+        .subscriber_max_buffer_size(4)
+        .subscriber_max_borrowed_samples(2)
+        .enable_safe_overflow(true);
+    finish!(builder, access, name)
+}
+
+/// Wakes planners and the monitor when a new world state is out.
+pub fn world_tick(
+    node: &Node<Ipc>,
+    fleet: &FleetName,
+    access: Access,
+) -> TransportResult<EventService> {
+    let name = fleet.world_tick();
+    let builder = node
+        .service_builder(&service_name(&name)?)
+        .event()
+        .max_notifiers(2)
+        .max_listeners(MAX_ROBOTS + SLACK)
+        .max_nodes(FLEET_NODES);
+    finish!(builder, access, name)
+}
+
+/// Wakes the world when a plan is out.
+pub fn plans_ready(
+    node: &Node<Ipc>,
+    fleet: &FleetName,
+    access: Access,
+) -> TransportResult<EventService> {
+    let name = fleet.plans_ready();
+    let builder = node
+        .service_builder(&service_name(&name)?)
+        .event()
+        .max_notifiers(MAX_ROBOTS + SLACK)
+        .max_listeners(4)
+        .max_nodes(FLEET_NODES);
+    finish!(builder, access, name)
+}
+
+/// A node of this fleet. Signal handling is the caller's choice: each
+/// process has exactly one owner of SIGINT/SIGTERM.
+pub fn node(
+    fleet: &FleetName,
+    name: &str,
+    signals: SignalHandlingMode,
+) -> TransportResult<Node<Ipc>> {
+    let node_name = NodeName::new(name)
+        .map_err(|e| err(format!("bad node name {name:?}: {e:?}")))?;
+    NodeBuilder::new()
+        .config(&fleet.config())
+        .name(&node_name)
+        .signal_handling_mode(signals)
+        .create::<Ipc>()
+        .map_err(|e| err(format!("cannot create iceoryx2 node {name:?} in fleet {fleet}: {e:?}")))
+}
+
+/// Keeps iceoryx2's own logging quiet unless asked for with `IOX2_LOG_LEVEL`:
+/// expected failures (a service not there yet) would otherwise print.
+pub fn quiet_iceoryx2_logs() {
+    set_log_level_from_env_or(LogLevel::Fatal);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fleet_names_are_checked() {
+        assert!(FleetName::new("demo-1_a").is_ok());
+        assert_eq!(FleetName::new(""), Err(FleetNameError::Length(0)));
+        assert_eq!(FleetName::new("a/b"), Err(FleetNameError::Character('/')));
+        assert!(FleetName::new(&"x".repeat(49)).is_err());
+    }
+
+    #[test]
+    fn service_names_derive_from_the_fleet() {
+        let f = FleetName::new("f1").unwrap();
+        assert_eq!(f.world_state(), "f1/world/state");
+        assert_eq!(f.plan(7), "f1/robot/7/plan");
+        assert_eq!(f.prefix(), "fleet_f1_");
+    }
+
+    #[test]
+    fn planner_node_names_round_trip() {
+        assert_eq!(node_names::planner_robot(&node_names::planner(12)), Some(12));
+        assert_eq!(node_names::planner_robot("world"), None);
+    }
+}
