@@ -6,6 +6,8 @@
 //! derivation that makes planners reproducible across restarts.
 
 pub mod clock;
+pub mod exit;
+pub mod logging;
 pub mod plan;
 pub mod scenario;
 pub mod seed;

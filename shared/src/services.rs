@@ -246,6 +246,9 @@ pub fn plans_ready(
         .event()
         .max_notifiers(MAX_ROBOTS + SLACK)
         .max_listeners(4)
+        // Planners notify with their robot id, so the world drains only the
+        // subscriber that has something.
+        .event_id_max_value(MAX_ROBOTS)
         .max_nodes(FLEET_NODES);
     finish!(builder, access, name)
 }
@@ -265,6 +268,23 @@ pub fn node(
         .signal_handling_mode(signals)
         .create::<Ipc>()
         .map_err(|e| err(format!("cannot create iceoryx2 node {name:?} in fleet {fleet}: {e:?}")))
+}
+
+/// Whether the fleet's world node is alive. It reads the node directory,
+/// so call it on a slow interval, never per tick.
+pub fn world_alive(node: &Node<Ipc>) -> bool {
+    use iceoryx2::node::NodeView;
+    let mut alive = false;
+    let _ = Node::<Ipc>::list(node.config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            if view.details().as_ref().is_some_and(|d| d.name().as_str() == node_names::WORLD) {
+                alive = true;
+                return CallbackProgression::Stop;
+            }
+        }
+        CallbackProgression::Continue
+    });
+    alive
 }
 
 /// Keeps iceoryx2's own logging quiet unless asked for with `IOX2_LOG_LEVEL`:

@@ -72,7 +72,7 @@ impl RobotStatus {
 /// The planning parameters of the scenario, carried in every sample so all
 /// planners of a fleet plan with the same settings as the world validates.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 pub struct PlannerSettings {
     /// c1, c2, c3.
     pub weights: [f64; 3],
@@ -91,7 +91,7 @@ pub struct PlannerSettings {
 
 /// Per-sample metadata, in the iceoryx2 user header.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 pub struct WorldHeader {
     pub tick: u64,
     /// Simulated seconds since tick 0.
@@ -105,8 +105,13 @@ pub struct WorldHeader {
     pub _reserved: u32,
     pub planner: PlannerSettings,
     /// Cumulative counts since tick 0, so a late reader still gets totals.
+    /// Plans not in by the tick's deadline (the robot held).
     pub plans_missing: u64,
+    /// Plans refused: not finite, beyond the step radius, wrong robot id,
+    /// or answering a tick other than the open one.
     pub plans_rejected: u64,
+    /// Of the rejected, those that answered an already closed tick.
+    pub plans_late: u64,
     /// CLOCK_MONOTONIC ns from publishing the previous tick to receiving its
     /// last plan; 0 when no plan was expected.
     pub previous_round_trip_ns: u64,

@@ -1,0 +1,290 @@
+//! Per-tick checks over a stream of world states, with no I/O.
+
+use crate::report::{ContactEvent, Latency, Percentiles, Report, RobotReport};
+use hdrhistogram::Histogram;
+use shared::{RobotStatus, WorldBody, WorldHeader};
+use std::collections::HashSet;
+
+/// A robot that moved less than this over [`STALL_TICKS`] ticks, away from
+/// its goal, is stalled.
+const STALL_DISTANCE: f64 = 0.02;
+const STALL_TICKS: u64 = 10;
+/// Contact events kept verbatim in the report.
+const EVENTS_KEPT: usize = 100;
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+fn histogram() -> Histogram<u64> {
+    // 1 ns .. 100 s at 3 significant figures: fixed memory, whatever the run length.
+    Histogram::new_with_bounds(1, 100_000_000_000, 3).expect("static bounds are valid")
+}
+
+fn percentiles(h: &Histogram<u64>) -> Percentiles {
+    let us = |ns: u64| ns as f64 / 1000.0;
+    if h.is_empty() {
+        return Percentiles { p50: 0.0, p90: 0.0, p99: 0.0, p999: 0.0, max: 0.0 };
+    }
+    Percentiles {
+        p50: us(h.value_at_quantile(0.5)),
+        p90: us(h.value_at_quantile(0.9)),
+        p99: us(h.value_at_quantile(0.99)),
+        p999: us(h.value_at_quantile(0.999)),
+        max: us(h.max()),
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Pair {
+    Robots(u32, u32),
+    Obstacle(u32, u32),
+}
+
+struct StallTrack {
+    anchor: [f64; 2],
+    since: u64,
+    stalled: bool,
+}
+
+/// Everything the monitor learns from the world states it sees.
+pub struct Observer {
+    robot_safety: f64,
+    goal_tolerance: f64,
+    last: Option<(u64, u64)>, // (tick, publish_ns)
+    start: Vec<[f64; 2]>,
+    goals: Vec<[f64; 2]>,
+    position: Vec<[f64; 2]>,
+    path_length: Vec<f64>,
+    arrived_tick: Vec<Option<u64>>,
+    stall: Vec<StallTrack>,
+    contacts: HashSet<Pair>,
+    intrusions: HashSet<Pair>,
+    pub robot_collisions: u64,
+    pub obstacle_collisions: u64,
+    pub safety_intrusions: u64,
+    pub stalls: u64,
+    pub min_robot_distance: Option<f64>,
+    pub min_obstacle_clearance: Option<f64>,
+    pub ticks_unobserved: u64,
+    pub lost_planners: usize,
+    header: WorldHeader,
+    events: Vec<ContactEvent>,
+    down: Histogram<u64>,
+    compute: Histogram<u64>,
+    up: Histogram<u64>,
+    round_trip: Histogram<u64>,
+    last_round_trip_ns: u64,
+}
+
+impl Observer {
+    /// `goal_tolerance` only sharpens stall detection near the goal.
+    pub fn new(goal_tolerance: f64) -> Self {
+        Self {
+            robot_safety: 0.0,
+            goal_tolerance,
+            last: None,
+            start: Vec::new(),
+            goals: Vec::new(),
+            position: Vec::new(),
+            path_length: Vec::new(),
+            arrived_tick: Vec::new(),
+            stall: Vec::new(),
+            contacts: HashSet::new(),
+            intrusions: HashSet::new(),
+            robot_collisions: 0,
+            obstacle_collisions: 0,
+            safety_intrusions: 0,
+            stalls: 0,
+            min_robot_distance: None,
+            min_obstacle_clearance: None,
+            ticks_unobserved: 0,
+            lost_planners: 0,
+            header: WorldHeader::default(),
+            events: Vec::new(),
+            down: histogram(),
+            compute: histogram(),
+            up: histogram(),
+            round_trip: histogram(),
+            last_round_trip_ns: 0,
+        }
+    }
+
+    pub fn collisions(&self) -> u64 {
+        self.robot_collisions + self.obstacle_collisions
+    }
+
+    pub fn robots(&self) -> usize {
+        self.start.len()
+    }
+
+    pub fn arrived(&self) -> usize {
+        self.arrived_tick.iter().filter(|t| t.is_some()).count()
+    }
+
+    pub fn last_tick(&self) -> Option<u64> {
+        self.last.map(|(t, _)| t)
+    }
+
+    /// Takes one world state (already checked with `WorldHeader::check`).
+    pub fn observe(&mut self, header: &WorldHeader, body: &WorldBody) {
+        let robots = body.robots(header);
+        let tick = header.tick;
+        if let Some((last_tick, _)) = self.last {
+            if tick <= last_tick {
+                return; // a repeat (history) or out of order: already counted
+            }
+            self.ticks_unobserved += tick - last_tick - 1;
+        }
+        if self.start.is_empty() {
+            self.start = robots.iter().map(|r| r.position).collect();
+            self.goals = robots.iter().map(|r| r.goal).collect();
+            self.position = self.start.clone();
+            self.path_length = vec![0.0; robots.len()];
+            self.arrived_tick = vec![None; robots.len()];
+            self.stall = robots.iter().map(|r| StallTrack { anchor: r.position, since: tick, stalled: false }).collect();
+        }
+        self.robot_safety = header.planner.robot_safety;
+        self.header = *header;
+
+        // Latency of the previous tick, carried in this sample.
+        if let Some((last_tick, last_publish_ns)) = self.last {
+            if last_tick + 1 == tick {
+                for r in robots.iter().filter(|r| r.plan_arrival_ns != 0) {
+                    let _ = self.down.record(r.plan_receive_ns.saturating_sub(last_publish_ns).max(1));
+                    let _ = self.compute.record(r.plan_compute_end_ns.saturating_sub(r.plan_receive_ns).max(1));
+                    let _ = self.up.record(r.plan_arrival_ns.saturating_sub(r.plan_send_ns).max(1));
+                }
+                if header.previous_round_trip_ns > 0 {
+                    let _ = self.round_trip.record(header.previous_round_trip_ns);
+                    self.last_round_trip_ns = header.previous_round_trip_ns;
+                }
+            }
+        }
+        self.last = Some((tick, header.publish_ns));
+
+        self.lost_planners = 0;
+        for (i, r) in robots.iter().enumerate().take(self.position.len()) {
+            self.path_length[i] += dist(self.position[i], r.position);
+            self.position[i] = r.position;
+            let status = RobotStatus::from_wire(r.status);
+            if status == Some(RobotStatus::PlannerLost) {
+                self.lost_planners += 1;
+            }
+            if status == Some(RobotStatus::Arrived) && self.arrived_tick[i].is_none() {
+                self.arrived_tick[i] = Some(tick);
+            }
+            let s = &mut self.stall[i];
+            if dist(s.anchor, r.position) >= STALL_DISTANCE || self.arrived_tick[i].is_some() {
+                *s = StallTrack { anchor: r.position, since: tick, stalled: false };
+            } else if !s.stalled && tick - s.since >= STALL_TICKS && dist(r.position, r.goal) > self.goal_tolerance {
+                s.stalled = true;
+                self.stalls += 1;
+            }
+        }
+
+        let mut contacts = HashSet::new();
+        let mut intrusions = HashSet::new();
+        for (i, a) in robots.iter().enumerate() {
+            for b in &robots[i + 1..] {
+                let d = dist(a.position, b.position);
+                self.min_robot_distance = Some(self.min_robot_distance.map_or(d, |m| m.min(d)));
+                let pair = Pair::Robots(a.id, b.id);
+                if d < a.radius + b.radius {
+                    contacts.insert(pair);
+                }
+                if d < self.robot_safety {
+                    intrusions.insert(pair);
+                }
+            }
+            for (k, o) in body.obstacles(header).iter().enumerate() {
+                let d = dist(a.position, o.center);
+                let clearance = d - a.radius - o.radius;
+                self.min_obstacle_clearance = Some(self.min_obstacle_clearance.map_or(clearance, |m| m.min(clearance)));
+                let pair = Pair::Obstacle(a.id, k as u32);
+                if clearance < 0.0 {
+                    contacts.insert(pair);
+                }
+                if d < o.safety {
+                    intrusions.insert(pair);
+                }
+            }
+        }
+        for pair in contacts.difference(&self.contacts) {
+            let (kind, a, b, d) = match *pair {
+                Pair::Robots(a, b) => {
+                    self.robot_collisions += 1;
+                    ("robot-robot", a, b, dist(robots[a as usize].position, robots[b as usize].position))
+                }
+                Pair::Obstacle(a, k) => {
+                    self.obstacle_collisions += 1;
+                    ("robot-obstacle", a, k, dist(robots[a as usize].position, body.obstacles[k as usize].center))
+                }
+            };
+            if self.events.len() < EVENTS_KEPT {
+                self.events.push(ContactEvent { tick, kind, a, b, distance: d });
+            }
+        }
+        self.safety_intrusions += intrusions.difference(&self.intrusions).count() as u64;
+        self.contacts = contacts;
+        self.intrusions = intrusions;
+    }
+
+    /// Whether the run passed: every robot arrived and nothing collided.
+    pub fn passed(&self) -> bool {
+        !self.start.is_empty() && self.arrived() == self.robots() && self.collisions() == 0
+    }
+
+    pub fn status_line(&self) -> String {
+        format!(
+            "tick {:>4} | arrived {}/{} | min sep {} | round trip {:.0} us | lost planners {} | collisions {}",
+            self.last_tick().unwrap_or(0),
+            self.arrived(),
+            self.robots(),
+            self.min_robot_distance.map_or("-".to_string(), |d| format!("{d:.3} m")),
+            self.last_round_trip_ns as f64 / 1000.0,
+            self.lost_planners,
+            self.collisions(),
+        )
+    }
+
+    pub fn report(&self, scenario: &str, fleet: &str, outcome: &str) -> Report {
+        let all_arrived = !self.start.is_empty() && self.arrived() == self.robots();
+        Report {
+            scenario: scenario.to_string(),
+            fleet: fleet.to_string(),
+            outcome: outcome.to_string(),
+            robots: self.robots(),
+            ticks: self.last_tick().unwrap_or(0),
+            all_arrived,
+            arrived: self.arrived(),
+            collisions: self.collisions(),
+            robot_collisions: self.robot_collisions,
+            obstacle_collisions: self.obstacle_collisions,
+            safety_intrusions: self.safety_intrusions,
+            min_robot_distance: self.min_robot_distance,
+            min_obstacle_clearance: self.min_obstacle_clearance,
+            makespan_ticks: if all_arrived { self.arrived_tick.iter().flatten().max().copied() } else { None },
+            per_robot: (0..self.robots())
+                .map(|i| RobotReport {
+                    id: i as u32,
+                    arrived_tick: self.arrived_tick[i],
+                    path_length: self.path_length[i],
+                    straight_line: dist(self.start[i], self.goals[i]),
+                })
+                .collect(),
+            plans_missing: self.header.plans_missing,
+            plans_rejected: self.header.plans_rejected,
+            plans_late: self.header.plans_late,
+            stalls: self.stalls,
+            ticks_unobserved: self.ticks_unobserved,
+            latency_us: Latency {
+                down: percentiles(&self.down),
+                compute: percentiles(&self.compute),
+                up: percentiles(&self.up),
+                round_trip: percentiles(&self.round_trip),
+            },
+            collision_events: self.events.clone(),
+        }
+    }
+}

@@ -1,0 +1,14 @@
+//! Logging through `tracing`, filtered by `RUST_LOG` (default: warnings),
+//! to stderr so stdout stays for results.
+
+/// Installs the subscriber for a process; `role` names it on every line.
+pub fn init(role: &'static str) {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .try_init();
+    tracing::debug!(role, "logging ready");
+}

@@ -1,0 +1,17 @@
+use clap::Parser;
+
+/// The world process of a fleet: publishes the world state every tick and
+/// moves the robots by their planners' plans.
+///
+/// Example: world --fleet demo --scenario paper-4 --out runs/demo
+#[derive(Parser)]
+#[command(version)]
+struct Cli {
+    #[command(flatten)]
+    args: world::WorldArgs,
+}
+
+fn main() {
+    shared::logging::init("world");
+    std::process::exit(shared::exit::code_of(world::run(Cli::parse().args).map(world::run::WorldExit::code)));
+}

@@ -1,0 +1,318 @@
+//! The deterministic simulation: robots, obstacles, plan checks, arrival.
+//! No I/O and no clocks, so it is tested directly and a lockstep run is
+//! reproducible whatever the scheduling.
+
+use crate::kinematics::{follow, Limits, Pose};
+use shared::scenario::Scenario;
+use shared::{
+    ObstacleState, Phase, Plan, PlannerSettings, RobotState, RobotStatus, WorldBody, WorldHeader,
+};
+
+/// Why a plan from a planner process was not trusted.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PlanRejection {
+    /// A coordinate or objective value is NaN or infinite.
+    #[error("target is not finite")]
+    NotFinite,
+    /// The target is outside the step disk.
+    #[error("target is {distance:.4} m away, the step radius is {step_radius} m")]
+    TooFar { distance: f64, step_radius: f64 },
+    /// The plan names another robot.
+    #[error("plan names robot {got} on robot {expected}'s service")]
+    WrongRobot { expected: u32, got: u32 },
+    /// The plan answers a tick other than the open one.
+    #[error("plan answers tick {got}, the open tick is {open}")]
+    WrongTick { open: u64, got: u64 },
+}
+
+/// A plan that passed [`check_plan`], with the world's receive time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AcceptedPlan {
+    pub plan: Plan,
+    pub arrival_ns: u64,
+}
+
+/// Checks a plan for robot `robot` at the open tick `tick`.
+pub fn check_plan(
+    plan: &Plan,
+    robot: &RobotState,
+    tick: u64,
+    step_radius: f64,
+) -> Result<(), PlanRejection> {
+    if plan.robot_id != robot.id {
+        return Err(PlanRejection::WrongRobot { expected: robot.id, got: plan.robot_id });
+    }
+    if plan.tick != tick {
+        return Err(PlanRejection::WrongTick { open: tick, got: plan.tick });
+    }
+    let finite = plan.target.iter().chain([&plan.g, &plan.g1, &plan.g2, &plan.g3]).all(|v| v.is_finite());
+    if !finite {
+        return Err(PlanRejection::NotFinite);
+    }
+    let distance = (plan.target[0] - robot.position[0]).hypot(plan.target[1] - robot.position[1]);
+    // A planner projects onto the disk in floating point; allow its rounding.
+    if distance > step_radius * (1.0 + 1e-9) + 1e-12 {
+        return Err(PlanRejection::TooFar { distance, step_radius });
+    }
+    Ok(())
+}
+
+/// Counters the world publishes cumulatively.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Counters {
+    pub plans_missing: u64,
+    pub plans_rejected: u64,
+    pub plans_late: u64,
+}
+
+/// The world's truth between ticks.
+pub struct Sim {
+    pub scenario: Scenario,
+    pub tick: u64,
+    pub counters: Counters,
+    pub previous_round_trip_ns: u64,
+    body: Box<WorldBody>,
+    limits: Limits,
+}
+
+impl Sim {
+    pub fn new(scenario: Scenario) -> Self {
+        let mut body = Box::new(WorldBody::EMPTY);
+        for (i, spec) in scenario.robots.iter().enumerate() {
+            body.robots[i] = RobotState {
+                id: i as u32,
+                status: RobotStatus::Moving as u32,
+                position: spec.start,
+                heading: spec.heading,
+                velocity: [0.0; 2],
+                goal: spec.goal,
+                radius: spec.radius,
+                ..RobotState::EMPTY
+            };
+        }
+        for (i, spec) in scenario.obstacles.iter().enumerate() {
+            body.obstacles[i] = ObstacleState {
+                center: spec.center,
+                radius: spec.radius,
+                safety: spec.safety,
+                velocity: spec.velocity,
+            };
+        }
+        let limits = Limits {
+            max_speed: scenario.planner.step_radius / scenario.world.dt,
+            max_turn_rate: scenario.world.max_turn_rate,
+        };
+        let mut sim = Self { scenario, tick: 0, counters: Counters::default(), previous_round_trip_ns: 0, body, limits };
+        sim.update_arrivals();
+        sim
+    }
+
+    pub fn robot_count(&self) -> usize {
+        self.scenario.robots.len()
+    }
+
+    pub fn robots(&self) -> &[RobotState] {
+        &self.body.robots[..self.robot_count()]
+    }
+
+    pub fn robot(&self, i: usize) -> &RobotState {
+        &self.body.robots[i]
+    }
+
+    pub fn status(&self, i: usize) -> RobotStatus {
+        RobotStatus::from_wire(self.body.robots[i].status).expect("the world writes only known statuses")
+    }
+
+    pub fn set_status(&mut self, i: usize, status: RobotStatus) {
+        self.body.robots[i].status = status as u32;
+    }
+
+    pub fn body(&self) -> &WorldBody {
+        &self.body
+    }
+
+    /// Whether the world waits for a plan from robot `i` this tick.
+    pub fn expects_plan(&self, i: usize) -> bool {
+        !matches!(self.status(i), RobotStatus::Arrived | RobotStatus::PlannerLost)
+    }
+
+    pub fn all_arrived(&self) -> bool {
+        (0..self.robot_count()).all(|i| self.status(i) == RobotStatus::Arrived)
+    }
+
+    /// The run ends when every robot arrived or the tick budget is spent.
+    pub fn finished(&self) -> bool {
+        self.all_arrived() || self.tick >= self.scenario.world.max_ticks
+    }
+
+    pub fn header(&self, phase: Phase, publish_ns: u64) -> WorldHeader {
+        let p = &self.scenario.planner;
+        WorldHeader {
+            tick: self.tick,
+            sim_time: self.tick as f64 * self.scenario.world.dt,
+            publish_ns,
+            phase: phase as u32,
+            robot_count: self.robot_count() as u32,
+            obstacle_count: self.scenario.obstacles.len() as u32,
+            _reserved: 0,
+            planner: PlannerSettings {
+                weights: p.weights,
+                robot_safety: p.robot_safety,
+                step_radius: p.step_radius,
+                similarity_threshold: p.similarity_threshold,
+                similarity_distance: p.similarity_distance,
+                population: p.population,
+                min_population: p.min_population,
+                max_population: p.max_population,
+                generations: p.generations,
+                seed: self.scenario.seed,
+            },
+            plans_missing: self.counters.plans_missing,
+            plans_rejected: self.counters.plans_rejected,
+            plans_late: self.counters.plans_late,
+            previous_round_trip_ns: self.previous_round_trip_ns,
+        }
+    }
+
+    /// Applies the plans of the open tick and advances to the next one.
+    /// `plans[i]` is robot i's accepted plan; a robot without one holds
+    /// still (zero velocity), which is always a safe choice.
+    pub fn step(&mut self, plans: &[Option<AcceptedPlan>]) {
+        let dt = self.scenario.world.dt;
+        let kinematics = self.scenario.world.kinematics;
+        for i in 0..self.robot_count() {
+            let status = self.status(i);
+            let robot = &mut self.body.robots[i];
+            let before = robot.position;
+            match (status, plans.get(i).copied().flatten()) {
+                (RobotStatus::Arrived, _) => {}
+                (_, Some(accepted)) => {
+                    let pose = follow(
+                        Pose { position: robot.position, heading: robot.heading },
+                        accepted.plan.target,
+                        dt,
+                        kinematics,
+                        self.limits,
+                    );
+                    robot.position = pose.position;
+                    robot.heading = pose.heading;
+                    let p = accepted.plan;
+                    robot.plan_receive_ns = p.receive_ns;
+                    robot.plan_compute_end_ns = p.compute_end_ns;
+                    robot.plan_send_ns = p.send_ns;
+                    robot.plan_arrival_ns = accepted.arrival_ns;
+                    robot.plan_terms = [p.g, p.g1, p.g2, p.g3];
+                    if status == RobotStatus::Holding {
+                        robot.status = RobotStatus::Moving as u32;
+                    }
+                }
+                (lost_or_moving, None) => {
+                    robot.plan_receive_ns = 0;
+                    robot.plan_compute_end_ns = 0;
+                    robot.plan_send_ns = 0;
+                    robot.plan_arrival_ns = 0;
+                    robot.plan_terms = [f64::NAN; 4];
+                    if lost_or_moving == RobotStatus::Moving {
+                        robot.status = RobotStatus::Holding as u32;
+                    }
+                }
+            }
+            robot.velocity = [(robot.position[0] - before[0]) / dt, (robot.position[1] - before[1]) / dt];
+        }
+        for o in &mut self.body.obstacles[..self.scenario.obstacles.len()] {
+            o.center[0] += o.velocity[0] * dt;
+            o.center[1] += o.velocity[1] * dt;
+        }
+        self.tick += 1;
+        self.update_arrivals();
+    }
+
+    fn update_arrivals(&mut self) {
+        let tolerance = self.scenario.world.goal_tolerance;
+        for robot in &mut self.body.robots[..self.scenario.robots.len()] {
+            let d = (robot.position[0] - robot.goal[0]).hypot(robot.position[1] - robot.goal[1]);
+            if d < tolerance {
+                robot.status = RobotStatus::Arrived as u32;
+                robot.velocity = [0.0; 2];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sim(text: &str) -> Sim {
+        Sim::new(Scenario::parse(text, "t").unwrap())
+    }
+
+    const ONE: &str = "name = \"t\"\n[world]\nkinematics = \"point\"\nmax_ticks = 5\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 0.0]\n";
+
+    fn plan(robot: u32, tick: u64, target: [f64; 2]) -> Plan {
+        Plan { robot_id: robot, _reserved: 0, tick, target, g: 1.0, g1: 1.0, g2: 0.0, g3: 0.0,
+            evaluations: 1, receive_ns: 1, compute_end_ns: 2, send_ns: 3, compute_ns: 1 }
+    }
+
+    #[test]
+    fn invalid_plans_are_rejected_with_the_reason() {
+        let s = sim(ONE);
+        let r = s.robot(0);
+        assert_eq!(check_plan(&plan(0, 0, [0.1, 0.0]), r, 0, 0.146), Ok(()));
+        assert_eq!(check_plan(&plan(0, 0, [f64::NAN, 0.0]), r, 0, 0.146), Err(PlanRejection::NotFinite));
+        assert!(matches!(check_plan(&plan(0, 0, [0.2, 0.0]), r, 0, 0.146), Err(PlanRejection::TooFar { .. })));
+        assert_eq!(check_plan(&plan(3, 0, [0.1, 0.0]), r, 0, 0.146), Err(PlanRejection::WrongRobot { expected: 0, got: 3 }));
+        assert_eq!(check_plan(&plan(0, 7, [0.1, 0.0]), r, 0, 0.146), Err(PlanRejection::WrongTick { open: 0, got: 7 }));
+        let mut inf_g = plan(0, 0, [0.1, 0.0]);
+        inf_g.g = f64::INFINITY;
+        assert_eq!(check_plan(&inf_g, r, 0, 0.146), Err(PlanRejection::NotFinite));
+    }
+
+    #[test]
+    fn a_robot_without_a_plan_holds() {
+        let mut s = sim(ONE);
+        s.step(&[None]);
+        assert_eq!(s.robot(0).position, [0.0, 0.0]);
+        assert_eq!(s.status(0), RobotStatus::Holding);
+        assert_eq!(s.tick, 1);
+        // The next accepted plan makes it move again.
+        s.step(&[Some(AcceptedPlan { plan: plan(0, 1, [0.1, 0.0]), arrival_ns: 4 })]);
+        assert_eq!(s.status(0), RobotStatus::Moving);
+        assert_eq!(s.robot(0).plan_arrival_ns, 4);
+    }
+
+    #[test]
+    fn arrival_stops_the_robot_for_good_and_finishes_the_run() {
+        let mut s = sim(ONE);
+        for t in 0..7 {
+            let x = (0.146 * (t + 1) as f64).min(1.0);
+            s.step(&[Some(AcceptedPlan { plan: plan(0, t, [x, 0.0]), arrival_ns: 0 })]);
+            if s.all_arrived() {
+                break;
+            }
+        }
+        assert!(s.all_arrived());
+        assert!(s.finished());
+        let at = s.robot(0).position;
+        s.step(&[Some(AcceptedPlan { plan: plan(0, 9, [0.5, 0.0]), arrival_ns: 0 })]);
+        assert_eq!(s.robot(0).position, at, "an arrived robot never moves again");
+    }
+
+    #[test]
+    fn the_run_ends_at_max_ticks() {
+        let mut s = sim(ONE);
+        for _ in 0..5 {
+            assert!(!s.finished());
+            s.step(&[None]);
+        }
+        assert!(s.finished());
+    }
+
+    #[test]
+    fn obstacles_move_in_straight_lines() {
+        let mut s = sim(&format!("{ONE}[[obstacles]]\ncenter = [0.0, 2.0]\nradius = 0.1\nsafety = 0.2\nvelocity = [0.1, 0.0]\n"));
+        s.step(&[None]);
+        s.step(&[None]);
+        assert!((s.body().obstacles[0].center[0] - 0.2).abs() < 1e-12);
+    }
+}
