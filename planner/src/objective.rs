@@ -1,0 +1,297 @@
+//! The paper's hybrid planning objective (SPEC §1, paper eqs. 3-6):
+//! `g = c1 g1 + c2 g2 + c3 g3`, goal distance plus penalties for entering
+//! an obstacle's or another robot's security radius.
+
+use nalgebra::Vector2;
+
+/// One obstacle as the objective sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObstacleTerm {
+    /// The obstacle's centre Obs_j.
+    pub center: Vector2<f64>,
+    /// dobs_j: distance from the centre to the security boundary (obstacle
+    /// radius plus margin).
+    pub safety: f64,
+}
+
+/// The weights c1, c2, c3.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Weights {
+    /// c1, on the goal distance g1.
+    pub goal: f64,
+    /// c2, on the obstacle penalty g2.
+    pub obstacle: f64,
+    /// c3, on the robot penalty g3.
+    pub robot: f64,
+}
+
+/// The objective and its three terms at one point.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Terms {
+    /// `c1 g1 + c2 g2 + c3 g3`.
+    pub g: f64,
+    /// Distance to the goal.
+    pub g1: f64,
+    /// Sum of obstacle penalties.
+    pub g2: f64,
+    /// Sum of robot penalties.
+    pub g3: f64,
+}
+
+/// `pen(d, s) = 1/d - 1/s` when `d <= s`, else 0: zero outside the security
+/// radius, `+inf` at the centre. A security radius that is not positive
+/// penalises nothing (it would otherwise give `inf - inf`).
+pub fn penalty(d: f64, s: f64) -> f64 {
+    if s > 0.0 && d <= s {
+        1.0 / d - 1.0 / s
+    } else {
+        0.0
+    }
+}
+
+/// `c * term`, with a zero weight switching the term off even where the term
+/// is infinite (so `0 * inf` never turns g into NaN).
+fn weighted(c: f64, term: f64) -> f64 {
+    if c == 0.0 {
+        0.0
+    } else {
+        c * term
+    }
+}
+
+/// The objective of one robot for one planning step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanningObjective {
+    goal: Vector2<f64>,
+    weights: Weights,
+    robot_safety: f64,
+    obstacles: Vec<ObstacleTerm>,
+    robots: Vec<Vector2<f64>>,
+}
+
+/// Whether an item at `center` with security radius `safety` can penalise
+/// some point of the disk `||X - position|| <= radius`. It cannot when its
+/// centre is farther than `radius + safety`; the tolerance of 1e-9 relative
+/// (plus 1e-12 absolute) keeps every item that rounding could bring inside,
+/// so culling is exact: a culled item contributes exactly 0 at every point
+/// of the disk, and dropping zero terms from a sum changes no bit of it.
+pub fn can_contribute(
+    position: Vector2<f64>,
+    radius: f64,
+    center: Vector2<f64>,
+    safety: f64,
+) -> bool {
+    let reach = radius.max(0.0) + safety;
+    // NaN distances or reaches are kept: they are not provably harmless.
+    let far = (center - position).norm() > reach * (1.0 + 1e-9) + 1e-12;
+    !far
+}
+
+impl PlanningObjective {
+    /// The objective over every given robot and obstacle, culling nothing.
+    pub fn new(
+        goal: Vector2<f64>,
+        weights: Weights,
+        robot_safety: f64,
+        others: &[Vector2<f64>],
+        obstacles: &[ObstacleTerm],
+    ) -> Self {
+        Self {
+            goal,
+            weights,
+            robot_safety,
+            obstacles: obstacles.to_vec(),
+            robots: others.to_vec(),
+        }
+    }
+
+    /// The same objective restricted exactly to the disk of `radius` around
+    /// `position`: items that cannot reach the disk are dropped (see
+    /// [`can_contribute`]); on the disk the values are bit-identical to
+    /// [`PlanningObjective::new`]'s.
+    pub fn culled(
+        position: Vector2<f64>,
+        radius: f64,
+        goal: Vector2<f64>,
+        weights: Weights,
+        robot_safety: f64,
+        others: &[Vector2<f64>],
+        obstacles: &[ObstacleTerm],
+    ) -> Self {
+        Self {
+            goal,
+            weights,
+            robot_safety,
+            obstacles: obstacles
+                .iter()
+                .filter(|o| can_contribute(position, radius, o.center, o.safety))
+                .copied()
+                .collect(),
+            robots: others
+                .iter()
+                .filter(|&&c| can_contribute(position, radius, c, robot_safety))
+                .copied()
+                .collect(),
+        }
+    }
+
+    /// Obstacles still considered.
+    pub fn obstacles(&self) -> &[ObstacleTerm] {
+        &self.obstacles
+    }
+
+    /// Other robots still considered.
+    pub fn robots(&self) -> &[Vector2<f64>] {
+        &self.robots
+    }
+
+    /// g and its terms at `x`.
+    pub fn terms(&self, x: Vector2<f64>) -> Terms {
+        let g1 = (x - self.goal).norm();
+        let g2 = self
+            .obstacles
+            .iter()
+            .fold(0.0, |acc, o| acc + penalty((x - o.center).norm(), o.safety));
+        let g3 = self.robots.iter().fold(0.0, |acc, &c| {
+            acc + penalty((x - c).norm(), self.robot_safety)
+        });
+        let w = self.weights;
+        Terms {
+            g: weighted(w.goal, g1) + weighted(w.obstacle, g2) + weighted(w.robot, g3),
+            g1,
+            g2,
+            g3,
+        }
+    }
+
+    /// g at `x`. The penalty sums are skipped when their weight is 0; the
+    /// result equals `terms(x).g`.
+    #[inline]
+    pub fn value(&self, x: Vector2<f64>) -> f64 {
+        let w = self.weights;
+        let mut g = weighted(w.goal, (x - self.goal).norm());
+        if w.obstacle != 0.0 {
+            let mut g2 = 0.0;
+            for o in &self.obstacles {
+                g2 += penalty((x - o.center).norm(), o.safety);
+            }
+            g += w.obstacle * g2;
+        }
+        if w.robot != 0.0 {
+            let mut g3 = 0.0;
+            for &c in &self.robots {
+                g3 += penalty((x - c).norm(), self.robot_safety);
+            }
+            g += w.robot * g3;
+        }
+        g
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    const W: Weights = Weights {
+        goal: 0.4,
+        obstacle: 0.3,
+        robot: 0.3,
+    };
+
+    #[test]
+    fn penalty_is_zero_outside_and_grows_inside() {
+        assert_eq!(penalty(0.31, 0.3), 0.0);
+        assert_eq!(penalty(5.0, 0.3), 0.0);
+        assert_eq!(penalty(0.3, 0.3), 0.0); // continuous at the boundary
+        assert!(penalty(0.2, 0.3) > 0.0);
+        assert!(penalty(0.1, 0.3) > penalty(0.2, 0.3));
+        assert_eq!(penalty(0.0, 0.3), f64::INFINITY);
+        assert_eq!(penalty(0.0, 0.0), 0.0);
+        assert!((penalty(0.25, 0.5) - 2.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn each_term_is_zero_outside_its_own_radius() {
+        let obs = [ObstacleTerm {
+            center: Vector2::new(1.0, 0.0),
+            safety: 0.35,
+        }];
+        let robots = [Vector2::new(0.0, 1.0)];
+        let o = PlanningObjective::new(Vector2::new(2.0, 2.0), W, 0.25, &robots, &obs);
+        // 0.3 from the obstacle (inside 0.35), ~1.04 from the robot.
+        let near_obs = o.terms(Vector2::new(0.7, 0.0));
+        assert!(near_obs.g2 > 0.0 && near_obs.g3 == 0.0);
+        // 0.2 from the robot (inside 0.25), ~1.2 from the obstacle.
+        let near_robot = o.terms(Vector2::new(0.0, 0.8));
+        assert!(near_robot.g2 == 0.0 && near_robot.g3 > 0.0);
+        let far = o.terms(Vector2::new(-1.0, -1.0));
+        assert_eq!((far.g2, far.g3), (0.0, 0.0));
+        assert_eq!(far.g, 0.4 * far.g1);
+        assert_eq!(far.g1, (Vector2::new(-3.0, -3.0) as Vector2<f64>).norm());
+    }
+
+    #[test]
+    fn zero_weight_hides_an_infinite_term() {
+        let obs = [ObstacleTerm {
+            center: Vector2::new(0.0, 0.0),
+            safety: 0.3,
+        }];
+        let w = Weights {
+            goal: 1.0,
+            obstacle: 0.0,
+            robot: 0.0,
+        };
+        let o = PlanningObjective::new(Vector2::new(1.0, 0.0), w, 0.25, &[], &obs);
+        let t = o.terms(Vector2::new(0.0, 0.0));
+        assert_eq!(t.g2, f64::INFINITY);
+        assert_eq!(t.g, 1.0);
+        assert_eq!(o.value(Vector2::new(0.0, 0.0)), 1.0);
+    }
+
+    #[test]
+    fn culling_keeps_exactly_the_items_that_can_reach_the_disk() {
+        let p = Vector2::new(0.0, 0.0);
+        let obs = [
+            ObstacleTerm {
+                center: Vector2::new(0.40, 0.0),
+                safety: 0.25,
+            }, // reach 0.396 < 0.40: culled
+            ObstacleTerm {
+                center: Vector2::new(0.39, 0.0),
+                safety: 0.25,
+            }, // kept
+        ];
+        let robots = [Vector2::new(0.0, 0.5), Vector2::new(0.0, 0.3)];
+        let o = PlanningObjective::culled(p, 0.146, Vector2::new(1.0, 1.0), W, 0.25, &robots, &obs);
+        assert_eq!(o.obstacles(), &obs[1..]);
+        assert_eq!(o.robots(), &robots[1..]);
+    }
+
+    proptest! {
+        /// Culling changes no value and no term, to the bit, anywhere on the disk.
+        #[test]
+        fn culling_changes_no_result(
+            px in -3.0..3.0f64, py in -3.0..3.0f64,
+            r in 0.0..0.5f64,
+            items in proptest::collection::vec((-4.0..4.0f64, -4.0..4.0f64, 0.0..1.0f64), 0..30),
+            rs in 0.0..0.6f64,
+            probe in proptest::collection::vec((0.0..1.0f64, 0.0..std::f64::consts::TAU), 1..20),
+        ) {
+            let p = Vector2::new(px, py);
+            let obs: Vec<ObstacleTerm> = items.iter().map(|&(x, y, s)| ObstacleTerm { center: Vector2::new(x, y), safety: s }).collect();
+            let robots: Vec<Vector2<f64>> = items.iter().map(|&(x, y, _)| Vector2::new(y, x)).collect();
+            let goal = Vector2::new(2.0, -1.0);
+            let full = PlanningObjective::new(goal, W, rs, &robots, &obs);
+            let cull = PlanningObjective::culled(p, r, goal, W, rs, &robots, &obs);
+            for &(rho, t) in &probe {
+                // Include points on the boundary circle itself.
+                let rho = if rho > 0.9 { 1.0 } else { rho };
+                let x = p + Vector2::new(t.cos(), t.sin()) * (rho * r);
+                prop_assert_eq!(full.terms(x), cull.terms(x));
+                prop_assert_eq!(full.value(x).to_bits(), cull.value(x).to_bits());
+                prop_assert_eq!(full.value(x).to_bits(), full.terms(x).g.to_bits());
+            }
+        }
+    }
+}

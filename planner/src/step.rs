@@ -1,0 +1,288 @@
+//! One planning step (SPEC §1): minimise the hybrid objective over the disk
+//! of radius r around the robot with EABC and return the next reference
+//! point.
+
+use crate::objective::{ObstacleTerm, PlanningObjective, Terms, Weights};
+use crate::optimizer::{self, Disk, EabcParams, PlannerRng, Problem};
+use nalgebra::Vector2;
+use rand::SeedableRng;
+
+/// Everything one step depends on.
+#[derive(Clone, Copy, Debug)]
+pub struct StepRequest<'a> {
+    /// The robot's current position X_c.
+    pub position: Vector2<f64>,
+    /// Its goal.
+    pub goal: Vector2<f64>,
+    /// The other robots' current positions (and moving obstacles, paper
+    /// remark a). May be pre-culled; culling again is harmless.
+    pub others: &'a [Vector2<f64>],
+    /// The obstacles.
+    pub obstacles: &'a [ObstacleTerm],
+    /// c1, c2, c3.
+    pub weights: Weights,
+    /// drobot, the security radius around every other robot.
+    pub robot_safety: f64,
+    /// r, the radius of the planning disk.
+    pub step_radius: f64,
+    /// EABC parameters (the paper's: `EabcParams::default()`).
+    pub params: &'a EabcParams,
+    /// Seed of this step's random stream.
+    pub seed: u64,
+}
+
+/// The step's answer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepResult {
+    /// X_r, the next reference position; `||target - position|| <= r`.
+    pub target: Vector2<f64>,
+    /// g and its terms at the target.
+    pub terms: Terms,
+    /// Objective evaluations used.
+    pub evaluations: u64,
+}
+
+/// Whether [`plan_step_with`] culls far robots and obstacles first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Culling {
+    /// Drop items farther than `r + s` from X_c (exact; the default).
+    On,
+    /// Keep every item (for tests and benchmarks of the culling itself).
+    Off,
+}
+
+struct StepProblem {
+    objective: PlanningObjective,
+    region: Disk,
+}
+
+impl Problem for StepProblem {
+    type Region = Disk;
+    fn region(&self) -> &Disk {
+        &self.region
+    }
+    #[inline]
+    fn evaluate(&mut self, x: &[f64]) -> f64 {
+        self.objective.value(Vector2::new(x[0], x[1]))
+    }
+}
+
+/// Plans one step. A pure function of `req`: the same request gives the same
+/// result, bit for bit.
+pub fn plan_step(req: &StepRequest) -> StepResult {
+    plan_step_with(req, Culling::On)
+}
+
+/// [`plan_step`] with culling chosen explicitly; both choices give the same
+/// result.
+///
+/// Degenerate requests answer without panicking: a radius that is negative
+/// or not finite is read as 0 (the robot stays put), and a position that is
+/// not finite is returned unchanged with no evaluations.
+pub fn plan_step_with(req: &StepRequest, culling: Culling) -> StepResult {
+    let r = if req.step_radius.is_finite() && req.step_radius > 0.0 {
+        req.step_radius
+    } else {
+        0.0
+    };
+    let objective = match culling {
+        Culling::On => PlanningObjective::culled(
+            req.position,
+            r,
+            req.goal,
+            req.weights,
+            req.robot_safety,
+            req.others,
+            req.obstacles,
+        ),
+        Culling::Off => PlanningObjective::new(
+            req.goal,
+            req.weights,
+            req.robot_safety,
+            req.others,
+            req.obstacles,
+        ),
+    };
+    let Ok(region) = Disk::new([req.position.x, req.position.y], r) else {
+        return StepResult {
+            target: req.position,
+            terms: objective.terms(req.position),
+            evaluations: 0,
+        };
+    };
+    let mut problem = StepProblem { objective, region };
+    let mut rng = PlannerRng::seed_from_u64(req.seed);
+    let out = optimizer::run(&mut problem, req.params, &mut rng);
+    let mut target = Vector2::new(out.best[0], out.best[1]);
+    // The disk's own test and nalgebra's norm could in principle round
+    // differently; the promise is stated with the latter, so check it.
+    if (target - req.position).norm() > r {
+        target = req.position + (target - req.position) * (1.0 - 1e-12);
+        if (target - req.position).norm() > r {
+            target = req.position;
+        }
+    }
+    StepResult {
+        target,
+        terms: problem.objective.terms(target),
+        evaluations: out.evaluations,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn scene() -> (Vec<Vector2<f64>>, Vec<ObstacleTerm>) {
+        let others = vec![
+            Vector2::new(0.2, 0.1),
+            Vector2::new(-0.1, 0.25),
+            Vector2::new(3.0, 3.0),
+            Vector2::new(-5.0, 1.0),
+        ];
+        let obstacles = vec![
+            ObstacleTerm {
+                center: Vector2::new(0.35, 0.35),
+                safety: 0.3,
+            },
+            ObstacleTerm {
+                center: Vector2::new(2.0, -1.0),
+                safety: 0.35,
+            },
+            ObstacleTerm {
+                center: Vector2::new(-3.0, -3.0),
+                safety: 0.25,
+            },
+        ];
+        (others, obstacles)
+    }
+
+    fn request<'a>(
+        others: &'a [Vector2<f64>],
+        obstacles: &'a [ObstacleTerm],
+        params: &'a EabcParams,
+        seed: u64,
+    ) -> StepRequest<'a> {
+        StepRequest {
+            position: Vector2::new(0.0, 0.0),
+            goal: Vector2::new(2.0, 2.0),
+            others,
+            obstacles,
+            weights: Weights {
+                goal: 0.4,
+                obstacle: 0.3,
+                robot: 0.3,
+            },
+            robot_safety: 0.25,
+            step_radius: 0.146,
+            params,
+            seed,
+        }
+    }
+
+    #[test]
+    fn a_free_robot_heads_straight_for_its_goal() {
+        let params = EabcParams::default();
+        let mut req = request(&[], &[], &params, 1);
+        req.weights = Weights {
+            goal: 1.0,
+            obstacle: 0.0,
+            robot: 0.0,
+        };
+        let res = plan_step(&req);
+        // The best point of the disk is on the boundary towards (2, 2).
+        let ideal = Vector2::new(1.0, 1.0).normalize() * 0.146;
+        assert!((res.target - ideal).norm() < 0.01, "{:?}", res.target);
+        assert!(res.terms.g1 < 2.0 * 2f64.sqrt() - 0.13);
+        assert_eq!(res.terms.g, res.terms.g1);
+        assert!(res.evaluations >= 10 + 20 * 3);
+    }
+
+    #[test]
+    fn plan_step_is_a_pure_function_of_its_request() {
+        let (others, obstacles) = scene();
+        let params = EabcParams::default();
+        let a = plan_step(&request(&others, &obstacles, &params, 42));
+        let b = plan_step(&request(&others, &obstacles, &params, 42));
+        assert_eq!(a, b);
+        assert_eq!(a.target.x.to_bits(), b.target.x.to_bits());
+        let c = plan_step(&request(&others, &obstacles, &params, 43));
+        assert_ne!(a.target, c.target);
+    }
+
+    #[test]
+    fn culling_and_pre_culling_change_nothing() {
+        let (others, obstacles) = scene();
+        let params = EabcParams::default();
+        let req = request(&others, &obstacles, &params, 7);
+        let on = plan_step_with(&req, Culling::On);
+        let off = plan_step_with(&req, Culling::Off);
+        assert_eq!(on, off);
+        // A caller that already dropped the far items gets the same answer.
+        let near_others = &others[..2];
+        let near_obstacles = &obstacles[..1];
+        let pre = plan_step(&request(near_others, near_obstacles, &params, 7));
+        assert_eq!(pre, on);
+    }
+
+    #[test]
+    fn degenerate_requests_answer_without_panicking() {
+        let params = EabcParams {
+            population: 0,
+            min_population: 0,
+            max_population: 0,
+            ..EabcParams::default()
+        };
+        let mut req = request(&[], &[], &params, 1);
+        req.step_radius = f64::NAN;
+        let res = plan_step(&req);
+        assert_eq!(res.target, req.position);
+        req.step_radius = 0.146;
+        let res = plan_step(&req);
+        assert!((res.target - req.position).norm() <= 0.146);
+        req.position = Vector2::new(f64::INFINITY, 0.0);
+        let res = plan_step(&req);
+        assert_eq!((res.target, res.evaluations), (req.position, 0));
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// Whatever the scene, the target is inside the disk, the terms are
+        /// the objective's at the target, and culling changes nothing.
+        #[test]
+        fn target_stays_in_the_disk(
+            px in -50.0..50.0f64, py in -50.0..50.0f64,
+            gx in -50.0..50.0f64, gy in -50.0..50.0f64,
+            r in 0.0..1.0f64, seed: u64,
+            items in proptest::collection::vec((-1.0..1.0f64, -1.0..1.0f64, 0.0..0.6f64), 0..12),
+            c in (0.0..1.0f64, 0.0..1.0f64, 0.0..1.0f64),
+        ) {
+            let p = Vector2::new(px, py);
+            let others: Vec<Vector2<f64>> = items.iter().map(|&(x, y, _)| p + Vector2::new(y, x)).collect();
+            let obstacles: Vec<ObstacleTerm> = items
+                .iter()
+                .map(|&(x, y, s)| ObstacleTerm { center: p + Vector2::new(x, y) * 2.0, safety: s })
+                .collect();
+            let sum = c.0 + c.1 + c.2 + 1e-9;
+            let params = EabcParams { generations: 8, ..EabcParams::default() };
+            let req = StepRequest {
+                position: p,
+                goal: Vector2::new(gx, gy),
+                others: &others,
+                obstacles: &obstacles,
+                weights: Weights { goal: c.0 / sum, obstacle: c.1 / sum, robot: c.2 / sum },
+                robot_safety: 0.25,
+                step_radius: r,
+                params: &params,
+                seed,
+            };
+            let on = plan_step(&req);
+            prop_assert!((on.target - p).norm() <= r, "{:?} from {:?}", on.target, p);
+            let full = PlanningObjective::new(req.goal, req.weights, 0.25, &others, &obstacles);
+            prop_assert_eq!(on.terms, full.terms(on.target));
+            prop_assert_eq!(on, plan_step_with(&req, Culling::Off));
+        }
+    }
+}
