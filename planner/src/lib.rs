@@ -1,0 +1,13 @@
+//! The planner crate: the EABC optimiser (Liang & Lee 2015, SPEC §2), the
+//! standard ABC baseline, the paper's test functions, the hybrid planning
+//! objective (SPEC §1) with `plan_step`, and the per-robot planner process.
+
+pub mod abc;
+pub mod functions;
+pub mod objective;
+pub mod optimizer;
+pub mod step;
+pub mod table2;
+
+pub use optimizer::EabcParams;
+pub use step::{plan_step, StepRequest, StepResult};
