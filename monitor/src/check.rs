@@ -1,6 +1,6 @@
 //! Per-tick checks over a stream of world states, with no I/O.
 
-use crate::report::{ContactEvent, Latency, Percentiles, Report, RobotReport};
+use crate::report::{ContactEvent, Latency, Outage, Percentiles, Report, RobotReport};
 use hdrhistogram::Histogram;
 use shared::{RobotStatus, WorldBody, WorldHeader};
 use std::collections::HashSet;
@@ -69,6 +69,9 @@ pub struct Observer {
     pub ticks_unobserved: u64,
     pub lost_planners: usize,
     header: WorldHeader,
+    outages: Vec<Outage>,
+    /// Per robot: the index in `outages` of its open outage.
+    open_outage: Vec<Option<usize>>,
     events: Vec<ContactEvent>,
     down: Histogram<u64>,
     compute: Histogram<u64>,
@@ -101,6 +104,8 @@ impl Observer {
             ticks_unobserved: 0,
             lost_planners: 0,
             header: WorldHeader::default(),
+            outages: Vec::new(),
+            open_outage: Vec::new(),
             events: Vec::new(),
             down: histogram(),
             compute: histogram(),
@@ -142,6 +147,7 @@ impl Observer {
             self.position = self.start.clone();
             self.path_length = vec![0.0; robots.len()];
             self.arrived_tick = vec![None; robots.len()];
+            self.open_outage = vec![None; robots.len()];
             self.stall = robots.iter().map(|r| StallTrack { anchor: r.position, since: tick, stalled: false }).collect();
         }
         self.robot_safety = header.planner.robot_safety;
@@ -170,6 +176,17 @@ impl Observer {
             let status = RobotStatus::from_wire(r.status);
             if status == Some(RobotStatus::PlannerLost) {
                 self.lost_planners += 1;
+                if self.open_outage[i].is_none() {
+                    self.open_outage[i] = Some(self.outages.len());
+                    self.outages.push(Outage {
+                        robot: r.id,
+                        killed_tick: r.killed_tick.min(r.lost_tick),
+                        detected_tick: r.lost_tick,
+                        restarted_tick: None,
+                    });
+                }
+            } else if let Some(k) = self.open_outage[i].take() {
+                self.outages[k].restarted_tick = Some(tick);
             }
             if status == Some(RobotStatus::Arrived) && self.arrived_tick[i].is_none() {
                 self.arrived_tick[i] = Some(tick);
@@ -284,7 +301,68 @@ impl Observer {
                 up: percentiles(&self.up),
                 round_trip: percentiles(&self.round_trip),
             },
+            planner_outages: self.outages.clone(),
             collision_events: self.events.clone(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared::{RobotState, NO_TICK};
+
+    fn header(tick: u64, robots: u32) -> WorldHeader {
+        WorldHeader { tick, robot_count: robots, publish_ns: 1_000 * tick, ..WorldHeader::default() }
+    }
+
+    fn body(positions: &[[f64; 2]], status: &[RobotStatus]) -> Box<WorldBody> {
+        let mut b = Box::new(WorldBody::EMPTY);
+        for (i, p) in positions.iter().enumerate() {
+            b.robots[i] = RobotState { id: i as u32, position: *p, goal: [9.0, 9.0], radius: 0.1, status: status[i] as u32, ..RobotState::EMPTY };
+        }
+        b
+    }
+
+    #[test]
+    fn a_contact_is_one_collision_however_long_it_lasts() {
+        let mut o = Observer::new(0.1);
+        let m = RobotStatus::Moving;
+        let mut h = header(0, 2);
+        h.planner.robot_safety = 0.25;
+        o.observe(&h, &body(&[[0.0, 0.0], [1.0, 0.0]], &[m, m]));
+        for t in 1..4 {
+            let mut h = header(t, 2);
+            h.planner.robot_safety = 0.25;
+            o.observe(&h, &body(&[[0.0, 0.0], [0.15, 0.0]], &[m, m]));
+        }
+        assert_eq!(o.robot_collisions, 1);
+        assert_eq!(o.safety_intrusions, 1);
+        assert!((o.min_robot_distance.unwrap() - 0.15).abs() < 1e-12);
+        assert!(!o.passed());
+    }
+
+    #[test]
+    fn unobserved_ticks_are_counted() {
+        let mut o = Observer::new(0.1);
+        let m = [RobotStatus::Moving];
+        o.observe(&header(0, 1), &body(&[[0.0, 0.0]], &m));
+        o.observe(&header(4, 1), &body(&[[0.0, 0.0]], &m));
+        assert_eq!(o.ticks_unobserved, 3);
+    }
+
+    #[test]
+    fn outages_open_and_close_with_the_status() {
+        let mut o = Observer::new(0.1);
+        o.observe(&header(0, 1), &body(&[[0.0, 0.0]], &[RobotStatus::Moving]));
+        let mut lost = body(&[[0.0, 0.0]], &[RobotStatus::PlannerLost]);
+        lost.robots[0].killed_tick = 3;
+        lost.robots[0].lost_tick = 3;
+        o.observe(&header(4, 1), &lost);
+        o.observe(&header(5, 1), &lost);
+        o.observe(&header(7, 1), &body(&[[0.0, 0.0]], &[RobotStatus::Holding]));
+        let r = o.report("s", "f", "finished");
+        assert_eq!(r.planner_outages, vec![Outage { robot: 0, killed_tick: 3, detected_tick: 3, restarted_tick: Some(7) }]);
+        assert_eq!(NO_TICK, u64::MAX);
     }
 }

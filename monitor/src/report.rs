@@ -42,6 +42,16 @@ pub struct ContactEvent {
     pub distance: f64,
 }
 
+/// One planner outage: killed (or first silent) at `killed_tick`, declared
+/// lost by the world at `detected_tick`, back at `restarted_tick`.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Outage {
+    pub robot: u32,
+    pub killed_tick: u64,
+    pub detected_tick: u64,
+    pub restarted_tick: Option<u64>,
+}
+
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Report {
     pub scenario: String,
@@ -75,6 +85,7 @@ pub struct Report {
     /// World states the monitor never saw (it fell behind); 0 in a sound run.
     pub ticks_unobserved: u64,
     pub latency_us: Latency,
+    pub planner_outages: Vec<Outage>,
     /// The first contact events, for a person to look at.
     pub collision_events: Vec<ContactEvent>,
 }

@@ -7,6 +7,7 @@
 
 pub mod clock;
 pub mod exit;
+pub mod faults;
 pub mod logging;
 pub mod plan;
 pub mod scenario;
@@ -18,5 +19,5 @@ pub use plan::Plan;
 pub use services::{FleetName, FleetNameError};
 pub use world_state::{
     ObstacleState, Phase, PlannerSettings, RobotState, RobotStatus, WorldBody, WorldHeader,
-    MAX_OBSTACLES, MAX_ROBOTS,
+    MAX_OBSTACLES, MAX_ROBOTS, NO_TICK,
 };

@@ -137,7 +137,16 @@ pub struct RobotState {
     pub plan_arrival_ns: u64,
     /// The objective at the target of the previous tick's plan (NaN if none).
     pub plan_terms: [f64; 4],
+    /// The current or last planner outage: the tick its planner was killed
+    /// (by schedule; for a death the world did not cause, the first tick
+    /// without a plan) and the tick the world declared it lost. [`NO_TICK`]
+    /// when there was none.
+    pub killed_tick: u64,
+    pub lost_tick: u64,
 }
+
+/// "No tick" in tick fields.
+pub const NO_TICK: u64 = u64::MAX;
 
 /// One obstacle at this tick.
 #[repr(C)]
@@ -173,6 +182,8 @@ impl RobotState {
         plan_send_ns: 0,
         plan_arrival_ns: 0,
         plan_terms: [f64::NAN; 4],
+        killed_tick: NO_TICK,
+        lost_tick: NO_TICK,
     };
 }
 

@@ -57,6 +57,14 @@ pub struct WorldArgs {
     /// Override the scenario's `world.max_ticks`.
     #[arg(long)]
     pub max_ticks: Option<u64>,
+    /// SIGKILL robot ROBOT's planner just before tick TICK (repeatable).
+    #[arg(long = "kill", value_name = "ROBOT@TICK")]
+    pub kills: Vec<shared::faults::Kill>,
+    /// A killed planner is restarted (by the launcher) this many ticks
+    /// later; the world holds that tick until it has joined, at most one
+    /// deadline long, so seeded runs stay reproducible.
+    #[arg(long, value_name = "TICKS")]
+    pub restart_after: Option<u64>,
 }
 
 /// How the world's run ended.
@@ -130,6 +138,17 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     let mut terms = vec![[f64::NAN; 4]; n];
     let mut next_tick_at = Instant::now();
     loop {
+        if !stop {
+            let tick = sim.tick;
+            for kill in args.kills.iter().filter(|k| k.tick == tick && (k.robot as usize) < n) {
+                kill_planner(&node, &mut sim, kill.robot as usize);
+            }
+            if let Some(after) = args.restart_after {
+                for kill in args.kills.iter().filter(|k| k.tick + after == tick && (k.robot as usize) < n) {
+                    await_rejoin(&waitset, &ports, kill.robot as usize, deadline);
+                }
+            }
+        }
         rejoin_planners(&mut sim, &ports);
         let phase = if stop {
             Phase::Aborted
@@ -346,7 +365,7 @@ fn detect_lost_planners(node: &Node<Ipc>, sim: &mut Sim, ports: &Ports, missing:
     for (robot, view) in dead {
         if robot < sim.robot_count() && missing.contains(&robot) {
             warn!(robot, tick = sim.tick, "planner process is dead; robot holds until a planner rejoins");
-            sim.set_status(robot, RobotStatus::PlannerLost);
+            sim.mark_lost(robot);
         }
         if let Err(e) = view.try_remove_stale_resources() {
             warn!(robot, "cannot remove a dead planner's resources yet: {e:?}");
@@ -356,7 +375,7 @@ fn detect_lost_planners(node: &Node<Ipc>, sim: &mut Sim, ports: &Ports, missing:
     for &i in missing {
         if ports.plan_services[i].dynamic_config().number_of_publishers() == 0 && sim.status(i) != RobotStatus::PlannerLost {
             warn!(robot = i, tick = sim.tick, "planner is gone; robot holds until a planner rejoins");
-            sim.set_status(i, RobotStatus::PlannerLost);
+            sim.mark_lost(i);
         }
     }
 }
@@ -368,5 +387,68 @@ fn rejoin_planners(sim: &mut Sim, ports: &Ports) {
             info!(robot = i, tick = sim.tick, "a planner rejoined");
             sim.set_status(i, RobotStatus::Holding);
         }
+    }
+}
+
+/// The pid of robot `robot`'s live planner, as iceoryx2 knows it.
+fn planner_pid(node: &Node<Ipc>, robot: usize) -> Option<i32> {
+    let name = node_names::planner(robot as u32);
+    let mut pid = None;
+    let _ = Node::<Ipc>::list(node.config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            if let Some(d) = view.details().as_ref().filter(|d| d.name().as_str() == name) {
+                pid = Some(d.process_id().value());
+                return CallbackProgression::Stop;
+            }
+        }
+        CallbackProgression::Continue
+    });
+    pid
+}
+
+fn process_gone(pid: i32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // A zombie runs no code; its parent (the launcher) reaps it.
+        Ok(stat) => stat.rsplit(')').next().is_some_and(|rest| rest.trim_start().starts_with('Z')),
+        Err(_) => true,
+    }
+}
+
+/// Fault injection: SIGKILL a planner before the tick is published, and make
+/// sure it is dead, so it cannot answer this tick: the outcome does not
+/// depend on how fast the kill lands.
+fn kill_planner(node: &Node<Ipc>, sim: &mut Sim, robot: usize) {
+    let Some(pid) = planner_pid(node, robot) else {
+        warn!(robot, tick = sim.tick, "scheduled kill: robot has no live planner");
+        return;
+    };
+    info!(robot, pid, tick = sim.tick, "fault injection: SIGKILL to the planner");
+    // SAFETY: kill(2) with a pid iceoryx2 reported for this fleet's node.
+    unsafe { libc::kill(pid, libc::SIGKILL) };
+    sim.mark_killed(robot);
+    let until = Instant::now() + Duration::from_secs(2);
+    while !process_gone(pid) && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+/// Holds the tick until robot `robot`'s restarted planner has a publisher,
+/// at most `deadline`.
+fn await_rejoin(waitset: &WaitSet<Ipc>, ports: &Ports, robot: usize, deadline: Duration) {
+    let until = Instant::now() + deadline;
+    while ports.plan_services[robot].dynamic_config().number_of_publishers() == 0 {
+        let now = Instant::now();
+        if now >= until {
+            warn!(robot, "the restarted planner did not join within the deadline");
+            return;
+        }
+        // The new planner says hello on the plan event.
+        let _ = waitset.wait_and_process_once_with_timeout(
+            |_| {
+                let _ = ports.ready.try_wait(|_| {});
+                CallbackProgression::Continue
+            },
+            (until - now).min(Duration::from_millis(5)),
+        );
     }
 }

@@ -6,6 +6,7 @@ use crate::kinematics::{follow, Limits, Pose};
 use shared::scenario::Scenario;
 use shared::{
     ObstacleState, Phase, Plan, PlannerSettings, RobotState, RobotStatus, WorldBody, WorldHeader,
+    NO_TICK,
 };
 
 /// Why a plan from a planner process was not trusted.
@@ -125,6 +126,25 @@ impl Sim {
 
     pub fn set_status(&mut self, i: usize, status: RobotStatus) {
         self.body.robots[i].status = status as u32;
+    }
+
+    /// Records that robot `i`'s planner was killed just before this tick.
+    pub fn mark_killed(&mut self, i: usize) {
+        self.body.robots[i].killed_tick = self.tick;
+    }
+
+    /// Declares robot `i`'s planner lost at this tick. An outage the world
+    /// did not cause (a crash, a `kill -9` by hand) is dated by this tick.
+    pub fn mark_lost(&mut self, i: usize) {
+        let r = &mut self.body.robots[i];
+        // `killed_tick` belongs to this outage only if it is newer than the
+        // previous outage's detection.
+        let killed_now = r.killed_tick != NO_TICK && (r.lost_tick == NO_TICK || r.killed_tick > r.lost_tick);
+        if !killed_now {
+            r.killed_tick = self.tick;
+        }
+        r.lost_tick = self.tick;
+        r.status = RobotStatus::PlannerLost as u32;
     }
 
     pub fn body(&self) -> &WorldBody {
@@ -306,6 +326,23 @@ mod tests {
             s.step(&[None]);
         }
         assert!(s.finished());
+    }
+
+    #[test]
+    fn outages_are_dated_by_the_kill_or_else_by_the_detection() {
+        let mut s = sim(ONE);
+        s.step(&[None]);
+        s.mark_killed(0); // tick 1
+        s.step(&[None]);
+        s.step(&[None]);
+        s.mark_lost(0); // tick 3
+        assert_eq!((s.robot(0).killed_tick, s.robot(0).lost_tick), (1, 3));
+        assert_eq!(s.status(0), RobotStatus::PlannerLost);
+        // A second outage nobody scheduled: dated by its detection.
+        s.set_status(0, RobotStatus::Holding);
+        s.step(&[None]);
+        s.mark_lost(0); // tick 4
+        assert_eq!((s.robot(0).killed_tick, s.robot(0).lost_tick), (4, 4));
     }
 
     #[test]
