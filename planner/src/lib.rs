@@ -6,6 +6,7 @@ pub mod abc;
 pub mod functions;
 pub mod objective;
 pub mod optimizer;
+pub mod process;
 pub mod step;
 pub mod table2;
 

@@ -1,0 +1,311 @@
+//! The planner process: one per robot. It blocks until a new world state
+//! arrives, reads it in place in shared memory, runs one EABC step for its
+//! robot and publishes the plan.
+
+use crate::objective::{can_contribute, ObstacleTerm, Weights};
+use crate::{plan_step, EabcParams, StepRequest};
+use anyhow::Context;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use nalgebra::Vector2;
+use shared::clock::monotonic_ns;
+use shared::exit::BadInput;
+use shared::seed::step_seed;
+use shared::services::{self, node_names, Access, Ipc};
+use shared::{FleetName, Phase, Plan, RobotStatus, WorldBody, WorldHeader};
+use std::time::{Duration, Instant};
+use tracing::{info, info_span, warn};
+
+/// `planner`: plans for one robot of a running fleet.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PlannerArgs {
+    /// Fleet name, as given to the world.
+    #[arg(long)]
+    pub fleet: String,
+    /// The robot to plan for (0-based, in scenario order).
+    #[arg(long)]
+    pub robot: u32,
+    /// How long to wait for the world to appear.
+    #[arg(long, default_value_t = 10_000)]
+    pub connect_timeout_ms: u64,
+    /// Misbehave on purpose, for fault-injection tests.
+    #[arg(long, value_parser = parse_fault, hide = true)]
+    pub fault: Option<Fault>,
+}
+
+/// Test fixtures: ways a planner can go wrong.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fault {
+    /// Abort the process (no cleanup) when asked for a plan at this tick.
+    CrashAt(u64),
+    /// Never answer, but stay alive.
+    Hang,
+    /// Answer with NaN targets.
+    Nan,
+    /// Answer with a target beyond the step radius.
+    Far,
+    /// Answer on our service in another robot's name.
+    WrongId,
+    /// Answer this many milliseconds late.
+    LateMs(u64),
+}
+
+fn parse_fault(s: &str) -> Result<Fault, String> {
+    let (kind, value) = s.split_once('=').unwrap_or((s, ""));
+    let number = || value.parse::<u64>().map_err(|_| format!("{kind} needs a number: {kind}=N"));
+    Ok(match kind {
+        "crash-at" => Fault::CrashAt(number()?),
+        "hang" => Fault::Hang,
+        "nan" => Fault::Nan,
+        "far" => Fault::Far,
+        "wrong-id" => Fault::WrongId,
+        "late-ms" => Fault::LateMs(number()?),
+        _ => return Err(format!("unknown fault {s:?}")),
+    })
+}
+
+/// How often a waiting planner checks that the world is still alive.
+const WORLD_CHECK: Duration = Duration::from_millis(400);
+
+pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
+    services::quiet_iceoryx2_logs();
+    let span = info_span!("planner", robot = args.robot);
+    let _enter = span.enter();
+    let fleet = FleetName::new(&args.fleet)?;
+    let robot = args.robot;
+    let node = services::node(&fleet, &node_names::planner(robot), SignalHandlingMode::HandleTerminationRequests)?;
+
+    // The world creates the services; it may not be up yet.
+    let until = Instant::now() + Duration::from_millis(args.connect_timeout_ms);
+    let state_service = loop {
+        match services::world_state(&node, &fleet, Access::Open) {
+            Ok(s) => break s,
+            Err(e) if Instant::now() >= until => {
+                return Err(e).with_context(|| format!("no world of fleet {fleet} appeared within {} ms", args.connect_timeout_ms))
+            }
+            Err(_) => {
+                if node.wait(Duration::from_millis(20)).is_err() {
+                    return Ok(shared::exit::INTERRUPTED);
+                }
+            }
+        }
+    };
+    let plan_service = services::plan(&node, &fleet, robot, Access::Open)
+        .map_err(|e| BadInput(format!("fleet {fleet} has no robot {robot} ({e})")))?;
+    let subscriber = state_service
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("cannot subscribe to the world state: {e:?}"))?;
+    let tick_listener = services::world_tick(&node, &fleet, Access::Open)?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("cannot listen for ticks: {e:?}"))?;
+    let ready = services::plans_ready(&node, &fleet, Access::Open)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("cannot create the plan notifier: {e:?}"))?;
+    // The publisher comes last: the world takes it as "this planner is
+    // ready", so by then the subscriber and listener must exist.
+    let publisher = plan_service.publisher_builder().create().map_err(|e| {
+        BadInput(format!(
+            "robot {robot} of fleet {fleet} already has a live planner ({e:?}); \
+             one robot takes exactly one planner: stop the other one first"
+        ))
+    })?;
+    let ready_id = EventId::new(robot as usize);
+    // Say hello, so a world waiting for its fleet looks again at once.
+    let _ = ready.notify_with_custom_event_id(ready_id);
+
+    let waitset = WaitSetBuilder::new().create::<Ipc>().map_err(|e| anyhow::anyhow!("cannot create a WaitSet: {e:?}"))?;
+    let tick_guard = waitset
+        .attach_notification(&tick_listener)
+        .map_err(|e| anyhow::anyhow!("cannot attach the tick listener: {e:?}"))?;
+    let check_guard = waitset
+        .attach_interval(WORLD_CHECK)
+        .map_err(|e| anyhow::anyhow!("cannot attach the world check: {e:?}"))?;
+    info!(fleet = %fleet, "planner connected");
+
+    let mut state = PlannerState::default();
+    let ctx = Ctx { robot, fleet: &fleet, fault: args.fault, subscriber: &subscriber, publisher: &publisher, ready: &ready, ready_id };
+    loop {
+        // Look before waiting: a planner that (re)joins finds the current
+        // tick in the service's history without any event.
+        if let Some(code) = ctx.handle_newest(&mut state)? {
+            return Ok(code);
+        }
+        let mut check_due = false;
+        let result = waitset
+            .wait_and_process_once(|id| {
+                if id.has_event_from(&tick_guard) {
+                    let _ = tick_listener.try_wait(|_| {});
+                } else if id.has_event_from(&check_guard) {
+                    check_due = true;
+                }
+                CallbackProgression::Continue
+            })
+            .map_err(|e| anyhow::anyhow!("waiting for the world failed: {e:?}"))?;
+        if result == WaitSetRunResult::TerminationRequest {
+            info!("termination requested");
+            return Ok(shared::exit::INTERRUPTED);
+        }
+        if check_due && (state_service.dynamic_config().number_of_publishers() == 0 || !services::world_alive(&node)) {
+            warn!("the world process is gone; exiting");
+            eprintln!("planner {robot}: the world of fleet {fleet} is gone, exiting");
+            return Ok(shared::exit::FAILED);
+        }
+    }
+}
+
+/// What a planner carries from one tick to the next: scratch buffers, so
+/// the tick path does not allocate.
+#[derive(Default)]
+struct PlannerState {
+    last_tick: Option<u64>,
+    others: Vec<Vector2<f64>>,
+    obstacles: Vec<ObstacleTerm>,
+    rejected_states: u64,
+}
+
+struct Ctx<'a> {
+    robot: u32,
+    fleet: &'a FleetName,
+    fault: Option<Fault>,
+    subscriber: &'a services::WorldStateSubscriber,
+    publisher: &'a services::PlanPublisher,
+    ready: &'a iceoryx2::port::notifier::Notifier<Ipc>,
+    ready_id: EventId,
+}
+
+impl Ctx<'_> {
+    /// Plans for the newest world state, if it is new. Returns an exit code
+    /// when the planner should stop.
+    fn handle_newest(&self, state: &mut PlannerState) -> anyhow::Result<Option<i32>> {
+        let robot = self.robot;
+        let fleet = self.fleet;
+        let mut newest = None;
+        while let Some(sample) = self.subscriber.receive().map_err(|e| anyhow::anyhow!("cannot receive the world state: {e:?}"))? {
+            newest = Some(sample);
+        }
+        let Some(sample) = newest else { return Ok(None) };
+        let receive_ns = monotonic_ns();
+        let header: &WorldHeader = sample.user_header();
+        let body: &WorldBody = sample.payload();
+        let phase = match header.check() {
+            Ok(p) => p,
+            Err(e) => {
+                state.rejected_states += 1;
+                warn!(rejected_states = state.rejected_states, "ignored a world state: {e}");
+                return Ok(None);
+            }
+        };
+        if phase != Phase::Running {
+            info!(tick = header.tick, ?phase, "world finished; exiting");
+            return Ok(Some(shared::exit::OK));
+        }
+        if state.last_tick.is_some_and(|t| header.tick <= t) {
+            return Ok(None);
+        }
+        let Some(me) = body.robots(header).get(robot as usize) else {
+            return Err(BadInput(format!("fleet {fleet} has {} robots, there is no robot {robot}", header.robot_count)).into());
+        };
+        state.last_tick = Some(header.tick);
+        match RobotStatus::from_wire(me.status) {
+            Some(RobotStatus::Arrived) | Some(RobotStatus::PlannerLost) => return Ok(None),
+            None => {
+                state.rejected_states += 1;
+                warn!(rejected_states = state.rejected_states, status = me.status, "ignored a world state with an unknown robot status");
+                return Ok(None);
+            }
+            _ => {}
+        }
+        match self.fault {
+            Some(Fault::CrashAt(t)) if header.tick >= t => {
+                eprintln!("planner {robot}: crashing on purpose at tick {}", header.tick);
+                std::process::abort();
+            }
+            Some(Fault::Hang) => return Ok(None),
+            _ => {}
+        }
+
+        let started = Instant::now();
+        let settings = &header.planner;
+        let position = Vector2::new(me.position[0], me.position[1]);
+        let r = settings.step_radius;
+        // Read in place from shared memory, keeping only what can matter.
+        state.others.clear();
+        state.others.extend(body.robots(header).iter().filter(|o| o.id != robot).filter_map(|o| {
+            let p = Vector2::new(o.position[0], o.position[1]);
+            can_contribute(position, r, p, settings.robot_safety).then_some(p)
+        }));
+        state.obstacles.clear();
+        state.obstacles.extend(body.obstacles(header).iter().filter_map(|o| {
+            let center = Vector2::new(o.center[0], o.center[1]);
+            can_contribute(position, r, center, o.safety).then_some(ObstacleTerm { center, safety: o.safety })
+        }));
+        let params = EabcParams {
+            population: settings.population as usize,
+            min_population: settings.min_population as usize,
+            max_population: settings.max_population as usize,
+            generations: settings.generations as usize,
+            similarity_threshold: settings.similarity_threshold,
+            similarity_distance: settings.similarity_distance,
+        };
+        let result = plan_step(&StepRequest {
+            position,
+            goal: Vector2::new(me.goal[0], me.goal[1]),
+            others: &state.others,
+            obstacles: &state.obstacles,
+            weights: Weights { goal: settings.weights[0], obstacle: settings.weights[1], robot: settings.weights[2] },
+            robot_safety: settings.robot_safety,
+            step_radius: r,
+            params: &params,
+            seed: step_seed(settings.seed, robot, header.tick),
+        });
+        let compute_ns = started.elapsed().as_nanos() as u64;
+        let compute_end_ns = monotonic_ns();
+        let mut plan = Plan {
+            robot_id: robot,
+            _reserved: 0,
+            tick: header.tick,
+            target: [result.target.x, result.target.y],
+            g: result.terms.g,
+            g1: result.terms.g1,
+            g2: result.terms.g2,
+            g3: result.terms.g3,
+            evaluations: result.evaluations,
+            receive_ns,
+            compute_end_ns,
+            send_ns: 0,
+            compute_ns,
+        };
+        drop(sample);
+        match self.fault {
+            Some(Fault::Nan) => plan.target = [f64::NAN, f64::NAN],
+            Some(Fault::Far) => plan.target = [position.x + 10.0 * r, position.y],
+            Some(Fault::WrongId) => plan.robot_id = robot + 1,
+            Some(Fault::LateMs(ms)) => std::thread::sleep(Duration::from_millis(ms)),
+            _ => {}
+        }
+        let sample = self.publisher.loan_uninit().map_err(|e| anyhow::anyhow!("cannot loan a plan sample: {e:?}"))?;
+        plan.send_ns = monotonic_ns();
+        sample.write_payload(plan).send().map_err(|e| anyhow::anyhow!("cannot send the plan: {e:?}"))?;
+        let _ = self.ready.notify_with_custom_event_id(self.ready_id);
+        Ok(None)
+    }
+}
+
+/// The world is alive while its node is alive. Checked on a slow interval,
+/// never per tick: listing nodes reads the file system.
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn faults_parse() {
+        assert_eq!(parse_fault("crash-at=3"), Ok(Fault::CrashAt(3)));
+        assert_eq!(parse_fault("late-ms=250"), Ok(Fault::LateMs(250)));
+        assert_eq!(parse_fault("hang"), Ok(Fault::Hang));
+        assert!(parse_fault("crash-at").is_err());
+        assert!(parse_fault("explode").is_err());
+    }
+}

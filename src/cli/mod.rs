@@ -1,0 +1,78 @@
+//! The `fleet` command line: one module per subcommand that has logic.
+
+use clap::{Parser, Subcommand};
+
+/// Launch a fleet of robots, each planned by its own EABC planner process,
+/// over iceoryx2 shared memory (Liang & Lee 2015).
+///
+/// Examples:
+///   fleet run paper-4                 # the demo: 5 robots, 7 processes
+///   fleet run scenarios/crowd-20.toml --rate 10
+///   fleet scenarios
+#[derive(Parser, Debug)]
+#[command(version, about, long_about, verbatim_doc_comment)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Launch a fleet: a world, one planner per robot and a monitor.
+    ///
+    /// Example: fleet run paper-4 --out runs/demo
+    Run(crate::launch::RunArgs),
+    /// List the built-in scenarios.
+    Scenarios,
+    /// Run the world process alone (normally started by `fleet run`).
+    ///
+    /// Example: fleet world --fleet demo --scenario paper-4 --out runs/demo
+    World(world::WorldArgs),
+    /// Run one robot's planner alone (normally started by `fleet run`).
+    ///
+    /// Example: fleet planner --fleet demo --robot 2
+    Planner(planner::process::PlannerArgs),
+    /// Run the monitor alone (normally started by `fleet run`).
+    ///
+    /// Example: fleet monitor --fleet demo --out runs/demo
+    Monitor(monitor::MonitorArgs),
+}
+
+pub fn main() -> i32 {
+    let cli = Cli::parse();
+    let role = match &cli.command {
+        Command::World(_) => "world",
+        Command::Planner(_) => "planner",
+        Command::Monitor(_) => "monitor",
+        _ => "fleet",
+    };
+    shared::logging::init(role);
+    shared::exit::code_of(run(cli))
+}
+
+pub fn run(cli: Cli) -> anyhow::Result<i32> {
+    match cli.command {
+        Command::Run(args) => crate::launch::run(args),
+        Command::Scenarios => {
+            for (name, text) in shared::scenario::BUILTIN {
+                let about = text.lines().next().unwrap_or("").trim_start_matches('#').trim();
+                println!("{name:<10} {about}");
+            }
+            Ok(shared::exit::OK)
+        }
+        Command::World(args) => world::run(args).map(world::run::WorldExit::code),
+        Command::Planner(args) => planner::process::run(args),
+        Command::Monitor(args) => monitor::run(args),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn cli_is_well_formed() {
+        Cli::command().debug_assert();
+    }
+}

@@ -1,0 +1,8 @@
+//! The `fleet` launcher: starts a whole fleet on one machine (one world, one
+//! planner process per robot, one monitor), supervises it and reports.
+//! Each role can also run on its own: `fleet world`, `fleet planner`, ...
+
+pub mod cli;
+pub mod launch;
+pub mod signals;
+pub mod summary;
