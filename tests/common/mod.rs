@@ -164,3 +164,72 @@ pub fn process_name(pid: u32) -> Option<String> {
     let first = cmdline.split(|b| *b == 0).next()?;
     Some(String::from_utf8_lossy(first).into_owned())
 }
+
+/// A fleet started in the background: `fleet run <scenario> --out <tmp>/run
+/// --fleet <name> --quiet <extra>`.
+pub struct Background {
+    pub guard: Guard,
+    pub out: PathBuf,
+    pub fleet: String,
+}
+
+pub fn start_fleet(test: &str, scenario: &str, extra: &[&str], tmp: &Path) -> Background {
+    let fleet = fleet_name(test);
+    let out = tmp.join("run");
+    let out_s = out.display().to_string();
+    let mut args = vec!["run", scenario, "--out", &out_s, "--fleet", &fleet, "--quiet"];
+    args.extend_from_slice(extra);
+    let guard = start(&args, tmp);
+    Background { guard, out, fleet }
+}
+
+impl Background {
+    /// pids.json once it is there and every process in it is running.
+    pub fn wait_for_pids(&self) -> serde_json::Value {
+        let until = Instant::now() + Duration::from_secs(30);
+        loop {
+            if let Ok(text) = std::fs::read_to_string(self.out.join("pids.json")) {
+                if let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) {
+                    return v;
+                }
+            }
+            assert!(Instant::now() < until, "no pids.json");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    pub fn report(&self) -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(self.out.join("report.json")).expect("report.json")).unwrap()
+    }
+}
+
+pub fn kill(pid: u32, signal: i32) {
+    // SAFETY: kill(2) on a pid this test started (directly or via the
+    // launcher it started), read from that run's pids.json.
+    unsafe { libc::kill(pid as i32, signal) };
+}
+
+pub fn is_alive(pid: u32) -> bool {
+    alive(pid)
+}
+
+/// Waits until none of `pids` runs; returns how long that took.
+pub fn wait_all_dead(pids: &[u32], timeout: Duration) -> Duration {
+    let start = Instant::now();
+    while pids.iter().any(|p| alive(*p)) {
+        assert!(start.elapsed() < timeout, "still alive after {timeout:?}: {:?}", pids.iter().filter(|p| alive(**p)).collect::<Vec<_>>());
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    start.elapsed()
+}
+
+/// The rows of trajectory.csv as (tick, robot, x, y).
+pub fn trajectory_rows(text: &str) -> Vec<(u64, u32, f64, f64)> {
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].parse().unwrap(), f[1].parse().unwrap(), f[2].parse().unwrap(), f[3].parse().unwrap())
+        })
+        .collect()
+}

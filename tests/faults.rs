@@ -1,0 +1,294 @@
+//! End-to-end fault injection: planners killed, hung, lying or late; the
+//! world, the monitor or the launcher dying; Ctrl-C and SIGTERM.
+
+mod common;
+
+use common::*;
+use serde_json::Value;
+use std::process::Command;
+use std::time::Duration;
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+fn positions_of(run: &Run, robot: u32) -> Vec<(u64, f64, f64)> {
+    trajectory_rows(&run.trajectory()).into_iter().filter(|r| r.1 == robot).map(|r| (r.0, r.2, r.3)).collect()
+}
+
+fn arrived(r: &Value, robot: usize) -> bool {
+    !r["per_robot"][robot]["arrived_tick"].is_null()
+}
+
+/// Two planners killed and restarted 3 ticks later: every robot still
+/// arrives, nothing collides, and the report shows both outages.
+#[test]
+fn killed_and_restarted_planners_rejoin() {
+    let dir = tmp();
+    let run = run_fleet("kill-restart", "paper-4", &["--kill", "2@3", "--kill", "4@5", "--restart-after", "3"], dir.path());
+    let r = run.report();
+    assert!(run.status.success(), "{r:#}\n{}", run.stderr);
+    let outages = r["planner_outages"].as_array().unwrap();
+    assert_eq!(outages.len(), 2, "{r:#}");
+    assert_eq!((outages[0]["robot"].as_u64(), outages[0]["killed_tick"].as_u64(), outages[0]["detected_tick"].as_u64(), outages[0]["restarted_tick"].as_u64()), (Some(2), Some(3), Some(3), Some(6)));
+    assert_eq!((outages[1]["robot"].as_u64(), outages[1]["killed_tick"].as_u64(), outages[1]["restarted_tick"].as_u64()), (Some(4), Some(5), Some(8)));
+    assert_eq!(r["collisions"], 0);
+}
+
+/// Without restarts a killed planner's robot holds where it was; the others
+/// arrive around it without touching it, and the run fails (exit 1).
+#[test]
+fn killed_planner_without_restart_holds() {
+    let dir = tmp();
+    let run = run_fleet("kill-hold", "paper-4", &["--kill", "1@2", "--deadline-ms", "300", "--max-ticks", "40"], dir.path());
+    let r = run.report();
+    assert_eq!(run.status.code(), Some(1), "{r:#}");
+    assert_eq!(r["planner_outages"][0]["robot"], 1);
+    assert!(r["planner_outages"][0]["restarted_tick"].is_null());
+    assert!(!arrived(&r, 1));
+    for robot in [0, 2, 3, 4] {
+        assert!(arrived(&r, robot), "robot {robot}: {r:#}");
+    }
+    assert_eq!(r["collisions"], 0);
+    let held: Vec<_> = positions_of(&run, 1).into_iter().filter(|p| p.0 >= 2).collect();
+    assert!(held.len() > 5);
+    assert!(held.iter().all(|p| p.1 == held[0].1 && p.2 == held[0].2), "robot 1 moved after its planner died");
+}
+
+/// Six of twenty planners (30%) killed at random ticks and restarted: zero
+/// collisions and every robot arrives.
+#[test]
+fn thirty_percent_random_kills_with_restarts() {
+    let dir = tmp();
+    let run = run_fleet("kill-random", "crowd-20", &["--kill-random", "6", "--restart-after", "3", "--deadline-ms", "300"], dir.path());
+    let r = run.report();
+    assert!(run.status.success(), "{r:#}\n{}", run.stderr);
+    assert_eq!(r["planner_outages"].as_array().unwrap().len(), 6, "{r:#}");
+    assert!(r["planner_outages"].as_array().unwrap().iter().all(|o| !o["restarted_tick"].is_null()));
+    assert_eq!(r["collisions"], 0);
+}
+
+/// Same seed and same kill schedule, twice: identical trajectories.
+#[test]
+fn kill_schedules_are_reproducible() {
+    let (a, b) = (tmp(), tmp());
+    let args = ["--kill", "0@2", "--kill", "3@4", "--restart-after", "2"];
+    let first = run_fleet("kill-det-a", "paper-4", &args, a.path());
+    let second = run_fleet("kill-det-b", "paper-4", &args, b.path());
+    assert!(first.status.success() && second.status.success());
+    assert_eq!(first.trajectory(), second.trajectory());
+}
+
+/// A planner that crashes after 3 ticks is detected within the tick (the
+/// deadline runs out) and reported as an outage.
+#[test]
+fn crashing_planner_is_detected_within_one_tick() {
+    let dir = tmp();
+    let run = run_fleet("crash", "paper-4", &["--planner-fault", "1:crash-at=3", "--deadline-ms", "300", "--max-ticks", "30"], dir.path());
+    let r = run.report();
+    let outage = &r["planner_outages"][0];
+    assert_eq!(outage["robot"], 1, "{r:#}");
+    assert_eq!(outage["detected_tick"], 3);
+    assert_eq!(r["collisions"], 0);
+    assert_eq!(run.status.code(), Some(1), "robot 1 cannot arrive");
+}
+
+/// A planner that hangs is never waited for longer than the deadline: its
+/// robot holds each tick, the run reaches its end, the others arrive.
+#[test]
+fn hanging_planner_costs_one_deadline_per_tick() {
+    let dir = tmp();
+    let run = run_fleet("hang", "paper-4", &["--planner-fault", "1:hang", "--deadline-ms", "100", "--max-ticks", "25"], dir.path());
+    let r = run.report();
+    assert_eq!(r["ticks"], 25, "{r:#}");
+    assert_eq!(r["plans_missing"], 25);
+    assert!(r["planner_outages"].as_array().unwrap().is_empty(), "a live planner is not lost");
+    assert!(!arrived(&r, 1));
+    let p = positions_of(&run, 1);
+    assert!(p.iter().all(|q| q.1 == p[0].1 && q.2 == p[0].2));
+    assert_eq!(r["collisions"], 0);
+}
+
+/// NaN targets, targets beyond the step radius, and plans in another
+/// robot's name are all rejected and counted; those robots hold.
+#[test]
+fn garbage_plans_are_rejected_and_counted() {
+    let dir = tmp();
+    let run = run_fleet(
+        "garbage",
+        "paper-4",
+        &["--planner-fault", "0:nan", "--planner-fault", "1:far", "--planner-fault", "2:wrong-id", "--max-ticks", "20"],
+        dir.path(),
+    );
+    let r = run.report();
+    assert_eq!(r["plans_rejected"], 3 * 20, "{r:#}");
+    for robot in 0..3 {
+        let p = positions_of(&run, robot);
+        assert!(p.iter().all(|q| q.1 == p[0].1 && q.2 == p[0].2), "robot {robot} moved on a rejected plan");
+    }
+    assert!(arrived(&r, 3) && arrived(&r, 4));
+    assert_eq!(r["collisions"], 0);
+}
+
+/// A plan that arrives after its tick closed is refused as late.
+#[test]
+fn late_plans_are_refused() {
+    let dir = tmp();
+    let run = run_fleet("late", "paper-4", &["--planner-fault", "1:late-ms=250", "--deadline-ms", "100", "--max-ticks", "12"], dir.path());
+    let r = run.report();
+    // It sleeps 250 ms per plan, so it answers every second or third tick
+    // of 100 ms, always after that tick closed: every plan it sends is late.
+    assert!(r["plans_late"].as_u64().unwrap() >= 3, "{r:#}");
+    assert_eq!(r["plans_late"], r["plans_rejected"]);
+    assert_eq!(r["plans_missing"], 12);
+    let p = positions_of(&run, 1);
+    assert!(p.iter().all(|q| q.1 == p[0].1 && q.2 == p[0].2));
+}
+
+/// `kill -9` of a planner by hand is noticed like a scheduled kill, a
+/// second planner for a robot that has one is refused with a clear error,
+/// and a planner started by hand for the lost robot rejoins.
+#[test]
+fn hand_kill_refusal_and_hand_restart() {
+    let dir = tmp();
+    let mut bg = start_fleet("hand", "crowd-20", &["--rate", "8"], dir.path());
+    let pids = bg.wait_for_pids();
+    std::thread::sleep(Duration::from_millis(800));
+
+    let second = Command::new(FLEET).args(["planner", "--fleet", &bg.fleet, "--robot", "0"]).output().unwrap();
+    assert_eq!(second.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&second.stderr).contains("already has a live planner"), "{}", String::from_utf8_lossy(&second.stderr));
+
+    kill(pids["planners"]["0"].as_u64().unwrap() as u32, libc::SIGKILL);
+    std::thread::sleep(Duration::from_millis(600));
+    let stdout = std::fs::File::create(dir.path().join("hand.out")).unwrap();
+    let mut by_hand = Guard(Some(Command::new(FLEET).args(["planner", "--fleet", &bg.fleet, "--robot", "0"]).stdout(stdout).spawn().unwrap()));
+    let status = bg.guard.wait(Duration::from_secs(60));
+    by_hand.wait(Duration::from_secs(5));
+    let r = bg.report();
+    assert!(status.success(), "{r:#}");
+    let outage = &r["planner_outages"][0];
+    assert_eq!(outage["robot"], 0, "{r:#}");
+    assert!(!outage["restarted_tick"].is_null());
+    assert!(arrived(&r, 0));
+    assert_nothing_left(&bg.fleet, &pids_of(&bg.out));
+}
+
+/// If the world dies, planners and monitor exit within 2 s on their own, and
+/// a fleet of the same name starts again afterwards.
+#[test]
+fn world_death_ends_planners_and_monitor() {
+    let dir = tmp();
+    let mut bg = start_fleet("world-dies", "crowd-20", &["--rate", "5"], dir.path());
+    let pids = bg.wait_for_pids();
+    std::thread::sleep(Duration::from_millis(800));
+    let mut others: Vec<u32> = pids["planners"].as_object().unwrap().values().map(|p| p.as_u64().unwrap() as u32).collect();
+    others.push(pids["monitor"].as_u64().unwrap() as u32);
+    kill(pids["world"].as_u64().unwrap() as u32, libc::SIGKILL);
+    // The launcher kills stragglers only after its 1.5 s grace, so exits
+    // before that are the processes' own.
+    let took = wait_all_dead(&others, Duration::from_secs(2));
+    assert!(took < Duration::from_millis(1500), "took {took:?}");
+    assert_eq!(bg.guard.wait(Duration::from_secs(10)).code(), Some(1));
+    assert_eq!(bg.report()["outcome"], "world-lost");
+    let again = tmp();
+    let fleet = bg.fleet.clone();
+    let out = again.path().join("run");
+    let mut g = start(&["run", "paper-1", "--out", out.to_str().unwrap(), "--fleet", &fleet, "--quiet"], again.path());
+    assert!(g.wait(Duration::from_secs(60)).success(), "same fleet name after a crash");
+    assert_nothing_left(&fleet, &pids_of(&out));
+}
+
+/// If the monitor dies, the fleet carries on to the end (without a verdict).
+#[test]
+fn monitor_death_does_not_stop_the_fleet() {
+    let dir = tmp();
+    let mut bg = start_fleet("monitor-dies", "paper-4", &["--rate", "10"], dir.path());
+    let pids = bg.wait_for_pids();
+    std::thread::sleep(Duration::from_millis(300));
+    kill(pids["monitor"].as_u64().unwrap() as u32, libc::SIGKILL);
+    let status = bg.guard.wait(Duration::from_secs(60));
+    assert_eq!(status.code(), Some(1), "no verdict without a monitor");
+    let rows = trajectory_rows(&std::fs::read_to_string(bg.out.join("trajectory.csv")).unwrap());
+    let last = rows.iter().map(|r| r.0).max().unwrap();
+    assert!(last > 5 && last < 60, "the world ran to the end: last tick {last}");
+    assert_nothing_left(&bg.fleet, &pids_of(&bg.out));
+}
+
+/// SIGKILL to the launcher takes its children with it.
+#[test]
+fn launcher_death_leaves_no_orphan() {
+    let dir = tmp();
+    let mut bg = start_fleet("launcher-dies", "crowd-20", &["--rate", "5"], dir.path());
+    bg.wait_for_pids();
+    std::thread::sleep(Duration::from_millis(500));
+    kill(bg.guard.id(), libc::SIGKILL);
+    bg.guard.wait(Duration::from_secs(5));
+    wait_all_dead(&pids_of(&bg.out), Duration::from_secs(3));
+    // The same fleet name starts and cleans up after it.
+    let again = tmp();
+    let out = again.path().join("run");
+    let mut g = start(&["run", "paper-1", "--out", out.to_str().unwrap(), "--fleet", &bg.fleet, "--quiet"], again.path());
+    assert!(g.wait(Duration::from_secs(60)).success());
+    assert_nothing_left(&bg.fleet, &pids_of(&out));
+}
+
+fn interrupted_by(signal: i32, code: i32, test: &str) {
+    let dir = tmp();
+    let mut bg = start_fleet(test, "crowd-20", &["--rate", "5"], dir.path());
+    bg.wait_for_pids();
+    std::thread::sleep(Duration::from_millis(1000));
+    let pids = pids_of(&bg.out);
+    kill(bg.guard.id(), signal);
+    let status = bg.guard.wait(Duration::from_secs(5));
+    assert_eq!(status.code(), Some(code));
+    wait_all_dead(&pids, Duration::from_secs(2));
+    let r = bg.report();
+    assert_eq!(r["outcome"], "aborted");
+    assert!(r["ticks"].as_u64().unwrap() >= 2, "{r:#}");
+    assert_nothing_left(&bg.fleet, &pids);
+}
+
+/// Ctrl-C (SIGINT): every process ends within 2 s, the report holds what
+/// happened, exit code 130, nothing left behind.
+#[test]
+fn ctrl_c_shuts_down_cleanly() {
+    interrupted_by(libc::SIGINT, 130, "sigint");
+}
+
+/// SIGTERM: the same, with exit code 143.
+#[test]
+fn sigterm_shuts_down_cleanly() {
+    interrupted_by(libc::SIGTERM, 143, "sigterm");
+}
+
+/// Twenty rounds of "start a fleet, kill -9 every process" leave nothing
+/// that blocks the next run, and nothing at all once a run ends normally.
+#[test]
+fn twenty_rounds_of_kill_minus_nine() {
+    let dir = tmp();
+    let fleet = fleet_name("kill9");
+    let mut after_first = None;
+    for round in 0..20 {
+        let out = dir.path().join(format!("r{round}"));
+        std::fs::create_dir_all(&out).unwrap();
+        let mut g = start(&["run", "paper-4", "--out", out.to_str().unwrap(), "--fleet", &fleet, "--quiet", "--rate", "5"], &out);
+        let bg = Background { guard: Guard(None), out: out.clone(), fleet: fleet.clone() };
+        bg.wait_for_pids();
+        std::thread::sleep(Duration::from_millis(250));
+        let mut pids = pids_of(&out);
+        pids.push(g.id());
+        for pid in &pids {
+            kill(*pid, libc::SIGKILL);
+        }
+        g.wait(Duration::from_secs(5));
+        wait_all_dead(&pids, Duration::from_secs(3));
+        let files = leftovers(&fleet).len();
+        let first = *after_first.get_or_insert(files);
+        assert!(files <= first + 8, "round {round}: {files} files left, {first} after the first round");
+    }
+    let out = dir.path().join("clean");
+    let mut g = start(&["run", "paper-1", "--out", out.to_str().unwrap(), "--fleet", &fleet, "--quiet"], dir.path());
+    assert!(g.wait(Duration::from_secs(60)).success());
+    assert_nothing_left(&fleet, &pids_of(&out));
+}
