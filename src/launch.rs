@@ -73,7 +73,9 @@ struct Fleet {
 
 impl Fleet {
     fn all_mut(&mut self) -> impl Iterator<Item = &mut Child> {
-        std::iter::once(&mut self.world).chain(std::iter::once(&mut self.monitor)).chain(self.planners.iter_mut())
+        std::iter::once(&mut self.world)
+            .chain(std::iter::once(&mut self.monitor))
+            .chain(self.planners.iter_mut())
     }
 }
 
@@ -113,11 +115,15 @@ fn spawn(role: &str, args: &[String], quiet: bool) -> anyhow::Result<Child> {
             Ok(())
         });
     }
-    command.spawn().with_context(|| format!("cannot start the {role} process"))
+    command
+        .spawn()
+        .with_context(|| format!("cannot start the {role} process"))
 }
 
 fn default_out_dir(name: &str) -> PathBuf {
-    let secs = SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let secs = SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
     let (days, rem) = (secs / 86_400, secs % 86_400);
     // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
     let z = days as i64 + 719_468;
@@ -138,7 +144,17 @@ fn default_out_dir(name: &str) -> PathBuf {
 }
 
 fn fleet_name_for(scenario: &str) -> String {
-    let clean: String = scenario.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '-' }).take(32).collect();
+    let clean: String = scenario
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .take(32)
+        .collect();
     format!("{clean}-{}", std::process::id())
 }
 
@@ -157,10 +173,15 @@ fn wait_for(child: &mut Child, timeout: Duration) -> anyhow::Result<Option<ExitS
 }
 
 fn write_pids(path: &Path, fleet: &Fleet) -> anyhow::Result<()> {
-    let planners: serde_json::Map<String, serde_json::Value> =
-        fleet.planners.iter().enumerate().map(|(i, c)| (i.to_string(), c.id().into())).collect();
+    let planners: serde_json::Map<String, serde_json::Value> = fleet
+        .planners
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (i.to_string(), c.id().into()))
+        .collect();
     let json = serde_json::json!({ "world": fleet.world.id(), "monitor": fleet.monitor.id(), "planners": planners });
-    std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n").with_context(|| format!("cannot write {}", path.display()))
+    std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n")
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// iceoryx2 keeps one small management file per prefix in /dev/shm by
@@ -189,7 +210,12 @@ struct TickWatch {
 
 impl TickWatch {
     fn new(fleet: &FleetName) -> Self {
-        Self { fleet: fleet.clone(), node: None, subscriber: None, latest: None }
+        Self {
+            fleet: fleet.clone(),
+            node: None,
+            subscriber: None,
+            latest: None,
+        }
     }
 
     /// The newest tick published so far, if any.
@@ -197,7 +223,12 @@ impl TickWatch {
         use iceoryx2::prelude::SignalHandlingMode;
         use shared::services::{self, node_names, Access};
         if self.node.is_none() {
-            self.node = services::node(&self.fleet, node_names::LAUNCHER, SignalHandlingMode::Disabled).ok();
+            self.node = services::node(
+                &self.fleet,
+                node_names::LAUNCHER,
+                SignalHandlingMode::Disabled,
+            )
+            .ok();
         }
         if let (Some(node), None) = (&self.node, &self.subscriber) {
             // The world creates the service; until then there is no tick.
@@ -230,7 +261,10 @@ impl Restarts {
     fn planner_died(&mut self, robot: usize, latest: Option<u64>) {
         let Some(after) = self.after else { return };
         let tick_now = latest.unwrap_or(0);
-        let scheduled = self.scheduled.iter().position(|k| k.robot as usize == robot && k.tick <= tick_now + 1);
+        let scheduled = self
+            .scheduled
+            .iter()
+            .position(|k| k.robot as usize == robot && k.tick <= tick_now + 1);
         let back_at = match scheduled {
             Some(i) => self.scheduled.remove(i).tick + after,
             None => tick_now + after,
@@ -241,7 +275,9 @@ impl Restarts {
     /// Robots whose planner must start now: one tick early, so it has
     /// joined when the world publishes the tick it is due back at.
     fn take_due(&mut self, latest: Option<u64>) -> Vec<usize> {
-        let Some(tick) = latest else { return Vec::new() };
+        let Some(tick) = latest else {
+            return Vec::new();
+        };
         let (now, later): (Vec<_>, Vec<_>) = self.due.iter().partition(|(_, at)| tick + 1 >= *at);
         self.due = later;
         now.into_iter().map(|(r, _)| r).collect()
@@ -251,10 +287,17 @@ impl Restarts {
 fn parse_planner_faults(specs: &[String], robots: usize) -> anyhow::Result<Vec<Option<String>>> {
     let mut faults = vec![None; robots];
     for spec in specs {
-        let (robot, fault) = spec.split_once(':').ok_or_else(|| BadInput(format!("--planner-fault {spec:?} is not ROBOT:FAULT")))?;
-        let robot: usize = robot.parse().map_err(|_| BadInput(format!("--planner-fault {spec:?}: bad robot id")))?;
+        let (robot, fault) = spec
+            .split_once(':')
+            .ok_or_else(|| BadInput(format!("--planner-fault {spec:?} is not ROBOT:FAULT")))?;
+        let robot: usize = robot
+            .parse()
+            .map_err(|_| BadInput(format!("--planner-fault {spec:?}: bad robot id")))?;
         if robot >= robots {
-            return Err(BadInput(format!("--planner-fault {spec:?}: the scenario has {robots} robots")).into());
+            return Err(BadInput(format!(
+                "--planner-fault {spec:?}: the scenario has {robots} robots"
+            ))
+            .into());
         }
         faults[robot] = Some(fault.to_string());
     }
@@ -262,7 +305,12 @@ fn parse_planner_faults(specs: &[String], robots: usize) -> anyhow::Result<Vec<O
 }
 
 fn planner_args(fleet: &str, robot: usize, fault: Option<&String>) -> Vec<String> {
-    let mut args = vec!["--fleet".into(), fleet.to_string(), "--robot".into(), robot.to_string()];
+    let mut args = vec![
+        "--fleet".into(),
+        fleet.to_string(),
+        "--robot".into(),
+        robot.to_string(),
+    ];
     if let Some(f) = fault {
         args.extend(["--fault".into(), f.clone()]);
     }
@@ -282,13 +330,20 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     }
     if let Some(rate) = args.rate {
         if !(rate.is_finite() && rate > 0.0) {
-            return Err(BadInput(format!("--rate must be a positive number of Hz, got {rate}")).into());
+            return Err(BadInput(format!(
+                "--rate must be a positive number of Hz, got {rate}"
+            ))
+            .into());
         }
     }
     let robots = scenario.robots.len();
     let mut kills = args.kills.clone();
     if let Some(bad) = kills.iter().find(|k| k.robot as usize >= robots) {
-        return Err(BadInput(format!("--kill {bad}: the scenario has {robots} robots (ids 0..{})", robots - 1)).into());
+        return Err(BadInput(format!(
+            "--kill {bad}: the scenario has {robots} robots (ids 0..{})",
+            robots - 1
+        ))
+        .into());
     }
     if let Some(k) = args.kill_random {
         // Kill ticks fall inside the run: up to the time the longest
@@ -296,28 +351,49 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
         let longest = scenario
             .robots
             .iter()
-            .map(|r| ((r.goal[0] - r.start[0]).hypot(r.goal[1] - r.start[1]) / scenario.planner.step_radius).ceil() as u64)
+            .map(|r| {
+                ((r.goal[0] - r.start[0]).hypot(r.goal[1] - r.start[1])
+                    / scenario.planner.step_radius)
+                    .ceil() as u64
+            })
             .max()
             .unwrap_or(1)
             .min(scenario.world.max_ticks);
-        kills.extend(shared::faults::random_kills(scenario.seed, robots as u32, k, longest.max(1)));
+        kills.extend(shared::faults::random_kills(
+            scenario.seed,
+            robots as u32,
+            k,
+            longest.max(1),
+        ));
     }
     let faults = parse_planner_faults(&args.planner_fault, robots)?;
-    let fleet_name = args.fleet.clone().unwrap_or_else(|| fleet_name_for(&scenario.name));
+    let fleet_name = args
+        .fleet
+        .clone()
+        .unwrap_or_else(|| fleet_name_for(&scenario.name));
     let fleet = FleetName::new(&fleet_name)?;
-    let out = args.out.clone().unwrap_or_else(|| default_out_dir(&scenario.name));
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create the run directory {}", out.display()))?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out_dir(&scenario.name));
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("cannot create the run directory {}", out.display()))?;
     let scenario_path = out.join("scenario.toml");
-    std::fs::write(&scenario_path, scenario.to_toml()).with_context(|| format!("cannot write {}", scenario_path.display()))?;
+    std::fs::write(&scenario_path, scenario.to_toml())
+        .with_context(|| format!("cannot write {}", scenario_path.display()))?;
 
     signals::install();
     let out_arg = out.display().to_string();
     let mut world_args = vec![
-        "--fleet".into(), fleet_name.clone(),
-        "--scenario".into(), scenario_path.display().to_string(),
-        "--out".into(), out_arg.clone(),
+        "--fleet".into(),
+        fleet_name.clone(),
+        "--scenario".into(),
+        scenario_path.display().to_string(),
+        "--out".into(),
+        out_arg.clone(),
         "--expect-monitor".into(),
-        "--deadline-ms".into(), args.deadline_ms.to_string(),
+        "--deadline-ms".into(),
+        args.deadline_ms.to_string(),
     ];
     for kill in &kills {
         world_args.extend(["--kill".into(), kill.to_string()]);
@@ -332,14 +408,29 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     }
     let started = Instant::now();
     let world = spawn("world", &world_args, args.quiet)?;
-    let mut monitor_args = vec!["--fleet".into(), fleet_name.clone(), "--out".into(), out_arg, "--scenario-name".into(), scenario.name.clone()];
+    let mut monitor_args = vec![
+        "--fleet".into(),
+        fleet_name.clone(),
+        "--out".into(),
+        out_arg,
+        "--scenario-name".into(),
+        scenario.name.clone(),
+    ];
     if args.quiet {
         monitor_args.push("--quiet".into());
     }
     let monitor = spawn("monitor", &monitor_args, args.quiet);
-    let mut fleet_procs = Fleet { world, monitor: monitor?, planners: Vec::new() };
+    let mut fleet_procs = Fleet {
+        world,
+        monitor: monitor?,
+        planners: Vec::new(),
+    };
     for (robot, fault) in faults.iter().enumerate() {
-        let planner = spawn("planner", &planner_args(&fleet_name, robot, fault.as_ref()), args.quiet)?;
+        let planner = spawn(
+            "planner",
+            &planner_args(&fleet_name, robot, fault.as_ref()),
+            args.quiet,
+        )?;
         fleet_procs.planners.push(planner);
     }
     write_pids(&out.join("pids.json"), &fleet_procs)?;
@@ -349,7 +440,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
             scenario.robots.len(),
             fleet_procs.world.id(),
             fleet_procs.monitor.id(),
-            fleet_procs.planners.iter().enumerate().map(|(i, c)| format!("{i}:{}", c.id())).collect::<Vec<_>>().join(" ")
+            fleet_procs
+                .planners
+                .iter()
+                .enumerate()
+                .map(|(i, c)| format!("{i}:{}", c.id()))
+                .collect::<Vec<_>>()
+                .join(" ")
         );
         println!("run directory: {}", out.display());
     }
@@ -361,7 +458,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
 
     // Supervise until the world ends or a signal arrives.
     let mut ticks = TickWatch::new(&fleet);
-    let mut restarts = Restarts { after: args.restart_after, scheduled: kills.clone(), due: Vec::new() };
+    let mut restarts = Restarts {
+        after: args.restart_after,
+        scheduled: kills.clone(),
+        due: Vec::new(),
+    };
     let mut planner_done = vec![false; robots];
     let mut interrupted = None;
     let world_status = loop {
@@ -383,7 +484,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
                     // else is a death the fleet has to survive.
                     if !status.success() {
                         if !args.quiet {
-                            println!("planner {robot} (pid {}) died: {status}", fleet_procs.planners[robot].id());
+                            println!(
+                                "planner {robot} (pid {}) died: {status}",
+                                fleet_procs.planners[robot].id()
+                            );
                         }
                         restarts.planner_died(robot, latest);
                     }
@@ -393,10 +497,17 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
         let due = restarts.take_due(latest);
         for &robot in &due {
             // A restarted planner is a healthy one: no fault fixture.
-            fleet_procs.planners[robot] = spawn("planner", &planner_args(&fleet_name, robot, None), args.quiet)?;
+            fleet_procs.planners[robot] = spawn(
+                "planner",
+                &planner_args(&fleet_name, robot, None),
+                args.quiet,
+            )?;
             planner_done[robot] = false;
             if !args.quiet {
-                println!("planner {robot} restarted (pid {})", fleet_procs.planners[robot].id());
+                println!(
+                    "planner {robot} restarted (pid {})",
+                    fleet_procs.planners[robot].id()
+                );
             }
         }
         if !due.is_empty() {
@@ -420,7 +531,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
 
     if let Some(signal) = interrupted {
         if !args.quiet {
-            eprintln!("interrupted; the report holds what happened up to now: {}", out.join("report.json").display());
+            eprintln!(
+                "interrupted; the report holds what happened up to now: {}",
+                out.join("report.json").display()
+            );
         }
         return Ok(signals::exit_code(signal));
     }
@@ -445,7 +559,11 @@ mod tests {
 
     #[test]
     fn scheduled_kills_restart_on_schedule_others_after_the_tick_seen() {
-        let mut r = Restarts { after: Some(3), scheduled: vec![Kill { robot: 2, tick: 5 }], due: Vec::new() };
+        let mut r = Restarts {
+            after: Some(3),
+            scheduled: vec![Kill { robot: 2, tick: 5 }],
+            due: Vec::new(),
+        };
         r.planner_died(2, Some(4)); // the world killed it before publishing 5
         r.planner_died(1, Some(6)); // killed by hand
         assert_eq!(r.due, vec![(2, 8), (1, 9)]);
@@ -457,7 +575,11 @@ mod tests {
 
     #[test]
     fn without_restart_after_nothing_restarts() {
-        let mut r = Restarts { after: None, scheduled: vec![], due: Vec::new() };
+        let mut r = Restarts {
+            after: None,
+            scheduled: vec![],
+            due: Vec::new(),
+        };
         r.planner_died(0, Some(3));
         assert!(r.take_due(Some(100)).is_empty());
     }

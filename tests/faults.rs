@@ -13,7 +13,11 @@ fn tmp() -> tempfile::TempDir {
 }
 
 fn positions_of(run: &Run, robot: u32) -> Vec<(u64, f64, f64)> {
-    trajectory_rows(&run.trajectory()).into_iter().filter(|r| r.1 == robot).map(|r| (r.0, r.2, r.3)).collect()
+    trajectory_rows(&run.trajectory())
+        .into_iter()
+        .filter(|r| r.1 == robot)
+        .map(|r| (r.0, r.2, r.3))
+        .collect()
 }
 
 fn arrived(r: &Value, robot: usize) -> bool {
@@ -25,13 +29,33 @@ fn arrived(r: &Value, robot: usize) -> bool {
 #[test]
 fn killed_and_restarted_planners_rejoin() {
     let dir = tmp();
-    let run = run_fleet("kill-restart", "paper-4", &["--kill", "2@3", "--kill", "4@5", "--restart-after", "3"], dir.path());
+    let run = run_fleet(
+        "kill-restart",
+        "paper-4",
+        &["--kill", "2@3", "--kill", "4@5", "--restart-after", "3"],
+        dir.path(),
+    );
     let r = run.report();
     assert!(run.status.success(), "{r:#}\n{}", run.stderr);
     let outages = r["planner_outages"].as_array().unwrap();
     assert_eq!(outages.len(), 2, "{r:#}");
-    assert_eq!((outages[0]["robot"].as_u64(), outages[0]["killed_tick"].as_u64(), outages[0]["detected_tick"].as_u64(), outages[0]["restarted_tick"].as_u64()), (Some(2), Some(3), Some(3), Some(6)));
-    assert_eq!((outages[1]["robot"].as_u64(), outages[1]["killed_tick"].as_u64(), outages[1]["restarted_tick"].as_u64()), (Some(4), Some(5), Some(8)));
+    assert_eq!(
+        (
+            outages[0]["robot"].as_u64(),
+            outages[0]["killed_tick"].as_u64(),
+            outages[0]["detected_tick"].as_u64(),
+            outages[0]["restarted_tick"].as_u64()
+        ),
+        (Some(2), Some(3), Some(3), Some(6))
+    );
+    assert_eq!(
+        (
+            outages[1]["robot"].as_u64(),
+            outages[1]["killed_tick"].as_u64(),
+            outages[1]["restarted_tick"].as_u64()
+        ),
+        (Some(4), Some(5), Some(8))
+    );
     assert_eq!(r["collisions"], 0);
 }
 
@@ -40,7 +64,12 @@ fn killed_and_restarted_planners_rejoin() {
 #[test]
 fn killed_planner_without_restart_holds() {
     let dir = tmp();
-    let run = run_fleet("kill-hold", "paper-4", &["--kill", "1@2", "--deadline-ms", "300", "--max-ticks", "40"], dir.path());
+    let run = run_fleet(
+        "kill-hold",
+        "paper-4",
+        &["--kill", "1@2", "--deadline-ms", "300", "--max-ticks", "40"],
+        dir.path(),
+    );
     let r = run.report();
     assert_eq!(run.status.code(), Some(1), "{r:#}");
     assert_eq!(r["planner_outages"][0]["robot"], 1);
@@ -50,9 +79,15 @@ fn killed_planner_without_restart_holds() {
         assert!(arrived(&r, robot), "robot {robot}: {r:#}");
     }
     assert_eq!(r["collisions"], 0);
-    let held: Vec<_> = positions_of(&run, 1).into_iter().filter(|p| p.0 >= 2).collect();
+    let held: Vec<_> = positions_of(&run, 1)
+        .into_iter()
+        .filter(|p| p.0 >= 2)
+        .collect();
     assert!(held.len() > 5);
-    assert!(held.iter().all(|p| p.1 == held[0].1 && p.2 == held[0].2), "robot 1 moved after its planner died");
+    assert!(
+        held.iter().all(|p| p.1 == held[0].1 && p.2 == held[0].2),
+        "robot 1 moved after its planner died"
+    );
 }
 
 /// Six of twenty planners (30%) killed at random ticks and restarted: zero
@@ -60,11 +95,27 @@ fn killed_planner_without_restart_holds() {
 #[test]
 fn thirty_percent_random_kills_with_restarts() {
     let dir = tmp();
-    let run = run_fleet("kill-random", "crowd-20", &["--kill-random", "6", "--restart-after", "3", "--deadline-ms", "300"], dir.path());
+    let run = run_fleet(
+        "kill-random",
+        "crowd-20",
+        &[
+            "--kill-random",
+            "6",
+            "--restart-after",
+            "3",
+            "--deadline-ms",
+            "300",
+        ],
+        dir.path(),
+    );
     let r = run.report();
     assert!(run.status.success(), "{r:#}\n{}", run.stderr);
     assert_eq!(r["planner_outages"].as_array().unwrap().len(), 6, "{r:#}");
-    assert!(r["planner_outages"].as_array().unwrap().iter().all(|o| !o["restarted_tick"].is_null()));
+    assert!(r["planner_outages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|o| !o["restarted_tick"].is_null()));
     assert_eq!(r["collisions"], 0);
 }
 
@@ -84,7 +135,19 @@ fn kill_schedules_are_reproducible() {
 #[test]
 fn crashing_planner_is_detected_within_one_tick() {
     let dir = tmp();
-    let run = run_fleet("crash", "paper-4", &["--planner-fault", "1:crash-at=3", "--deadline-ms", "300", "--max-ticks", "30"], dir.path());
+    let run = run_fleet(
+        "crash",
+        "paper-4",
+        &[
+            "--planner-fault",
+            "1:crash-at=3",
+            "--deadline-ms",
+            "300",
+            "--max-ticks",
+            "30",
+        ],
+        dir.path(),
+    );
     let r = run.report();
     let outage = &r["planner_outages"][0];
     assert_eq!(outage["robot"], 1, "{r:#}");
@@ -98,11 +161,26 @@ fn crashing_planner_is_detected_within_one_tick() {
 #[test]
 fn hanging_planner_costs_one_deadline_per_tick() {
     let dir = tmp();
-    let run = run_fleet("hang", "paper-4", &["--planner-fault", "1:hang", "--deadline-ms", "100", "--max-ticks", "25"], dir.path());
+    let run = run_fleet(
+        "hang",
+        "paper-4",
+        &[
+            "--planner-fault",
+            "1:hang",
+            "--deadline-ms",
+            "100",
+            "--max-ticks",
+            "25",
+        ],
+        dir.path(),
+    );
     let r = run.report();
     assert_eq!(r["ticks"], 25, "{r:#}");
     assert_eq!(r["plans_missing"], 25);
-    assert!(r["planner_outages"].as_array().unwrap().is_empty(), "a live planner is not lost");
+    assert!(
+        r["planner_outages"].as_array().unwrap().is_empty(),
+        "a live planner is not lost"
+    );
     assert!(!arrived(&r, 1));
     let p = positions_of(&run, 1);
     assert!(p.iter().all(|q| q.1 == p[0].1 && q.2 == p[0].2));
@@ -117,14 +195,26 @@ fn garbage_plans_are_rejected_and_counted() {
     let run = run_fleet(
         "garbage",
         "paper-4",
-        &["--planner-fault", "0:nan", "--planner-fault", "1:far", "--planner-fault", "2:wrong-id", "--max-ticks", "20"],
+        &[
+            "--planner-fault",
+            "0:nan",
+            "--planner-fault",
+            "1:far",
+            "--planner-fault",
+            "2:wrong-id",
+            "--max-ticks",
+            "20",
+        ],
         dir.path(),
     );
     let r = run.report();
     assert_eq!(r["plans_rejected"], 3 * 20, "{r:#}");
     for robot in 0..3 {
         let p = positions_of(&run, robot);
-        assert!(p.iter().all(|q| q.1 == p[0].1 && q.2 == p[0].2), "robot {robot} moved on a rejected plan");
+        assert!(
+            p.iter().all(|q| q.1 == p[0].1 && q.2 == p[0].2),
+            "robot {robot} moved on a rejected plan"
+        );
     }
     assert!(arrived(&r, 3) && arrived(&r, 4));
     assert_eq!(r["collisions"], 0);
@@ -134,7 +224,19 @@ fn garbage_plans_are_rejected_and_counted() {
 #[test]
 fn late_plans_are_refused() {
     let dir = tmp();
-    let run = run_fleet("late", "paper-4", &["--planner-fault", "1:late-ms=250", "--deadline-ms", "100", "--max-ticks", "12"], dir.path());
+    let run = run_fleet(
+        "late",
+        "paper-4",
+        &[
+            "--planner-fault",
+            "1:late-ms=250",
+            "--deadline-ms",
+            "100",
+            "--max-ticks",
+            "12",
+        ],
+        dir.path(),
+    );
     let r = run.report();
     // It sleeps 250 ms per plan, so it answers every second or third tick
     // of 100 ms, always after that tick closed: every plan it sends is late.
@@ -155,14 +257,30 @@ fn hand_kill_refusal_and_hand_restart() {
     let pids = bg.wait_for_pids();
     std::thread::sleep(Duration::from_millis(800));
 
-    let second = Command::new(FLEET).args(["planner", "--fleet", &bg.fleet, "--robot", "0"]).output().unwrap();
+    let second = Command::new(FLEET)
+        .args(["planner", "--fleet", &bg.fleet, "--robot", "0"])
+        .output()
+        .unwrap();
     assert_eq!(second.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&second.stderr).contains("already has a live planner"), "{}", String::from_utf8_lossy(&second.stderr));
+    assert!(
+        String::from_utf8_lossy(&second.stderr).contains("already has a live planner"),
+        "{}",
+        String::from_utf8_lossy(&second.stderr)
+    );
 
-    kill(pids["planners"]["0"].as_u64().unwrap() as u32, libc::SIGKILL);
+    kill(
+        pids["planners"]["0"].as_u64().unwrap() as u32,
+        libc::SIGKILL,
+    );
     std::thread::sleep(Duration::from_millis(600));
     let stdout = std::fs::File::create(dir.path().join("hand.out")).unwrap();
-    let mut by_hand = Guard(Some(Command::new(FLEET).args(["planner", "--fleet", &bg.fleet, "--robot", "0"]).stdout(stdout).spawn().unwrap()));
+    let mut by_hand = Guard(Some(
+        Command::new(FLEET)
+            .args(["planner", "--fleet", &bg.fleet, "--robot", "0"])
+            .stdout(stdout)
+            .spawn()
+            .unwrap(),
+    ));
     let status = bg.guard.wait(Duration::from_secs(60));
     by_hand.wait(Duration::from_secs(5));
     let r = bg.report();
@@ -182,7 +300,12 @@ fn world_death_ends_planners_and_monitor() {
     let mut bg = start_fleet("world-dies", "crowd-20", &["--rate", "5"], dir.path());
     let pids = bg.wait_for_pids();
     std::thread::sleep(Duration::from_millis(800));
-    let mut others: Vec<u32> = pids["planners"].as_object().unwrap().values().map(|p| p.as_u64().unwrap() as u32).collect();
+    let mut others: Vec<u32> = pids["planners"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|p| p.as_u64().unwrap() as u32)
+        .collect();
     others.push(pids["monitor"].as_u64().unwrap() as u32);
     kill(pids["world"].as_u64().unwrap() as u32, libc::SIGKILL);
     // The launcher kills stragglers only after its 1.5 s grace, so exits
@@ -194,8 +317,22 @@ fn world_death_ends_planners_and_monitor() {
     let again = tmp();
     let fleet = bg.fleet.clone();
     let out = again.path().join("run");
-    let mut g = start(&["run", "paper-1", "--out", out.to_str().unwrap(), "--fleet", &fleet, "--quiet"], again.path());
-    assert!(g.wait(Duration::from_secs(60)).success(), "same fleet name after a crash");
+    let mut g = start(
+        &[
+            "run",
+            "paper-1",
+            "--out",
+            out.to_str().unwrap(),
+            "--fleet",
+            &fleet,
+            "--quiet",
+        ],
+        again.path(),
+    );
+    assert!(
+        g.wait(Duration::from_secs(60)).success(),
+        "same fleet name after a crash"
+    );
     assert_nothing_left(&fleet, &pids_of(&out));
 }
 
@@ -211,7 +348,10 @@ fn monitor_death_does_not_stop_the_fleet() {
     assert_eq!(status.code(), Some(1), "no verdict without a monitor");
     let rows = trajectory_rows(&std::fs::read_to_string(bg.out.join("trajectory.csv")).unwrap());
     let last = rows.iter().map(|r| r.0).max().unwrap();
-    assert!(last > 5 && last < 60, "the world ran to the end: last tick {last}");
+    assert!(
+        last > 5 && last < 60,
+        "the world ran to the end: last tick {last}"
+    );
     assert_nothing_left(&bg.fleet, &pids_of(&bg.out));
 }
 
@@ -228,7 +368,18 @@ fn launcher_death_leaves_no_orphan() {
     // The same fleet name starts and cleans up after it.
     let again = tmp();
     let out = again.path().join("run");
-    let mut g = start(&["run", "paper-1", "--out", out.to_str().unwrap(), "--fleet", &bg.fleet, "--quiet"], again.path());
+    let mut g = start(
+        &[
+            "run",
+            "paper-1",
+            "--out",
+            out.to_str().unwrap(),
+            "--fleet",
+            &bg.fleet,
+            "--quiet",
+        ],
+        again.path(),
+    );
     assert!(g.wait(Duration::from_secs(60)).success());
     assert_nothing_left(&bg.fleet, &pids_of(&out));
 }
@@ -272,8 +423,25 @@ fn twenty_rounds_of_kill_minus_nine() {
     for round in 0..20 {
         let out = dir.path().join(format!("r{round}"));
         std::fs::create_dir_all(&out).unwrap();
-        let mut g = start(&["run", "paper-4", "--out", out.to_str().unwrap(), "--fleet", &fleet, "--quiet", "--rate", "5"], &out);
-        let bg = Background { guard: Guard(None), out: out.clone(), fleet: fleet.clone() };
+        let mut g = start(
+            &[
+                "run",
+                "paper-4",
+                "--out",
+                out.to_str().unwrap(),
+                "--fleet",
+                &fleet,
+                "--quiet",
+                "--rate",
+                "5",
+            ],
+            &out,
+        );
+        let bg = Background {
+            guard: Guard(None),
+            out: out.clone(),
+            fleet: fleet.clone(),
+        };
         bg.wait_for_pids();
         std::thread::sleep(Duration::from_millis(250));
         let mut pids = pids_of(&out);
@@ -285,10 +453,24 @@ fn twenty_rounds_of_kill_minus_nine() {
         wait_all_dead(&pids, Duration::from_secs(3));
         let files = leftovers(&fleet).len();
         let first = *after_first.get_or_insert(files);
-        assert!(files <= first + 8, "round {round}: {files} files left, {first} after the first round");
+        assert!(
+            files <= first + 8,
+            "round {round}: {files} files left, {first} after the first round"
+        );
     }
     let out = dir.path().join("clean");
-    let mut g = start(&["run", "paper-1", "--out", out.to_str().unwrap(), "--fleet", &fleet, "--quiet"], dir.path());
+    let mut g = start(
+        &[
+            "run",
+            "paper-1",
+            "--out",
+            out.to_str().unwrap(),
+            "--fleet",
+            &fleet,
+            "--quiet",
+        ],
+        dir.path(),
+    );
     assert!(g.wait(Duration::from_secs(60)).success());
     assert_nothing_left(&fleet, &pids_of(&out));
 }

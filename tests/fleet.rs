@@ -14,7 +14,11 @@ fn paper_example(test: &str, scenario: &str, paper_ticks: f64) {
     let dir = tmp();
     let run = run_fleet(test, scenario, &[], dir.path());
     let r = run.report();
-    assert!(run.status.success(), "{scenario} failed: {r:#}\n{}", run.stderr);
+    assert!(
+        run.status.success(),
+        "{scenario} failed: {r:#}\n{}",
+        run.stderr
+    );
     assert_eq!(r["all_arrived"], true, "{r:#}");
     assert_eq!(r["collisions"], 0, "{r:#}");
     assert_eq!(r["plans_rejected"], 0, "{r:#}");
@@ -70,7 +74,12 @@ fn two_fleets_run_side_by_side() {
     let ta = std::thread::spawn(move || run_fleet("side-a", "paper-3", &[], &pa));
     let tb = std::thread::spawn(move || run_fleet("side-b", "paper-3", &[], &pb));
     let (ra, rb) = (ta.join().unwrap(), tb.join().unwrap());
-    assert!(ra.status.success() && rb.status.success(), "{}\n{}", ra.stderr, rb.stderr);
+    assert!(
+        ra.status.success() && rb.status.success(),
+        "{}\n{}",
+        ra.stderr,
+        rb.stderr
+    );
     let alone = run_fleet("side-solo", "paper-3", &[], solo.path());
     assert_eq!(ra.trajectory(), alone.trajectory());
     assert_eq!(rb.trajectory(), alone.trajectory());
@@ -90,7 +99,13 @@ fn crowd_of_twenty_runs_to_the_end() {
     // Trajectory: a header plus 20 rows per observed tick.
     let rows = run.trajectory().lines().count() - 1;
     assert_eq!(rows as u64, 20 * (r["ticks"].as_u64().unwrap() + 1));
-    for key in ["min_robot_distance", "min_obstacle_clearance", "makespan_ticks", "plans_missing", "safety_intrusions"] {
+    for key in [
+        "min_robot_distance",
+        "min_obstacle_clearance",
+        "makespan_ticks",
+        "plans_missing",
+        "safety_intrusions",
+    ] {
         assert!(r.get(key).is_some(), "report lacks {key}");
     }
     assert!(r["latency_us"]["round_trip"]["p50"].as_f64().unwrap() > 0.0);
@@ -104,21 +119,48 @@ fn one_planner_process_per_robot() {
     let out = dir.path().join("run");
     let out_s = out.display().to_string();
     // Real time at 5 Hz keeps the fleet up long enough to look at it.
-    let mut guard = start(&["run", "crowd-20", "--out", &out_s, "--fleet", &fleet, "--quiet", "--rate", "5", "--max-ticks", "10"], dir.path());
+    let mut guard = start(
+        &[
+            "run",
+            "crowd-20",
+            "--out",
+            &out_s,
+            "--fleet",
+            &fleet,
+            "--quiet",
+            "--rate",
+            "5",
+            "--max-ticks",
+            "10",
+        ],
+        dir.path(),
+    );
     let until = Instant::now() + Duration::from_secs(20);
     while !out.join("pids.json").exists() {
         assert!(Instant::now() < until, "no pids.json");
         std::thread::sleep(Duration::from_millis(20));
     }
     std::thread::sleep(Duration::from_millis(100));
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("pids.json")).unwrap()).unwrap();
-    let planners: Vec<u32> = v["planners"].as_object().unwrap().values().map(|p| p.as_u64().unwrap() as u32).collect();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("pids.json")).unwrap()).unwrap();
+    let planners: Vec<u32> = v["planners"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|p| p.as_u64().unwrap() as u32)
+        .collect();
     assert_eq!(planners.len(), 20);
     for pid in &planners {
         assert_eq!(process_name(*pid).as_deref(), Some("planner"), "pid {pid}");
     }
-    assert_eq!(process_name(v["world"].as_u64().unwrap() as u32).as_deref(), Some("world"));
-    assert_eq!(process_name(v["monitor"].as_u64().unwrap() as u32).as_deref(), Some("monitor"));
+    assert_eq!(
+        process_name(v["world"].as_u64().unwrap() as u32).as_deref(),
+        Some("world")
+    );
+    assert_eq!(
+        process_name(v["monitor"].as_u64().unwrap() as u32).as_deref(),
+        Some("monitor")
+    );
     let status = guard.wait(Duration::from_secs(60));
     assert!(status.code().is_some());
     assert_nothing_left(&fleet, &pids_of(&out));
@@ -129,9 +171,18 @@ fn one_planner_process_per_robot() {
 fn bad_scenario_is_refused_with_its_location() {
     let dir = tmp();
     let path = dir.path().join("bad.toml");
-    std::fs::write(&path, "name = \"bad\"\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\nradius = -1.0\n").unwrap();
+    std::fs::write(
+        &path,
+        "name = \"bad\"\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\nradius = -1.0\n",
+    )
+    .unwrap();
     let out = std::process::Command::new(FLEET)
-        .args(["run", path.to_str().unwrap(), "--out", dir.path().join("run").to_str().unwrap()])
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            dir.path().join("run").to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));

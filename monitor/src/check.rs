@@ -24,7 +24,13 @@ fn histogram() -> Histogram<u64> {
 fn percentiles(h: &Histogram<u64>) -> Percentiles {
     let us = |ns: u64| ns as f64 / 1000.0;
     if h.is_empty() {
-        return Percentiles { p50: 0.0, p90: 0.0, p99: 0.0, p999: 0.0, max: 0.0 };
+        return Percentiles {
+            p50: 0.0,
+            p90: 0.0,
+            p99: 0.0,
+            p999: 0.0,
+            max: 0.0,
+        };
     }
     Percentiles {
         p50: us(h.value_at_quantile(0.5)),
@@ -148,7 +154,14 @@ impl Observer {
             self.path_length = vec![0.0; robots.len()];
             self.arrived_tick = vec![None; robots.len()];
             self.open_outage = vec![None; robots.len()];
-            self.stall = robots.iter().map(|r| StallTrack { anchor: r.position, since: tick, stalled: false }).collect();
+            self.stall = robots
+                .iter()
+                .map(|r| StallTrack {
+                    anchor: r.position,
+                    since: tick,
+                    stalled: false,
+                })
+                .collect();
         }
         self.robot_safety = header.planner.robot_safety;
         self.header = *header;
@@ -157,9 +170,17 @@ impl Observer {
         if let Some((last_tick, last_publish_ns)) = self.last {
             if last_tick + 1 == tick {
                 for r in robots.iter().filter(|r| r.plan_arrival_ns != 0) {
-                    let _ = self.down.record(r.plan_receive_ns.saturating_sub(last_publish_ns).max(1));
-                    let _ = self.compute.record(r.plan_compute_end_ns.saturating_sub(r.plan_receive_ns).max(1));
-                    let _ = self.up.record(r.plan_arrival_ns.saturating_sub(r.plan_send_ns).max(1));
+                    let _ = self
+                        .down
+                        .record(r.plan_receive_ns.saturating_sub(last_publish_ns).max(1));
+                    let _ = self.compute.record(
+                        r.plan_compute_end_ns
+                            .saturating_sub(r.plan_receive_ns)
+                            .max(1),
+                    );
+                    let _ = self
+                        .up
+                        .record(r.plan_arrival_ns.saturating_sub(r.plan_send_ns).max(1));
                 }
                 if header.previous_round_trip_ns > 0 {
                     let _ = self.round_trip.record(header.previous_round_trip_ns);
@@ -193,8 +214,15 @@ impl Observer {
             }
             let s = &mut self.stall[i];
             if dist(s.anchor, r.position) >= STALL_DISTANCE || self.arrived_tick[i].is_some() {
-                *s = StallTrack { anchor: r.position, since: tick, stalled: false };
-            } else if !s.stalled && tick - s.since >= STALL_TICKS && dist(r.position, r.goal) > self.goal_tolerance {
+                *s = StallTrack {
+                    anchor: r.position,
+                    since: tick,
+                    stalled: false,
+                };
+            } else if !s.stalled
+                && tick - s.since >= STALL_TICKS
+                && dist(r.position, r.goal) > self.goal_tolerance
+            {
                 s.stalled = true;
                 self.stalls += 1;
             }
@@ -217,7 +245,10 @@ impl Observer {
             for (k, o) in body.obstacles(header).iter().enumerate() {
                 let d = dist(a.position, o.center);
                 let clearance = d - a.radius - o.radius;
-                self.min_obstacle_clearance = Some(self.min_obstacle_clearance.map_or(clearance, |m| m.min(clearance)));
+                self.min_obstacle_clearance = Some(
+                    self.min_obstacle_clearance
+                        .map_or(clearance, |m| m.min(clearance)),
+                );
                 let pair = Pair::Obstacle(a.id, k as u32);
                 if clearance < 0.0 {
                     contacts.insert(pair);
@@ -231,15 +262,34 @@ impl Observer {
             let (kind, a, b, d) = match *pair {
                 Pair::Robots(a, b) => {
                     self.robot_collisions += 1;
-                    ("robot-robot", a, b, dist(robots[a as usize].position, robots[b as usize].position))
+                    (
+                        "robot-robot",
+                        a,
+                        b,
+                        dist(robots[a as usize].position, robots[b as usize].position),
+                    )
                 }
                 Pair::Obstacle(a, k) => {
                     self.obstacle_collisions += 1;
-                    ("robot-obstacle", a, k, dist(robots[a as usize].position, body.obstacles[k as usize].center))
+                    (
+                        "robot-obstacle",
+                        a,
+                        k,
+                        dist(
+                            robots[a as usize].position,
+                            body.obstacles[k as usize].center,
+                        ),
+                    )
                 }
             };
             if self.events.len() < EVENTS_KEPT {
-                self.events.push(ContactEvent { tick, kind, a, b, distance: d });
+                self.events.push(ContactEvent {
+                    tick,
+                    kind,
+                    a,
+                    b,
+                    distance: d,
+                });
             }
         }
         self.safety_intrusions += intrusions.difference(&self.intrusions).count() as u64;
@@ -281,7 +331,11 @@ impl Observer {
             safety_intrusions: self.safety_intrusions,
             min_robot_distance: self.min_robot_distance,
             min_obstacle_clearance: self.min_obstacle_clearance,
-            makespan_ticks: if all_arrived { self.arrived_tick.iter().flatten().max().copied() } else { None },
+            makespan_ticks: if all_arrived {
+                self.arrived_tick.iter().flatten().max().copied()
+            } else {
+                None
+            },
             per_robot: (0..self.robots())
                 .map(|i| RobotReport {
                     id: i as u32,
@@ -313,13 +367,25 @@ mod tests {
     use shared::{RobotState, NO_TICK};
 
     fn header(tick: u64, robots: u32) -> WorldHeader {
-        WorldHeader { tick, robot_count: robots, publish_ns: 1_000 * tick, ..WorldHeader::default() }
+        WorldHeader {
+            tick,
+            robot_count: robots,
+            publish_ns: 1_000 * tick,
+            ..WorldHeader::default()
+        }
     }
 
     fn body(positions: &[[f64; 2]], status: &[RobotStatus]) -> Box<WorldBody> {
         let mut b = Box::new(WorldBody::EMPTY);
         for (i, p) in positions.iter().enumerate() {
-            b.robots[i] = RobotState { id: i as u32, position: *p, goal: [9.0, 9.0], radius: 0.1, status: status[i] as u32, ..RobotState::EMPTY };
+            b.robots[i] = RobotState {
+                id: i as u32,
+                position: *p,
+                goal: [9.0, 9.0],
+                radius: 0.1,
+                status: status[i] as u32,
+                ..RobotState::EMPTY
+            };
         }
         b
     }
@@ -362,7 +428,15 @@ mod tests {
         o.observe(&header(5, 1), &lost);
         o.observe(&header(7, 1), &body(&[[0.0, 0.0]], &[RobotStatus::Holding]));
         let r = o.report("s", "f", "finished");
-        assert_eq!(r.planner_outages, vec![Outage { robot: 0, killed_tick: 3, detected_tick: 3, restarted_tick: Some(7) }]);
+        assert_eq!(
+            r.planner_outages,
+            vec![Outage {
+                robot: 0,
+                killed_tick: 3,
+                detected_tick: 3,
+                restarted_tick: Some(7)
+            }]
+        );
         assert_eq!(NO_TICK, u64::MAX);
     }
 }

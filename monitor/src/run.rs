@@ -39,13 +39,22 @@ const PLAIN_EVERY: u64 = 25;
 pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
     services::quiet_iceoryx2_logs();
     let fleet = FleetName::new(&args.fleet)?;
-    let node = services::node(&fleet, node_names::MONITOR, SignalHandlingMode::HandleTerminationRequests)?;
+    let node = services::node(
+        &fleet,
+        node_names::MONITOR,
+        SignalHandlingMode::HandleTerminationRequests,
+    )?;
     let until = Instant::now() + Duration::from_millis(args.connect_timeout_ms);
     let service = loop {
         match services::monitor_state(&node, &fleet, Access::Open) {
             Ok(s) => break s,
             Err(e) if Instant::now() >= until => {
-                return Err(e).with_context(|| format!("no world of fleet {fleet} appeared within {} ms", args.connect_timeout_ms))
+                return Err(e).with_context(|| {
+                    format!(
+                        "no world of fleet {fleet} appeared within {} ms",
+                        args.connect_timeout_ms
+                    )
+                })
             }
             Err(_) => {
                 if node.wait(Duration::from_millis(20)).is_err() {
@@ -58,14 +67,24 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
         .subscriber_builder()
         .buffer_size(services::MONITOR_BUFFER)
         .create()
-        .map_err(|e| anyhow::anyhow!("cannot subscribe to the monitor stream: {e:?} (is another monitor running?)"))?;
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "cannot subscribe to the monitor stream: {e:?} (is another monitor running?)"
+            )
+        })?;
     let listener = services::world_tick(&node, &fleet, Access::Open)?
         .listener_builder()
         .create()
         .map_err(|e| anyhow::anyhow!("cannot listen for ticks: {e:?}"))?;
-    let waitset = WaitSetBuilder::new().create::<Ipc>().map_err(|e| anyhow::anyhow!("cannot create a WaitSet: {e:?}"))?;
-    let tick_guard = waitset.attach_notification(&listener).map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let check_guard = waitset.attach_interval(WORLD_CHECK).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let waitset = WaitSetBuilder::new()
+        .create::<Ipc>()
+        .map_err(|e| anyhow::anyhow!("cannot create a WaitSet: {e:?}"))?;
+    let tick_guard = waitset
+        .attach_notification(&listener)
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let check_guard = waitset
+        .attach_interval(WORLD_CHECK)
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
 
     let tty = std::io::stderr().is_terminal();
     let mut observer = Observer::new(0.0);
@@ -84,13 +103,20 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
             })
             .map_err(|e| anyhow::anyhow!("waiting for the world failed: {e:?}"))?;
         // Every sample is checked in order: safety is judged on every tick.
-        while let Some(sample) = subscriber.receive().map_err(|e| anyhow::anyhow!("cannot receive: {e:?}"))? {
+        while let Some(sample) = subscriber
+            .receive()
+            .map_err(|e| anyhow::anyhow!("cannot receive: {e:?}"))?
+        {
             let header = sample.user_header();
             match header.check() {
                 Ok(phase) => {
                     observer.observe(header, sample.payload());
                     if phase != Phase::Running {
-                        break 'run if phase == Phase::Finished { "finished" } else { "aborted" };
+                        break 'run if phase == Phase::Finished {
+                            "finished"
+                        } else {
+                            "aborted"
+                        };
                     }
                 }
                 Err(e) => {
@@ -125,7 +151,8 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
     match &args.out {
         Some(dir) => {
             let path = dir.join("report.json");
-            std::fs::write(&path, json + "\n").with_context(|| format!("cannot write {}", path.display()))?;
+            std::fs::write(&path, json + "\n")
+                .with_context(|| format!("cannot write {}", path.display()))?;
         }
         None => println!("{json}"),
     }

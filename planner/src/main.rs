@@ -13,5 +13,7 @@ struct Cli {
 
 fn main() {
     shared::logging::init("planner");
-    std::process::exit(shared::exit::code_of(planner::process::run(Cli::parse().args)));
+    std::process::exit(shared::exit::code_of(planner::process::run(
+        Cli::parse().args,
+    )));
 }

@@ -52,7 +52,11 @@ pub enum Fault {
 
 fn parse_fault(s: &str) -> Result<Fault, String> {
     let (kind, value) = s.split_once('=').unwrap_or((s, ""));
-    let number = || value.parse::<u64>().map_err(|_| format!("{kind} needs a number: {kind}=N"));
+    let number = || {
+        value
+            .parse::<u64>()
+            .map_err(|_| format!("{kind} needs a number: {kind}=N"))
+    };
     Ok(match kind {
         "crash-at" => Fault::CrashAt(number()?),
         "hang" => Fault::Hang,
@@ -73,7 +77,11 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
     let _enter = span.enter();
     let fleet = FleetName::new(&args.fleet)?;
     let robot = args.robot;
-    let node = services::node(&fleet, &node_names::planner(robot), SignalHandlingMode::HandleTerminationRequests)?;
+    let node = services::node(
+        &fleet,
+        &node_names::planner(robot),
+        SignalHandlingMode::HandleTerminationRequests,
+    )?;
 
     // The world creates the services; it may not be up yet.
     let until = Instant::now() + Duration::from_millis(args.connect_timeout_ms);
@@ -81,7 +89,12 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
         match services::world_state(&node, &fleet, Access::Open) {
             Ok(s) => break s,
             Err(e) if Instant::now() >= until => {
-                return Err(e).with_context(|| format!("no world of fleet {fleet} appeared within {} ms", args.connect_timeout_ms))
+                return Err(e).with_context(|| {
+                    format!(
+                        "no world of fleet {fleet} appeared within {} ms",
+                        args.connect_timeout_ms
+                    )
+                })
             }
             Err(_) => {
                 if node.wait(Duration::from_millis(20)).is_err() {
@@ -116,7 +129,9 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
     // Say hello, so a world waiting for its fleet looks again at once.
     let _ = ready.notify_with_custom_event_id(ready_id);
 
-    let waitset = WaitSetBuilder::new().create::<Ipc>().map_err(|e| anyhow::anyhow!("cannot create a WaitSet: {e:?}"))?;
+    let waitset = WaitSetBuilder::new()
+        .create::<Ipc>()
+        .map_err(|e| anyhow::anyhow!("cannot create a WaitSet: {e:?}"))?;
     let tick_guard = waitset
         .attach_notification(&tick_listener)
         .map_err(|e| anyhow::anyhow!("cannot attach the tick listener: {e:?}"))?;
@@ -126,7 +141,15 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
     info!(fleet = %fleet, "planner connected");
 
     let mut state = PlannerState::default();
-    let ctx = Ctx { robot, fleet: &fleet, fault: args.fault, subscriber: &subscriber, publisher: &publisher, ready: &ready, ready_id };
+    let ctx = Ctx {
+        robot,
+        fleet: &fleet,
+        fault: args.fault,
+        subscriber: &subscriber,
+        publisher: &publisher,
+        ready: &ready,
+        ready_id,
+    };
     loop {
         // Look before waiting: a planner that (re)joins finds the current
         // tick in the service's history without any event.
@@ -148,7 +171,10 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
             info!("termination requested");
             return Ok(shared::exit::INTERRUPTED);
         }
-        if check_due && (state_service.dynamic_config().number_of_publishers() == 0 || !services::world_alive(&node)) {
+        if check_due
+            && (state_service.dynamic_config().number_of_publishers() == 0
+                || !services::world_alive(&node))
+        {
             warn!("the world process is gone; exiting");
             eprintln!("planner {robot}: the world of fleet {fleet} is gone, exiting");
             return Ok(shared::exit::FAILED);
@@ -183,10 +209,16 @@ impl Ctx<'_> {
         let robot = self.robot;
         let fleet = self.fleet;
         let mut newest = None;
-        while let Some(sample) = self.subscriber.receive().map_err(|e| anyhow::anyhow!("cannot receive the world state: {e:?}"))? {
+        while let Some(sample) = self
+            .subscriber
+            .receive()
+            .map_err(|e| anyhow::anyhow!("cannot receive the world state: {e:?}"))?
+        {
             newest = Some(sample);
         }
-        let Some(sample) = newest else { return Ok(None) };
+        let Some(sample) = newest else {
+            return Ok(None);
+        };
         let receive_ns = monotonic_ns();
         let header: &WorldHeader = sample.user_header();
         let body: &WorldBody = sample.payload();
@@ -194,7 +226,10 @@ impl Ctx<'_> {
             Ok(p) => p,
             Err(e) => {
                 state.rejected_states += 1;
-                warn!(rejected_states = state.rejected_states, "ignored a world state: {e}");
+                warn!(
+                    rejected_states = state.rejected_states,
+                    "ignored a world state: {e}"
+                );
                 return Ok(None);
             }
         };
@@ -206,21 +241,32 @@ impl Ctx<'_> {
             return Ok(None);
         }
         let Some(me) = body.robots(header).get(robot as usize) else {
-            return Err(BadInput(format!("fleet {fleet} has {} robots, there is no robot {robot}", header.robot_count)).into());
+            return Err(BadInput(format!(
+                "fleet {fleet} has {} robots, there is no robot {robot}",
+                header.robot_count
+            ))
+            .into());
         };
         state.last_tick = Some(header.tick);
         match RobotStatus::from_wire(me.status) {
             Some(RobotStatus::Arrived) | Some(RobotStatus::PlannerLost) => return Ok(None),
             None => {
                 state.rejected_states += 1;
-                warn!(rejected_states = state.rejected_states, status = me.status, "ignored a world state with an unknown robot status");
+                warn!(
+                    rejected_states = state.rejected_states,
+                    status = me.status,
+                    "ignored a world state with an unknown robot status"
+                );
                 return Ok(None);
             }
             _ => {}
         }
         match self.fault {
             Some(Fault::CrashAt(t)) if header.tick >= t => {
-                eprintln!("planner {robot}: crashing on purpose at tick {}", header.tick);
+                eprintln!(
+                    "planner {robot}: crashing on purpose at tick {}",
+                    header.tick
+                );
                 std::process::abort();
             }
             Some(Fault::Hang) => return Ok(None),
@@ -233,15 +279,25 @@ impl Ctx<'_> {
         let r = settings.step_radius;
         // Read in place from shared memory, keeping only what can matter.
         state.others.clear();
-        state.others.extend(body.robots(header).iter().filter(|o| o.id != robot).filter_map(|o| {
-            let p = Vector2::new(o.position[0], o.position[1]);
-            can_contribute(position, r, p, settings.robot_safety).then_some(p)
-        }));
+        state.others.extend(
+            body.robots(header)
+                .iter()
+                .filter(|o| o.id != robot)
+                .filter_map(|o| {
+                    let p = Vector2::new(o.position[0], o.position[1]);
+                    can_contribute(position, r, p, settings.robot_safety).then_some(p)
+                }),
+        );
         state.obstacles.clear();
-        state.obstacles.extend(body.obstacles(header).iter().filter_map(|o| {
-            let center = Vector2::new(o.center[0], o.center[1]);
-            can_contribute(position, r, center, o.safety).then_some(ObstacleTerm { center, safety: o.safety })
-        }));
+        state
+            .obstacles
+            .extend(body.obstacles(header).iter().filter_map(|o| {
+                let center = Vector2::new(o.center[0], o.center[1]);
+                can_contribute(position, r, center, o.safety).then_some(ObstacleTerm {
+                    center,
+                    safety: o.safety,
+                })
+            }));
         let params = EabcParams {
             population: settings.population as usize,
             min_population: settings.min_population as usize,
@@ -255,7 +311,11 @@ impl Ctx<'_> {
             goal: Vector2::new(me.goal[0], me.goal[1]),
             others: &state.others,
             obstacles: &state.obstacles,
-            weights: Weights { goal: settings.weights[0], obstacle: settings.weights[1], robot: settings.weights[2] },
+            weights: Weights {
+                goal: settings.weights[0],
+                obstacle: settings.weights[1],
+                robot: settings.weights[2],
+            },
             robot_safety: settings.robot_safety,
             step_radius: r,
             params: &params,
@@ -286,9 +346,15 @@ impl Ctx<'_> {
             Some(Fault::LateMs(ms)) => std::thread::sleep(Duration::from_millis(ms)),
             _ => {}
         }
-        let sample = self.publisher.loan_uninit().map_err(|e| anyhow::anyhow!("cannot loan a plan sample: {e:?}"))?;
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| anyhow::anyhow!("cannot loan a plan sample: {e:?}"))?;
         plan.send_ns = monotonic_ns();
-        sample.write_payload(plan).send().map_err(|e| anyhow::anyhow!("cannot send the plan: {e:?}"))?;
+        sample
+            .write_payload(plan)
+            .send()
+            .map_err(|e| anyhow::anyhow!("cannot send the plan: {e:?}"))?;
         let _ = self.ready.notify_with_custom_event_id(self.ready_id);
         Ok(None)
     }

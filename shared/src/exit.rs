@@ -26,9 +26,9 @@ pub fn code_of(result: anyhow::Result<i32>) -> i32 {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            let bad_input = e.chain().any(|c| {
-                c.is::<ScenarioError>() || c.is::<FleetNameError>() || c.is::<BadInput>()
-            });
+            let bad_input = e
+                .chain()
+                .any(|c| c.is::<ScenarioError>() || c.is::<FleetNameError>() || c.is::<BadInput>());
             if bad_input {
                 BAD_INPUT
             } else {

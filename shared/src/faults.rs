@@ -14,9 +14,17 @@ pub struct Kill {
 impl FromStr for Kill {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let (robot, tick) = s.split_once('@').ok_or_else(|| format!("{s:?} is not ROBOT@TICK, e.g. 2@3"))?;
-        let robot = robot.trim().parse().map_err(|_| format!("{robot:?} in {s:?} is not a robot id"))?;
-        let tick = tick.trim().parse().map_err(|_| format!("{tick:?} in {s:?} is not a tick"))?;
+        let (robot, tick) = s
+            .split_once('@')
+            .ok_or_else(|| format!("{s:?} is not ROBOT@TICK, e.g. 2@3"))?;
+        let robot = robot
+            .trim()
+            .parse()
+            .map_err(|_| format!("{robot:?} in {s:?} is not a robot id"))?;
+        let tick = tick
+            .trim()
+            .parse()
+            .map_err(|_| format!("{tick:?} in {s:?} is not a tick"))?;
         Ok(Kill { robot, tick })
     }
 }
@@ -70,6 +78,10 @@ mod tests {
         robots.dedup();
         assert_eq!(robots.len(), 6);
         assert!(a.iter().all(|k| k.robot < 20 && (1..=30).contains(&k.tick)));
-        assert_eq!(random_kills(1, 3, 10, 5).len(), 3, "never more kills than robots");
+        assert_eq!(
+            random_kills(1, 3, 10, 5).len(),
+            3,
+            "never more kills than robots"
+        );
     }
 }

@@ -192,7 +192,11 @@ impl Scenario {
                 message: "no such file and no built-in scenario of that name".into(),
                 hint: format!(
                     "give a path to a .toml file, or one of: {}",
-                    BUILTIN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                    BUILTIN
+                        .iter()
+                        .map(|(n, _)| *n)
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             }),
         }
@@ -210,13 +214,15 @@ impl Scenario {
                 hint: "see scenarios/paper-2.toml for every key with its type".into(),
             }
         })?;
-        scenario.validate().map_err(|(field, message, hint)| ScenarioError {
-            origin: origin.to_string(),
-            line: locate_field(text, &field),
-            field: Some(field),
-            message,
-            hint,
-        })?;
+        scenario
+            .validate()
+            .map_err(|(field, message, hint)| ScenarioError {
+                origin: origin.to_string(),
+                line: locate_field(text, &field),
+                field: Some(field),
+                message,
+                hint,
+            })?;
         Ok(scenario)
     }
 
@@ -227,15 +233,22 @@ impl Scenario {
 
     /// Semantic checks; an error is (field, what is wrong, what to do).
     fn validate(&self) -> Result<(), (String, String, String)> {
-        let bad = |field: String, message: String, hint: &str| Err((field, message, hint.to_string()));
+        let bad =
+            |field: String, message: String, hint: &str| Err((field, message, hint.to_string()));
         let mut numbers: Vec<(String, f64)> = vec![
             ("world.dt".into(), self.world.dt),
             ("world.goal_tolerance".into(), self.world.goal_tolerance),
             ("world.max_turn_rate".into(), self.world.max_turn_rate),
             ("planner.robot_safety".into(), self.planner.robot_safety),
             ("planner.step_radius".into(), self.planner.step_radius),
-            ("planner.similarity_threshold".into(), self.planner.similarity_threshold),
-            ("planner.similarity_distance".into(), self.planner.similarity_distance),
+            (
+                "planner.similarity_threshold".into(),
+                self.planner.similarity_threshold,
+            ),
+            (
+                "planner.similarity_distance".into(),
+                self.planner.similarity_distance,
+            ),
         ];
         for (i, w) in self.planner.weights.iter().enumerate() {
             numbers.push((format!("planner.weights[{i}]"), *w));
@@ -253,11 +266,18 @@ impl Scenario {
                 (format!("obstacles[{i}].center"), o.center[0] + o.center[1]),
                 (format!("obstacles[{i}].radius"), o.radius),
                 (format!("obstacles[{i}].safety"), o.safety),
-                (format!("obstacles[{i}].velocity"), o.velocity[0] + o.velocity[1]),
+                (
+                    format!("obstacles[{i}].velocity"),
+                    o.velocity[0] + o.velocity[1],
+                ),
             ]);
         }
         if let Some((field, v)) = numbers.iter().find(|(_, v)| !v.is_finite()) {
-            return bad(field.clone(), format!("{v} is not a finite number"), "write a finite number");
+            return bad(
+                field.clone(),
+                format!("{v} is not a finite number"),
+                "write a finite number",
+            );
         }
         let positive = [
             ("world.dt", self.world.dt),
@@ -265,69 +285,139 @@ impl Scenario {
             ("world.max_turn_rate", self.world.max_turn_rate),
             ("planner.robot_safety", self.planner.robot_safety),
             ("planner.step_radius", self.planner.step_radius),
-            ("planner.similarity_distance", self.planner.similarity_distance),
+            (
+                "planner.similarity_distance",
+                self.planner.similarity_distance,
+            ),
         ];
         for (field, v) in positive {
             if v <= 0.0 {
-                return bad(field.into(), format!("must be greater than 0, got {v}"), "use a positive value");
+                return bad(
+                    field.into(),
+                    format!("must be greater than 0, got {v}"),
+                    "use a positive value",
+                );
             }
         }
         if self.world.max_ticks == 0 {
-            return bad("world.max_ticks".into(), "must be at least 1".into(), "use a positive tick count");
+            return bad(
+                "world.max_ticks".into(),
+                "must be at least 1".into(),
+                "use a positive tick count",
+            );
         }
         let p = &self.planner;
         if p.similarity_threshold < 0.0 {
-            return bad("planner.similarity_threshold".into(), "must not be negative".into(), "use a value >= 0 (paper: 0.1)");
+            return bad(
+                "planner.similarity_threshold".into(),
+                "must not be negative".into(),
+                "use a value >= 0 (paper: 0.1)",
+            );
         }
         if p.min_population < 2 || p.min_population > p.max_population {
-            return bad("planner.min_population".into(),
-                format!("needs 2 <= min_population <= max_population, got {} and {}", p.min_population, p.max_population),
-                "the paper uses 2 and 20");
+            return bad(
+                "planner.min_population".into(),
+                format!(
+                    "needs 2 <= min_population <= max_population, got {} and {}",
+                    p.min_population, p.max_population
+                ),
+                "the paper uses 2 and 20",
+            );
         }
         if p.population < p.min_population || p.population > p.max_population {
-            return bad("planner.population".into(),
-                format!("must lie in [min_population, max_population] = [{}, {}], got {}", p.min_population, p.max_population, p.population),
-                "the paper uses 10");
+            return bad(
+                "planner.population".into(),
+                format!(
+                    "must lie in [min_population, max_population] = [{}, {}], got {}",
+                    p.min_population, p.max_population, p.population
+                ),
+                "the paper uses 10",
+            );
         }
         if p.generations == 0 {
-            return bad("planner.generations".into(), "must be at least 1".into(), "the paper uses 20");
+            return bad(
+                "planner.generations".into(),
+                "must be at least 1".into(),
+                "the paper uses 20",
+            );
         }
         for (i, w) in p.weights.iter().enumerate() {
             if *w < 0.0 {
-                return bad(format!("planner.weights[{i}]"), format!("c{} = {w} is negative", i + 1), "weights are non-negative and sum to 1");
+                return bad(
+                    format!("planner.weights[{i}]"),
+                    format!("c{} = {w} is negative", i + 1),
+                    "weights are non-negative and sum to 1",
+                );
             }
         }
         let sum: f64 = p.weights.iter().sum();
         if (sum - 1.0).abs() > 1e-6 {
-            return bad("planner.weights".into(),
-                format!("c1 + c2 + c3 = {} + {} + {} = {sum}, not 1", p.weights[0], p.weights[1], p.weights[2]),
-                "scale the weights so they sum to 1");
+            return bad(
+                "planner.weights".into(),
+                format!(
+                    "c1 + c2 + c3 = {} + {} + {} = {sum}, not 1",
+                    p.weights[0], p.weights[1], p.weights[2]
+                ),
+                "scale the weights so they sum to 1",
+            );
         }
         if self.robots.is_empty() {
-            return bad("robots".into(), "the scenario has no robots".into(), "add at least one [[robots]] table");
+            return bad(
+                "robots".into(),
+                "the scenario has no robots".into(),
+                "add at least one [[robots]] table",
+            );
         }
         if self.robots.len() > MAX_ROBOTS {
-            return bad("robots".into(), format!("{} robots, the fleet supports at most {MAX_ROBOTS}", self.robots.len()), "split the scenario");
+            return bad(
+                "robots".into(),
+                format!(
+                    "{} robots, the fleet supports at most {MAX_ROBOTS}",
+                    self.robots.len()
+                ),
+                "split the scenario",
+            );
         }
         if self.obstacles.len() > MAX_OBSTACLES {
-            return bad("obstacles".into(), format!("{} obstacles, at most {MAX_OBSTACLES} are supported", self.obstacles.len()), "merge or drop obstacles");
+            return bad(
+                "obstacles".into(),
+                format!(
+                    "{} obstacles, at most {MAX_OBSTACLES} are supported",
+                    self.obstacles.len()
+                ),
+                "merge or drop obstacles",
+            );
         }
         for (i, r) in self.robots.iter().enumerate() {
             if r.radius <= 0.0 {
-                return bad(format!("robots[{i}].radius"), format!("must be greater than 0, got {}", r.radius), "use a positive body radius");
+                return bad(
+                    format!("robots[{i}].radius"),
+                    format!("must be greater than 0, got {}", r.radius),
+                    "use a positive body radius",
+                );
             }
         }
         for (i, o) in self.obstacles.iter().enumerate() {
             if o.radius <= 0.0 {
-                return bad(format!("obstacles[{i}].radius"), format!("must be greater than 0, got {}", o.radius), "use a positive body radius");
+                return bad(
+                    format!("obstacles[{i}].radius"),
+                    format!("must be greater than 0, got {}", o.radius),
+                    "use a positive body radius",
+                );
             }
             if o.safety < o.radius {
-                return bad(format!("obstacles[{i}].safety"),
-                    format!("security radius {} is smaller than the body radius {}", o.safety, o.radius),
-                    "safety is measured from the centre and must enclose the body");
+                return bad(
+                    format!("obstacles[{i}].safety"),
+                    format!(
+                        "security radius {} is smaller than the body radius {}",
+                        o.safety, o.radius
+                    ),
+                    "safety is measured from the centre and must enclose the body",
+                );
             }
         }
-        let dist = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+        let dist =
+            |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
         for (i, a) in self.robots.iter().enumerate() {
             for (j, b) in self.robots.iter().enumerate().skip(i + 1) {
                 let d = dist(a.start, b.start);
@@ -351,9 +441,11 @@ impl Scenario {
                         "move the start or the obstacle");
                 }
                 if dist(a.goal, o.center) < o.radius {
-                    return bad(format!("robots[{i}].goal"),
+                    return bad(
+                        format!("robots[{i}].goal"),
                         format!("robot {i}'s goal lies inside obstacle {k}'s body"),
-                        "move the goal out of the obstacle");
+                        "move the goal out of the obstacle",
+                    );
                 }
             }
         }
@@ -464,7 +556,9 @@ mod tests {
         let e = err(&format!("{MINIMAL}radius = nan\n"));
         assert_eq!(e.field.as_deref(), Some("robots[0].radius"));
         assert_eq!(e.line, Some(5));
-        let e = err("name = \"t\"\n[world]\ndt = inf\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n");
+        let e = err(
+            "name = \"t\"\n[world]\ndt = inf\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n",
+        );
         assert_eq!(e.field.as_deref(), Some("world.dt"));
     }
 
@@ -489,7 +583,10 @@ mod tests {
 
     #[test]
     fn robot_count_is_bounded() {
-        assert_eq!(err("name = \"t\"\nrobots = []\n").field.as_deref(), Some("robots"));
+        assert_eq!(
+            err("name = \"t\"\nrobots = []\n").field.as_deref(),
+            Some("robots")
+        );
         let mut many = String::from("name = \"t\"\n");
         for i in 0..=MAX_ROBOTS {
             many += &format!("[[robots]]\nstart = [{i}.0, 0.0]\ngoal = [{i}.0, 5.0]\n");
@@ -503,9 +600,11 @@ mod tests {
         let e = err(two);
         assert_eq!(e.field.as_deref(), Some("robots[1].start"));
         assert_eq!(e.line, Some(6));
-        let obstacle = format!("{MINIMAL}[[obstacles]]\ncenter = [0.05, 0.0]\nradius = 0.1\nsafety = 0.2\n");
+        let obstacle =
+            format!("{MINIMAL}[[obstacles]]\ncenter = [0.05, 0.0]\nradius = 0.1\nsafety = 0.2\n");
         assert_eq!(err(&obstacle).field.as_deref(), Some("robots[0].start"));
-        let goal_inside = format!("{MINIMAL}[[obstacles]]\ncenter = [1.0, 1.0]\nradius = 0.2\nsafety = 0.3\n");
+        let goal_inside =
+            format!("{MINIMAL}[[obstacles]]\ncenter = [1.0, 1.0]\nradius = 0.2\nsafety = 0.3\n");
         assert_eq!(err(&goal_inside).field.as_deref(), Some("robots[0].goal"));
         let same_goal = "name = \"t\"\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n[[robots]]\nstart = [3.0, 0.0]\ngoal = [1.05, 1.0]\n";
         assert_eq!(err(same_goal).field.as_deref(), Some("robots[1].goal"));

@@ -260,14 +260,18 @@ pub fn node(
     name: &str,
     signals: SignalHandlingMode,
 ) -> TransportResult<Node<Ipc>> {
-    let node_name = NodeName::new(name)
-        .map_err(|e| err(format!("bad node name {name:?}: {e:?}")))?;
+    let node_name =
+        NodeName::new(name).map_err(|e| err(format!("bad node name {name:?}: {e:?}")))?;
     NodeBuilder::new()
         .config(&fleet.config())
         .name(&node_name)
         .signal_handling_mode(signals)
         .create::<Ipc>()
-        .map_err(|e| err(format!("cannot create iceoryx2 node {name:?} in fleet {fleet}: {e:?}")))
+        .map_err(|e| {
+            err(format!(
+                "cannot create iceoryx2 node {name:?} in fleet {fleet}: {e:?}"
+            ))
+        })
 }
 
 /// Whether the fleet's world node is alive. It reads the node directory,
@@ -277,7 +281,11 @@ pub fn world_alive(node: &Node<Ipc>) -> bool {
     let mut alive = false;
     let _ = Node::<Ipc>::list(node.config(), |state| {
         if let NodeState::Alive(view) = &state {
-            if view.details().as_ref().is_some_and(|d| d.name().as_str() == node_names::WORLD) {
+            if view
+                .details()
+                .as_ref()
+                .is_some_and(|d| d.name().as_str() == node_names::WORLD)
+            {
                 alive = true;
                 return CallbackProgression::Stop;
             }
@@ -315,7 +323,10 @@ mod tests {
 
     #[test]
     fn planner_node_names_round_trip() {
-        assert_eq!(node_names::planner_robot(&node_names::planner(12)), Some(12));
+        assert_eq!(
+            node_names::planner_robot(&node_names::planner(12)),
+            Some(12)
+        );
         assert_eq!(node_names::planner_robot("world"), None);
     }
 }

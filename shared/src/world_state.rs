@@ -217,8 +217,7 @@ pub enum WorldStateCheckError {
 impl WorldHeader {
     /// Checks what a reader must rely on before indexing the body.
     pub fn check(&self) -> Result<Phase, WorldStateCheckError> {
-        if self.robot_count as usize > MAX_ROBOTS || self.obstacle_count as usize > MAX_OBSTACLES
-        {
+        if self.robot_count as usize > MAX_ROBOTS || self.obstacle_count as usize > MAX_OBSTACLES {
             return Err(WorldStateCheckError::CountsOutOfRange {
                 robots: self.robot_count,
                 obstacles: self.obstacle_count,

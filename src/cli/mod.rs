@@ -55,7 +55,12 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Run(args) => crate::launch::run(args),
         Command::Scenarios => {
             for (name, text) in shared::scenario::BUILTIN {
-                let about = text.lines().next().unwrap_or("").trim_start_matches('#').trim();
+                let about = text
+                    .lines()
+                    .next()
+                    .unwrap_or("")
+                    .trim_start_matches('#')
+                    .trim();
                 println!("{name:<10} {about}");
             }
             Ok(shared::exit::OK)

@@ -93,9 +93,19 @@ impl Run {
 
 /// Every pid in a run directory's pids.json.
 pub fn pids_of(out: &Path) -> Vec<u32> {
-    let v: Value = serde_json::from_str(&std::fs::read_to_string(out.join("pids.json")).unwrap()).unwrap();
-    let mut pids = vec![v["world"].as_u64().unwrap() as u32, v["monitor"].as_u64().unwrap() as u32];
-    pids.extend(v["planners"].as_object().unwrap().values().map(|p| p.as_u64().unwrap() as u32));
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("pids.json")).unwrap()).unwrap();
+    let mut pids = vec![
+        v["world"].as_u64().unwrap() as u32,
+        v["monitor"].as_u64().unwrap() as u32,
+    ];
+    pids.extend(
+        v["planners"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|p| p.as_u64().unwrap() as u32),
+    );
     pids
 }
 
@@ -105,12 +115,19 @@ pub fn run_fleet(test: &str, scenario: &str, extra: &[&str], tmp: &Path) -> Run 
     let fleet = fleet_name(test);
     let out = tmp.join("run");
     let out_s = out.display().to_string();
-    let mut args = vec!["run", scenario, "--out", &out_s, "--fleet", &fleet, "--quiet"];
+    let mut args = vec![
+        "run", scenario, "--out", &out_s, "--fleet", &fleet, "--quiet",
+    ];
     args.extend_from_slice(extra);
     let mut guard = start(&args, tmp);
     let status = guard.wait(Duration::from_secs(240));
     let stderr = std::fs::read_to_string(tmp.join("fleet.stderr")).unwrap_or_default();
-    let run = Run { status, out, fleet, stderr };
+    let run = Run {
+        status,
+        out,
+        fleet,
+        stderr,
+    };
     assert_nothing_left(&run.fleet, &run.pids());
     run
 }
@@ -118,7 +135,12 @@ pub fn run_fleet(test: &str, scenario: &str, extra: &[&str], tmp: &Path) -> Run 
 fn alive(pid: u32) -> bool {
     // A zombie is dead for our purposes; its parent reaps it.
     match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        Ok(stat) => !stat.rsplit(')').next().unwrap_or("").trim_start().starts_with('Z'),
+        Ok(stat) => !stat
+            .rsplit(')')
+            .next()
+            .unwrap_or("")
+            .trim_start()
+            .starts_with('Z'),
         Err(_) => false,
     }
 }
@@ -129,7 +151,9 @@ pub fn leftovers(fleet: &str) -> Vec<PathBuf> {
     let mut found = Vec::new();
     let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
     while let Some(dir) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
         for e in entries.flatten() {
             let path = e.path();
             if path.is_dir() {
@@ -177,7 +201,9 @@ pub fn start_fleet(test: &str, scenario: &str, extra: &[&str], tmp: &Path) -> Ba
     let fleet = fleet_name(test);
     let out = tmp.join("run");
     let out_s = out.display().to_string();
-    let mut args = vec!["run", scenario, "--out", &out_s, "--fleet", &fleet, "--quiet"];
+    let mut args = vec![
+        "run", scenario, "--out", &out_s, "--fleet", &fleet, "--quiet",
+    ];
     args.extend_from_slice(extra);
     let guard = start(&args, tmp);
     Background { guard, out, fleet }
@@ -199,7 +225,10 @@ impl Background {
     }
 
     pub fn report(&self) -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(self.out.join("report.json")).expect("report.json")).unwrap()
+        serde_json::from_str(
+            &std::fs::read_to_string(self.out.join("report.json")).expect("report.json"),
+        )
+        .unwrap()
     }
 }
 
@@ -217,7 +246,11 @@ pub fn is_alive(pid: u32) -> bool {
 pub fn wait_all_dead(pids: &[u32], timeout: Duration) -> Duration {
     let start = Instant::now();
     while pids.iter().any(|p| alive(*p)) {
-        assert!(start.elapsed() < timeout, "still alive after {timeout:?}: {:?}", pids.iter().filter(|p| alive(**p)).collect::<Vec<_>>());
+        assert!(
+            start.elapsed() < timeout,
+            "still alive after {timeout:?}: {:?}",
+            pids.iter().filter(|p| alive(**p)).collect::<Vec<_>>()
+        );
         std::thread::sleep(Duration::from_millis(10));
     }
     start.elapsed()
@@ -229,7 +262,12 @@ pub fn trajectory_rows(text: &str) -> Vec<(u64, u32, f64, f64)> {
         .skip(1)
         .map(|l| {
             let f: Vec<&str> = l.split(',').collect();
-            (f[0].parse().unwrap(), f[1].parse().unwrap(), f[2].parse().unwrap(), f[3].parse().unwrap())
+            (
+                f[0].parse().unwrap(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+                f[3].parse().unwrap(),
+            )
         })
         .collect()
 }

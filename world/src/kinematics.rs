@@ -34,13 +34,26 @@ fn wrap_angle(a: f64) -> f64 {
 /// never leaves the segment from its start to the target: any convex region
 /// holding both endpoints holds the whole motion. It may end the tick short
 /// of the target when it had to turn first.
-pub fn follow(pose: Pose, target: [f64; 2], dt: f64, kinematics: Kinematics, limits: Limits) -> Pose {
+pub fn follow(
+    pose: Pose,
+    target: [f64; 2],
+    dt: f64,
+    kinematics: Kinematics,
+    limits: Limits,
+) -> Pose {
     match kinematics {
         Kinematics::Point => {
             let dx = target[0] - pose.position[0];
             let dy = target[1] - pose.position[1];
-            let heading = if dx.hypot(dy) > 1e-12 { dy.atan2(dx) } else { pose.heading };
-            Pose { position: target, heading }
+            let heading = if dx.hypot(dy) > 1e-12 {
+                dy.atan2(dx)
+            } else {
+                pose.heading
+            };
+            Pose {
+                position: target,
+                heading,
+            }
         }
         Kinematics::Unicycle => {
             let h = dt / f64::from(SUBSTEPS);
@@ -77,18 +90,27 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    const LIMITS: Limits = Limits { max_speed: 0.146, max_turn_rate: std::f64::consts::PI };
+    const LIMITS: Limits = Limits {
+        max_speed: 0.146,
+        max_turn_rate: std::f64::consts::PI,
+    };
 
     #[test]
     fn aligned_unicycle_reaches_a_point_one_step_away() {
-        let p = Pose { position: [0.0, 0.0], heading: 0.0 };
+        let p = Pose {
+            position: [0.0, 0.0],
+            heading: 0.0,
+        };
         let q = follow(p, [0.146, 0.0], 1.0, Kinematics::Unicycle, LIMITS);
         assert!((q.position[0] - 0.146).abs() < 1e-9 && q.position[1].abs() < 1e-12);
     }
 
     #[test]
     fn unicycle_turns_before_driving_and_may_fall_short() {
-        let p = Pose { position: [0.0, 0.0], heading: 0.0 };
+        let p = Pose {
+            position: [0.0, 0.0],
+            heading: 0.0,
+        };
         let q = follow(p, [0.0, 0.146], 1.0, Kinematics::Unicycle, LIMITS);
         // A quarter turn at pi rad/s takes half the tick; half the step is left.
         assert!((q.position[1] - 0.073).abs() < 0.0074, "{q:?}");
@@ -98,8 +120,14 @@ mod tests {
 
     #[test]
     fn point_kinematics_jumps_to_the_target() {
-        let p = Pose { position: [1.0, 1.0], heading: 0.0 };
-        assert_eq!(follow(p, [1.1, 1.0], 1.0, Kinematics::Point, LIMITS).position, [1.1, 1.0]);
+        let p = Pose {
+            position: [1.0, 1.0],
+            heading: 0.0,
+        };
+        assert_eq!(
+            follow(p, [1.1, 1.0], 1.0, Kinematics::Point, LIMITS).position,
+            [1.1, 1.0]
+        );
     }
 
     proptest! {

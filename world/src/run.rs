@@ -113,24 +113,43 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
             bail!("--rate must be a positive number of Hz, got {rate}");
         }
     }
-    let deadline = if realtime { period } else { Duration::from_millis(args.deadline_ms) };
+    let deadline = if realtime {
+        period
+    } else {
+        Duration::from_millis(args.deadline_ms)
+    };
 
-    let node = services::node(&fleet, node_names::WORLD, SignalHandlingMode::HandleTerminationRequests)?;
+    let node = services::node(
+        &fleet,
+        node_names::WORLD,
+        SignalHandlingMode::HandleTerminationRequests,
+    )?;
     let ports = open_ports(&node, &fleet, scenario.robots.len())?;
-    let waitset = WaitSetBuilder::new().create::<Ipc>().map_err(|e| anyhow::anyhow!("cannot create a WaitSet: {e:?}"))?;
+    let waitset = WaitSetBuilder::new()
+        .create::<Ipc>()
+        .map_err(|e| anyhow::anyhow!("cannot create a WaitSet: {e:?}"))?;
     let ready_guard = waitset
         .attach_notification(&ports.ready)
         .map_err(|e| anyhow::anyhow!("cannot attach the plan listener: {e:?}"))?;
 
     let mut trajectory = match &args.out {
-        Some(dir) => Some(TrajectoryWriter::create(&dir.join("trajectory.csv")).with_context(|| format!("cannot write trajectory.csv in {}", dir.display()))?),
+        Some(dir) => Some(
+            TrajectoryWriter::create(&dir.join("trajectory.csv"))
+                .with_context(|| format!("cannot write trajectory.csv in {}", dir.display()))?,
+        ),
         None => None,
     };
     let mut sim = Sim::new(scenario);
     let n = sim.robot_count();
     let step_radius = sim.scenario.planner.step_radius;
 
-    let mut stop = !wait_for_fleet(&waitset, &ports, n, args.expect_monitor, Duration::from_millis(args.startup_timeout_ms));
+    let mut stop = !wait_for_fleet(
+        &waitset,
+        &ports,
+        n,
+        args.expect_monitor,
+        Duration::from_millis(args.startup_timeout_ms),
+    );
     info!(fleet = %fleet, robots = n, realtime, "world starts ticking");
 
     let mut woken: Vec<usize> = Vec::with_capacity(n);
@@ -140,11 +159,19 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     loop {
         if !stop {
             let tick = sim.tick;
-            for kill in args.kills.iter().filter(|k| k.tick == tick && (k.robot as usize) < n) {
+            for kill in args
+                .kills
+                .iter()
+                .filter(|k| k.tick == tick && (k.robot as usize) < n)
+            {
                 kill_planner(&node, &mut sim, kill.robot as usize);
             }
             if let Some(after) = args.restart_after {
-                for kill in args.kills.iter().filter(|k| k.tick + after == tick && (k.robot as usize) < n) {
+                for kill in args
+                    .kills
+                    .iter()
+                    .filter(|k| k.tick + after == tick && (k.robot as usize) < n)
+                {
                     await_rejoin(&waitset, &ports, kill.robot as usize, deadline);
                 }
             }
@@ -165,7 +192,11 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
                 t.flush()?;
             }
             info!(tick = sim.tick, ?phase, "world done");
-            return Ok(if phase == Phase::Aborted { WorldExit::Interrupted } else { WorldExit::Finished });
+            return Ok(if phase == Phase::Aborted {
+                WorldExit::Interrupted
+            } else {
+                WorldExit::Finished
+            });
         }
 
         accepted.iter_mut().for_each(|a| *a = None);
@@ -202,7 +233,14 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
             }
             for &id in &woken {
                 if id < n {
-                    pending -= drain(&ports.plans[id], id, &mut sim, &expected, &mut accepted, step_radius)?;
+                    pending -= drain(
+                        &ports.plans[id],
+                        id,
+                        &mut sim,
+                        &expected,
+                        &mut accepted,
+                        step_radius,
+                    )?;
                 }
             }
         }
@@ -210,11 +248,20 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         // still pending before the tick closes.
         for i in 0..n {
             if expected[i] && accepted[i].is_none() {
-                drain(&ports.plans[i], i, &mut sim, &expected, &mut accepted, step_radius)?;
+                drain(
+                    &ports.plans[i],
+                    i,
+                    &mut sim,
+                    &expected,
+                    &mut accepted,
+                    step_radius,
+                )?;
             }
         }
 
-        let missing: Vec<usize> = (0..n).filter(|&i| expected[i] && accepted[i].is_none()).collect();
+        let missing: Vec<usize> = (0..n)
+            .filter(|&i| expected[i] && accepted[i].is_none())
+            .collect();
         sim.counters.plans_missing += missing.len() as u64;
         if !missing.is_empty() && !stop {
             detect_lost_planners(&node, &mut sim, &ports, &missing);
@@ -226,7 +273,9 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
             .max()
             .unwrap_or(0);
         for (t, a) in terms.iter_mut().zip(&accepted) {
-            *t = a.map_or([f64::NAN; 4], |a| [a.plan.g, a.plan.g1, a.plan.g2, a.plan.g3]);
+            *t = a.map_or([f64::NAN; 4], |a| {
+                [a.plan.g, a.plan.g1, a.plan.g2, a.plan.g3]
+            });
         }
         if let Some(t) = trajectory.as_mut() {
             t.write_tick(sim.tick, sim.robots(), &terms)?;
@@ -239,15 +288,23 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
 }
 
 fn open_ports(node: &Node<Ipc>, fleet: &FleetName, n: usize) -> anyhow::Result<Ports> {
-    let e = |what: &str, err: &dyn std::fmt::Debug| anyhow::anyhow!("cannot create the world's {what}: {err:?}");
+    let e = |what: &str, err: &dyn std::fmt::Debug| {
+        anyhow::anyhow!("cannot create the world's {what}: {err:?}")
+    };
     // Every other service first: planners and the monitor take the world
     // state service as the sign that the whole fleet's services exist.
     let mut plan_services = Vec::with_capacity(n);
     let mut plans = Vec::with_capacity(n);
     for robot in 0..n as u32 {
-        let service = services::plan(node, fleet, robot, Access::Create)
-            .with_context(|| format!("is a world of fleet {fleet} already running? Use another --fleet name"))?;
-        plans.push(service.subscriber_builder().create().map_err(|x| e("plan subscriber", &x))?);
+        let service = services::plan(node, fleet, robot, Access::Create).with_context(|| {
+            format!("is a world of fleet {fleet} already running? Use another --fleet name")
+        })?;
+        plans.push(
+            service
+                .subscriber_builder()
+                .create()
+                .map_err(|x| e("plan subscriber", &x))?,
+        );
         plan_services.push(service);
     }
     let ready = services::plans_ready(node, fleet, Access::Create)?
@@ -259,27 +316,58 @@ fn open_ports(node: &Node<Ipc>, fleet: &FleetName, n: usize) -> anyhow::Result<P
         .create()
         .map_err(|x| e("tick notifier", &x))?;
     let monitor_service = services::monitor_state(node, fleet, Access::Create)?;
-    let monitor = monitor_service.publisher_builder().create().map_err(|x| e("monitor publisher", &x))?;
+    let monitor = monitor_service
+        .publisher_builder()
+        .create()
+        .map_err(|x| e("monitor publisher", &x))?;
     let state = services::world_state(node, fleet, Access::Create)?
         .publisher_builder()
         .create()
         .map_err(|x| e("state publisher", &x))?;
-    Ok(Ports { state, monitor, tick, ready, plan_services, plans, monitor_service })
+    Ok(Ports {
+        state,
+        monitor,
+        tick,
+        ready,
+        plan_services,
+        plans,
+        monitor_service,
+    })
 }
 
 /// Waits until every planner has a publisher (and the monitor subscribed,
 /// when expected). Returns false if a termination request came first.
-fn wait_for_fleet(waitset: &WaitSet<Ipc>, ports: &Ports, n: usize, expect_monitor: bool, timeout: Duration) -> bool {
+fn wait_for_fleet(
+    waitset: &WaitSet<Ipc>,
+    ports: &Ports,
+    n: usize,
+    expect_monitor: bool,
+    timeout: Duration,
+) -> bool {
     let until = Instant::now() + timeout;
     loop {
-        let planners = ports.plan_services.iter().filter(|s| s.dynamic_config().number_of_publishers() > 0).count();
-        let monitor = !expect_monitor || ports.monitor_service.dynamic_config().number_of_subscribers() > 0;
+        let planners = ports
+            .plan_services
+            .iter()
+            .filter(|s| s.dynamic_config().number_of_publishers() > 0)
+            .count();
+        let monitor = !expect_monitor
+            || ports
+                .monitor_service
+                .dynamic_config()
+                .number_of_subscribers()
+                > 0;
         if planners == n && monitor {
             return true;
         }
         let now = Instant::now();
         if now >= until {
-            warn!(planners, robots = n, monitor, "start-up timeout: starting without the missing processes");
+            warn!(
+                planners,
+                robots = n,
+                monitor,
+                "start-up timeout: starting without the missing processes"
+            );
             return true;
         }
         // Planners announce themselves on the plan listener; the short
@@ -300,13 +388,20 @@ fn wait_for_fleet(waitset: &WaitSet<Ipc>, ports: &Ports, n: usize, expect_monito
 fn publish(ports: &Ports, sim: &Sim, phase: Phase) -> anyhow::Result<u64> {
     let mut publish_ns = 0;
     for publisher in [&ports.state, &ports.monitor] {
-        let mut sample = publisher.loan_uninit().map_err(|e| anyhow::anyhow!("cannot loan a world-state sample: {e:?}"))?;
+        let mut sample = publisher
+            .loan_uninit()
+            .map_err(|e| anyhow::anyhow!("cannot loan a world-state sample: {e:?}"))?;
         publish_ns = monotonic_ns();
         *sample.user_header_mut() = sim.header(phase, publish_ns);
         let sample = sample.write_payload(*sim.body());
-        sample.send().map_err(|e| anyhow::anyhow!("cannot send the world state: {e:?}"))?;
+        sample
+            .send()
+            .map_err(|e| anyhow::anyhow!("cannot send the world state: {e:?}"))?;
     }
-    ports.tick.notify().map_err(|e| anyhow::anyhow!("cannot notify planners: {e:?}"))?;
+    ports
+        .tick
+        .notify()
+        .map_err(|e| anyhow::anyhow!("cannot notify planners: {e:?}"))?;
     Ok(publish_ns)
 }
 
@@ -321,7 +416,10 @@ fn drain(
     step_radius: f64,
 ) -> anyhow::Result<usize> {
     let mut newly = 0;
-    while let Some(sample) = subscriber.receive().map_err(|e| anyhow::anyhow!("cannot receive robot {i}'s plan: {e:?}"))? {
+    while let Some(sample) = subscriber
+        .receive()
+        .map_err(|e| anyhow::anyhow!("cannot receive robot {i}'s plan: {e:?}"))?
+    {
         let arrival_ns = monotonic_ns();
         let plan = *sample.payload();
         match check_plan(&plan, sim.robot(i), sim.tick, step_radius) {
@@ -331,7 +429,11 @@ fn drain(
             }
             Ok(()) => {
                 sim.counters.plans_rejected += 1;
-                warn!(robot = i, tick = sim.tick, "rejected a second plan for the same tick");
+                warn!(
+                    robot = i,
+                    tick = sim.tick,
+                    "rejected a second plan for the same tick"
+                );
             }
             Err(reason) => {
                 sim.counters.plans_rejected += 1;
@@ -352,7 +454,10 @@ fn detect_lost_planners(node: &Node<Ipc>, sim: &mut Sim, ports: &Ports, missing:
     let mut dead = Vec::new();
     let listed = Node::<Ipc>::list(node.config(), |state| {
         if let NodeState::Dead(view) = state {
-            let robot = view.details().as_ref().and_then(|d| node_names::planner_robot(d.name().as_str()));
+            let robot = view
+                .details()
+                .as_ref()
+                .and_then(|d| node_names::planner_robot(d.name().as_str()));
             if let Some(robot) = robot {
                 dead.push((robot as usize, view));
             }
@@ -364,7 +469,11 @@ fn detect_lost_planners(node: &Node<Ipc>, sim: &mut Sim, ports: &Ports, missing:
     }
     for (robot, view) in dead {
         if robot < sim.robot_count() && missing.contains(&robot) {
-            warn!(robot, tick = sim.tick, "planner process is dead; robot holds until a planner rejoins");
+            warn!(
+                robot,
+                tick = sim.tick,
+                "planner process is dead; robot holds until a planner rejoins"
+            );
             sim.mark_lost(robot);
         }
         if let Err(e) = view.try_remove_stale_resources() {
@@ -373,8 +482,17 @@ fn detect_lost_planners(node: &Node<Ipc>, sim: &mut Sim, ports: &Ports, missing:
     }
     // A planner that exited on its own left no dead node but no publisher.
     for &i in missing {
-        if ports.plan_services[i].dynamic_config().number_of_publishers() == 0 && sim.status(i) != RobotStatus::PlannerLost {
-            warn!(robot = i, tick = sim.tick, "planner is gone; robot holds until a planner rejoins");
+        if ports.plan_services[i]
+            .dynamic_config()
+            .number_of_publishers()
+            == 0
+            && sim.status(i) != RobotStatus::PlannerLost
+        {
+            warn!(
+                robot = i,
+                tick = sim.tick,
+                "planner is gone; robot holds until a planner rejoins"
+            );
             sim.mark_lost(i);
         }
     }
@@ -383,7 +501,12 @@ fn detect_lost_planners(node: &Node<Ipc>, sim: &mut Sim, ports: &Ports, missing:
 /// A lost robot whose plan service has a publisher again has a planner.
 fn rejoin_planners(sim: &mut Sim, ports: &Ports) {
     for i in 0..sim.robot_count() {
-        if sim.status(i) == RobotStatus::PlannerLost && ports.plan_services[i].dynamic_config().number_of_publishers() > 0 {
+        if sim.status(i) == RobotStatus::PlannerLost
+            && ports.plan_services[i]
+                .dynamic_config()
+                .number_of_publishers()
+                > 0
+        {
             info!(robot = i, tick = sim.tick, "a planner rejoined");
             sim.set_status(i, RobotStatus::Holding);
         }
@@ -396,7 +519,11 @@ fn planner_pid(node: &Node<Ipc>, robot: usize) -> Option<i32> {
     let mut pid = None;
     let _ = Node::<Ipc>::list(node.config(), |state| {
         if let NodeState::Alive(view) = &state {
-            if let Some(d) = view.details().as_ref().filter(|d| d.name().as_str() == name) {
+            if let Some(d) = view
+                .details()
+                .as_ref()
+                .filter(|d| d.name().as_str() == name)
+            {
                 pid = Some(d.process_id().value());
                 return CallbackProgression::Stop;
             }
@@ -409,7 +536,10 @@ fn planner_pid(node: &Node<Ipc>, robot: usize) -> Option<i32> {
 fn process_gone(pid: i32) -> bool {
     match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
         // A zombie runs no code; its parent (the launcher) reaps it.
-        Ok(stat) => stat.rsplit(')').next().is_some_and(|rest| rest.trim_start().starts_with('Z')),
+        Ok(stat) => stat
+            .rsplit(')')
+            .next()
+            .is_some_and(|rest| rest.trim_start().starts_with('Z')),
         Err(_) => true,
     }
 }
@@ -419,10 +549,19 @@ fn process_gone(pid: i32) -> bool {
 /// depend on how fast the kill lands.
 fn kill_planner(node: &Node<Ipc>, sim: &mut Sim, robot: usize) {
     let Some(pid) = planner_pid(node, robot) else {
-        warn!(robot, tick = sim.tick, "scheduled kill: robot has no live planner");
+        warn!(
+            robot,
+            tick = sim.tick,
+            "scheduled kill: robot has no live planner"
+        );
         return;
     };
-    info!(robot, pid, tick = sim.tick, "fault injection: SIGKILL to the planner");
+    info!(
+        robot,
+        pid,
+        tick = sim.tick,
+        "fault injection: SIGKILL to the planner"
+    );
     // SAFETY: kill(2) with a pid iceoryx2 reported for this fleet's node.
     unsafe { libc::kill(pid, libc::SIGKILL) };
     sim.mark_killed(robot);
@@ -436,10 +575,17 @@ fn kill_planner(node: &Node<Ipc>, sim: &mut Sim, robot: usize) {
 /// at most `deadline`.
 fn await_rejoin(waitset: &WaitSet<Ipc>, ports: &Ports, robot: usize, deadline: Duration) {
     let until = Instant::now() + deadline;
-    while ports.plan_services[robot].dynamic_config().number_of_publishers() == 0 {
+    while ports.plan_services[robot]
+        .dynamic_config()
+        .number_of_publishers()
+        == 0
+    {
         let now = Instant::now();
         if now >= until {
-            warn!(robot, "the restarted planner did not join within the deadline");
+            warn!(
+                robot,
+                "the restarted planner did not join within the deadline"
+            );
             return;
         }
         // The new planner says hello on the plan event.

@@ -41,19 +41,32 @@ pub fn check_plan(
     step_radius: f64,
 ) -> Result<(), PlanRejection> {
     if plan.robot_id != robot.id {
-        return Err(PlanRejection::WrongRobot { expected: robot.id, got: plan.robot_id });
+        return Err(PlanRejection::WrongRobot {
+            expected: robot.id,
+            got: plan.robot_id,
+        });
     }
     if plan.tick != tick {
-        return Err(PlanRejection::WrongTick { open: tick, got: plan.tick });
+        return Err(PlanRejection::WrongTick {
+            open: tick,
+            got: plan.tick,
+        });
     }
-    let finite = plan.target.iter().chain([&plan.g, &plan.g1, &plan.g2, &plan.g3]).all(|v| v.is_finite());
+    let finite = plan
+        .target
+        .iter()
+        .chain([&plan.g, &plan.g1, &plan.g2, &plan.g3])
+        .all(|v| v.is_finite());
     if !finite {
         return Err(PlanRejection::NotFinite);
     }
     let distance = (plan.target[0] - robot.position[0]).hypot(plan.target[1] - robot.position[1]);
     // A planner projects onto the disk in floating point; allow its rounding.
     if distance > step_radius * (1.0 + 1e-9) + 1e-12 {
-        return Err(PlanRejection::TooFar { distance, step_radius });
+        return Err(PlanRejection::TooFar {
+            distance,
+            step_radius,
+        });
     }
     Ok(())
 }
@@ -103,7 +116,14 @@ impl Sim {
             max_speed: scenario.planner.step_radius / scenario.world.dt,
             max_turn_rate: scenario.world.max_turn_rate,
         };
-        let mut sim = Self { scenario, tick: 0, counters: Counters::default(), previous_round_trip_ns: 0, body, limits };
+        let mut sim = Self {
+            scenario,
+            tick: 0,
+            counters: Counters::default(),
+            previous_round_trip_ns: 0,
+            body,
+            limits,
+        };
         sim.update_arrivals();
         sim
     }
@@ -121,7 +141,8 @@ impl Sim {
     }
 
     pub fn status(&self, i: usize) -> RobotStatus {
-        RobotStatus::from_wire(self.body.robots[i].status).expect("the world writes only known statuses")
+        RobotStatus::from_wire(self.body.robots[i].status)
+            .expect("the world writes only known statuses")
     }
 
     pub fn set_status(&mut self, i: usize, status: RobotStatus) {
@@ -139,7 +160,8 @@ impl Sim {
         let r = &mut self.body.robots[i];
         // `killed_tick` belongs to this outage only if it is newer than the
         // previous outage's detection.
-        let killed_now = r.killed_tick != NO_TICK && (r.lost_tick == NO_TICK || r.killed_tick > r.lost_tick);
+        let killed_now =
+            r.killed_tick != NO_TICK && (r.lost_tick == NO_TICK || r.killed_tick > r.lost_tick);
         if !killed_now {
             r.killed_tick = self.tick;
         }
@@ -153,7 +175,10 @@ impl Sim {
 
     /// Whether the world waits for a plan from robot `i` this tick.
     pub fn expects_plan(&self, i: usize) -> bool {
-        !matches!(self.status(i), RobotStatus::Arrived | RobotStatus::PlannerLost)
+        !matches!(
+            self.status(i),
+            RobotStatus::Arrived | RobotStatus::PlannerLost
+        )
     }
 
     pub fn all_arrived(&self) -> bool {
@@ -208,7 +233,10 @@ impl Sim {
                 (RobotStatus::Arrived, _) => {}
                 (_, Some(accepted)) => {
                     let pose = follow(
-                        Pose { position: robot.position, heading: robot.heading },
+                        Pose {
+                            position: robot.position,
+                            heading: robot.heading,
+                        },
                         accepted.plan.target,
                         dt,
                         kinematics,
@@ -237,7 +265,10 @@ impl Sim {
                     }
                 }
             }
-            robot.velocity = [(robot.position[0] - before[0]) / dt, (robot.position[1] - before[1]) / dt];
+            robot.velocity = [
+                (robot.position[0] - before[0]) / dt,
+                (robot.position[1] - before[1]) / dt,
+            ];
         }
         for o in &mut self.body.obstacles[..self.scenario.obstacles.len()] {
             o.center[0] += o.velocity[0] * dt;
@@ -270,8 +301,21 @@ mod tests {
     const ONE: &str = "name = \"t\"\n[world]\nkinematics = \"point\"\nmax_ticks = 5\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 0.0]\n";
 
     fn plan(robot: u32, tick: u64, target: [f64; 2]) -> Plan {
-        Plan { robot_id: robot, _reserved: 0, tick, target, g: 1.0, g1: 1.0, g2: 0.0, g3: 0.0,
-            evaluations: 1, receive_ns: 1, compute_end_ns: 2, send_ns: 3, compute_ns: 1 }
+        Plan {
+            robot_id: robot,
+            _reserved: 0,
+            tick,
+            target,
+            g: 1.0,
+            g1: 1.0,
+            g2: 0.0,
+            g3: 0.0,
+            evaluations: 1,
+            receive_ns: 1,
+            compute_end_ns: 2,
+            send_ns: 3,
+            compute_ns: 1,
+        }
     }
 
     #[test]
@@ -279,13 +323,31 @@ mod tests {
         let s = sim(ONE);
         let r = s.robot(0);
         assert_eq!(check_plan(&plan(0, 0, [0.1, 0.0]), r, 0, 0.146), Ok(()));
-        assert_eq!(check_plan(&plan(0, 0, [f64::NAN, 0.0]), r, 0, 0.146), Err(PlanRejection::NotFinite));
-        assert!(matches!(check_plan(&plan(0, 0, [0.2, 0.0]), r, 0, 0.146), Err(PlanRejection::TooFar { .. })));
-        assert_eq!(check_plan(&plan(3, 0, [0.1, 0.0]), r, 0, 0.146), Err(PlanRejection::WrongRobot { expected: 0, got: 3 }));
-        assert_eq!(check_plan(&plan(0, 7, [0.1, 0.0]), r, 0, 0.146), Err(PlanRejection::WrongTick { open: 0, got: 7 }));
+        assert_eq!(
+            check_plan(&plan(0, 0, [f64::NAN, 0.0]), r, 0, 0.146),
+            Err(PlanRejection::NotFinite)
+        );
+        assert!(matches!(
+            check_plan(&plan(0, 0, [0.2, 0.0]), r, 0, 0.146),
+            Err(PlanRejection::TooFar { .. })
+        ));
+        assert_eq!(
+            check_plan(&plan(3, 0, [0.1, 0.0]), r, 0, 0.146),
+            Err(PlanRejection::WrongRobot {
+                expected: 0,
+                got: 3
+            })
+        );
+        assert_eq!(
+            check_plan(&plan(0, 7, [0.1, 0.0]), r, 0, 0.146),
+            Err(PlanRejection::WrongTick { open: 0, got: 7 })
+        );
         let mut inf_g = plan(0, 0, [0.1, 0.0]);
         inf_g.g = f64::INFINITY;
-        assert_eq!(check_plan(&inf_g, r, 0, 0.146), Err(PlanRejection::NotFinite));
+        assert_eq!(
+            check_plan(&inf_g, r, 0, 0.146),
+            Err(PlanRejection::NotFinite)
+        );
     }
 
     #[test]
@@ -296,7 +358,10 @@ mod tests {
         assert_eq!(s.status(0), RobotStatus::Holding);
         assert_eq!(s.tick, 1);
         // The next accepted plan makes it move again.
-        s.step(&[Some(AcceptedPlan { plan: plan(0, 1, [0.1, 0.0]), arrival_ns: 4 })]);
+        s.step(&[Some(AcceptedPlan {
+            plan: plan(0, 1, [0.1, 0.0]),
+            arrival_ns: 4,
+        })]);
         assert_eq!(s.status(0), RobotStatus::Moving);
         assert_eq!(s.robot(0).plan_arrival_ns, 4);
     }
@@ -306,7 +371,10 @@ mod tests {
         let mut s = sim(ONE);
         for t in 0..7 {
             let x = (0.146 * (t + 1) as f64).min(1.0);
-            s.step(&[Some(AcceptedPlan { plan: plan(0, t, [x, 0.0]), arrival_ns: 0 })]);
+            s.step(&[Some(AcceptedPlan {
+                plan: plan(0, t, [x, 0.0]),
+                arrival_ns: 0,
+            })]);
             if s.all_arrived() {
                 break;
             }
@@ -314,8 +382,15 @@ mod tests {
         assert!(s.all_arrived());
         assert!(s.finished());
         let at = s.robot(0).position;
-        s.step(&[Some(AcceptedPlan { plan: plan(0, 9, [0.5, 0.0]), arrival_ns: 0 })]);
-        assert_eq!(s.robot(0).position, at, "an arrived robot never moves again");
+        s.step(&[Some(AcceptedPlan {
+            plan: plan(0, 9, [0.5, 0.0]),
+            arrival_ns: 0,
+        })]);
+        assert_eq!(
+            s.robot(0).position,
+            at,
+            "an arrived robot never moves again"
+        );
     }
 
     #[test]

@@ -29,13 +29,24 @@ impl TrajectoryWriter {
 
     /// Writes tick `tick`: `robots` are the states published at that tick,
     /// `terms[i]` the g, g1, g2, g3 of robot i's plan for it (NaN if none).
-    pub fn write_tick(&mut self, tick: u64, robots: &[RobotState], terms: &[[f64; 4]]) -> std::io::Result<()> {
+    pub fn write_tick(
+        &mut self,
+        tick: u64,
+        robots: &[RobotState],
+        terms: &[[f64; 4]],
+    ) -> std::io::Result<()> {
         for (r, t) in robots.iter().zip(terms) {
             writeln!(
                 self.out,
                 "{tick},{},{},{},{},{},{},{},{}",
-                r.id, r.position[0], r.position[1], r.heading,
-                cell(t[0]), cell(t[1]), cell(t[2]), cell(t[3])
+                r.id,
+                r.position[0],
+                r.position[1],
+                r.heading,
+                cell(t[0]),
+                cell(t[1]),
+                cell(t[2]),
+                cell(t[3])
             )?;
         }
         Ok(())
