@@ -476,10 +476,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
             break Some(status);
         }
         let latest = ticks.latest();
-        for robot in 0..robots {
-            if !planner_done[robot] {
+        for (robot, done) in planner_done.iter_mut().enumerate() {
+            if !*done {
                 if let Some(status) = fleet_procs.planners[robot].try_wait()? {
-                    planner_done[robot] = true;
+                    *done = true;
                     // A planner exits 0 when the world finishes; anything
                     // else is a death the fleet has to survive.
                     if !status.success() {

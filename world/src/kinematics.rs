@@ -134,8 +134,8 @@ mod tests {
         /// The body stays on the segment from start to target, never beyond it.
         #[test]
         fn unicycle_stays_on_the_segment(
-            x in -1.0..1.0f64, y in -1.0..1.0f64, heading in -3.1..3.1f64,
-            angle in -3.14..3.14f64, reach in 0.0..0.146f64,
+            x in -1.0..1.0f64, y in -1.0..1.0f64, heading in -3.0..3.0f64,
+            angle in -std::f64::consts::PI..std::f64::consts::PI, reach in 0.0..0.146f64,
         ) {
             let start = [x, y];
             let target = [x + reach * angle.cos(), y + reach * angle.sin()];
