@@ -90,13 +90,23 @@ impl Drop for Fleet {
     }
 }
 
-/// Starts `fleet <role> <args>` as a process whose name (argv[0]) is the
-/// role, so `ps` shows one `planner` per robot.
-fn spawn(role: &str, args: &[String], quiet: bool) -> anyhow::Result<Child> {
+/// Starts a process of the fleet, named (argv[0]) by its role so `ps` shows
+/// one `planner` per robot. The small role binary next to `fleet` is used
+/// when it was built (`cargo build` builds it): it touches fewer pages than
+/// the whole launcher, which is most of a planner's resident set. Otherwise
+/// `fleet <role>` does the same job.
+pub(crate) fn spawn(role: &str, args: &[String], quiet: bool) -> anyhow::Result<Child> {
     let exe = std::env::current_exe().context("cannot find the fleet executable")?;
     let launcher = std::process::id() as libc::pid_t;
-    let mut command = Command::new(exe);
-    command.arg0(role).arg(role).args(args).stdin(Stdio::null());
+    let sibling = exe.with_file_name(role);
+    let mut command = if sibling.is_file() {
+        Command::new(sibling)
+    } else {
+        let mut c = Command::new(exe);
+        c.arg(role);
+        c
+    };
+    command.arg0(role).args(args).stdin(Stdio::null());
     if quiet {
         command.stdout(Stdio::null());
     }
@@ -187,7 +197,7 @@ fn write_pids(path: &Path, fleet: &Fleet) -> anyhow::Result<()> {
 /// iceoryx2 keeps one small management file per prefix in /dev/shm by
 /// design. Every process of this fleet has been reaped, so it is ours to
 /// remove; nothing of the fleet stays behind.
-fn remove_fleet_leftovers(fleet: &FleetName) {
+pub(crate) fn remove_fleet_leftovers(fleet: &FleetName) {
     let prefix = fleet.prefix();
     if let Ok(entries) = std::fs::read_dir("/dev/shm") {
         for entry in entries.flatten() {
@@ -201,7 +211,7 @@ fn remove_fleet_leftovers(fleet: &FleetName) {
 
 /// Watches the fleet's ticks through its own subscriber, to time restarts.
 /// Signals stay with the launcher's own handler.
-struct TickWatch {
+pub(crate) struct TickWatch {
     fleet: FleetName,
     node: Option<iceoryx2::node::Node<shared::services::Ipc>>,
     subscriber: Option<shared::services::WorldStateSubscriber>,
@@ -209,7 +219,7 @@ struct TickWatch {
 }
 
 impl TickWatch {
-    fn new(fleet: &FleetName) -> Self {
+    pub(crate) fn new(fleet: &FleetName) -> Self {
         Self {
             fleet: fleet.clone(),
             node: None,
@@ -219,7 +229,7 @@ impl TickWatch {
     }
 
     /// The newest tick published so far, if any.
-    fn latest(&mut self) -> Option<u64> {
+    pub(crate) fn latest(&mut self) -> Option<u64> {
         use iceoryx2::prelude::SignalHandlingMode;
         use shared::services::{self, node_names, Access};
         if self.node.is_none() {

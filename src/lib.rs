@@ -2,6 +2,7 @@
 //! planner process per robot, one monitor), supervises it and reports.
 //! Each role can also run on its own: `fleet world`, `fleet planner`, ...
 
+pub mod bench;
 pub mod cli;
 pub mod launch;
 pub mod signals;

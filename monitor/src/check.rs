@@ -53,6 +53,18 @@ struct StallTrack {
     stalled: bool,
 }
 
+/// One tick's hop latencies, for `latency.csv` (microseconds; the slowest
+/// planner of the tick for each hop).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickLatency {
+    pub tick: u64,
+    pub plans: usize,
+    pub round_trip_us: f64,
+    pub down_max_us: f64,
+    pub compute_max_us: f64,
+    pub up_max_us: f64,
+}
+
 /// Everything the monitor learns from the world states it sees.
 pub struct Observer {
     robot_safety: f64,
@@ -84,6 +96,8 @@ pub struct Observer {
     up: Histogram<u64>,
     round_trip: Histogram<u64>,
     last_round_trip_ns: u64,
+    /// The previous tick's latencies, once this sample carried them.
+    pub tick_latency: Option<TickLatency>,
 }
 
 impl Observer {
@@ -118,6 +132,7 @@ impl Observer {
             up: histogram(),
             round_trip: histogram(),
             last_round_trip_ns: 0,
+            tick_latency: None,
         }
     }
 

@@ -86,7 +86,23 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
         .attach_interval(WORLD_CHECK)
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
 
+    let mut world = services::WorldWatch::new(&node);
     let tty = std::io::stderr().is_terminal();
+    let mut latency_csv = match &args.out {
+        Some(dir) => {
+            let path = dir.join("latency.csv");
+            let mut w = std::io::BufWriter::new(
+                std::fs::File::create(&path)
+                    .with_context(|| format!("cannot write {}", path.display()))?,
+            );
+            writeln!(
+                w,
+                "tick,plans,round_trip_us,down_max_us,compute_max_us,up_max_us"
+            )?;
+            Some(w)
+        }
+        None => None,
+    };
     let mut observer = Observer::new(0.0);
     let mut rejected_states = 0u64;
     let mut printed_tick = None;
@@ -111,6 +127,18 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
             match header.check() {
                 Ok(phase) => {
                     observer.observe(header, sample.payload());
+                    if let (Some(w), Some(l)) = (latency_csv.as_mut(), observer.tick_latency) {
+                        writeln!(
+                            w,
+                            "{},{},{:.3},{:.3},{:.3},{:.3}",
+                            l.tick,
+                            l.plans,
+                            l.round_trip_us,
+                            l.down_max_us,
+                            l.compute_max_us,
+                            l.up_max_us
+                        )?;
+                    }
                     if phase != Phase::Running {
                         break 'run if phase == Phase::Finished {
                             "finished"
@@ -137,7 +165,7 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
         if result == WaitSetRunResult::TerminationRequest {
             break "aborted";
         }
-        if check_due && !services::world_alive(&node) {
+        if check_due && !world.alive(&node) {
             warn!("the world process is gone");
             eprintln!("\nmonitor: the world of fleet {fleet} is gone; writing the report of what was seen");
             break "world-lost";
@@ -145,6 +173,9 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
     };
     if !args.quiet && tty {
         eprintln!();
+    }
+    if let Some(w) = latency_csv.as_mut() {
+        w.flush()?;
     }
     let report = observer.report(&args.scenario_name, fleet.as_str(), outcome);
     let json = serde_json::to_string_pretty(&report)?;

@@ -141,6 +141,7 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
     info!(fleet = %fleet, "planner connected");
 
     let mut state = PlannerState::default();
+    let mut world = services::WorldWatch::new(&node);
     let ctx = Ctx {
         robot,
         fleet: &fleet,
@@ -171,10 +172,13 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
             info!("termination requested");
             return Ok(shared::exit::INTERRUPTED);
         }
-        if check_due
-            && (state_service.dynamic_config().number_of_publishers() == 0
-                || !services::world_alive(&node))
-        {
+        // The final sample may have arrived with the timer: read it first.
+        if check_due {
+            if let Some(code) = ctx.handle_newest(&mut state)? {
+                return Ok(code);
+            }
+        }
+        if check_due && !world.alive(&node) {
             warn!("the world process is gone; exiting");
             eprintln!("planner {robot}: the world of fleet {fleet} is gone, exiting");
             return Ok(shared::exit::FAILED);

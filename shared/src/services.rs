@@ -274,25 +274,58 @@ pub fn node(
         })
 }
 
-/// Whether the fleet's world node is alive. It reads the node directory,
-/// so call it on a slow interval, never per tick.
-pub fn world_alive(node: &Node<Ipc>) -> bool {
+/// The pid of the fleet's live world, from iceoryx2's node list. Listing
+/// reads every node's files, so resolve the pid once and then watch it
+/// with [`pid_alive`], which is O(1).
+pub fn world_pid(node: &Node<Ipc>) -> Option<i32> {
     use iceoryx2::node::NodeView;
-    let mut alive = false;
+    let mut pid = None;
     let _ = Node::<Ipc>::list(node.config(), |state| {
         if let NodeState::Alive(view) = &state {
-            if view
+            if let Some(d) = view
                 .details()
                 .as_ref()
-                .is_some_and(|d| d.name().as_str() == node_names::WORLD)
+                .filter(|d| d.name().as_str() == node_names::WORLD)
             {
-                alive = true;
+                pid = Some(d.process_id().value());
                 return CallbackProgression::Stop;
             }
         }
         CallbackProgression::Continue
     });
-    alive
+    pid
+}
+
+/// Whether a process runs. A zombie does not: it is dead, only not reaped.
+pub fn pid_alive(pid: i32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => !stat
+            .rsplit(')')
+            .next()
+            .is_some_and(|rest| rest.trim_start().starts_with('Z')),
+        Err(_) => false,
+    }
+}
+
+/// Tells whether the world is still alive, cheaply enough for a timer.
+pub struct WorldWatch {
+    pid: Option<i32>,
+}
+
+impl WorldWatch {
+    pub fn new(node: &Node<Ipc>) -> Self {
+        Self {
+            pid: world_pid(node),
+        }
+    }
+
+    /// False once the world process has gone.
+    pub fn alive(&mut self, node: &Node<Ipc>) -> bool {
+        if self.pid.is_none() {
+            self.pid = world_pid(node);
+        }
+        self.pid.is_some_and(pid_alive)
+    }
 }
 
 /// Keeps iceoryx2's own logging quiet unless asked for with `IOX2_LOG_LEVEL`:

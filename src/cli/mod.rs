@@ -24,6 +24,16 @@ pub enum Command {
     Run(crate::launch::RunArgs),
     /// List the built-in scenarios.
     Scenarios,
+    /// Measure latency per hop and fleet size, beside the transport's floor.
+    ///
+    /// Example: fleet bench --robots 10,100 --ticks 500 --json b.json
+    Bench(crate::bench::BenchArgs),
+    /// The floor's publisher (started by `fleet bench`).
+    #[command(hide = true)]
+    FloorPublisher(crate::bench::floor::FloorPublisherArgs),
+    /// A floor subscriber (started by `fleet bench`).
+    #[command(hide = true)]
+    FloorSubscriber(crate::bench::floor::FloorSubscriberArgs),
     /// Run the world process alone (normally started by `fleet run`).
     ///
     /// Example: fleet world --fleet demo --scenario paper-4 --out runs/demo
@@ -47,6 +57,7 @@ pub fn main() -> i32 {
         _ => "fleet",
     };
     shared::logging::init(role);
+    shared::services::quiet_iceoryx2_logs();
     shared::exit::code_of(run(cli))
 }
 
@@ -65,6 +76,9 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
             }
             Ok(shared::exit::OK)
         }
+        Command::Bench(args) => crate::bench::run(args),
+        Command::FloorPublisher(args) => crate::bench::floor::publisher(args),
+        Command::FloorSubscriber(args) => crate::bench::floor::subscriber(args),
         Command::World(args) => world::run(args).map(world::run::WorldExit::code),
         Command::Planner(args) => planner::process::run(args),
         Command::Monitor(args) => monitor::run(args),

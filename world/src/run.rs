@@ -533,17 +533,6 @@ fn planner_pid(node: &Node<Ipc>, robot: usize) -> Option<i32> {
     pid
 }
 
-fn process_gone(pid: i32) -> bool {
-    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        // A zombie runs no code; its parent (the launcher) reaps it.
-        Ok(stat) => stat
-            .rsplit(')')
-            .next()
-            .is_some_and(|rest| rest.trim_start().starts_with('Z')),
-        Err(_) => true,
-    }
-}
-
 /// Fault injection: SIGKILL a planner before the tick is published, and make
 /// sure it is dead, so it cannot answer this tick: the outcome does not
 /// depend on how fast the kill lands.
@@ -566,7 +555,7 @@ fn kill_planner(node: &Node<Ipc>, sim: &mut Sim, robot: usize) {
     unsafe { libc::kill(pid, libc::SIGKILL) };
     sim.mark_killed(robot);
     let until = Instant::now() + Duration::from_secs(2);
-    while !process_gone(pid) && Instant::now() < until {
+    while services::pid_alive(pid) && Instant::now() < until {
         std::thread::sleep(Duration::from_millis(1));
     }
 }

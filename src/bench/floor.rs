@@ -1,0 +1,282 @@
+//! The transport floor: the same iceoryx2 services, sizes and wake-ups as a
+//! fleet, with none of the fleet's work. One publisher sends the same
+//! world-state payload each tick; each of N subscriber processes burns the
+//! CPU our planners needed (their compute p50), then replies with a plan.
+//! The ratio of our round trip to this one is our protocol's overhead,
+//! measured on the same machine at the same moment.
+
+use anyhow::Context;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use shared::clock::monotonic_ns;
+use shared::services::{self, Access, Ipc};
+use shared::{FleetName, Phase, Plan, PlannerSettings, WorldBody, WorldHeader};
+use std::time::{Duration, Instant};
+
+/// `fleet floor-publisher`: the world's stand-in.
+#[derive(Debug, Clone, clap::Args)]
+pub struct FloorPublisherArgs {
+    #[arg(long)]
+    pub fleet: String,
+    #[arg(long)]
+    pub robots: u32,
+    #[arg(long)]
+    pub ticks: u64,
+    /// Give up on a tick after this long.
+    #[arg(long, default_value_t = 1000)]
+    pub deadline_ms: u64,
+}
+
+/// `fleet floor-subscriber`: a planner's stand-in.
+#[derive(Debug, Clone, clap::Args)]
+pub struct FloorSubscriberArgs {
+    #[arg(long)]
+    pub fleet: String,
+    #[arg(long)]
+    pub robot: u32,
+    /// Busy CPU time per reply, in nanoseconds.
+    #[arg(long, default_value_t = 0)]
+    pub burn_ns: u64,
+}
+
+fn burn(ns: u64) {
+    let until = monotonic_ns() + ns;
+    while monotonic_ns() < until {
+        std::hint::spin_loop();
+    }
+}
+
+fn header(tick: u64, robots: u32, phase: Phase) -> WorldHeader {
+    WorldHeader {
+        tick,
+        robot_count: robots,
+        phase: phase as u32,
+        planner: PlannerSettings::default(),
+        publish_ns: monotonic_ns(),
+        ..WorldHeader::default()
+    }
+}
+
+/// Runs the floor publisher; prints one JSON object with the round-trip
+/// distribution (µs) on stdout.
+pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
+    services::quiet_iceoryx2_logs();
+    let fleet = FleetName::new(&args.fleet)?;
+    let e = |what: &str, err: &dyn std::fmt::Debug| {
+        anyhow::anyhow!("floor: cannot create {what}: {err:?}")
+    };
+    let node = services::node(
+        &fleet,
+        shared::services::node_names::WORLD,
+        SignalHandlingMode::HandleTerminationRequests,
+    )?;
+    let n = args.robots as usize;
+    let mut plans = Vec::with_capacity(n);
+    let mut plan_services = Vec::with_capacity(n);
+    for robot in 0..args.robots {
+        let s = services::plan(&node, &fleet, robot, Access::Create)?;
+        plans.push(
+            s.subscriber_builder()
+                .create()
+                .map_err(|x| e("a plan subscriber", &x))?,
+        );
+        plan_services.push(s);
+    }
+    let ready = services::plans_ready(&node, &fleet, Access::Create)?
+        .listener_builder()
+        .create()
+        .map_err(|x| e("the listener", &x))?;
+    let tick = services::world_tick(&node, &fleet, Access::Create)?
+        .notifier_builder()
+        .create()
+        .map_err(|x| e("the notifier", &x))?;
+    let state = services::world_state(&node, &fleet, Access::Create)?
+        .publisher_builder()
+        .create()
+        .map_err(|x| e("the publisher", &x))?;
+    let waitset = WaitSetBuilder::new()
+        .create::<Ipc>()
+        .map_err(|x| e("a WaitSet", &x))?;
+    let guard = waitset
+        .attach_notification(&ready)
+        .map_err(|x| e("the attachment", &x))?;
+    let body = Box::new(WorldBody::EMPTY);
+
+    let until = Instant::now() + Duration::from_secs(20);
+    while plan_services
+        .iter()
+        .any(|s| s.dynamic_config().number_of_publishers() == 0)
+    {
+        anyhow::ensure!(Instant::now() < until, "floor: subscribers did not start");
+        let _ = waitset.wait_and_process_once_with_timeout(
+            |_| {
+                let _ = ready.try_wait(|_| {});
+                CallbackProgression::Continue
+            },
+            Duration::from_millis(10),
+        );
+    }
+    let mut histogram = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 100_000_000_000, 3)?;
+    let mut answered = vec![false; n];
+    let mut woken = Vec::with_capacity(n);
+    let deadline = Duration::from_millis(args.deadline_ms);
+    let mut misses = 0u64;
+    for t in 0..=args.ticks {
+        let phase = if t == args.ticks {
+            Phase::Finished
+        } else {
+            Phase::Running
+        };
+        let mut sample = state.loan_uninit().map_err(|x| e("a sample", &x))?;
+        let publish = header(t, args.robots, phase);
+        *sample.user_header_mut() = publish;
+        sample
+            .write_payload(*body)
+            .send()
+            .map_err(|x| e("a send", &x))?;
+        tick.notify().map_err(|x| e("a notify", &x))?;
+        if phase == Phase::Finished {
+            break;
+        }
+        answered.iter_mut().for_each(|a| *a = false);
+        let mut pending = n;
+        let close = Instant::now() + deadline;
+        let mut last_ns = 0;
+        while pending > 0 {
+            let now = Instant::now();
+            if now >= close {
+                misses += pending as u64;
+                break;
+            }
+            woken.clear();
+            let r = waitset
+                .wait_and_process_once_with_timeout(
+                    |id| {
+                        if id.has_event_from(&guard) {
+                            let _ = ready.try_wait(|a| woken.push(a.id.as_value()));
+                        }
+                        CallbackProgression::Continue
+                    },
+                    close - now,
+                )
+                .map_err(|x| e("a wait", &x))?;
+            if r == WaitSetRunResult::TerminationRequest {
+                return Ok(shared::exit::INTERRUPTED);
+            }
+            for &i in woken.iter().filter(|i| **i < n) {
+                while let Some(p) = plans[i].receive().map_err(|x| e("a receive", &x))? {
+                    if p.payload().tick == t && !answered[i] {
+                        answered[i] = true;
+                        pending -= 1;
+                        last_ns = monotonic_ns();
+                    }
+                }
+            }
+        }
+        if pending == 0 {
+            histogram.record(last_ns.saturating_sub(publish.publish_ns).max(1))?;
+        }
+    }
+    let us = |q: f64| histogram.value_at_quantile(q) as f64 / 1e3;
+    println!(
+        "{}",
+        serde_json::json!({ "p50": us(0.5), "p99": us(0.99), "p999": us(0.999), "max": histogram.max() as f64 / 1e3, "misses": misses, "ticks": histogram.len() })
+    );
+    Ok(shared::exit::OK)
+}
+
+/// Runs one floor subscriber until the publisher says it is finished.
+pub fn subscriber(args: FloorSubscriberArgs) -> anyhow::Result<i32> {
+    services::quiet_iceoryx2_logs();
+    let fleet = FleetName::new(&args.fleet)?;
+    let e = |what: &str, err: &dyn std::fmt::Debug| {
+        anyhow::anyhow!("floor subscriber: cannot create {what}: {err:?}")
+    };
+    let node = services::node(
+        &fleet,
+        &services::node_names::planner(args.robot),
+        SignalHandlingMode::HandleTerminationRequests,
+    )?;
+    let until = Instant::now() + Duration::from_secs(20);
+    let state = loop {
+        match services::world_state(&node, &fleet, Access::Open) {
+            Ok(s) => break s,
+            Err(err) if Instant::now() >= until => {
+                return Err(err).context("floor publisher did not appear")
+            }
+            Err(_) => std::thread::sleep(Duration::from_millis(10)),
+        }
+    };
+    let subscriber = state
+        .subscriber_builder()
+        .create()
+        .map_err(|x| e("the subscriber", &x))?;
+    let listener = services::world_tick(&node, &fleet, Access::Open)?
+        .listener_builder()
+        .create()
+        .map_err(|x| e("the listener", &x))?;
+    let ready = services::plans_ready(&node, &fleet, Access::Open)?
+        .notifier_builder()
+        .create()
+        .map_err(|x| e("the notifier", &x))?;
+    let publisher = services::plan(&node, &fleet, args.robot, Access::Open)?
+        .publisher_builder()
+        .create()
+        .map_err(|x| e("the publisher", &x))?;
+    let id = EventId::new(args.robot as usize);
+    let _ = ready.notify_with_custom_event_id(id);
+    let waitset = WaitSetBuilder::new()
+        .create::<Ipc>()
+        .map_err(|x| e("a WaitSet", &x))?;
+    let _guard = waitset
+        .attach_notification(&listener)
+        .map_err(|x| e("the attachment", &x))?;
+    let mut last = None;
+    loop {
+        let mut newest = None;
+        while let Some(s) = subscriber.receive().map_err(|x| e("a receive", &x))? {
+            newest = Some(s);
+        }
+        if let Some(sample) = newest {
+            let h = *sample.user_header();
+            drop(sample);
+            if h.phase != Phase::Running as u32 {
+                return Ok(shared::exit::OK);
+            }
+            if last != Some(h.tick) {
+                last = Some(h.tick);
+                burn(args.burn_ns);
+                let plan = Plan {
+                    robot_id: args.robot,
+                    _reserved: 0,
+                    tick: h.tick,
+                    target: [0.0; 2],
+                    g: 0.0,
+                    g1: 0.0,
+                    g2: 0.0,
+                    g3: 0.0,
+                    evaluations: 0,
+                    receive_ns: 0,
+                    compute_end_ns: 0,
+                    send_ns: monotonic_ns(),
+                    compute_ns: args.burn_ns,
+                };
+                publisher
+                    .loan_uninit()
+                    .map_err(|x| e("a loan", &x))?
+                    .write_payload(plan)
+                    .send()
+                    .map_err(|x| e("a send", &x))?;
+                let _ = ready.notify_with_custom_event_id(id);
+            }
+        }
+        match waitset.wait_and_process_once(|_| {
+            let _ = listener.try_wait(|_| {});
+            CallbackProgression::Continue
+        }) {
+            Ok(WaitSetRunResult::TerminationRequest) => return Ok(shared::exit::INTERRUPTED),
+            Ok(_) => {}
+            Err(x) => return Err(e("a wait", &x)),
+        }
+    }
+}
