@@ -77,10 +77,11 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
     let _enter = span.enter();
     let fleet = FleetName::new(&args.fleet)?;
     let robot = args.robot;
-    let node = services::node(
+    let node = services::node_with(
         &fleet,
         &node_names::planner(robot),
         SignalHandlingMode::HandleTerminationRequests,
+        services::DeadNodeCleanup::Explicit,
     )?;
 
     // The world creates the services; it may not be up yet.
@@ -119,12 +120,20 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
         .map_err(|e| anyhow::anyhow!("cannot create the plan notifier: {e:?}"))?;
     // The publisher comes last: the world takes it as "this planner is
     // ready", so by then the subscriber and listener must exist.
-    let publisher = plan_service.publisher_builder().create().map_err(|e| {
-        BadInput(format!(
-            "robot {robot} of fleet {fleet} already has a live planner ({e:?}); \
-             one robot takes exactly one planner: stop the other one first"
-        ))
-    })?;
+    // A dead predecessor the world has not cleaned up yet still holds the
+    // one publisher slot: clean once, then try again.
+    let publisher = match plan_service.publisher_builder().create() {
+        Ok(p) => p,
+        Err(_) => {
+            node.try_cleanup_dead_nodes();
+            plan_service.publisher_builder().create().map_err(|e| {
+                BadInput(format!(
+                    "robot {robot} of fleet {fleet} already has a live planner ({e:?}); \
+                     one robot takes exactly one planner: stop the other one first"
+                ))
+            })?
+        }
+    };
     let ready_id = EventId::new(robot as usize);
     // Say hello, so a world waiting for its fleet looks again at once.
     let _ = ready.notify_with_custom_event_id(ready_id);

@@ -253,6 +253,19 @@ pub fn plans_ready(
     finish!(builder, access, name)
 }
 
+/// Who removes what dead processes of the fleet left behind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DeadNodeCleanup {
+    /// iceoryx2's default: scan for dead nodes whenever this node is
+    /// created or dropped, or opens a service.
+    Eager,
+    /// Never scan implicitly. For planners: a hundred of them each scanning
+    /// a hundred nodes at start-up is quadratic. The world cleans up when it
+    /// finds a dead planner, and a planner cleans explicitly when a dead
+    /// predecessor still holds its robot's plan service.
+    Explicit,
+}
+
 /// A node of this fleet. Signal handling is the caller's choice: each
 /// process has exactly one owner of SIGINT/SIGTERM.
 pub fn node(
@@ -260,10 +273,26 @@ pub fn node(
     name: &str,
     signals: SignalHandlingMode,
 ) -> TransportResult<Node<Ipc>> {
+    node_with(fleet, name, signals, DeadNodeCleanup::Eager)
+}
+
+/// [`node`] with a choice of dead-node cleanup.
+pub fn node_with(
+    fleet: &FleetName,
+    name: &str,
+    signals: SignalHandlingMode,
+    cleanup: DeadNodeCleanup,
+) -> TransportResult<Node<Ipc>> {
     let node_name =
         NodeName::new(name).map_err(|e| err(format!("bad node name {name:?}: {e:?}")))?;
+    let mut config = fleet.config();
+    if cleanup == DeadNodeCleanup::Explicit {
+        config.global.node.cleanup_dead_nodes_on_creation = false;
+        config.global.node.cleanup_dead_nodes_on_destruction = false;
+        config.global.service.cleanup_dead_nodes_on_open = false;
+    }
     NodeBuilder::new()
-        .config(&fleet.config())
+        .config(&config)
         .name(&node_name)
         .signal_handling_mode(signals)
         .create::<Ipc>()
