@@ -234,6 +234,25 @@ pub fn world_tick(
     finish!(builder, access, name)
 }
 
+/// A per-robot wake-up event: the alternative to [`world_tick`] that
+/// `fleet bench --floor --wake per-robot` measures (one notify per planner
+/// instead of one for all).
+pub fn robot_tick(
+    node: &Node<Ipc>,
+    fleet: &FleetName,
+    robot: u32,
+    access: Access,
+) -> TransportResult<EventService> {
+    let name = format!("{}/robot/{robot}/tick", fleet.as_str());
+    let builder = node
+        .service_builder(&service_name(&name)?)
+        .event()
+        .max_notifiers(2)
+        .max_listeners(2)
+        .max_nodes(4);
+    finish!(builder, access, name)
+}
+
 /// Wakes the world when a plan is out.
 pub fn plans_ready(
     node: &Node<Ipc>,

@@ -25,6 +25,17 @@ pub struct FloorPublisherArgs {
     /// Give up on a tick after this long.
     #[arg(long, default_value_t = 1000)]
     pub deadline_ms: u64,
+    #[arg(long, value_enum, default_value_t = Wake::Shared)]
+    pub wake: Wake,
+}
+
+/// How the publisher wakes its subscribers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Wake {
+    /// One event all subscribers listen to (what the fleet uses).
+    Shared,
+    /// One event per subscriber, notified one after another.
+    PerRobot,
 }
 
 /// `fleet floor-subscriber`: a planner's stand-in.
@@ -37,6 +48,8 @@ pub struct FloorSubscriberArgs {
     /// Busy CPU time per reply, in nanoseconds.
     #[arg(long, default_value_t = 0)]
     pub burn_ns: u64,
+    #[arg(long, value_enum, default_value_t = Wake::Shared)]
+    pub wake: Wake,
 }
 
 fn burn(ns: u64) {
@@ -90,6 +103,17 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
         .notifier_builder()
         .create()
         .map_err(|x| e("the notifier", &x))?;
+    let mut per_robot = Vec::new();
+    if args.wake == Wake::PerRobot {
+        for robot in 0..args.robots {
+            per_robot.push(
+                services::robot_tick(&node, &fleet, robot, Access::Create)?
+                    .notifier_builder()
+                    .create()
+                    .map_err(|x| e("a robot notifier", &x))?,
+            );
+        }
+    }
     let state = services::world_state(&node, &fleet, Access::Create)?
         .publisher_builder()
         .create()
@@ -134,7 +158,12 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
             .write_payload(*body)
             .send()
             .map_err(|x| e("a send", &x))?;
-        tick.notify().map_err(|x| e("a notify", &x))?;
+        if per_robot.is_empty() || phase == Phase::Finished {
+            tick.notify().map_err(|x| e("a notify", &x))?;
+        }
+        for notifier in &per_robot {
+            notifier.notify().map_err(|x| e("a notify", &x))?;
+        }
         if phase == Phase::Finished {
             break;
         }
@@ -215,6 +244,19 @@ pub fn subscriber(args: FloorSubscriberArgs) -> anyhow::Result<i32> {
         .listener_builder()
         .create()
         .map_err(|x| e("the listener", &x))?;
+    let robot_listener = match args.wake {
+        Wake::PerRobot => {
+            // The publisher creates these before the world-state service.
+            let service = services::robot_tick(&node, &fleet, args.robot, Access::Open)?;
+            Some(
+                service
+                    .listener_builder()
+                    .create()
+                    .map_err(|x| e("the robot listener", &x))?,
+            )
+        }
+        Wake::Shared => None,
+    };
     let ready = services::plans_ready(&node, &fleet, Access::Open)?
         .notifier_builder()
         .create()
@@ -231,6 +273,14 @@ pub fn subscriber(args: FloorSubscriberArgs) -> anyhow::Result<i32> {
     let _guard = waitset
         .attach_notification(&listener)
         .map_err(|x| e("the attachment", &x))?;
+    let _robot_guard = match &robot_listener {
+        Some(l) => Some(
+            waitset
+                .attach_notification(l)
+                .map_err(|x| e("the attachment", &x))?,
+        ),
+        None => None,
+    };
     let mut last = None;
     loop {
         let mut newest = None;
@@ -272,6 +322,9 @@ pub fn subscriber(args: FloorSubscriberArgs) -> anyhow::Result<i32> {
         }
         match waitset.wait_and_process_once(|_| {
             let _ = listener.try_wait(|_| {});
+            if let Some(l) = &robot_listener {
+                let _ = l.try_wait(|_| {});
+            }
             CallbackProgression::Continue
         }) {
             Ok(WaitSetRunResult::TerminationRequest) => return Ok(shared::exit::INTERRUPTED),

@@ -35,6 +35,9 @@ pub struct BenchArgs {
     /// Keep each size's run directory here (default: a temp dir, removed).
     #[arg(long)]
     pub keep: Option<PathBuf>,
+    /// The floor's wake-up strategy (to compare them; the fleet uses shared).
+    #[arg(long, value_enum, default_value_t = floor::Wake::Shared)]
+    pub floor_wake: floor::Wake,
 }
 
 /// A grid of robots 1 m apart driving toward goals 1 km away: every
@@ -151,7 +154,11 @@ fn run_size(args: &BenchArgs, robots: u32, dir: &Path) -> anyhow::Result<FleetRe
     })
 }
 
-fn run_floor(robots: u32, ticks: u64, burn_ns: u64) -> anyhow::Result<Value> {
+fn run_floor(robots: u32, ticks: u64, burn_ns: u64, wake: floor::Wake) -> anyhow::Result<Value> {
+    let wake_arg = match wake {
+        floor::Wake::Shared => "shared",
+        floor::Wake::PerRobot => "per-robot",
+    };
     let fleet = format!("floor-{}-{robots}", std::process::id());
     let name = FleetName::new(&fleet)?;
     let exe = std::env::current_exe()?;
@@ -164,6 +171,8 @@ fn run_floor(robots: u32, ticks: u64, burn_ns: u64) -> anyhow::Result<Value> {
             &robots.to_string(),
             "--ticks",
             &ticks.to_string(),
+            "--wake",
+            wake_arg,
         ])
         .stdout(Stdio::piped())
         .stdin(Stdio::null())
@@ -180,6 +189,8 @@ fn run_floor(robots: u32, ticks: u64, burn_ns: u64) -> anyhow::Result<Value> {
                     &robot.to_string(),
                     "--burn-ns",
                     &burn_ns.to_string(),
+                    "--wake",
+                    wake_arg,
                 ])
                 .stdin(Stdio::null())
                 .spawn()?,
@@ -241,7 +252,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
         let f = |v: &Value| v.as_f64().unwrap_or(0.0);
         let compute_p50_ns = (f(&lat["compute"]["p50"]) * 1e3) as u64;
         let floor = if with_floor {
-            Some(run_floor(n, args.ticks, compute_p50_ns)?)
+            Some(run_floor(n, args.ticks, compute_p50_ns, args.floor_wake)?)
         } else {
             None
         };
