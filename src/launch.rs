@@ -109,6 +109,10 @@ pub(crate) fn spawn(role: &str, args: &[String], quiet: bool) -> anyhow::Result<
     command.arg0(role).args(args).stdin(Stdio::null());
     if quiet {
         command.stdout(Stdio::null());
+        // --quiet: only errors, unless the user asked for logs.
+        if std::env::var_os("RUST_LOG").is_none() {
+            command.env("RUST_LOG", "error");
+        }
     }
     // SAFETY: only async-signal-safe calls between fork and exec.
     unsafe {

@@ -37,3 +37,22 @@ pub fn code_of(result: anyhow::Result<i32>) -> i32 {
         }
     }
 }
+
+/// Replaces the default panic output (and any backtrace) with one line
+/// that says what to do. A panic is a bug in this project, never the
+/// user's fault, but it must not bury them in a backtrace either.
+pub fn install_panic_hook(role: &'static str) {
+    std::panic::set_hook(Box::new(move |info| {
+        let place = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        let what = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        eprintln!("error: internal error in {role}{place}: {what}\n  this is a bug; please report it with the command you ran");
+    }));
+}

@@ -3,6 +3,7 @@
 
 /// Installs the subscriber for a process; `role` names it on every line.
 pub fn init(role: &'static str) {
+    crate::exit::install_panic_hook(role);
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
     let _ = tracing_subscriber::fmt()

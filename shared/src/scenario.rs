@@ -204,13 +204,18 @@ impl Scenario {
 
     /// Parses and validates scenario text; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self, ScenarioError> {
-        let scenario: Scenario = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|s| line_of_offset(text, s.start));
+        // serde_path_to_error names the field (`robots[0].start[1]`) that
+        // toml's own message leaves out for type errors.
+        let deserializer = toml::Deserializer::new(text);
+        let scenario: Scenario = serde_path_to_error::deserialize(deserializer).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            let line = inner.span().map(|s| line_of_offset(text, s.start));
             ScenarioError {
                 origin: origin.to_string(),
                 line,
-                field: None,
-                message: e.message().trim().to_string(),
+                field: (!path.is_empty() && path != ".").then_some(path),
+                message: inner.message().trim().to_string(),
                 hint: "see scenarios/paper-2.toml for every key with its type".into(),
             }
         })?;
@@ -546,9 +551,12 @@ mod tests {
     }
 
     #[test]
-    fn wrong_type_names_the_line() {
+    fn wrong_type_names_the_line_and_field() {
         let e = err("name = \"t\"\n[world]\ndt = \"fast\"\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n");
         assert_eq!(e.line, Some(3), "{e}");
+        assert_eq!(e.field.as_deref(), Some("world.dt"), "{e}");
+        let e = err("name = \"t\"\n[[robots]]\nstart = [0.0, \"a\"]\ngoal = [1.0, 1.0]\n");
+        assert_eq!(e.field.as_deref(), Some("robots[0].start[1]"), "{e}");
     }
 
     #[test]

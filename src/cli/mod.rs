@@ -8,7 +8,13 @@ use clap::{Parser, Subcommand};
 /// Examples:
 ///   fleet run paper-4                 # the demo: 5 robots, 7 processes
 ///   fleet run scenarios/crowd-20.toml --rate 10
+///   fleet run paper-4 --kill 2@3 --restart-after 3
+///   fleet validate my-scenario.toml
+///   fleet bench --robots 10,100 --ticks 500
 ///   fleet scenarios
+///
+/// Exit codes: 0 all robots arrived without collision, 1 collision or a
+/// failed run, 2 bad input, 130 Ctrl-C, 143 SIGTERM.
 #[derive(Parser, Debug)]
 #[command(version, about, long_about, verbatim_doc_comment)]
 pub struct Cli {
@@ -24,6 +30,13 @@ pub enum Command {
     Run(crate::launch::RunArgs),
     /// List the built-in scenarios.
     Scenarios,
+    /// Check a scenario without running it (`fleet run` does this first).
+    ///
+    /// Example: fleet validate scenarios/paper-2.toml
+    Validate {
+        /// A .toml path or a built-in name.
+        scenario: String,
+    },
     /// Measure latency per hop and fleet size, beside the transport's floor.
     ///
     /// Example: fleet bench --robots 10,100 --ticks 500 --json b.json
@@ -74,6 +87,16 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
                     .trim();
                 println!("{name:<10} {about}");
             }
+            Ok(shared::exit::OK)
+        }
+        Command::Validate { scenario } => {
+            let s = shared::scenario::Scenario::load(&scenario)?;
+            println!(
+                "ok: {} ({} robots, {} obstacles)",
+                s.name,
+                s.robots.len(),
+                s.obstacles.len()
+            );
             Ok(shared::exit::OK)
         }
         Command::Bench(args) => crate::bench::run(args),
