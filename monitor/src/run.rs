@@ -88,6 +88,14 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
 
     let mut world = services::WorldWatch::new(&node);
     let tty = std::io::stderr().is_terminal();
+    // One line updated in place on a terminal; plain lines otherwise.
+    let bar = (tty && !args.quiet).then(|| {
+        let bar = indicatif::ProgressBar::new_spinner();
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {msg}").expect("static template"),
+        );
+        bar
+    });
     let mut latency_csv = match &args.out {
         Some(dir) => {
             let path = dir.join("latency.csv");
@@ -155,11 +163,12 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
         }
         if !args.quiet && observer.last_tick() != printed_tick {
             printed_tick = observer.last_tick();
-            if tty {
-                eprint!("\r\x1b[2K{}", observer.status_line());
-                let _ = std::io::stderr().flush();
-            } else if printed_tick.is_some_and(|t| t % PLAIN_EVERY == 0) {
-                eprintln!("{}", observer.status_line());
+            match &bar {
+                Some(bar) => bar.set_message(observer.status_line()),
+                None if printed_tick.is_some_and(|t| t % PLAIN_EVERY == 0) => {
+                    eprintln!("{}", observer.status_line())
+                }
+                None => {}
             }
         }
         if result == WaitSetRunResult::TerminationRequest {
@@ -171,8 +180,8 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
             break "world-lost";
         }
     };
-    if !args.quiet && tty {
-        eprintln!();
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
     }
     if let Some(w) = latency_csv.as_mut() {
         w.flush()?;
