@@ -38,6 +38,9 @@ pub struct RunArgs {
     /// Print nothing but errors.
     #[arg(long)]
     pub quiet: bool,
+    /// Do not draw the plots at the end (see `fleet plot`).
+    #[arg(long)]
+    pub no_plot: bool,
     /// Lockstep: how long the world waits for a tick's plans.
     #[arg(long, default_value_t = 1000)]
     pub deadline_ms: u64,
@@ -558,6 +561,21 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     }
     if !args.quiet {
         summary::print(&out, elapsed)?;
+    }
+    if !args.no_plot {
+        match crate::plot::plot_run(&out) {
+            Ok(paths) if !args.quiet => println!(
+                "  plots             {}",
+                paths
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ),
+            Ok(_) => {}
+            // A run's verdict does not depend on its pictures.
+            Err(e) => eprintln!("warning: no plots: {e:#}"),
+        }
     }
     Ok(match monitor_status {
         Some(s) if s.success() => shared::exit::OK,

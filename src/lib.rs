@@ -5,5 +5,6 @@
 pub mod bench;
 pub mod cli;
 pub mod launch;
+pub mod plot;
 pub mod signals;
 pub mod summary;

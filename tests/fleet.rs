@@ -41,6 +41,34 @@ fn paper_2_avoids_every_obstacle() {
     paper_example("p2", "paper-2", 30.0);
 }
 
+/// A run draws its four plots unless told not to.
+#[test]
+fn a_run_draws_its_plots() {
+    let dir = tmp();
+    let run = run_fleet("plots", "paper-2", &[], dir.path());
+    assert!(run.status.success());
+    for name in [
+        "trajectories.svg",
+        "objective.svg",
+        "distance.svg",
+        "latency.svg",
+    ] {
+        let svg =
+            std::fs::read_to_string(run.out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(svg.contains("<svg"), "{name}");
+    }
+    assert!(std::fs::read_to_string(run.out.join("trajectories.svg"))
+        .unwrap()
+        .contains("x (m)"));
+    // latency.csv: a header and one row per tick that had plans.
+    let latency = std::fs::read_to_string(run.out.join("latency.csv")).unwrap();
+    assert!(latency.lines().count() > 20, "{latency}");
+    let none = tmp();
+    let run = run_fleet("no-plots", "paper-1", &["--no-plot"], none.path());
+    assert!(run.status.success());
+    assert!(!run.out.join("trajectories.svg").exists());
+}
+
 /// Paper example 3: two robots swap places, about 20 steps.
 #[test]
 fn paper_3_robots_swap_without_collision() {

@@ -182,21 +182,33 @@ impl Observer {
         self.header = *header;
 
         // Latency of the previous tick, carried in this sample.
+        self.tick_latency = None;
         if let Some((last_tick, last_publish_ns)) = self.last {
             if last_tick + 1 == tick {
+                let mut row = TickLatency {
+                    tick: last_tick,
+                    plans: 0,
+                    round_trip_us: header.previous_round_trip_ns as f64 / 1e3,
+                    down_max_us: 0.0,
+                    compute_max_us: 0.0,
+                    up_max_us: 0.0,
+                };
                 for r in robots.iter().filter(|r| r.plan_arrival_ns != 0) {
-                    let _ = self
-                        .down
-                        .record(r.plan_receive_ns.saturating_sub(last_publish_ns).max(1));
-                    let _ = self.compute.record(
-                        r.plan_compute_end_ns
-                            .saturating_sub(r.plan_receive_ns)
-                            .max(1),
-                    );
-                    let _ = self
-                        .up
-                        .record(r.plan_arrival_ns.saturating_sub(r.plan_send_ns).max(1));
+                    let down = r.plan_receive_ns.saturating_sub(last_publish_ns).max(1);
+                    let compute = r
+                        .plan_compute_end_ns
+                        .saturating_sub(r.plan_receive_ns)
+                        .max(1);
+                    let up = r.plan_arrival_ns.saturating_sub(r.plan_send_ns).max(1);
+                    let _ = self.down.record(down);
+                    let _ = self.compute.record(compute);
+                    let _ = self.up.record(up);
+                    row.plans += 1;
+                    row.down_max_us = row.down_max_us.max(down as f64 / 1e3);
+                    row.compute_max_us = row.compute_max_us.max(compute as f64 / 1e3);
+                    row.up_max_us = row.up_max_us.max(up as f64 / 1e3);
                 }
+                self.tick_latency = Some(row);
                 if header.previous_round_trip_ns > 0 {
                     let _ = self.round_trip.record(header.previous_round_trip_ns);
                     self.last_round_trip_ns = header.previous_round_trip_ns;
@@ -421,6 +433,32 @@ mod tests {
         assert_eq!(o.safety_intrusions, 1);
         assert!((o.min_robot_distance.unwrap() - 0.15).abs() < 1e-12);
         assert!(!o.passed());
+    }
+
+    #[test]
+    fn each_tick_yields_its_latency_row() {
+        let mut o = Observer::new(0.1);
+        let m = [RobotStatus::Moving];
+        o.observe(&header(0, 1), &body(&[[0.0, 0.0]], &m));
+        let mut b = body(&[[0.1, 0.0]], &m);
+        b.robots[0].plan_receive_ns = 300; // tick 0 was published at 0 ns
+        b.robots[0].plan_compute_end_ns = 500;
+        b.robots[0].plan_send_ns = 600;
+        b.robots[0].plan_arrival_ns = 1_000;
+        let mut h = header(1, 1);
+        h.previous_round_trip_ns = 1_000;
+        o.observe(&h, &b);
+        let row = o.tick_latency.expect("a row for tick 0");
+        assert_eq!((row.tick, row.plans), (0, 1));
+        assert_eq!(
+            (
+                row.down_max_us,
+                row.compute_max_us,
+                row.up_max_us,
+                row.round_trip_us
+            ),
+            (0.3, 0.2, 0.4, 1.0)
+        );
     }
 
     #[test]

@@ -30,6 +30,10 @@ pub enum Command {
     Run(crate::launch::RunArgs),
     /// List the built-in scenarios.
     Scenarios,
+    /// Draw a run's plots (SVG): trajectories, objective, distance, latency.
+    ///
+    /// Example: fleet plot runs/paper-2-20261214-101500
+    Plot(crate::plot::PlotArgs),
     /// Check a scenario without running it (`fleet run` does this first).
     ///
     /// Example: fleet validate scenarios/paper-2.toml
@@ -99,6 +103,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
             );
             Ok(shared::exit::OK)
         }
+        Command::Plot(args) => crate::plot::run(args),
         Command::Bench(args) => crate::bench::run(args),
         Command::FloorPublisher(args) => crate::bench::floor::publisher(args),
         Command::FloorSubscriber(args) => crate::bench::floor::subscriber(args),
