@@ -28,7 +28,9 @@ pub enum Command {
     ///
     /// Example: fleet run paper-4 --out runs/demo
     Run(crate::launch::RunArgs),
-    /// List the built-in scenarios.
+    /// List the built-in scenarios (they run with no file).
+    ///
+    /// Example: fleet scenarios
     Scenarios,
     /// Draw a run's plots (SVG): trajectories, objective, distance, latency.
     ///
