@@ -9,7 +9,7 @@ use shared::FleetName;
 use shared::Phase;
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use tracing::{info, warn};
 
 /// `monitor`: watches a fleet and writes its report.
@@ -44,24 +44,12 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
         node_names::MONITOR,
         SignalHandlingMode::HandleTerminationRequests,
     )?;
-    let until = Instant::now() + Duration::from_millis(args.connect_timeout_ms);
-    let service = loop {
-        match services::monitor_state(&node, &fleet, Access::Open) {
-            Ok(s) => break s,
-            Err(e) if Instant::now() >= until => {
-                return Err(e).with_context(|| {
-                    format!(
-                        "no world of fleet {fleet} appeared within {} ms",
-                        args.connect_timeout_ms
-                    )
-                })
-            }
-            Err(_) => {
-                if node.wait(Duration::from_millis(20)).is_err() {
-                    return Ok(shared::exit::INTERRUPTED);
-                }
-            }
-        }
+    let timeout = Duration::from_millis(args.connect_timeout_ms);
+    let Some(service) = services::await_world_service(&node, &fleet, timeout, || {
+        services::monitor_state(&node, &fleet, Access::Open)
+    })?
+    else {
+        return Ok(shared::exit::INTERRUPTED);
     };
     let subscriber = service
         .subscriber_builder()

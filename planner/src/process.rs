@@ -4,7 +4,6 @@
 
 use crate::objective::{can_contribute, ObstacleTerm, Weights};
 use crate::{plan_step, EabcParams, StepRequest};
-use anyhow::Context;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use nalgebra::Vector2;
@@ -85,24 +84,12 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
     )?;
 
     // The world creates the services; it may not be up yet.
-    let until = Instant::now() + Duration::from_millis(args.connect_timeout_ms);
-    let state_service = loop {
-        match services::world_state(&node, &fleet, Access::Open) {
-            Ok(s) => break s,
-            Err(e) if Instant::now() >= until => {
-                return Err(e).with_context(|| {
-                    format!(
-                        "no world of fleet {fleet} appeared within {} ms",
-                        args.connect_timeout_ms
-                    )
-                })
-            }
-            Err(_) => {
-                if node.wait(Duration::from_millis(20)).is_err() {
-                    return Ok(shared::exit::INTERRUPTED);
-                }
-            }
-        }
+    let timeout = Duration::from_millis(args.connect_timeout_ms);
+    let Some(state_service) = services::await_world_service(&node, &fleet, timeout, || {
+        services::world_state(&node, &fleet, Access::Open)
+    })?
+    else {
+        return Ok(shared::exit::INTERRUPTED);
     };
     let plan_service = services::plan(&node, &fleet, robot, Access::Open)
         .map_err(|e| BadInput(format!("fleet {fleet} has no robot {robot} ({e})")))?;

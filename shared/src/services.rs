@@ -272,6 +272,33 @@ pub fn plans_ready(
     finish!(builder, access, name)
 }
 
+/// Waits for a service the world creates (it may start after us), trying
+/// `open` every 20 ms. `Ok(None)` when a termination request came first.
+pub fn await_world_service<T>(
+    node: &Node<Ipc>,
+    fleet: &FleetName,
+    timeout: std::time::Duration,
+    mut open: impl FnMut() -> TransportResult<T>,
+) -> TransportResult<Option<T>> {
+    let until = std::time::Instant::now() + timeout;
+    loop {
+        match open() {
+            Ok(service) => return Ok(Some(service)),
+            Err(e) if std::time::Instant::now() >= until => {
+                return Err(err(format!(
+                    "no world of fleet {fleet} appeared within {} ms ({e})",
+                    timeout.as_millis()
+                )))
+            }
+            Err(_) => {
+                if node.wait(std::time::Duration::from_millis(20)).is_err() {
+                    return Ok(None);
+                }
+            }
+        }
+    }
+}
+
 /// Who removes what dead processes of the fleet left behind.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DeadNodeCleanup {
