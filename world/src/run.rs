@@ -155,6 +155,9 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     let mut woken: Vec<usize> = Vec::with_capacity(n);
     let mut accepted: Vec<Option<AcceptedPlan>> = vec![None; n];
     let mut terms = vec![[f64::NAN; 4]; n];
+    // Per-tick scratch, reused so the tick loop does not allocate.
+    let mut expected = vec![false; n];
+    let mut missing: Vec<usize> = Vec::with_capacity(n);
     let mut next_tick_at = Instant::now();
     loop {
         if !stop {
@@ -200,7 +203,9 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         }
 
         accepted.iter_mut().for_each(|a| *a = None);
-        let expected: Vec<bool> = (0..n).map(|i| sim.expects_plan(i)).collect();
+        for (i, e) in expected.iter_mut().enumerate() {
+            *e = sim.expects_plan(i);
+        }
         let mut pending = expected.iter().filter(|e| **e).count();
         let close_at = if realtime {
             next_tick_at += period;
@@ -259,9 +264,8 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
             }
         }
 
-        let missing: Vec<usize> = (0..n)
-            .filter(|&i| expected[i] && accepted[i].is_none())
-            .collect();
+        missing.clear();
+        missing.extend((0..n).filter(|&i| expected[i] && accepted[i].is_none()));
         sim.counters.plans_missing += missing.len() as u64;
         if !missing.is_empty() && !stop {
             detect_lost_planners(&node, &mut sim, &ports, &missing);
