@@ -451,11 +451,15 @@ fn twenty_rounds_of_kill_minus_nine() {
         }
         g.wait(Duration::from_secs(5));
         wait_all_dead(&pids, Duration::from_secs(3));
+        // How much a kill leaves depends on how far start-up had got, so
+        // the count varies from round to round; what must not happen is
+        // accumulation (each round's world removes the previous round's
+        // dead resources). Without cleanup, 20 rounds would leave ~20x.
         let files = leftovers(&fleet).len();
         let first = *after_first.get_or_insert(files);
         assert!(
-            files <= first + 8,
-            "round {round}: {files} files left, {first} after the first round"
+            files <= 2 * first.max(1),
+            "round {round}: {files} files left, {first} after the first round: leftovers accumulate"
         );
     }
     let out = dir.path().join("clean");
