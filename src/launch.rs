@@ -399,6 +399,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     std::fs::write(&scenario_path, scenario.to_toml())
         .with_context(|| format!("cannot write {}", scenario_path.display()))?;
 
+    // After any crash of a fleet of this name, start from nothing; refuse
+    // if one is running.
+    shared::services::reset_stale_fleet(&fleet)?;
     signals::install();
     let out_arg = out.display().to_string();
     let mut world_args = vec![

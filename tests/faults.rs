@@ -478,3 +478,34 @@ fn twenty_rounds_of_kill_minus_nine() {
     assert!(g.wait(Duration::from_secs(60)).success());
     assert_nothing_left(&fleet, &pids_of(&out));
 }
+
+/// A fleet name in use by live processes is refused (exit 2) and the
+/// running fleet is left alone; only a name nothing uses is cleared.
+#[test]
+fn a_running_fleet_name_is_refused() {
+    let dir = tmp();
+    let mut bg = start_fleet("in-use", "paper-4", &["--rate", "10"], dir.path());
+    bg.wait_for_pids();
+    let second = Command::new(FLEET)
+        .args([
+            "run",
+            "paper-1",
+            "--fleet",
+            &bg.fleet,
+            "--out",
+            dir.path().join("second").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(second.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&second.stderr).contains("already running"),
+        "{}",
+        String::from_utf8_lossy(&second.stderr)
+    );
+    assert!(
+        bg.guard.wait(Duration::from_secs(60)).success(),
+        "the first fleet was disturbed"
+    );
+    assert_nothing_left(&bg.fleet, &pids_of(&bg.out));
+}

@@ -1,7 +1,7 @@
 //! Exit codes, the same for every binary of the project (see the README).
 
 use crate::scenario::ScenarioError;
-use crate::services::FleetNameError;
+use crate::services::{FleetInUse, FleetNameError};
 
 /// Every robot arrived and nothing collided.
 pub const OK: i32 = 0;
@@ -26,9 +26,12 @@ pub fn code_of(result: anyhow::Result<i32>) -> i32 {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            let bad_input = e
-                .chain()
-                .any(|c| c.is::<ScenarioError>() || c.is::<FleetNameError>() || c.is::<BadInput>());
+            let bad_input = e.chain().any(|c| {
+                c.is::<ScenarioError>()
+                    || c.is::<FleetNameError>()
+                    || c.is::<BadInput>()
+                    || c.is::<FleetInUse>()
+            });
             if bad_input {
                 BAD_INPUT
             } else {

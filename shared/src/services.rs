@@ -299,6 +299,72 @@ pub fn await_world_service<T>(
     }
 }
 
+/// A fleet name that is in use by a live process.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "fleet {fleet} is already running (live pids {pids:?}); stop it or use another --fleet name"
+)]
+pub struct FleetInUse {
+    pub fleet: String,
+    pub pids: Vec<i32>,
+}
+
+/// Makes a fleet name usable again after any crash. With no live node in
+/// the fleet nobody uses its files, so every file of its prefix goes: this
+/// also removes what iceoryx2's own dead-node cleanup cannot, a node killed
+/// while it was being created or cleaned up (it is neither alive nor
+/// recognisably dead, and the services it touched would stay forever).
+/// Refuses when a node of the fleet is alive. Returns the files removed.
+pub fn reset_stale_fleet(fleet: &FleetName) -> Result<usize, FleetInUse> {
+    use iceoryx2::node::NodeView;
+    let mut pids = Vec::new();
+    let _ = Node::<Ipc>::list(&fleet.config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            pids.push(
+                view.details()
+                    .as_ref()
+                    .map_or(0, |d| d.process_id().value()),
+            );
+        }
+        CallbackProgression::Continue
+    });
+    if !pids.is_empty() {
+        return Err(FleetInUse {
+            fleet: fleet.to_string(),
+            pids,
+        });
+    }
+    let prefix = fleet.prefix();
+    let mut removed = 0;
+    let mut stack = vec![
+        std::path::PathBuf::from("/dev/shm"),
+        std::path::PathBuf::from("/tmp/iceoryx2"),
+    ];
+    while let Some(dir) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if entry.file_name().to_string_lossy().starts_with(&prefix)
+                && std::fs::remove_file(&path).is_ok()
+            {
+                removed += 1;
+                // A node directory left empty by this goes too.
+                if let Some(parent) = path
+                    .parent()
+                    .filter(|p| p.starts_with("/tmp/iceoryx2/nodes/"))
+                {
+                    let _ = std::fs::remove_dir(parent);
+                }
+            }
+        }
+    }
+    Ok(removed)
+}
+
 /// Who removes what dead processes of the fleet left behind.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DeadNodeCleanup {

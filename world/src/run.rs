@@ -301,7 +301,7 @@ fn open_ports(node: &Node<Ipc>, fleet: &FleetName, n: usize) -> anyhow::Result<P
     let mut plans = Vec::with_capacity(n);
     for robot in 0..n as u32 {
         let service = services::plan(node, fleet, robot, Access::Create).with_context(|| {
-            format!("is a world of fleet {fleet} already running? Use another --fleet name")
+            format!("is a world of fleet {fleet} already running? Use another --fleet name (after a crash, `fleet run` clears a fleet name nothing uses)")
         })?;
         plans.push(
             service
