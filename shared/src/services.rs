@@ -415,10 +415,10 @@ pub fn node_with(
         })
 }
 
-/// The pid of the fleet's live world, from iceoryx2's node list. Listing
-/// reads every node's files, so resolve the pid once and then watch it
-/// with [`pid_alive`], which is O(1).
-pub fn world_pid(node: &Node<Ipc>) -> Option<i32> {
+/// The pid of the live node called `name` in this fleet, from iceoryx2's
+/// node list. Listing reads every node's files: resolve a pid once and then
+/// watch it with [`pid_alive`], which is O(1).
+pub fn live_node_pid(node: &Node<Ipc>, name: &str) -> Option<i32> {
     use iceoryx2::node::NodeView;
     let mut pid = None;
     let _ = Node::<Ipc>::list(node.config(), |state| {
@@ -426,7 +426,7 @@ pub fn world_pid(node: &Node<Ipc>) -> Option<i32> {
             if let Some(d) = view
                 .details()
                 .as_ref()
-                .filter(|d| d.name().as_str() == node_names::WORLD)
+                .filter(|d| d.name().as_str() == name)
             {
                 pid = Some(d.process_id().value());
                 return CallbackProgression::Stop;
@@ -435,6 +435,11 @@ pub fn world_pid(node: &Node<Ipc>) -> Option<i32> {
         CallbackProgression::Continue
     });
     pid
+}
+
+/// The pid of the fleet's live world.
+pub fn world_pid(node: &Node<Ipc>) -> Option<i32> {
+    live_node_pid(node, node_names::WORLD)
 }
 
 /// Whether a process runs. A zombie does not: it is dead, only not reaped.

@@ -517,31 +517,11 @@ fn rejoin_planners(sim: &mut Sim, ports: &Ports) {
     }
 }
 
-/// The pid of robot `robot`'s live planner, as iceoryx2 knows it.
-fn planner_pid(node: &Node<Ipc>, robot: usize) -> Option<i32> {
-    let name = node_names::planner(robot as u32);
-    let mut pid = None;
-    let _ = Node::<Ipc>::list(node.config(), |state| {
-        if let NodeState::Alive(view) = &state {
-            if let Some(d) = view
-                .details()
-                .as_ref()
-                .filter(|d| d.name().as_str() == name)
-            {
-                pid = Some(d.process_id().value());
-                return CallbackProgression::Stop;
-            }
-        }
-        CallbackProgression::Continue
-    });
-    pid
-}
-
 /// Fault injection: SIGKILL a planner before the tick is published, and make
 /// sure it is dead, so it cannot answer this tick: the outcome does not
 /// depend on how fast the kill lands.
 fn kill_planner(node: &Node<Ipc>, sim: &mut Sim, robot: usize) {
-    let Some(pid) = planner_pid(node, robot) else {
+    let Some(pid) = services::live_node_pid(node, &node_names::planner(robot as u32)) else {
         warn!(
             robot,
             tick = sim.tick,

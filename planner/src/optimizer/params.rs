@@ -21,15 +21,18 @@ pub struct EabcParams {
     pub similarity_distance: f64,
 }
 
+/// The paper's planning values (SPEC §2), taken from the scenario schema's
+/// defaults so they are written down once.
 impl Default for EabcParams {
     fn default() -> Self {
+        let paper = shared::scenario::PlannerConfig::default();
         Self {
-            population: 10,
-            min_population: 2,
-            max_population: 20,
-            generations: 20,
-            similarity_threshold: 0.1,
-            similarity_distance: 0.0292,
+            population: paper.population as usize,
+            min_population: paper.min_population as usize,
+            max_population: paper.max_population as usize,
+            generations: paper.generations as usize,
+            similarity_threshold: paper.similarity_threshold,
+            similarity_distance: paper.similarity_distance,
         }
     }
 }
