@@ -83,6 +83,7 @@ pub struct Observer {
     pub safety_intrusions: u64,
     pub stalls: u64,
     pub min_robot_distance: Option<f64>,
+    pub min_robot_clearance: Option<f64>,
     pub min_obstacle_clearance: Option<f64>,
     pub ticks_unobserved: u64,
     pub lost_planners: usize,
@@ -120,6 +121,7 @@ impl Observer {
             safety_intrusions: 0,
             stalls: 0,
             min_robot_distance: None,
+            min_robot_clearance: None,
             min_obstacle_clearance: None,
             ticks_unobserved: 0,
             lost_planners: 0,
@@ -261,6 +263,11 @@ impl Observer {
             for b in &robots[i + 1..] {
                 let d = dist(a.position, b.position);
                 self.min_robot_distance = Some(self.min_robot_distance.map_or(d, |m| m.min(d)));
+                let clearance = d - a.radius - b.radius;
+                self.min_robot_clearance = Some(
+                    self.min_robot_clearance
+                        .map_or(clearance, |m| m.min(clearance)),
+                );
                 let pair = Pair::Robots(a.id, b.id);
                 if d < a.radius + b.radius {
                     contacts.insert(pair);
@@ -357,6 +364,7 @@ impl Observer {
             obstacle_collisions: self.obstacle_collisions,
             safety_intrusions: self.safety_intrusions,
             min_robot_distance: self.min_robot_distance,
+            min_robot_clearance: self.min_robot_clearance,
             min_obstacle_clearance: self.min_obstacle_clearance,
             makespan_ticks: if all_arrived {
                 self.arrived_tick.iter().flatten().max().copied()

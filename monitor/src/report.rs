@@ -72,6 +72,8 @@ pub struct Report {
     pub safety_intrusions: u64,
     /// Smallest centre-to-centre distance between two robots (null: one robot).
     pub min_robot_distance: Option<f64>,
+    /// Smallest robot–robot surface-to-surface distance (negative: overlap).
+    pub min_robot_clearance: Option<f64>,
     /// Smallest robot–obstacle surface-to-surface distance (null: no obstacle).
     pub min_obstacle_clearance: Option<f64>,
     /// Tick at which the last robot arrived (null unless all arrived).

@@ -18,6 +18,6 @@ pub mod world_state;
 pub use plan::Plan;
 pub use services::{FleetName, FleetNameError};
 pub use world_state::{
-    ObstacleState, Phase, PlannerSettings, RobotState, RobotStatus, WorldBody, WorldHeader,
-    MAX_OBSTACLES, MAX_ROBOTS, NO_TICK,
+    ObstacleState, Phase, PlannerAlgorithm, PlannerSettings, RobotState, RobotStatus, SafetyLayer,
+    WorldBody, WorldHeader, MAX_OBSTACLES, MAX_ROBOTS, NO_TICK,
 };

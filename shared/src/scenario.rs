@@ -60,10 +60,44 @@ impl Default for WorldConfig {
     }
 }
 
+/// Which decision the planner process makes each tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Algorithm {
+    /// The paper's: minimise the hybrid objective with EABC.
+    #[default]
+    Eabc,
+    /// Optimal reciprocal collision avoidance (van den Berg et al.), the
+    /// usual baseline for multi-robot local avoidance.
+    Orca,
+}
+
+/// The hard safety layer of the EABC planner.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Safety {
+    /// The paper's planner as written: only the objective's penalties keep
+    /// robots apart.
+    #[default]
+    None,
+    /// Search only the robot's buffered Voronoi cell, cut by one half-plane
+    /// per obstacle, so robots planning from the same snapshot cannot
+    /// collide; plus deadlock breaking.
+    Bvc,
+}
+
 /// Planner settings; the EABC values default to the paper's (SPEC §2).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlannerConfig {
+    /// `eabc` (the paper's) or `orca` (the baseline).
+    pub algorithm: Algorithm,
+    /// `bvc` or `none` (the paper's planner exactly); EABC only.
+    pub safety: Safety,
+    /// Metres of clearance the safety layer keeps beyond the bodies.
+    pub safety_margin: f64,
+    /// ORCA's time horizon in seconds, for robots and obstacles.
+    pub orca_time_horizon: f64,
     /// c1 (goal), c2 (obstacles), c3 (robots); non-negative, summing to 1.
     pub weights: [f64; 3],
     /// drobot: centre-to-centre distance the robot term keeps.
@@ -81,6 +115,10 @@ pub struct PlannerConfig {
 impl Default for PlannerConfig {
     fn default() -> Self {
         Self {
+            algorithm: Algorithm::Eabc,
+            safety: Safety::None,
+            safety_margin: 0.01,
+            orca_time_horizon: 5.0,
             weights: [0.5, 0.25, 0.25],
             robot_safety: 0.25,
             step_radius: 0.146,
@@ -117,9 +155,16 @@ pub struct ObstacleSpec {
     pub radius: f64,
     /// dobs: centre to security boundary.
     pub safety: f64,
-    /// m/s; obstacles move in straight lines.
+    /// m/s, for an obstacle moving in a straight line.
     #[serde(default)]
     pub velocity: [f64; 2],
+    /// Points an obstacle visits in turn at `speed`, from `center` to the
+    /// first and after the last back to the first; instead of `velocity`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub waypoints: Vec<[f64; 2]>,
+    /// m/s along `waypoints`.
+    #[serde(default)]
+    pub speed: f64,
 }
 
 /// A scenario that could not be used, located as precisely as possible.
@@ -246,6 +291,11 @@ impl Scenario {
             ("world.max_turn_rate".into(), self.world.max_turn_rate),
             ("planner.robot_safety".into(), self.planner.robot_safety),
             ("planner.step_radius".into(), self.planner.step_radius),
+            ("planner.safety_margin".into(), self.planner.safety_margin),
+            (
+                "planner.orca_time_horizon".into(),
+                self.planner.orca_time_horizon,
+            ),
             (
                 "planner.similarity_threshold".into(),
                 self.planner.similarity_threshold,
@@ -275,7 +325,11 @@ impl Scenario {
                     format!("obstacles[{i}].velocity"),
                     o.velocity[0] + o.velocity[1],
                 ),
+                (format!("obstacles[{i}].speed"), o.speed),
             ]);
+            for w in &o.waypoints {
+                numbers.push((format!("obstacles[{i}].waypoints"), w[0] + w[1]));
+            }
         }
         if let Some((field, v)) = numbers.iter().find(|(_, v)| !v.is_finite()) {
             return bad(
@@ -294,6 +348,7 @@ impl Scenario {
                 "planner.similarity_distance",
                 self.planner.similarity_distance,
             ),
+            ("planner.orca_time_horizon", self.planner.orca_time_horizon),
         ];
         for (field, v) in positive {
             if v <= 0.0 {
@@ -312,6 +367,13 @@ impl Scenario {
             );
         }
         let p = &self.planner;
+        if p.safety_margin < 0.0 {
+            return bad(
+                "planner.safety_margin".into(),
+                format!("must not be negative, got {}", p.safety_margin),
+                "use a clearance in metres, e.g. 0.01",
+            );
+        }
         if p.similarity_threshold < 0.0 {
             return bad(
                 "planner.similarity_threshold".into(),
@@ -408,6 +470,20 @@ impl Scenario {
                     format!("obstacles[{i}].radius"),
                     format!("must be greater than 0, got {}", o.radius),
                     "use a positive body radius",
+                );
+            }
+            if !o.waypoints.is_empty() && o.velocity != [0.0, 0.0] {
+                return bad(
+                    format!("obstacles[{i}].waypoints"),
+                    "an obstacle has either `velocity` or `waypoints`, not both".into(),
+                    "drop `velocity` and give `speed` for the waypoints",
+                );
+            }
+            if !o.waypoints.is_empty() && o.speed <= 0.0 {
+                return bad(
+                    format!("obstacles[{i}].speed"),
+                    format!("waypoints need a speed greater than 0, got {}", o.speed),
+                    "give `speed` in m/s",
                 );
             }
             if o.safety < o.radius {

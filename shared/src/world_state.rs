@@ -87,6 +87,52 @@ pub struct PlannerSettings {
     pub max_population: u32,
     pub generations: u32,
     pub seed: u64,
+    /// Seconds per tick (a moving obstacle travels `|velocity| * dt`).
+    pub dt: f64,
+    /// Clearance the safety layer keeps beyond the bodies, metres.
+    pub safety_margin: f64,
+    /// ORCA's time horizon, seconds.
+    pub orca_time_horizon: f64,
+    /// A [`PlannerAlgorithm`].
+    pub algorithm: u32,
+    /// A [`SafetyLayer`].
+    pub safety: u32,
+}
+
+/// The decision a planner makes, on the wire.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlannerAlgorithm {
+    Eabc = 0,
+    Orca = 1,
+}
+
+impl PlannerAlgorithm {
+    pub fn from_wire(raw: u32) -> Option<Self> {
+        match raw {
+            0 => Some(Self::Eabc),
+            1 => Some(Self::Orca),
+            _ => None,
+        }
+    }
+}
+
+/// The EABC planner's safety layer, on the wire.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SafetyLayer {
+    None = 0,
+    Bvc = 1,
+}
+
+impl SafetyLayer {
+    pub fn from_wire(raw: u32) -> Option<Self> {
+        match raw {
+            0 => Some(Self::None),
+            1 => Some(Self::Bvc),
+            _ => None,
+        }
+    }
 }
 
 /// Per-sample metadata, in the iceoryx2 user header.

@@ -3,10 +3,10 @@
 //! reproducible whatever the scheduling.
 
 use crate::kinematics::{follow, Limits, Pose};
-use shared::scenario::Scenario;
+use shared::scenario::{Algorithm, ObstacleSpec, Safety, Scenario};
 use shared::{
-    ObstacleState, Phase, Plan, PlannerSettings, RobotState, RobotStatus, WorldBody, WorldHeader,
-    NO_TICK,
+    ObstacleState, Phase, Plan, PlannerAlgorithm, PlannerSettings, RobotState, RobotStatus,
+    SafetyLayer, WorldBody, WorldHeader, NO_TICK,
 };
 
 /// Why a plan from a planner process was not trusted.
@@ -87,6 +87,8 @@ pub struct Sim {
     pub previous_round_trip_ns: u64,
     body: Box<WorldBody>,
     limits: Limits,
+    /// Per obstacle, the index of the waypoint it is heading for.
+    next_waypoint: Vec<usize>,
 }
 
 impl Sim {
@@ -109,9 +111,10 @@ impl Sim {
                 center: spec.center,
                 radius: spec.radius,
                 safety: spec.safety,
-                velocity: spec.velocity,
+                velocity: initial_velocity(spec),
             };
         }
+        let next_waypoint = vec![0; scenario.obstacles.len()];
         let limits = Limits {
             max_speed: scenario.planner.step_radius / scenario.world.dt,
             max_turn_rate: scenario.world.max_turn_rate,
@@ -123,6 +126,7 @@ impl Sim {
             previous_round_trip_ns: 0,
             body,
             limits,
+            next_waypoint,
         };
         sim.update_arrivals();
         sim
@@ -211,6 +215,17 @@ impl Sim {
                 max_population: p.max_population,
                 generations: p.generations,
                 seed: self.scenario.seed,
+                dt: self.scenario.world.dt,
+                safety_margin: p.safety_margin,
+                orca_time_horizon: p.orca_time_horizon,
+                algorithm: match p.algorithm {
+                    Algorithm::Eabc => PlannerAlgorithm::Eabc,
+                    Algorithm::Orca => PlannerAlgorithm::Orca,
+                } as u32,
+                safety: match p.safety {
+                    Safety::None => SafetyLayer::None,
+                    Safety::Bvc => SafetyLayer::Bvc,
+                } as u32,
             },
             plans_missing: self.counters.plans_missing,
             plans_rejected: self.counters.plans_rejected,
@@ -270,9 +285,16 @@ impl Sim {
                 (robot.position[1] - before[1]) / dt,
             ];
         }
-        for o in &mut self.body.obstacles[..self.scenario.obstacles.len()] {
-            o.center[0] += o.velocity[0] * dt;
-            o.center[1] += o.velocity[1] * dt;
+        for (k, spec) in self.scenario.obstacles.iter().enumerate() {
+            let o = &mut self.body.obstacles[k];
+            if spec.waypoints.is_empty() {
+                o.center[0] += o.velocity[0] * dt;
+                o.center[1] += o.velocity[1] * dt;
+            } else {
+                let next = &mut self.next_waypoint[k];
+                o.center = patrol(o.center, &spec.waypoints, next, spec.speed * dt);
+                o.velocity = heading_for(o.center, spec.waypoints[*next], spec.speed);
+            }
         }
         self.tick += 1;
         self.update_arrivals();
@@ -288,6 +310,46 @@ impl Sim {
             }
         }
     }
+}
+
+/// The velocity an obstacle starts with: its own, or towards its first waypoint.
+fn initial_velocity(spec: &ObstacleSpec) -> [f64; 2] {
+    match spec.waypoints.first() {
+        Some(&w) => heading_for(spec.center, w, spec.speed),
+        None => spec.velocity,
+    }
+}
+
+/// Velocity of magnitude `speed` from `from` towards `to` (zero when there).
+fn heading_for(from: [f64; 2], to: [f64; 2], speed: f64) -> [f64; 2] {
+    let (dx, dy) = (to[0] - from[0], to[1] - from[1]);
+    let d = dx.hypot(dy);
+    if d < 1e-12 {
+        [0.0; 2]
+    } else {
+        [speed * dx / d, speed * dy / d]
+    }
+}
+
+/// Moves `travel` metres along the closed waypoint loop, passing through
+/// waypoints within the tick if need be; `next` is updated. Speed along the
+/// path is constant, so the obstacle never moves more than `travel` per tick,
+/// which is the bound the planners' safety layer relies on.
+fn patrol(mut at: [f64; 2], waypoints: &[[f64; 2]], next: &mut usize, mut travel: f64) -> [f64; 2] {
+    // Bounded: a loop of zero length (all waypoints equal) cannot spin.
+    for _ in 0..=waypoints.len() * 4 {
+        let w = waypoints[*next];
+        let d = (w[0] - at[0]).hypot(w[1] - at[1]);
+        if d > travel {
+            at[0] += travel * (w[0] - at[0]) / d;
+            at[1] += travel * (w[1] - at[1]) / d;
+            return at;
+        }
+        at = w;
+        travel -= d;
+        *next = (*next + 1) % waypoints.len();
+    }
+    at
 }
 
 #[cfg(test)]
@@ -426,5 +488,29 @@ mod tests {
         s.step(&[None]);
         s.step(&[None]);
         assert!((s.body().obstacles[0].center[0] - 0.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn obstacles_patrol_their_waypoints_at_constant_speed() {
+        let mut s = sim(&format!("{ONE}[[obstacles]]\ncenter = [0.0, 2.0]\nradius = 0.1\nsafety = 0.2\nwaypoints = [[1.0, 2.0], [1.0, 3.0]]\nspeed = 0.4\n"));
+        assert!((s.body().obstacles[0].velocity[0] - 0.4).abs() < 1e-12);
+        let mut previous = s.body().obstacles[0].center;
+        let mut path = 0.0;
+        for _ in 0..10 {
+            s.step(&[None]);
+            let c = s.body().obstacles[0].center;
+            let moved = (c[0] - previous[0]).hypot(c[1] - previous[1]);
+            assert!(moved <= 0.4 + 1e-12, "moved {moved}");
+            path += 0.4;
+            previous = c;
+        }
+        // 4 m along (0,2) -> (1,2) -> (1,3) -> (1,2) -> (1,3): the loop
+        // closes from the last waypoint back to the first, not to the start.
+        assert!(path > 3.99);
+        let c = s.body().obstacles[0].center;
+        assert!(
+            (c[0] - 1.0).abs() < 1e-9 && (c[1] - 3.0).abs() < 1e-9,
+            "{c:?}"
+        );
     }
 }
