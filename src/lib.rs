@@ -7,4 +7,5 @@ pub mod cli;
 pub mod launch;
 pub mod plot;
 pub mod signals;
+pub mod suite;
 pub mod summary;

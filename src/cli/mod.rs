@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 ///   fleet run paper-4 --kill 2@3 --restart-after 3
 ///   fleet validate my-scenario.toml
 ///   fleet bench --robots 10,100 --ticks 500
+///   fleet suite --planners eabc,orca --json suite.json
 ///   fleet scenarios
 ///
 /// Exit codes: 0 all robots arrived without collision, 1 collision or a
@@ -47,6 +48,21 @@ pub enum Command {
     ///
     /// Example: fleet bench --robots 10,100 --ticks 500 --json b.json
     Bench(crate::bench::BenchArgs),
+    /// Run the benchmark scenarios (scenarios/bench) with each planner.
+    ///
+    /// One lockstep `fleet run` per (scenario, planner), one table row each:
+    /// success (every robot arrived), robot-robot and robot-obstacle
+    /// collisions, minimum clearance (surface to surface, m), makespan
+    /// (ticks), mean path length / straight line, median compute per plan.
+    ///
+    /// Examples:
+    ///   fleet suite --planners eabc,orca --json suite.json
+    ///   fleet suite --only circle-8,doorway --planners eabc --keep runs/suite
+    ///
+    /// Exit codes: 0 every run completed (whatever its result), 1 a run
+    /// could not be completed, 2 bad arguments, 130 Ctrl-C, 143 SIGTERM.
+    #[command(verbatim_doc_comment)]
+    Suite(crate::suite::SuiteArgs),
     /// The floor's publisher (started by `fleet bench`).
     #[command(hide = true)]
     FloorPublisher(crate::bench::floor::FloorPublisherArgs),
@@ -107,6 +123,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         }
         Command::Plot(args) => crate::plot::run(args),
         Command::Bench(args) => crate::bench::run(args),
+        Command::Suite(args) => crate::suite::run(args),
         Command::FloorPublisher(args) => crate::bench::floor::publisher(args),
         Command::FloorSubscriber(args) => crate::bench::floor::subscriber(args),
         Command::World(args) => world::run(args).map(world::run::WorldExit::code),

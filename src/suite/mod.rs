@@ -1,0 +1,672 @@
+//! `fleet suite`: run every benchmark scenario of `scenarios/bench/` with
+//! each planner, one `fleet run` per (scenario, planner), and tabulate what
+//! their reports say: success, collisions, clearance, makespan, path
+//! length and compute time.
+
+pub mod scenarios;
+
+use crate::signals;
+use anyhow::Context;
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use serde::{Deserialize, Serialize};
+use shared::exit::BadInput;
+use shared::scenario::{Algorithm, Scenario};
+use shared::FleetName;
+use std::io::{IsTerminal, Write};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// The benchmark scenarios, compiled in so the suite runs from anywhere.
+/// `scenarios::all()` writes exactly these files (a unit test checks).
+pub const SCENARIOS: &[(&str, &str)] = &[
+    (
+        "circle-8",
+        include_str!("../../scenarios/bench/circle-8.toml"),
+    ),
+    (
+        "circle-16",
+        include_str!("../../scenarios/bench/circle-16.toml"),
+    ),
+    (
+        "circle-32",
+        include_str!("../../scenarios/bench/circle-32.toml"),
+    ),
+    (
+        "circle-64",
+        include_str!("../../scenarios/bench/circle-64.toml"),
+    ),
+    (
+        "circle-128",
+        include_str!("../../scenarios/bench/circle-128.toml"),
+    ),
+    (
+        "crossing-16",
+        include_str!("../../scenarios/bench/crossing-16.toml"),
+    ),
+    (
+        "crossing-32",
+        include_str!("../../scenarios/bench/crossing-32.toml"),
+    ),
+    (
+        "doorway",
+        include_str!("../../scenarios/bench/doorway.toml"),
+    ),
+    (
+        "moving-crossing",
+        include_str!("../../scenarios/bench/moving-crossing.toml"),
+    ),
+];
+
+/// Every planner the suite can run, by its scenario name.
+const PLANNERS: [Algorithm; 2] = [Algorithm::Eabc, Algorithm::Orca];
+
+/// The name `[planner] algorithm` uses for `a`.
+pub fn planner_name(a: Algorithm) -> &'static str {
+    match a {
+        Algorithm::Eabc => "eabc",
+        Algorithm::Orca => "orca",
+    }
+}
+
+fn planner_parser() -> impl TypedValueParser<Value = Algorithm> {
+    PossibleValuesParser::new(PLANNERS.map(planner_name)).map(|name| {
+        *PLANNERS
+            .iter()
+            .find(|a| planner_name(**a) == name)
+            .expect("a possible value")
+    })
+}
+
+fn scenario_parser() -> PossibleValuesParser {
+    PossibleValuesParser::new(SCENARIOS.iter().map(|(n, _)| *n))
+}
+
+/// `fleet suite`: the benchmark scenarios × planners (`fleet suite --help`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct SuiteArgs {
+    /// Planners to compare, comma separated.
+    #[arg(long, value_delimiter = ',', value_parser = planner_parser(), default_value = "eabc,orca")]
+    pub planners: Vec<Algorithm>,
+    /// Write the rows here as a JSON array.
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<PathBuf>,
+    /// Run only these scenarios, comma separated (default: all).
+    #[arg(long, value_delimiter = ',', value_parser = scenario_parser(), value_name = "NAME,...")]
+    pub only: Vec<String>,
+    /// Keep each run's directory here, as DIR/<scenario>-<planner>/
+    /// (default: a temp dir, removed at the end).
+    #[arg(long, value_name = "DIR")]
+    pub keep: Option<PathBuf>,
+    /// Print nothing but errors (use with --json).
+    #[arg(long)]
+    pub quiet: bool,
+    /// Write the generated scenario files to DIR and exit (maintainers:
+    /// `fleet suite --write-scenarios scenarios/bench`).
+    #[arg(long, value_name = "DIR", hide = true)]
+    pub write_scenarios: Option<PathBuf>,
+}
+
+/// One (scenario, planner) result; `--json` writes these keys.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    pub scenario: String,
+    pub planner: &'static str,
+    pub robots: u64,
+    /// Every robot arrived and the run finished.
+    pub success: bool,
+    /// Contact episodes, robot–robot plus robot–obstacle.
+    pub collisions: u64,
+    /// Smallest surface-to-surface distance to a robot or an obstacle
+    /// (negative: overlap; null: a lone robot in free space).
+    pub min_clearance: Option<f64>,
+    /// Tick the last robot arrived (null unless all arrived).
+    pub makespan_ticks: Option<u64>,
+    /// Mean over robots of path length / straight-line distance.
+    pub path_ratio: Option<f64>,
+    /// Median planner compute per plan, µs.
+    pub compute_us_p50: f64,
+    pub robot_collisions: u64,
+    pub obstacle_collisions: u64,
+    /// Ticks the run lasted.
+    pub ticks: u64,
+}
+
+/// The part of report.json the suite reads; a missing key is an error
+/// that names it.
+#[derive(Debug, Deserialize)]
+struct ReportView {
+    outcome: String,
+    robots: u64,
+    ticks: u64,
+    all_arrived: bool,
+    collisions: u64,
+    robot_collisions: u64,
+    obstacle_collisions: u64,
+    min_robot_clearance: Option<f64>,
+    min_obstacle_clearance: Option<f64>,
+    makespan_ticks: Option<u64>,
+    per_robot: Vec<RobotView>,
+    latency_us: LatencyView,
+}
+
+#[derive(Debug, Deserialize)]
+struct RobotView {
+    path_length: f64,
+    straight_line: f64,
+}
+
+#[derive(Debug, Deserialize)]
+struct LatencyView {
+    compute: P50,
+}
+
+#[derive(Debug, Deserialize)]
+struct P50 {
+    p50: f64,
+}
+
+impl ReportView {
+    /// Reads report.json text.
+    fn parse(json: &str) -> anyhow::Result<Self> {
+        serde_json::from_str(json).context("report.json is not a report")
+    }
+}
+
+impl Row {
+    /// The row of one run's report.
+    fn new(scenario: &str, planner: Algorithm, r: &ReportView) -> Row {
+        let min_clearance = match (r.min_robot_clearance, r.min_obstacle_clearance) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        // A robot that starts on its goal has no ratio to contribute.
+        let ratios: Vec<f64> = r
+            .per_robot
+            .iter()
+            .filter(|p| p.straight_line > 1e-9)
+            .map(|p| p.path_length / p.straight_line)
+            .collect();
+        let path_ratio =
+            (!ratios.is_empty()).then(|| ratios.iter().sum::<f64>() / ratios.len() as f64);
+        Row {
+            scenario: scenario.to_string(),
+            planner: planner_name(planner),
+            robots: r.robots,
+            success: r.outcome == "finished" && r.all_arrived,
+            collisions: r.collisions,
+            min_clearance,
+            makespan_ticks: r.makespan_ticks.filter(|_| r.all_arrived),
+            path_ratio,
+            compute_us_p50: r.latency_us.compute.p50,
+            robot_collisions: r.robot_collisions,
+            obstacle_collisions: r.obstacle_collisions,
+            ticks: r.ticks,
+        }
+    }
+
+    /// The row of one run's report.json text.
+    pub fn from_report(scenario: &str, planner: Algorithm, json: &str) -> anyhow::Result<Row> {
+        Ok(Row::new(scenario, planner, &ReportView::parse(json)?))
+    }
+}
+
+const HEADER: [&str; 10] = [
+    "scenario",
+    "planner",
+    "robots",
+    "success",
+    "coll r-r",
+    "coll r-o",
+    "min clr m",
+    "makespan",
+    "path ratio",
+    "compute us",
+];
+
+fn table_line(cells: &[String]) -> String {
+    format!(
+        "{:<16} {:<7} {:>6} {:>7} {:>8} {:>8} {:>9} {:>8} {:>10} {:>10}",
+        cells[0],
+        cells[1],
+        cells[2],
+        cells[3],
+        cells[4],
+        cells[5],
+        cells[6],
+        cells[7],
+        cells[8],
+        cells[9]
+    )
+}
+
+/// The table's header line.
+pub fn table_header() -> String {
+    table_line(&HEADER.map(String::from))
+}
+
+/// One row of the table.
+pub fn table_row(row: &Row) -> String {
+    let or_dash = |v: Option<String>| v.unwrap_or_else(|| "-".into());
+    table_line(&[
+        row.scenario.clone(),
+        row.planner.to_string(),
+        row.robots.to_string(),
+        if row.success { "yes" } else { "no" }.to_string(),
+        row.robot_collisions.to_string(),
+        row.obstacle_collisions.to_string(),
+        or_dash(row.min_clearance.map(|c| format!("{c:.3}"))),
+        or_dash(row.makespan_ticks.map(|t| t.to_string())),
+        or_dash(row.path_ratio.map(|p| format!("{p:.3}"))),
+        format!("{:.1}", row.compute_us_p50),
+    ])
+}
+
+/// The scenario with its planner set to `planner`, as TOML.
+pub fn with_planner(name: &str, text: &str, planner: Algorithm) -> anyhow::Result<String> {
+    let mut scenario = Scenario::parse(text, &format!("scenarios/bench/{name}.toml"))?;
+    scenario.planner.algorithm = planner;
+    Ok(scenario.to_toml())
+}
+
+/// How long a forwarded signal may take before the run is killed: `fleet
+/// run` ends within 2 s of one once its fleet ticks, but stopped during
+/// start-up it waits about 10 s for its planners.
+const STOP_GRACE: Duration = Duration::from_secs(15);
+const POLL: Duration = Duration::from_millis(20);
+
+/// A `fleet run` child, killed (by its pid) on drop so no error path
+/// leaves a fleet running.
+struct RunChild(Child);
+
+impl Drop for RunChild {
+    fn drop(&mut self) {
+        if self.0.try_wait().ok().flatten().is_none() {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
+/// Starts `fleet run <args>` with stdout and stderr into `log`.
+fn spawn_run(args: &[String], log: &Path) -> anyhow::Result<RunChild> {
+    let exe = std::env::current_exe().context("cannot find the fleet executable")?;
+    let log =
+        std::fs::File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
+    let suite = std::process::id() as libc::pid_t;
+    let mut command = Command::new(exe);
+    command
+        .arg("run")
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(log.try_clone()?)
+        .stderr(log);
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        command.pre_exec(move || {
+            // Own process group: a terminal's Ctrl-C reaches the suite
+            // only, which forwards it so the run ends in order.
+            libc::setpgid(0, 0);
+            // If the suite dies, even by SIGKILL, the run is told to stop.
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            if libc::getppid() != suite {
+                libc::_exit(shared::exit::FAILED);
+            }
+            Ok(())
+        });
+    }
+    Ok(RunChild(
+        command.spawn().context("cannot start `fleet run`")?,
+    ))
+}
+
+/// What became of one run.
+enum Outcome {
+    Done(Row),
+    /// The run could not be completed: why.
+    Failed(String),
+    /// A signal arrived; the run was stopped.
+    Interrupted(i32),
+}
+
+fn log_tail(log: &Path) -> String {
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let lines: Vec<&str> = text.lines().collect();
+    lines[lines.len().saturating_sub(5)..].join("\n  ")
+}
+
+/// Runs one scenario file to the end (or to a signal) and reads its report.
+fn run_one(name: &str, planner: Algorithm, dir: &Path, fleet: &str) -> anyhow::Result<Outcome> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let input = dir.join("scenario.toml");
+    let text = SCENARIOS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
+        .expect("a known scenario");
+    std::fs::write(&input, with_planner(name, text, planner)?)
+        .with_context(|| format!("cannot write {}", input.display()))?;
+    let out = dir.join("run");
+    let log = dir.join("fleet-run.log");
+    let args = [
+        input.display().to_string(),
+        "--out".into(),
+        out.display().to_string(),
+        "--no-plot".into(),
+        "--quiet".into(),
+        "--fleet".into(),
+        fleet.to_string(),
+    ];
+    let mut child = spawn_run(&args, &log)?;
+    let mut forwarded: Option<(i32, Instant)> = None;
+    let status: ExitStatus = loop {
+        if let Some(status) = child.0.try_wait()? {
+            break status;
+        }
+        match (signals::received(), forwarded) {
+            (Some(signal), None) => {
+                // SAFETY: kill(2) on the pid of the child we started.
+                unsafe { libc::kill(child.0.id() as libc::pid_t, signal) };
+                forwarded = Some((signal, Instant::now()));
+            }
+            (_, Some((_, at))) if at.elapsed() > STOP_GRACE => {
+                let _ = child.0.kill();
+            }
+            _ => {}
+        }
+        std::thread::sleep(POLL);
+    };
+    drop(child);
+    if let Some((signal, _)) = forwarded {
+        // `fleet run` cleans up after itself, except when stopped while its
+        // fleet starts (iceoryx2 node files stay); this fleet name is never
+        // used again, so nothing else would remove them. Refused (and
+        // harmless) while a process of the fleet still runs.
+        let _ = shared::services::reset_stale_fleet(&FleetName::new(fleet)?);
+        return Ok(Outcome::Interrupted(signal));
+    }
+    let report = out.join("report.json");
+    let Ok(json) = std::fs::read_to_string(&report) else {
+        return Ok(Outcome::Failed(format!(
+            "`fleet run` exited with {status} and wrote no report.json\n  {}",
+            log_tail(&log)
+        )));
+    };
+    let report = match ReportView::parse(&json) {
+        Ok(r) => r,
+        Err(e) => return Ok(Outcome::Failed(format!("{}: {e:#}", report.display()))),
+    };
+    let outcome = &report.outcome;
+    // 0: passed; 1: a collision or a robot that did not arrive (or a
+    // failure, which the outcome then shows).
+    if outcome != "finished" || !matches!(status.code(), Some(0 | 1)) {
+        return Ok(Outcome::Failed(format!(
+            "`fleet run` exited with {status}, the run ended {outcome}\n  {}",
+            log_tail(&log)
+        )));
+    }
+    Ok(Outcome::Done(Row::new(name, planner, &report)))
+}
+
+/// The directory the runs go to, removed on drop unless the user keeps it.
+struct WorkDir {
+    path: PathBuf,
+    remove: bool,
+}
+
+impl WorkDir {
+    fn new(keep: Option<&Path>) -> anyhow::Result<Self> {
+        let (path, remove) = match keep {
+            Some(p) => (p.to_path_buf(), false),
+            None => (
+                std::env::temp_dir().join(format!("fleet-suite-{}", std::process::id())),
+                true,
+            ),
+        };
+        std::fs::create_dir_all(&path)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        Ok(Self { path, remove })
+    }
+}
+
+impl Drop for WorkDir {
+    fn drop(&mut self) {
+        if self.remove {
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
+    }
+}
+
+fn write_scenarios(dir: &Path) -> anyhow::Result<i32> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let all = scenarios::all();
+    for (name, text) in &all {
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    println!("wrote {} scenarios to {}", all.len(), dir.display());
+    Ok(shared::exit::OK)
+}
+
+/// `xs` without repeats, in first-seen order.
+fn dedup<T: PartialEq + Clone>(xs: &[T]) -> Vec<T> {
+    let mut out: Vec<T> = Vec::new();
+    for x in xs {
+        if !out.contains(x) {
+            out.push(x.clone());
+        }
+    }
+    out
+}
+
+pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
+    if let Some(dir) = &args.write_scenarios {
+        return write_scenarios(dir);
+    }
+    let planners = dedup(&args.planners);
+    if planners.is_empty() {
+        return Err(BadInput(format!(
+            "--planners: name at least one of {}",
+            PLANNERS.map(planner_name).join(", ")
+        ))
+        .into());
+    }
+    let only = dedup(&args.only);
+    let selected: Vec<&str> = SCENARIOS
+        .iter()
+        .map(|(n, _)| *n)
+        .filter(|n| only.is_empty() || only.iter().any(|o| o == n))
+        .collect();
+    let work = WorkDir::new(args.keep.as_deref())?;
+    signals::install();
+    let total = selected.len() * planners.len();
+    let progress = !args.quiet && std::io::stderr().is_terminal();
+    if !args.quiet {
+        println!("{}", table_header());
+    }
+    let (mut rows, mut failed) = (Vec::new(), 0usize);
+    let started = Instant::now();
+    for name in &selected {
+        for &planner in &planners {
+            let k = rows.len() + failed;
+            let planner_s = planner_name(planner);
+            if progress {
+                eprint!("\r\x1b[K[{}/{total}] {name} with {planner_s} ...", k + 1);
+            }
+            let dir = work.path.join(format!("{name}-{planner_s}"));
+            let fleet = format!("suite-{}-{k}", std::process::id());
+            let outcome = run_one(name, planner, &dir, &fleet);
+            if progress {
+                eprint!("\r\x1b[K");
+            }
+            match outcome? {
+                Outcome::Done(row) => {
+                    if !args.quiet {
+                        println!("{}", table_row(&row));
+                        let _ = std::io::stdout().flush();
+                    }
+                    rows.push(row);
+                }
+                Outcome::Failed(why) => {
+                    failed += 1;
+                    eprintln!("error: {name} with {planner_s} did not complete: {why}");
+                }
+                Outcome::Interrupted(signal) => {
+                    eprintln!("interrupted during {name} with {planner_s}; no JSON written");
+                    return Ok(signals::exit_code(signal));
+                }
+            }
+        }
+    }
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&rows)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if !args.quiet {
+        let succeeded = rows.iter().filter(|r| r.success).count();
+        println!(
+            "{total} runs in {:.0} s: {succeeded} succeeded, {} did not, {failed} could not be completed{}",
+            started.elapsed().as_secs_f64(),
+            rows.len() - succeeded,
+            if args.keep.is_some() {
+                format!("; run directories in {}", work.path.display())
+            } else {
+                String::new()
+            }
+        );
+    }
+    Ok(if failed == 0 {
+        shared::exit::OK
+    } else {
+        shared::exit::FAILED
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser, Debug)]
+    struct Cli {
+        #[command(flatten)]
+        args: SuiteArgs,
+    }
+
+    fn report(clearances: (&str, &str), all_arrived: bool, makespan: &str) -> String {
+        format!(
+            r#"{{"scenario": "s", "outcome": "finished", "robots": 2, "ticks": 40,
+            "all_arrived": {all_arrived}, "collisions": 3, "robot_collisions": 1,
+            "obstacle_collisions": 2, "min_robot_clearance": {},
+            "min_obstacle_clearance": {}, "makespan_ticks": {makespan},
+            "per_robot": [
+              {{"id": 0, "arrived_tick": 30, "path_length": 3.0, "straight_line": 2.0}},
+              {{"id": 1, "arrived_tick": null, "path_length": 1.0, "straight_line": 1.0}},
+              {{"id": 2, "arrived_tick": 0, "path_length": 0.0, "straight_line": 0.0}}],
+            "latency_us": {{"compute": {{"p50": 12.5, "p99": 40.0}}}}}}"#,
+            clearances.0, clearances.1
+        )
+    }
+
+    #[test]
+    fn a_row_reads_the_report() {
+        let row =
+            Row::from_report("s", Algorithm::Orca, &report(("0.2", "-0.05"), true, "38")).unwrap();
+        assert_eq!(row.planner, "orca");
+        assert_eq!(row.min_clearance, Some(-0.05));
+        assert_eq!(row.makespan_ticks, Some(38));
+        assert!(row.success);
+        assert_eq!(
+            (
+                row.collisions,
+                row.robot_collisions,
+                row.obstacle_collisions
+            ),
+            (3, 1, 2)
+        );
+        // Robot 2 starts on its goal and is left out of the mean.
+        assert_eq!(row.path_ratio, Some(1.25));
+        assert_eq!(row.compute_us_p50, 12.5);
+        let line = table_row(&row);
+        assert_eq!(line.len(), table_header().len(), "{line}");
+    }
+
+    #[test]
+    fn missing_clearances_and_makespan_are_dashes() {
+        let row = Row::from_report(
+            "s",
+            Algorithm::Eabc,
+            &report(("null", "0.3"), false, "null"),
+        )
+        .unwrap();
+        assert_eq!(row.min_clearance, Some(0.3));
+        assert!(!row.success);
+        let row = Row::from_report(
+            "s",
+            Algorithm::Eabc,
+            &report(("null", "null"), false, "null"),
+        )
+        .unwrap();
+        assert_eq!(row.min_clearance, None);
+        let line = table_row(&row);
+        assert!(line.contains(" no "), "{line}");
+        assert_eq!(line.matches(" -").count(), 2, "{line}");
+    }
+
+    #[test]
+    fn the_json_row_has_the_issue_keys() {
+        let row =
+            Row::from_report("s", Algorithm::Eabc, &report(("0.1", "0.2"), true, "38")).unwrap();
+        let v = serde_json::to_value(&row).unwrap();
+        for key in [
+            "scenario",
+            "planner",
+            "robots",
+            "success",
+            "collisions",
+            "min_clearance",
+            "makespan_ticks",
+            "path_ratio",
+            "compute_us_p50",
+        ] {
+            assert!(v.get(key).is_some(), "{key}");
+        }
+    }
+
+    #[test]
+    fn a_report_without_a_key_is_refused_naming_it() {
+        let e = Row::from_report("s", Algorithm::Eabc, r#"{"outcome": "finished"}"#).unwrap_err();
+        assert!(format!("{e:#}").contains("robots"), "{e:#}");
+    }
+
+    #[test]
+    fn planners_and_scenarios_are_checked_by_name() {
+        let cli = Cli::try_parse_from(["suite"]).unwrap();
+        assert_eq!(cli.args.planners, PLANNERS.to_vec());
+        assert!(cli.args.only.is_empty());
+        let cli =
+            Cli::try_parse_from(["suite", "--planners", "orca", "--only", "doorway,circle-8"])
+                .unwrap();
+        assert_eq!(cli.args.planners, vec![Algorithm::Orca]);
+        assert_eq!(cli.args.only, vec!["doorway", "circle-8"]);
+        let e = Cli::try_parse_from(["suite", "--planners", "eabc,rrt"]).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        let text = e.to_string();
+        assert!(text.contains("eabc") && text.contains("orca"), "{text}");
+        let e = Cli::try_parse_from(["suite", "--only", "circle-9"]).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert!(e.to_string().contains("moving-crossing"), "{e}");
+    }
+
+    #[test]
+    fn a_copy_carries_the_planner() {
+        let (name, text) = SCENARIOS[0];
+        let toml = with_planner(name, text, Algorithm::Orca).unwrap();
+        let s = Scenario::parse(&toml, "copy").unwrap();
+        assert_eq!(s.planner.algorithm, Algorithm::Orca);
+        let mut original = Scenario::parse(text, name).unwrap();
+        original.planner.algorithm = Algorithm::Orca;
+        assert_eq!(s, original, "nothing else changes");
+    }
+}
