@@ -1,0 +1,153 @@
+//! End-to-end: `fleet suite` runs real fleets through `fleet run` and
+//! tabulates their reports; bad names are refused before anything starts.
+
+mod common;
+
+use common::*;
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+/// The suite's own temp dir, which it must remove at the end.
+fn work_dir(pid: u32) -> PathBuf {
+    std::env::temp_dir().join(format!("fleet-suite-{pid}"))
+}
+
+/// One scenario with both planners gives two complete, plausible JSON rows,
+/// and leaves no process, shared-memory file or temp dir behind.
+#[test]
+fn circle_8_with_both_planners_gives_two_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("s.json");
+    let json_s = json.display().to_string();
+    let mut suite = start(
+        &[
+            "suite",
+            "--only",
+            "circle-8",
+            "--planners",
+            "eabc,orca",
+            "--json",
+            &json_s,
+        ],
+        dir.path(),
+    );
+    let pid = suite.id();
+    let status = suite.wait(Duration::from_secs(300));
+    let stdout = std::fs::read_to_string(dir.path().join("fleet.stdout")).unwrap();
+    let stderr = std::fs::read_to_string(dir.path().join("fleet.stderr")).unwrap();
+    assert_eq!(status.code(), Some(0), "{stdout}\n{stderr}");
+    let rows: Vec<Value> = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(rows.len(), 2, "{rows:#?}");
+    let planners: Vec<&str> = rows
+        .iter()
+        .map(|r| r["planner"].as_str().unwrap())
+        .collect();
+    assert_eq!(planners, ["eabc", "orca"]);
+    for r in &rows {
+        for key in [
+            "scenario",
+            "planner",
+            "robots",
+            "success",
+            "collisions",
+            "min_clearance",
+            "makespan_ticks",
+            "path_ratio",
+            "compute_us_p50",
+        ] {
+            assert!(r.get(key).is_some(), "no {key} in {r}");
+        }
+        assert_eq!(r["scenario"], "circle-8");
+        assert_eq!(r["robots"], 8);
+        let success = r["success"].as_bool().unwrap();
+        assert!(r["collisions"].as_u64().is_some(), "{r}");
+        // Surface to surface: below the circle's spacing, above a deep overlap.
+        let clearance = r["min_clearance"].as_f64().unwrap();
+        assert!((-0.2..1.0).contains(&clearance), "{r}");
+        match r["makespan_ticks"].as_u64() {
+            Some(t) => assert!(success && t > 0 && t <= 158, "{r}"),
+            None => assert!(!success, "{r}"),
+        }
+        // Robots stop within the goal tolerance, so a ratio a little under 1
+        // is possible; one stuck short of its goal gives less.
+        let ratio = r["path_ratio"].as_f64().unwrap();
+        assert!(ratio > 0.0 && ratio < 20.0, "{r}");
+        let compute = r["compute_us_p50"].as_f64().unwrap();
+        assert!(compute > 0.0 && compute < 100_000.0, "{r}");
+    }
+    assert!(stdout.contains("circle-8"), "the table: {stdout}");
+    for k in 0..2 {
+        assert_nothing_left(&format!("suite-{pid}-{k}"), &[]);
+    }
+    assert!(!work_dir(pid).exists(), "temp dir left behind");
+}
+
+/// An unknown planner is refused with exit code 2, naming the valid ones.
+#[test]
+fn an_unknown_planner_exits_2_naming_the_valid_ones() {
+    let out = Command::new(FLEET)
+        .args(["suite", "--planners", "eabc,rrt"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("rrt"), "{stderr}");
+    assert!(
+        stderr.contains("eabc") && stderr.contains("orca"),
+        "{stderr}"
+    );
+}
+
+/// An unknown scenario is refused the same way, listing the suite's.
+#[test]
+fn an_unknown_scenario_exits_2_naming_the_valid_ones() {
+    let out = Command::new(FLEET)
+        .args(["suite", "--only", "circle-9"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("circle-8") && stderr.contains("doorway"),
+        "{stderr}"
+    );
+}
+
+/// Ctrl-C while a fleet ticks stops it in order: exit 130, no process,
+/// shared-memory file or temp dir left, no JSON written.
+#[test]
+fn ctrl_c_stops_the_running_fleet_and_exits_130() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("s.json");
+    let json_s = json.display().to_string();
+    let mut suite = start(
+        &[
+            "suite",
+            "--only",
+            "circle-128",
+            "--planners",
+            "eabc",
+            "--json",
+            &json_s,
+        ],
+        dir.path(),
+    );
+    let pid = suite.id();
+    let run = work_dir(pid).join("circle-128-eabc/run");
+    let until = Instant::now() + Duration::from_secs(60);
+    // Interrupt once the fleet ticks: trajectory.csv gets its first rows.
+    while std::fs::metadata(run.join("trajectory.csv")).map_or(true, |m| m.len() == 0) {
+        assert!(Instant::now() < until, "the fleet never ticked");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let pids = pids_of(&run);
+    kill(pid, libc::SIGINT);
+    let status = suite.wait(Duration::from_secs(20));
+    let stderr = std::fs::read_to_string(dir.path().join("fleet.stderr")).unwrap();
+    assert_eq!(status.code(), Some(130), "{stderr}");
+    assert_nothing_left(&format!("suite-{pid}-0"), &pids);
+    assert!(!work_dir(pid).exists(), "temp dir left behind");
+    assert!(!json.exists(), "an interrupted suite writes no JSON");
+}
