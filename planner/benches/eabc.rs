@@ -1,7 +1,9 @@
 //! Criterion benchmarks of the optimiser and the planning step:
 //! one objective evaluation, `plan_step` with the paper's parameters on
-//! small and large scenes, `plan_step` by neighbour count (culling on), and
-//! 1000-generation EABC runs on f1 and f8 (D = 10).
+//! small and large scenes, `plan_step` by neighbour count (culling on),
+//! `plan_step` with the safety layer (building the region included),
+//! `orca_step` on the same scenes, and 1000-generation EABC runs on f1 and
+//! f8 (D = 10).
 //!
 //! Run: `cargo bench -p planner --bench eabc -- --warm-up-time 1 --measurement-time 3`
 
@@ -10,6 +12,8 @@ use nalgebra::Vector2;
 use planner::functions::{FunctionProblem, TestFunction};
 use planner::objective::{ObstacleTerm, PlanningObjective, Weights};
 use planner::optimizer::{self, PlannerRng};
+use planner::orca::{orca_step, OrcaNeighbour, OrcaRequest};
+use planner::safety::{Body, SafeRegion, SafetyInputs};
 use planner::{plan_step, EabcParams, StepRequest};
 use rand::{Rng, SeedableRng};
 
@@ -53,6 +57,7 @@ fn request<'a>(
         step_radius: 0.146,
         params,
         seed: 12345,
+        safe_region: None,
     }
 }
 
@@ -84,6 +89,74 @@ fn step(c: &mut Criterion) {
     g.finish();
 }
 
+fn bodies(points: &[Vector2<f64>], radius: f64) -> Vec<Body> {
+    points
+        .iter()
+        .map(|&center| Body {
+            center,
+            radius,
+            speed: 0.0,
+        })
+        .collect()
+}
+
+/// The safety layer and the baseline, on the scenes of `step`.
+fn safe_step_and_orca(c: &mut Criterion) {
+    let params = EabcParams::default();
+    let mut g = c.benchmark_group("decision");
+    for (robots, obstacles) in [(5, 3), (100, 20)] {
+        let (others, obs) = scene(robots, obstacles, 2);
+        let robot_bodies = bodies(&others, 0.1);
+        let obstacle_centres: Vec<Vector2<f64>> = obs.iter().map(|o| o.center).collect();
+        let obstacle_bodies = bodies(&obstacle_centres, 0.1);
+        g.bench_function(format!("eabc_bvc_{robots}r_{obstacles}o"), |b| {
+            b.iter(|| {
+                let region = SafeRegion::new(&SafetyInputs {
+                    position: Vector2::zeros(),
+                    radius: 0.1,
+                    step_radius: 0.146,
+                    robots: black_box(&robot_bodies),
+                    obstacles: &obstacle_bodies,
+                    dt: 1.0,
+                    margin: 0.01,
+                    turn_around: 1.0,
+                });
+                let mut req = request(&others, &obs, &params);
+                req.safe_region = Some(&region);
+                plan_step(&req)
+            })
+        });
+        let neighbours: Vec<OrcaNeighbour> = robot_bodies
+            .iter()
+            .map(|b| (b, true))
+            .chain(obstacle_bodies.iter().map(|b| (b, false)))
+            .map(|(b, cooperative)| OrcaNeighbour {
+                position: b.center,
+                velocity: Vector2::zeros(),
+                radius: b.radius,
+                cooperative,
+            })
+            .collect();
+        g.bench_function(format!("orca_{robots}r_{obstacles}o"), |b| {
+            b.iter(|| {
+                orca_step(&OrcaRequest {
+                    position: Vector2::zeros(),
+                    velocity: Vector2::zeros(),
+                    radius: 0.1,
+                    goal: Vector2::new(2.0, 2.0),
+                    step_radius: 0.146,
+                    dt: 1.0,
+                    time_horizon: 5.0,
+                    neighbours: black_box(&neighbours),
+                    margin: 0.01,
+                    jitter: Vector2::zeros(),
+                })
+            })
+        });
+    }
+    g.finish();
+}
+
 fn eabc_runs(c: &mut Criterion) {
     let params = EabcParams {
         generations: 1000,
@@ -103,5 +176,5 @@ fn eabc_runs(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, objective, step, eabc_runs);
+criterion_group!(benches, objective, step, safe_step_and_orca, eabc_runs);
 criterion_main!(benches);

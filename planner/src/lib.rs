@@ -3,10 +3,13 @@
 //! objective (SPEC §1) with `plan_step`, and the per-robot planner process.
 
 pub mod abc;
+pub mod deadlock;
 pub mod functions;
 pub mod objective;
 pub mod optimizer;
+pub mod orca;
 pub mod process;
+pub mod safety;
 pub mod step;
 pub mod table2;
 

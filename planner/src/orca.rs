@@ -46,6 +46,11 @@ pub struct OrcaRequest<'a> {
     pub neighbours: &'a [OrcaNeighbour],
     /// extra clearance in metres added to the radius
     pub margin: f64,
+    /// m/s added to the preferred velocity while the goal is more than a
+    /// step away. Perfectly symmetric scenes (an antipodal circle) freeze
+    /// ORCA; RVO2's own examples break the symmetry with a perturbation of
+    /// 1e-4 of the preferred speed, and so do we (see the planner process).
+    pub jitter: Vector2<f64>,
 }
 
 /// The step's answer.
@@ -126,6 +131,11 @@ fn plan(req: &OrcaRequest) -> Option<Vector2<f64>> {
     let reaches_goal = goal_distance <= s;
     // Metres per tick: full speed, or just enough to land on the goal.
     let preferred = to_goal * (s / goal_distance).min(1.0);
+    let preferred = if reaches_goal || !finite(req.jitter) {
+        preferred
+    } else {
+        preferred + req.jitter * dt
+    };
 
     let me = Agent {
         position: Vec2::ZERO,
@@ -256,6 +266,7 @@ mod tests {
             time_horizon,
             neighbours: n,
             margin,
+            jitter: V::zeros(),
         }
     }
 

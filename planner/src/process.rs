@@ -2,7 +2,10 @@
 //! arrives, reads it in place in shared memory, runs one EABC step for its
 //! robot and publishes the plan.
 
-use crate::objective::{can_contribute, ObstacleTerm, Weights};
+use crate::deadlock::DeadlockBreaker;
+use crate::objective::{can_contribute, ObstacleTerm, PlanningObjective, Terms, Weights};
+use crate::orca::{orca_step, OrcaNeighbour, OrcaRequest};
+use crate::safety::{Body, SafeRegion, SafetyInputs};
 use crate::{plan_step, EabcParams, StepRequest};
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
@@ -11,7 +14,10 @@ use shared::clock::monotonic_ns;
 use shared::exit::BadInput;
 use shared::seed::step_seed;
 use shared::services::{self, node_names, Access, Ipc};
-use shared::{FleetName, Phase, Plan, RobotStatus, WorldBody, WorldHeader};
+use shared::{
+    FleetName, Phase, Plan, PlannerAlgorithm, RobotState, RobotStatus, SafetyLayer, WorldBody,
+    WorldHeader,
+};
 use std::time::{Duration, Instant};
 use tracing::{info, info_span, warn};
 
@@ -189,7 +195,30 @@ struct PlannerState {
     last_tick: Option<u64>,
     others: Vec<Vector2<f64>>,
     obstacles: Vec<ObstacleTerm>,
+    robot_bodies: Vec<Body>,
+    obstacle_bodies: Vec<Body>,
+    neighbours: Vec<OrcaNeighbour>,
+    deadlock: DeadlockBreaker,
     rejected_states: u64,
+}
+
+/// The decision this planner makes, from the settings on the wire.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Decision {
+    /// The paper's EABC step, on the plain disk or the safe region.
+    Eabc {
+        safe: bool,
+    },
+    Orca,
+}
+
+fn decision(algorithm: u32, safety: u32) -> Option<Decision> {
+    Some(match PlannerAlgorithm::from_wire(algorithm)? {
+        PlannerAlgorithm::Eabc => Decision::Eabc {
+            safe: SafetyLayer::from_wire(safety)? == SafetyLayer::Bvc,
+        },
+        PlannerAlgorithm::Orca => Decision::Orca,
+    })
 }
 
 struct Ctx<'a> {
@@ -273,66 +302,40 @@ impl Ctx<'_> {
             _ => {}
         }
 
-        let started = Instant::now();
         let settings = &header.planner;
-        let position = Vector2::new(me.position[0], me.position[1]);
-        let r = settings.step_radius;
-        // Read in place from shared memory, keeping only what can matter.
-        state.others.clear();
-        state.others.extend(
-            body.robots(header)
-                .iter()
-                .filter(|o| o.id != robot)
-                .filter_map(|o| {
-                    let p = Vector2::new(o.position[0], o.position[1]);
-                    can_contribute(position, r, p, settings.robot_safety).then_some(p)
-                }),
-        );
-        state.obstacles.clear();
-        state
-            .obstacles
-            .extend(body.obstacles(header).iter().filter_map(|o| {
-                let center = Vector2::new(o.center[0], o.center[1]);
-                can_contribute(position, r, center, o.safety).then_some(ObstacleTerm {
-                    center,
-                    safety: o.safety,
-                })
-            }));
-        let params = EabcParams {
-            population: settings.population as usize,
-            min_population: settings.min_population as usize,
-            max_population: settings.max_population as usize,
-            generations: settings.generations as usize,
-            similarity_threshold: settings.similarity_threshold,
-            similarity_distance: settings.similarity_distance,
+        let Some(decision) = decision(settings.algorithm, settings.safety) else {
+            state.rejected_states += 1;
+            warn!(
+                rejected_states = state.rejected_states,
+                algorithm = settings.algorithm,
+                safety = settings.safety,
+                "ignored a world state with an unknown planner setting"
+            );
+            return Ok(None);
         };
-        let result = plan_step(&StepRequest {
-            position,
-            goal: Vector2::new(me.goal[0], me.goal[1]),
-            others: &state.others,
-            obstacles: &state.obstacles,
-            weights: Weights {
-                goal: settings.weights[0],
-                obstacle: settings.weights[1],
-                robot: settings.weights[2],
-            },
-            robot_safety: settings.robot_safety,
-            step_radius: r,
-            params: &params,
-            seed: step_seed(settings.seed, robot, header.tick),
-        });
+        let started = Instant::now();
+        let (target, terms, evaluations) = plan(
+            state,
+            decision,
+            header,
+            body.robots(header),
+            body,
+            me,
+            robot,
+        );
         let compute_ns = started.elapsed().as_nanos() as u64;
+        let far = (me.position[0], me.position[1], settings.step_radius);
         let compute_end_ns = monotonic_ns();
         let mut plan = Plan {
             robot_id: robot,
             _reserved: 0,
             tick: header.tick,
-            target: [result.target.x, result.target.y],
-            g: result.terms.g,
-            g1: result.terms.g1,
-            g2: result.terms.g2,
-            g3: result.terms.g3,
-            evaluations: result.evaluations,
+            target: [target.x, target.y],
+            g: terms.g,
+            g1: terms.g1,
+            g2: terms.g2,
+            g3: terms.g3,
+            evaluations,
             receive_ns,
             compute_end_ns,
             send_ns: 0,
@@ -341,7 +344,7 @@ impl Ctx<'_> {
         drop(sample);
         match self.fault {
             Some(Fault::Nan) => plan.target = [f64::NAN, f64::NAN],
-            Some(Fault::Far) => plan.target = [position.x + 10.0 * r, position.y],
+            Some(Fault::Far) => plan.target = [far.0 + 10.0 * far.2, far.1],
             Some(Fault::WrongId) => plan.robot_id = robot + 1,
             Some(Fault::LateMs(ms)) => std::thread::sleep(Duration::from_millis(ms)),
             _ => {}
@@ -360,8 +363,192 @@ impl Ctx<'_> {
     }
 }
 
-/// The world is alive while its node is alive. Checked on a slow interval,
-/// never per tick: listing nodes reads the file system.
+/// Makes this tick's decision from the snapshot, read in place in shared
+/// memory. Returns the target, the paper's objective terms at it, and the
+/// objective evaluations used.
+fn plan(
+    state: &mut PlannerState,
+    decision: Decision,
+    header: &WorldHeader,
+    robots: &[RobotState],
+    body: &WorldBody,
+    me: &RobotState,
+    robot: u32,
+) -> (Vector2<f64>, Terms, u64) {
+    let settings = &header.planner;
+    let position = Vector2::new(me.position[0], me.position[1]);
+    let goal = Vector2::new(me.goal[0], me.goal[1]);
+    let r = settings.step_radius;
+    let weights = Weights {
+        goal: settings.weights[0],
+        obstacle: settings.weights[1],
+        robot: settings.weights[2],
+    };
+    let vector = |v: [f64; 2]| Vector2::new(v[0], v[1]);
+    let obstacles = body.obstacles(header);
+    // Keep only what can matter to the paper's objective.
+    state.others.clear();
+    state.others.extend(
+        robots
+            .iter()
+            .filter(|o| o.id != robot)
+            .map(|o| vector(o.position))
+            .filter(|&p| can_contribute(position, r, p, settings.robot_safety)),
+    );
+    state.obstacles.clear();
+    state.obstacles.extend(obstacles.iter().filter_map(|o| {
+        let center = vector(o.center);
+        can_contribute(position, r, center, o.safety).then_some(ObstacleTerm {
+            center,
+            safety: o.safety,
+        })
+    }));
+    let speed = |v: [f64; 2]| v[0].hypot(v[1]);
+    match decision {
+        Decision::Eabc { safe } => {
+            let safe_region = safe.then(|| {
+                // The safety layer culls exactly itself; skip only what is
+                // obviously out of reach to keep the lists short.
+                let reach = |other_radius: f64, other_speed: f64| {
+                    2.0 * r
+                        + me.radius
+                        + other_radius
+                        + other_speed * (4.0 * settings.dt + settings.turn_around)
+                        + settings.safety_margin
+                };
+                state.robot_bodies.clear();
+                state.robot_bodies.extend(
+                    robots
+                        .iter()
+                        .filter(|o| o.id != robot)
+                        .map(|o| Body {
+                            center: vector(o.position),
+                            radius: o.radius,
+                            speed: 0.0,
+                        })
+                        .filter(|b| (b.center - position).norm() < reach(b.radius, 0.0)),
+                );
+                state.obstacle_bodies.clear();
+                state.obstacle_bodies.extend(
+                    obstacles.iter().map(|o| Body {
+                        center: vector(o.center),
+                        radius: o.radius,
+                        speed: speed(o.velocity),
+                    }), // At most 64, and deadlock breaking looks
+                        // farther than the cells: keep them all.
+                );
+                SafeRegion::new(&SafetyInputs {
+                    position,
+                    radius: me.radius,
+                    step_radius: r,
+                    robots: &state.robot_bodies,
+                    obstacles: &state.obstacle_bodies,
+                    dt: settings.dt,
+                    margin: settings.safety_margin,
+                    turn_around: settings.turn_around,
+                })
+            });
+            // Deadlocks come from the cells; the paper's planner has none.
+            let plan_goal = if safe {
+                state
+                    .deadlock
+                    .goal(header.tick, position, goal, r, &state.obstacle_bodies)
+            } else {
+                goal
+            };
+            let params = EabcParams {
+                population: settings.population as usize,
+                min_population: settings.min_population as usize,
+                max_population: settings.max_population as usize,
+                generations: settings.generations as usize,
+                similarity_threshold: settings.similarity_threshold,
+                similarity_distance: settings.similarity_distance,
+            };
+            let result = plan_step(&StepRequest {
+                position,
+                goal: plan_goal,
+                others: &state.others,
+                obstacles: &state.obstacles,
+                weights,
+                robot_safety: settings.robot_safety,
+                step_radius: r,
+                params: &params,
+                seed: step_seed(settings.seed, robot, header.tick),
+                safe_region: safe_region.as_ref(),
+            });
+            // Report the objective towards the real goal, so that plots
+            // and the monitor do not see a detour as a jump in g.
+            let terms = if plan_goal == goal {
+                result.terms
+            } else {
+                objective_terms(state, goal, weights, settings.robot_safety, result.target)
+            };
+            (result.target, terms, result.evaluations)
+        }
+        Decision::Orca => {
+            let horizon = settings.orca_time_horizon;
+            let reach = r / settings.dt.max(1e-9) * horizon * 2.0 + 2.0 * me.radius;
+            state.neighbours.clear();
+            state.neighbours.extend(
+                robots
+                    .iter()
+                    .filter(|o| o.id != robot)
+                    .map(|o| OrcaNeighbour {
+                        position: vector(o.position),
+                        velocity: vector(o.velocity),
+                        radius: o.radius,
+                        cooperative: true,
+                    })
+                    .chain(obstacles.iter().map(|o| OrcaNeighbour {
+                        position: vector(o.center),
+                        velocity: vector(o.velocity),
+                        radius: o.radius,
+                        cooperative: false,
+                    }))
+                    .filter(|n| (n.position - position).norm() < reach + n.radius),
+            );
+            let out = orca_step(&OrcaRequest {
+                position,
+                velocity: vector(me.velocity),
+                radius: me.radius,
+                goal,
+                step_radius: r,
+                dt: settings.dt,
+                time_horizon: horizon,
+                neighbours: &state.neighbours,
+                margin: settings.safety_margin,
+                jitter: orca_jitter(
+                    step_seed(settings.seed, robot, header.tick),
+                    r / settings.dt,
+                ),
+            });
+            let terms = objective_terms(state, goal, weights, settings.robot_safety, out.target);
+            (out.target, terms, 0)
+        }
+    }
+}
+
+/// RVO2's symmetry breaking: a perturbation of 1e-4 of the preferred speed
+/// in a random direction, drawn from this step's seed so runs reproduce.
+fn orca_jitter(seed: u64, max_speed: f64) -> Vector2<f64> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let angle = rng.gen::<f64>() * std::f64::consts::TAU;
+    let size = rng.gen::<f64>() * 1e-4 * max_speed;
+    Vector2::new(angle.cos(), angle.sin()) * size
+}
+
+/// The paper's objective terms at `at`, for the plan's report.
+fn objective_terms(
+    state: &PlannerState,
+    goal: Vector2<f64>,
+    weights: Weights,
+    robot_safety: f64,
+    at: Vector2<f64>,
+) -> Terms {
+    PlanningObjective::new(goal, weights, robot_safety, &state.others, &state.obstacles).terms(at)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

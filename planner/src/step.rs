@@ -3,7 +3,8 @@
 //! point.
 
 use crate::objective::{ObstacleTerm, PlanningObjective, Terms, Weights};
-use crate::optimizer::{self, Disk, EabcParams, PlannerRng, Problem};
+use crate::optimizer::{self, Disk, EabcParams, PlannerRng, Problem, Region};
+use crate::safety::SafeRegion;
 use nalgebra::Vector2;
 use rand::SeedableRng;
 
@@ -29,6 +30,9 @@ pub struct StepRequest<'a> {
     pub params: &'a EabcParams,
     /// Seed of this step's random stream.
     pub seed: u64,
+    /// The safety layer's region for this robot and snapshot (built with
+    /// the same position and step radius), or `None` for the paper's disk.
+    pub safe_region: Option<&'a SafeRegion>,
 }
 
 /// The step's answer.
@@ -53,12 +57,12 @@ pub enum Culling {
 
 struct StepProblem {
     objective: PlanningObjective,
-    region: Disk,
+    region: SafeRegion,
 }
 
 impl Problem for StepProblem {
-    type Region = Disk;
-    fn region(&self) -> &Disk {
+    type Region = SafeRegion;
+    fn region(&self) -> &SafeRegion {
         &self.region
     }
     #[inline]
@@ -103,12 +107,16 @@ pub fn plan_step_with(req: &StepRequest, culling: Culling) -> StepResult {
             req.obstacles,
         ),
     };
-    let Ok(region) = Disk::new([req.position.x, req.position.y], r) else {
+    let Ok(disk) = Disk::new([req.position.x, req.position.y], r) else {
         return StepResult {
             target: req.position,
             terms: objective.terms(req.position),
             evaluations: 0,
         };
+    };
+    let region = match req.safe_region {
+        Some(safe) => safe.clone(),
+        None => SafeRegion::disk(disk),
     };
     let mut problem = StepProblem { objective, region };
     let mut rng = PlannerRng::seed_from_u64(req.seed);
@@ -121,6 +129,11 @@ pub fn plan_step_with(req: &StepRequest, culling: Culling) -> StepResult {
         if (target - req.position).norm() > r {
             target = req.position;
         }
+    }
+    // The optimiser only keeps points of its region; a safe region built
+    // for another position would break that, so fall back to its anchor.
+    if !problem.region.contains(&[target.x, target.y]) {
+        target = problem.region.anchor();
     }
     StepResult {
         target,
@@ -178,6 +191,7 @@ mod tests {
             step_radius: 0.146,
             params,
             seed,
+            safe_region: None,
         }
     }
 
@@ -277,6 +291,7 @@ mod tests {
                 step_radius: r,
                 params: &params,
                 seed,
+                safe_region: None,
             };
             let on = plan_step(&req);
             prop_assert!((on.target - p).norm() <= r, "{:?} from {:?}", on.target, p);

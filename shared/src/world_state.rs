@@ -93,6 +93,9 @@ pub struct PlannerSettings {
     pub safety_margin: f64,
     /// ORCA's time horizon, seconds.
     pub orca_time_horizon: f64,
+    /// Seconds a robot may need to turn around before it can drive away
+    /// (pi / max_turn_rate for the unicycle, 0 for point kinematics).
+    pub turn_around: f64,
     /// A [`PlannerAlgorithm`].
     pub algorithm: u32,
     /// A [`SafetyLayer`].

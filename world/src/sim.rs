@@ -3,7 +3,7 @@
 //! reproducible whatever the scheduling.
 
 use crate::kinematics::{follow, Limits, Pose};
-use shared::scenario::{Algorithm, ObstacleSpec, Safety, Scenario};
+use shared::scenario::{Algorithm, Kinematics, ObstacleSpec, Safety, Scenario};
 use shared::{
     ObstacleState, Phase, Plan, PlannerAlgorithm, PlannerSettings, RobotState, RobotStatus,
     SafetyLayer, WorldBody, WorldHeader, NO_TICK,
@@ -218,6 +218,12 @@ impl Sim {
                 dt: self.scenario.world.dt,
                 safety_margin: p.safety_margin,
                 orca_time_horizon: p.orca_time_horizon,
+                turn_around: match self.scenario.world.kinematics {
+                    Kinematics::Unicycle => {
+                        std::f64::consts::PI / self.scenario.world.max_turn_rate
+                    }
+                    Kinematics::Point => 0.0,
+                },
                 algorithm: match p.algorithm {
                     Algorithm::Eabc => PlannerAlgorithm::Eabc,
                     Algorithm::Orca => PlannerAlgorithm::Orca,

@@ -1,0 +1,636 @@
+//! The hard safety layer: the step disk cut down to a convex region in
+//! which no choice of this robot can collide with any choice of the others.
+//!
+//! Robots. Robot i keeps to its *buffered Voronoi cell*: for each other
+//! robot j at distance L along the unit vector n (from i to j), the
+//! half-plane `n·(x − p_i) <= L/2 − (r_i + r_j + m)/2`. Robot j's half-plane
+//! is the mirror image, so whatever points the two pick, they are at least
+//! `r_i + r_j + m` apart along n: the cells are disjoint by a slab that wide.
+//! Every robot plans from the same snapshot, so no coordination is needed.
+//!
+//! Obstacles. An obstacle of body radius R that moves at most `s·dt` per
+//! tick stays inside the disk `(c, R + s·dt)` for the whole tick. The robot
+//! keeps to the half-plane tangent to that disk inflated by its own radius
+//! and the margin, facing the robot. For a moving obstacle the end point
+//! must clear it by one more `s·dt`, so that the next tick starts safe again
+//! after the obstacle has moved, and by `s·(T + 2·dt)` more, T the time the
+//! robot may need to turn around: a unicycle cannot back away at once, and
+//! a robot that ends a tick short of its target (it was turning) needs a
+//! few ticks in hand to finish its retreat. This is a
+//! guarantee only while the robot can flee: an obstacle faster than the
+//! robot, or one that drives it into a corner, can still reach it. Obstacles
+//! do not cooperate, so nothing a planner alone decides can promise more.
+//!
+//! The region always contains the robot's position (the disk centre)
+//! except when a moving obstacle forces a retreat, so staying put is safe
+//! with respect to every robot. A constraint the snapshot already violates
+//! (bodies closer than the margin, say after a manual placement) is relaxed
+//! to "do not get closer along n", which keeps the centre feasible.
+//!
+//! Motion between points. The region is convex and contains the start
+//! point and the target, so it contains the segment between them. The world's
+//! unicycle turns in place and then drives along that segment (see
+//! `world::kinematics::follow`), and point kinematics jumps along it, so the
+//! whole motion of the tick stays inside the region, at any instant, however
+//! the two robots' timings differ.
+
+use crate::optimizer::{Disk, Region};
+use nalgebra::Vector2;
+use rand::Rng;
+
+/// A body the robot must keep clear of.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Body {
+    pub center: Vector2<f64>,
+    /// Body radius.
+    pub radius: f64,
+    /// Upper bound on its speed, m/s (0 for robots: they are in the cells).
+    pub speed: f64,
+}
+
+/// Everything the safety layer depends on.
+#[derive(Clone, Copy, Debug)]
+pub struct SafetyInputs<'a> {
+    pub position: Vector2<f64>,
+    /// This robot's body radius.
+    pub radius: f64,
+    /// r, the step radius.
+    pub step_radius: f64,
+    /// The other robots (speed ignored).
+    pub robots: &'a [Body],
+    /// Obstacles, static or moving.
+    pub obstacles: &'a [Body],
+    /// Seconds per tick.
+    pub dt: f64,
+    /// Clearance kept beyond the bodies, metres.
+    pub margin: f64,
+    /// Seconds the robot may need to turn before it can drive away.
+    pub turn_around: f64,
+}
+
+/// Each cell is shrunk by this much more, so that two robots computing
+/// mirror-image half-planes in floating point still get disjoint cells.
+const ROUNDING_SLACK: f64 = 1e-9;
+
+/// Ticks of a moving obstacle's travel kept in hand beyond the turn-around
+/// time (see [`SafeRegion::new`]).
+const LEAD_TICKS: f64 = 1.0;
+
+/// `normal · (x − centre) <= offset`, with a unit normal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HalfPlane {
+    pub normal: Vector2<f64>,
+    pub offset: f64,
+}
+
+impl HalfPlane {
+    fn holds(&self, relative: Vector2<f64>) -> bool {
+        self.normal.dot(&relative) <= self.offset
+    }
+}
+
+/// The step disk intersected with half-planes, with an interior anchor
+/// point towards which stray trials are projected.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SafeRegion {
+    disk: Disk,
+    center: Vector2<f64>,
+    planes: Vec<HalfPlane>,
+    anchor: Vector2<f64>,
+}
+
+impl SafeRegion {
+    /// The plain step disk: no constraints (the paper's region).
+    pub fn disk(disk: Disk) -> Self {
+        let c = disk.center();
+        let center = Vector2::new(c[0], c[1]);
+        Self {
+            disk,
+            center,
+            planes: Vec::new(),
+            anchor: center,
+        }
+    }
+
+    /// The safe region of one robot in this snapshot. A non-finite input
+    /// gives the region {position} (hold), which is always safe from robots.
+    pub fn new(inputs: &SafetyInputs) -> Self {
+        let p = inputs.position;
+        let r = if inputs.step_radius.is_finite() && inputs.step_radius > 0.0 {
+            inputs.step_radius
+        } else {
+            0.0
+        };
+        let Ok(disk) = Disk::new([p.x, p.y], r) else {
+            return Self::disk(Disk::new([0.0, 0.0], 0.0).expect("the unit point is a disk"));
+        };
+        let finite = |b: &Body| {
+            b.center.x.is_finite()
+                && b.center.y.is_finite()
+                && b.radius.is_finite()
+                && b.speed.is_finite()
+        };
+        if !(inputs.radius.is_finite()
+            && inputs.margin.is_finite()
+            && inputs.turn_around.is_finite()
+            && inputs.dt.is_finite()
+            && inputs.robots.iter().all(finite)
+            && inputs.obstacles.iter().all(finite))
+        {
+            return Self::disk(Disk::new([p.x, p.y], 0.0).expect("a finite point"));
+        }
+        let mut planes = Vec::new();
+        // Hard for robots: the centre always satisfies these.
+        for o in inputs.robots {
+            let d = o.center - p;
+            let l = d.norm();
+            if l < 1e-12 {
+                continue; // coincident: no direction to keep to; cannot happen in a valid world
+            }
+            let offset =
+                l / 2.0 - (inputs.radius + o.radius + inputs.margin) / 2.0 - ROUNDING_SLACK;
+            push_cut(&mut planes, d / l, offset.max(0.0), r);
+        }
+        let hard = planes.len();
+        // Obstacles: the end point clears the obstacle's reach one tick on.
+        for o in inputs.obstacles {
+            let d = p - o.center;
+            let l = d.norm();
+            if l < 1e-12 {
+                continue;
+            }
+            let travel = o.speed.abs() * inputs.dt.max(0.0);
+            // Lead time for a moving obstacle: the turn, plus a few ticks
+            // in which a robot that fell short (it was turning) can still
+            // complete its retreat before the obstacle gets there.
+            let lead = if o.speed == 0.0 {
+                0.0
+            } else {
+                o.speed.abs() * (inputs.turn_around.max(0.0) + LEAD_TICKS * inputs.dt.max(0.0))
+            };
+            let keep = o.radius + 2.0 * travel + lead + inputs.radius + inputs.margin;
+            push_cut(&mut planes, -d / l, l - keep - ROUNDING_SLACK, r);
+        }
+        let mut region = Self {
+            disk,
+            center: p,
+            planes,
+            anchor: p,
+        };
+        if !region.contains_point(p) {
+            match region.retreat_point() {
+                Some(a) => region.anchor = a,
+                None => region.least_violation(hard),
+            }
+        }
+        region
+    }
+
+    /// Cornered: no point of the disk clears every moving obstacle as far
+    /// as wanted (say, between two of them). Loosen all obstacle cuts by the
+    /// same, smallest amount that leaves a point, found by bisection, so the
+    /// robot goes where the worst shortfall is least instead of freezing.
+    /// At the largest amount every obstacle cut passes through the centre
+    /// ("do not get closer"), which the centre satisfies, so there is always
+    /// an answer. Robot cuts are never loosened.
+    fn least_violation(&mut self, hard: usize) {
+        let worst = self.planes[hard..]
+            .iter()
+            .map(|h| -h.offset)
+            .fold(0.0, f64::max);
+        let loosened = |amount: f64| {
+            let mut r = self.clone();
+            for h in &mut r.planes[hard..] {
+                h.offset += amount;
+            }
+            r
+        };
+        let (mut lo, mut hi) = (0.0, worst);
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            if loosened(mid).retreat_point().is_some() {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        let mut best = loosened(hi);
+        if let Some(a) = best.retreat_point() {
+            best.anchor = a;
+        } else {
+            // Rounding at the top of the range: every obstacle cut through
+            // the centre.
+            best = loosened(worst);
+            for h in &mut best.planes[hard..] {
+                h.offset = h.offset.max(0.0);
+            }
+            best.anchor = best.center;
+        }
+        *self = best;
+    }
+
+    /// The half-planes that cut the disk.
+    pub fn planes(&self) -> &[HalfPlane] {
+        &self.planes
+    }
+
+    /// A point of the region: the centre, or where a retreat leads.
+    pub fn anchor(&self) -> Vector2<f64> {
+        self.anchor
+    }
+
+    /// Whether `x` lies in the region.
+    pub fn contains_point(&self, x: Vector2<f64>) -> bool {
+        let rel = x - self.center;
+        rel.norm() <= self.disk.radius() && self.planes.iter().all(|h| h.holds(rel))
+    }
+
+    /// The point of the region nearest the centre, when the centre is not
+    /// in it; `None` if the region is empty. In the plane the nearest point
+    /// of a convex polygon is the foot of the perpendicular on one edge's
+    /// line or a vertex, so trying every line and every pair of lines is
+    /// exact; with a handful of cuts this is cheaper than a QP solver.
+    fn retreat_point(&self) -> Option<Vector2<f64>> {
+        // Aim a hair inside each line so that rounding keeps the point in.
+        let inner = |h: &HalfPlane| h.offset - 1e-12;
+        let mut best: Option<Vector2<f64>> = None;
+        let mut consider = |y: Vector2<f64>| {
+            let x = self.center + y;
+            if self.contains_point(x) && best.is_none_or(|b| (b - self.center).norm() > y.norm()) {
+                best = Some(x);
+            }
+        };
+        for (i, a) in self.planes.iter().enumerate() {
+            consider(a.normal * inner(a));
+            for b in &self.planes[i + 1..] {
+                let det = a.normal.x * b.normal.y - a.normal.y * b.normal.x;
+                if det.abs() > 1e-12 {
+                    let (p, q) = (inner(a), inner(b));
+                    consider(Vector2::new(
+                        (p * b.normal.y - q * a.normal.y) / det,
+                        (a.normal.x * q - b.normal.x * p) / det,
+                    ));
+                }
+            }
+        }
+        best
+    }
+
+    /// Largest s in [0, 1] with `anchor + s (x − anchor)` in the region.
+    fn reach(&self, x: Vector2<f64>) -> f64 {
+        let a = self.anchor - self.center;
+        let d = x - self.anchor;
+        let mut s: f64 = 1.0;
+        // Disk: |a + s d| <= r, with |a| <= r.
+        let (dd, ad) = (d.dot(&d), a.dot(&d));
+        let rr = self.disk.radius() * self.disk.radius();
+        if dd > 0.0 && (a + d).norm_squared() > rr {
+            let c = a.norm_squared() - rr; // <= 0
+            let root = (ad * ad - dd * c).max(0.0).sqrt();
+            s = s.min(((-ad + root) / dd).max(0.0));
+        }
+        for h in &self.planes {
+            let rate = h.normal.dot(&d);
+            if rate > 0.0 {
+                s = s.min(((h.offset - h.normal.dot(&a)) / rate).max(0.0));
+            }
+        }
+        s
+    }
+}
+
+/// Keeps a cut only if it reaches into the disk of radius `r`: a half-plane
+/// whose boundary lies beyond the disk changes nothing (exact culling).
+fn push_cut(planes: &mut Vec<HalfPlane>, normal: Vector2<f64>, offset: f64, r: f64) {
+    if offset < r {
+        planes.push(HalfPlane { normal, offset });
+    }
+}
+
+impl Region for SafeRegion {
+    fn dim(&self) -> usize {
+        2
+    }
+
+    fn contains(&self, x: &[f64]) -> bool {
+        x.len() == 2 && self.contains_point(Vector2::new(x[0], x[1]))
+    }
+
+    /// Open point "trial outside the region" (issue 7): move it towards the
+    /// anchor until it is inside, along the line the bee was heading on.
+    /// This is the disk's own radial projection when nothing cuts the disk,
+    /// and exact in the sense that the result is on the region's boundary;
+    /// it is not the Euclidean projection, which needs a small QP per trial.
+    fn project(&self, x: &mut [f64]) {
+        if self.planes.is_empty() && self.anchor == self.center {
+            return self.disk.project(x);
+        }
+        let v = Vector2::new(x[0], x[1]);
+        if self.contains_point(v) {
+            return;
+        }
+        let mut out = self.anchor;
+        if v.x.is_finite() && v.y.is_finite() {
+            let mut s = self.reach(v);
+            // The closed form is rounded; shrink until really inside.
+            for _ in 0..64 {
+                let candidate = self.anchor + (v - self.anchor) * s;
+                if self.contains_point(candidate) {
+                    out = candidate;
+                    break;
+                }
+                s *= 1.0 - 1.0 / 1024.0;
+            }
+        }
+        x[0] = out.x;
+        x[1] = out.y;
+    }
+
+    /// The disk's law (the paper's eq. 2); a draw that falls outside is
+    /// drawn again a few times, then projected, so that points are not all
+    /// piled on the cut boundaries.
+    fn sample<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [f64]) {
+        if self.planes.is_empty() && self.anchor == self.center {
+            return self.disk.sample(rng, out);
+        }
+        for _ in 0..4 {
+            self.disk.sample(rng, out);
+            if self.contains(out) {
+                return;
+            }
+        }
+        self.project(out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn robot(x: f64, y: f64) -> Body {
+        Body {
+            center: Vector2::new(x, y),
+            radius: 0.1,
+            speed: 0.0,
+        }
+    }
+
+    fn inputs<'a>(p: Vector2<f64>, robots: &'a [Body], obstacles: &'a [Body]) -> SafetyInputs<'a> {
+        SafetyInputs {
+            position: p,
+            radius: 0.1,
+            step_radius: 0.146,
+            robots,
+            obstacles,
+            dt: 1.0,
+            margin: 0.01,
+            turn_around: 0.0,
+        }
+    }
+
+    #[test]
+    fn two_facing_robots_get_disjoint_cells_a_body_apart() {
+        let a = Vector2::new(0.0, 0.0);
+        let b = Vector2::new(0.3, 0.0);
+        let ra = SafeRegion::new(&inputs(a, &[robot(b.x, b.y)], &[]));
+        let rb = SafeRegion::new(&inputs(b, &[robot(a.x, a.y)], &[]));
+        // Each may go at most (0.3 - 0.21) / 2 = 0.045 towards the other.
+        assert!(ra.contains_point(Vector2::new(0.0449, 0.0)));
+        assert!(!ra.contains_point(Vector2::new(0.0451, 0.0)));
+        assert!(rb.contains_point(Vector2::new(0.3 - 0.0449, 0.0)));
+        assert!(!rb.contains_point(Vector2::new(0.3 - 0.0451, 0.0)));
+        // Moving away or sideways is free.
+        assert!(ra.contains_point(Vector2::new(-0.146, 0.0)));
+        assert!(ra.contains_point(Vector2::new(0.0, 0.146)));
+    }
+
+    #[test]
+    fn far_items_do_not_cut_the_disk() {
+        let p = Vector2::new(1.0, 1.0);
+        let region = SafeRegion::new(&inputs(p, &[robot(5.0, 1.0)], &[robot(1.0, -3.0)]));
+        assert!(region.planes().is_empty());
+        assert_eq!(
+            region,
+            SafeRegion::disk(Disk::new([1.0, 1.0], 0.146).unwrap())
+        );
+    }
+
+    #[test]
+    fn an_obstacle_keeps_the_body_off_its_body_with_the_margin() {
+        let p = Vector2::new(0.0, 0.0);
+        let obstacle = Body {
+            center: Vector2::new(0.4, 0.0),
+            radius: 0.2,
+            speed: 0.0,
+        };
+        let region = SafeRegion::new(&inputs(p, &[], &[obstacle]));
+        // The robot's centre may come to 0.4 - 0.2 - 0.1 - 0.01 = 0.09.
+        assert!(region.contains_point(Vector2::new(0.0899, 0.0)));
+        assert!(!region.contains_point(Vector2::new(0.0901, 0.0)));
+        assert!(region.contains_point(Vector2::new(0.0, 0.146)));
+    }
+
+    #[test]
+    fn a_moving_obstacle_too_close_forces_a_retreat() {
+        let p = Vector2::new(0.0, 0.0);
+        // 0.1 m/s, no turning time: the end point must clear
+        // 0.2 (body) + 2 * 0.1 (this tick and the next) + 0.1 (one tick in
+        // hand) + 0.1 (robot) + 0.01 (margin) = 0.61.
+        let obstacle = Body {
+            center: Vector2::new(0.55, 0.0),
+            radius: 0.2,
+            speed: 0.1,
+        };
+        let region = SafeRegion::new(&inputs(p, &[], &[obstacle]));
+        assert!(!region.contains_point(p));
+        let a = region.anchor();
+        assert!(region.contains_point(a));
+        assert!(a.x < -0.0599 && a.x > -0.0601 && a.y.abs() < 1e-9, "{a:?}");
+        let mut x = [0.1, 0.0];
+        region.project(&mut x);
+        assert!(region.contains(&x));
+    }
+
+    #[test]
+    fn a_cornered_robot_backs_off_as_far_as_the_others_let_it() {
+        let p = Vector2::new(0.0, 0.0);
+        let obstacle = Body {
+            center: Vector2::new(0.55, 0.0),
+            radius: 0.2,
+            speed: 0.1,
+        };
+        // Robots behind and on both sides leave 0.005 m of the retreat.
+        let around = [robot(-0.22, 0.0), robot(-0.1, 0.215), robot(-0.1, -0.215)];
+        let region = SafeRegion::new(&inputs(p, &around, &[obstacle]));
+        let a = region.anchor();
+        assert!(region.contains_point(a));
+        assert!(a.x < -0.0049 && a.x > -0.0051, "{a:?}");
+        assert!(!region.contains_point(p));
+        assert!(!region.contains_point(Vector2::new(0.01, 0.0)));
+    }
+
+    #[test]
+    fn stray_trials_are_projected_inside_and_samples_are_inside() {
+        let p = Vector2::new(0.2, -0.4);
+        let robots = [robot(0.45, -0.4), robot(0.2, -0.15), robot(0.0, -0.6)];
+        let obstacles = [Body {
+            center: Vector2::new(0.0, -0.1),
+            radius: 0.05,
+            speed: 0.0,
+        }];
+        let region = SafeRegion::new(&inputs(p, &robots, &obstacles));
+        assert!(region.planes().len() >= 3);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..2000 {
+            let mut x = [
+                p.x + rng.gen_range(-1.0..1.0),
+                p.y + rng.gen_range(-1.0..1.0),
+            ];
+            region.project(&mut x);
+            assert!(region.contains(&x), "{x:?}");
+            region.sample(&mut rng, &mut x);
+            assert!(region.contains(&x), "{x:?}");
+        }
+        let mut nan = [f64::NAN, 1.0];
+        region.project(&mut nan);
+        assert_eq!(nan, [p.x, p.y]);
+    }
+
+    #[test]
+    fn non_finite_inputs_give_the_hold_region() {
+        let p = Vector2::new(1.0, 2.0);
+        let robots = [robot(f64::NAN, 0.0)];
+        let region = SafeRegion::new(&inputs(p, &robots, &[]));
+        assert!(region.contains_point(p));
+        assert!(!region.contains_point(p + Vector2::new(1e-6, 0.0)));
+    }
+
+    /// Shortest distance between the segments [a0, a1] and [b0, b1].
+    fn segment_distance(
+        a0: Vector2<f64>,
+        a1: Vector2<f64>,
+        b0: Vector2<f64>,
+        b1: Vector2<f64>,
+    ) -> f64 {
+        let point_segment = |p: Vector2<f64>, s0: Vector2<f64>, s1: Vector2<f64>| {
+            let d = s1 - s0;
+            let t = if d.norm_squared() > 0.0 {
+                ((p - s0).dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (p - (s0 + d * t)).norm()
+        };
+        let cross = |u: Vector2<f64>, v: Vector2<f64>| u.x * v.y - u.y * v.x;
+        let (da, db) = (a1 - a0, b1 - b0);
+        let denom = cross(da, db);
+        if denom.abs() > 1e-15 {
+            let t = cross(b0 - a0, db) / denom;
+            let u = cross(b0 - a0, da) / denom;
+            if (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u) {
+                return 0.0;
+            }
+        }
+        point_segment(a0, b0, b1)
+            .min(point_segment(a1, b0, b1))
+            .min(point_segment(b0, a0, a1))
+            .min(point_segment(b1, a0, a1))
+    }
+
+    use crate::objective::{ObstacleTerm, Weights};
+    use crate::{plan_step, EabcParams, StepRequest};
+    use proptest::prelude::{prop_assert, proptest, ProptestConfig};
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(96))]
+
+        /// Every robot of a random snapshot plans its step at once, with the
+        /// safety layer: whatever each chose, the chosen points are at least
+        /// the sum of the radii (plus the margin) apart, the whole straight
+        /// motions are too (the unicycle drives along them), and every point
+        /// and motion clears every obstacle body by the margin. Starts are
+        /// drawn with bodies clear but not always the margin: such a pair
+        /// must not get closer.
+        #[test]
+        fn simultaneous_steps_never_collide(
+            starts in proptest::collection::vec((-1.2..1.2f64, -1.2..1.2f64, 0.05..0.2f64), 2..14),
+            obstacles in proptest::collection::vec((-1.5..1.5f64, -1.5..1.5f64, 0.05..0.3f64), 0..5),
+            goals in proptest::collection::vec((-3.0..3.0f64, -3.0..3.0f64), 14),
+            c in (0.05..1.0f64, 0.0..1.0f64, 0.0..1.0f64),
+            seed: u64,
+        ) {
+            // Keep the bodies of a valid world: drop whatever overlaps.
+            let mut robots: Vec<Body> = Vec::new();
+            let obstacles: Vec<Body> = obstacles
+                .iter()
+                .map(|&(x, y, r)| Body { center: Vector2::new(x, y), radius: r, speed: 0.0 })
+                .collect();
+            for &(x, y, radius) in &starts {
+                let b = Body { center: Vector2::new(x, y), radius, speed: 0.0 };
+                let clear = robots.iter().all(|o| (o.center - b.center).norm() >= o.radius + b.radius)
+                    && obstacles.iter().all(|o| (o.center - b.center).norm() >= o.radius + b.radius);
+                if clear {
+                    robots.push(b);
+                }
+            }
+            let terms: Vec<ObstacleTerm> = obstacles
+                .iter()
+                .map(|o| ObstacleTerm { center: o.center, safety: o.radius + 0.15 })
+                .collect();
+            let sum = c.0 + c.1 + c.2;
+            let params = EabcParams { generations: 10, ..EabcParams::default() };
+            let margin = 0.01;
+            let targets: Vec<Vector2<f64>> = robots
+                .iter()
+                .enumerate()
+                .map(|(i, me)| {
+                    let others: Vec<Body> = robots.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, b)| *b).collect();
+                    let centres: Vec<Vector2<f64>> = others.iter().map(|b| b.center).collect();
+                    let region = SafeRegion::new(&SafetyInputs {
+                        position: me.center,
+                        radius: me.radius,
+                        step_radius: 0.146,
+                        robots: &others,
+                        obstacles: &obstacles,
+                        dt: 1.0,
+                        margin,
+                        turn_around: 1.0,
+                    });
+                    let step = plan_step(&StepRequest {
+                        position: me.center,
+                        goal: Vector2::new(goals[i].0, goals[i].1),
+                        others: &centres,
+                        obstacles: &terms,
+                        weights: Weights { goal: c.0 / sum, obstacle: c.1 / sum, robot: c.2 / sum },
+                        robot_safety: 0.25,
+                        step_radius: 0.146,
+                        params: &params,
+                        seed: seed.wrapping_add(i as u64),
+                        safe_region: Some(&region),
+                    });
+                    assert!(region.contains_point(step.target));
+                    step.target
+                })
+                .collect();
+            for (i, a) in robots.iter().enumerate() {
+                prop_assert!((targets[i] - a.center).norm() <= 0.146 + 1e-12);
+                // A pair that starts inside the margin (bodies clear) may
+                // not get closer; every other pair keeps the margin.
+                for (j, b) in robots.iter().enumerate().skip(i + 1) {
+                    let need = (a.radius + b.radius + margin).min((a.center - b.center).norm());
+                    let apart = (targets[i] - targets[j]).norm();
+                    prop_assert!(apart >= need - 1e-9, "robots {i} and {j}: {apart} < {need}");
+                    let swept = segment_distance(a.center, targets[i], b.center, targets[j]);
+                    prop_assert!(swept >= need - 1e-9, "motions of {i} and {j}: {swept} < {need}");
+                }
+                for (k, o) in obstacles.iter().enumerate() {
+                    let need = (a.radius + o.radius + margin).min((a.center - o.center).norm());
+                    let clear = segment_distance(a.center, targets[i], o.center, o.center);
+                    prop_assert!(clear >= need - 1e-9, "robot {i} and obstacle {k}: {clear} < {need}");
+                }
+            }
+        }
+    }
+}
