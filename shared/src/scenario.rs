@@ -78,11 +78,11 @@ pub enum Algorithm {
 pub enum Safety {
     /// The paper's planner as written: only the objective's penalties keep
     /// robots apart.
-    #[default]
     None,
     /// Search only the robot's buffered Voronoi cell, cut by one half-plane
     /// per obstacle, so robots planning from the same snapshot cannot
     /// collide; plus deadlock breaking.
+    #[default]
     Bvc,
 }
 
@@ -116,9 +116,14 @@ impl Default for PlannerConfig {
     fn default() -> Self {
         Self {
             algorithm: Algorithm::Eabc,
-            safety: Safety::None,
+            // Measured (issue 7): the paper examples arrive in the same
+            // ticks with it, while without it the 8-robot circle swap
+            // collides 18 times and the 32-robot one deadlocks.
+            safety: Safety::Bvc,
             safety_margin: 0.01,
-            orca_time_horizon: 5.0,
+            // RVO2's own circle example uses 10 s; with 5 s ORCA freezes in
+            // the 8-robot swap (measured, issue 7).
+            orca_time_horizon: 10.0,
             weights: [0.5, 0.25, 0.25],
             robot_safety: 0.25,
             step_radius: 0.146,
@@ -617,6 +622,9 @@ mod tests {
         assert_eq!(s.planner.step_radius, 0.146);
         assert_eq!(s.robots[0].radius, 0.1);
         assert_eq!(s.seed, 0);
+        // Not the paper's: chosen by measurement (see PlannerConfig::default).
+        assert_eq!(s.planner.safety, Safety::Bvc);
+        assert_eq!(s.planner.algorithm, Algorithm::Eabc);
     }
 
     #[test]

@@ -1,0 +1,122 @@
+//! End-to-end: the safety layer (buffered Voronoi cells, obstacle
+//! half-planes, deadlock breaking) in real fleets of real processes.
+
+mod common;
+
+use common::*;
+use std::collections::HashMap;
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+fn bench_scenario(name: &str) -> String {
+    format!("{}/scenarios/bench/{name}.toml", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The robot–robot clearance the report gives is surface to surface.
+fn assert_safe_and_arrived(r: &serde_json::Value) {
+    assert_eq!(r["all_arrived"], true, "{r:#}");
+    assert_eq!(r["robot_collisions"], 0, "{r:#}");
+    assert_eq!(r["obstacle_collisions"], 0, "{r:#}");
+    assert_eq!(r["plans_rejected"], 0, "{r:#}");
+    let clearance = r["min_robot_clearance"].as_f64().unwrap();
+    assert!(clearance >= 0.0, "bodies touched: {clearance}");
+}
+
+/// The 32-robot antipodal swap: every robot heads through the centre at
+/// once. With the cells nobody overlaps, and deadlock breaking gets every
+/// robot through.
+#[test]
+fn circle_32_swap_arrives_without_a_collision() {
+    let dir = tmp();
+    let run = run_fleet("circle32", &bench_scenario("circle-32"), &[], dir.path());
+    let r = run.report();
+    assert!(run.status.success(), "{r:#}\n{}", run.stderr);
+    assert_safe_and_arrived(&r);
+    assert_eq!(r["robots"], 32);
+}
+
+/// Planners killed at random ticks and restarted while the swap is at its
+/// densest: a robot without a plan holds, holding is inside every cell, so
+/// there is still no collision and every robot arrives.
+#[test]
+fn the_safety_layer_holds_while_planners_are_killed_and_restarted() {
+    let dir = tmp();
+    let run = run_fleet(
+        "circle-kills",
+        &bench_scenario("circle-16"),
+        &[
+            "--kill-random",
+            "5",
+            "--restart-after",
+            "4",
+            "--deadline-ms",
+            "300",
+        ],
+        dir.path(),
+    );
+    let r = run.report();
+    assert!(run.status.success(), "{r:#}\n{}", run.stderr);
+    assert_safe_and_arrived(&r);
+    let outages = r["planner_outages"].as_array().unwrap();
+    assert_eq!(outages.len(), 5, "{r:#}");
+    // While its planner was down, each robot stood still.
+    let rows = trajectory_rows(&run.trajectory());
+    let at: HashMap<(u64, u32), (f64, f64)> = rows
+        .iter()
+        .map(|&(t, id, x, y)| ((t, id), (x, y)))
+        .collect();
+    for o in outages {
+        let robot = o["robot"].as_u64().unwrap() as u32;
+        let from = o["killed_tick"].as_u64().unwrap();
+        let to = o["restarted_tick"].as_u64().unwrap();
+        let held = at[&(from, robot)];
+        for t in from..=to {
+            assert_eq!(at[&(t, robot)], held, "robot {robot} moved at tick {t}");
+        }
+    }
+}
+
+/// Obstacles crossing the flows, some on straight lines and some patrolling
+/// waypoints: planners treat them as robots that do not cooperate.
+#[test]
+fn robots_cross_moving_obstacles_without_a_collision() {
+    let dir = tmp();
+    let run = run_fleet(
+        "moving",
+        &bench_scenario("moving-crossing"),
+        &[],
+        dir.path(),
+    );
+    let r = run.report();
+    assert!(run.status.success(), "{r:#}\n{}", run.stderr);
+    assert_safe_and_arrived(&r);
+    assert!(r["min_obstacle_clearance"].as_f64().unwrap() >= 0.0);
+}
+
+/// The same swap planned by ORCA in the same planner processes: only the
+/// decision differs, so plans arrive, are checked and applied alike. ORCA
+/// lets bodies overlap here (that is what the safety layer is for), so the
+/// launcher's verdict may be a failure; the run itself must be sound.
+#[test]
+fn orca_plans_in_the_same_fleet() {
+    let dir = tmp();
+    let text = std::fs::read_to_string(bench_scenario("circle-8"))
+        .unwrap()
+        .replacen("[planner]\n", "[planner]\nalgorithm = \"orca\"\n", 1);
+    assert!(text.contains("algorithm = \"orca\""));
+    let scenario = dir.path().join("circle-8-orca.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let run = run_fleet("orca", scenario.to_str().unwrap(), &[], dir.path());
+    let r = run.report();
+    assert!(
+        matches!(run.status.code(), Some(0 | 1)),
+        "{r:#}\n{}",
+        run.stderr
+    );
+    assert_eq!(r["outcome"], "finished", "{r:#}");
+    assert_eq!(r["all_arrived"], true, "{r:#}");
+    assert_eq!(r["plans_rejected"], 0, "{r:#}");
+    assert_eq!(r["plans_missing"], 0, "{r:#}");
+}
