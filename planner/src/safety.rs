@@ -206,7 +206,9 @@ impl SafeRegion {
             r
         };
         let (mut lo, mut hi) = (0.0, worst);
-        for _ in 0..40 {
+        // 20 halvings resolve the loosening to a millionth of the worst
+        // shortfall, far below any body size.
+        for _ in 0..20 {
             let mid = 0.5 * (lo + hi);
             if loosened(mid).retreat_point().is_some() {
                 hi = mid;
