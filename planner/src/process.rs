@@ -1,6 +1,7 @@
 //! The planner process: one per robot. It blocks until a new world state
-//! arrives, reads it in place in shared memory, runs one EABC step for its
-//! robot and publishes the plan.
+//! arrives, reads it in place in shared memory, decides its robot's next
+//! point (an EABC step, inside the safety layer's region unless the
+//! scenario says `safety = "none"`, or an ORCA step) and publishes the plan.
 
 use crate::deadlock::DeadlockBreaker;
 use crate::objective::{can_contribute, ObstacleTerm, PlanningObjective, Terms, Weights};
