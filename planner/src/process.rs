@@ -408,15 +408,10 @@ fn plan(
     match decision {
         Decision::Eabc { safe } => {
             let safe_region = safe.then(|| {
-                // The safety layer culls exactly itself; skip only what is
-                // obviously out of reach to keep the lists short.
-                let reach = |other_radius: f64, other_speed: f64| {
-                    2.0 * r
-                        + me.radius
-                        + other_radius
-                        + other_speed * (4.0 * settings.dt + settings.turn_around)
-                        + settings.safety_margin
-                };
+                // A robot farther than this cannot cut the cell (the
+                // layer's own exact culling): skip it before copying.
+                let reach =
+                    |other_radius: f64| 2.0 * r + me.radius + other_radius + settings.safety_margin;
                 state.robot_bodies.clear();
                 state.robot_bodies.extend(
                     robots
@@ -427,7 +422,7 @@ fn plan(
                             radius: o.radius,
                             speed: 0.0,
                         })
-                        .filter(|b| (b.center - position).norm() < reach(b.radius, 0.0)),
+                        .filter(|b| (b.center - position).norm() < reach(b.radius)),
                 );
                 state.obstacle_bodies.clear();
                 state.obstacle_bodies.extend(
@@ -487,8 +482,7 @@ fn plan(
             (result.target, terms, result.evaluations)
         }
         Decision::Orca => {
-            let horizon = settings.orca_time_horizon;
-            let reach = r / settings.dt.max(1e-9) * horizon * 2.0 + 2.0 * me.radius;
+            // orca_step itself drops what cannot matter within its horizon.
             state.neighbours.clear();
             state.neighbours.extend(
                 robots
@@ -505,8 +499,7 @@ fn plan(
                         velocity: vector(o.velocity),
                         radius: o.radius,
                         cooperative: false,
-                    }))
-                    .filter(|n| (n.position - position).norm() < reach + n.radius),
+                    })),
             );
             let out = orca_step(&OrcaRequest {
                 position,
@@ -515,7 +508,7 @@ fn plan(
                 goal,
                 step_radius: r,
                 dt: settings.dt,
-                time_horizon: horizon,
+                time_horizon: settings.orca_time_horizon,
                 neighbours: &state.neighbours,
                 margin: settings.safety_margin,
                 jitter: orca_jitter(
