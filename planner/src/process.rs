@@ -452,14 +452,7 @@ fn plan(
             } else {
                 goal
             };
-            let params = EabcParams {
-                population: settings.population as usize,
-                min_population: settings.min_population as usize,
-                max_population: settings.max_population as usize,
-                generations: settings.generations as usize,
-                similarity_threshold: settings.similarity_threshold,
-                similarity_distance: settings.similarity_distance,
-            };
+            let params = EabcParams::from(settings);
             let result = plan_step(&StepRequest {
                 position,
                 goal: plan_goal,

@@ -109,6 +109,19 @@ pub struct SuiteArgs {
 }
 
 /// One (scenario, planner) result; `--json` writes these keys.
+/// The keys every `--json` row has (issue 7); scripts read them.
+pub const JSON_KEYS: [&str; 9] = [
+    "scenario",
+    "planner",
+    "robots",
+    "success",
+    "collisions",
+    "min_clearance",
+    "makespan_ticks",
+    "path_ratio",
+    "compute_us_p50",
+];
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Row {
     pub scenario: String,
@@ -619,17 +632,7 @@ mod tests {
         let row =
             Row::from_report("s", Algorithm::Eabc, &report(("0.1", "0.2"), true, "38")).unwrap();
         let v = serde_json::to_value(&row).unwrap();
-        for key in [
-            "scenario",
-            "planner",
-            "robots",
-            "success",
-            "collisions",
-            "min_clearance",
-            "makespan_ticks",
-            "path_ratio",
-            "compute_us_p50",
-        ] {
+        for key in JSON_KEYS {
             assert!(v.get(key).is_some(), "{key}");
         }
     }

@@ -37,6 +37,20 @@ impl Default for EabcParams {
     }
 }
 
+/// The parameters a world publishes to its planners with each state.
+impl From<&shared::PlannerSettings> for EabcParams {
+    fn from(s: &shared::PlannerSettings) -> Self {
+        Self {
+            population: s.population as usize,
+            min_population: s.min_population as usize,
+            max_population: s.max_population as usize,
+            generations: s.generations as usize,
+            similarity_threshold: s.similarity_threshold,
+            similarity_distance: s.similarity_distance,
+        }
+    }
+}
+
 /// Why a set of [`EabcParams`] was rejected by [`EabcParams::validate`].
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum EabcParamsError {
