@@ -189,6 +189,34 @@ fn wait_for(child: &mut Child, timeout: Duration) -> anyhow::Result<Option<ExitS
     }
 }
 
+/// Waits for all `children` up to `timeout` together, then kills those
+/// still running.
+fn reap_together(children: &mut [Child], timeout: Duration) -> anyhow::Result<()> {
+    let until = Instant::now() + timeout;
+    loop {
+        let mut running = 0;
+        for child in children.iter_mut() {
+            if child.try_wait()?.is_none() {
+                running += 1;
+            }
+        }
+        if running == 0 {
+            return Ok(());
+        }
+        if Instant::now() >= until {
+            break;
+        }
+        std::thread::sleep(POLL);
+    }
+    for child in children.iter_mut() {
+        if child.try_wait()?.is_none() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+    Ok(())
+}
+
 fn write_pids(path: &Path, fleet: &Fleet) -> anyhow::Result<()> {
     let planners: serde_json::Map<String, serde_json::Value> = fleet
         .planners
@@ -202,18 +230,12 @@ fn write_pids(path: &Path, fleet: &Fleet) -> anyhow::Result<()> {
 }
 
 /// iceoryx2 keeps one small management file per prefix in /dev/shm by
-/// design. Every process of this fleet has been reaped, so it is ours to
-/// remove; nothing of the fleet stays behind.
+/// design, and a process killed during start-up or shutdown leaves its node
+/// files in /tmp/iceoryx2. Every process of this fleet has been reaped, so
+/// they are ours to remove; nothing of the fleet stays behind. (Should a
+/// process of the fleet still be alive, nothing is removed.)
 pub(crate) fn remove_fleet_leftovers(fleet: &FleetName) {
-    let prefix = fleet.prefix();
-    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-        for entry in entries.flatten() {
-            let name = entry.file_name();
-            if name.to_string_lossy().starts_with(&prefix) {
-                let _ = std::fs::remove_file(entry.path());
-            }
-        }
-    }
+    let _ = shared::services::reset_stale_fleet(fleet);
 }
 
 /// Watches the fleet's ticks through its own subscriber, to time restarts.
@@ -539,12 +561,19 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     // The monitor writes the report once it sees the last state (or notices
     // the world is gone), then exits.
     let monitor_status = wait_for(&mut fleet_procs.monitor, GRACE + Duration::from_secs(1))?;
-    for planner in &mut fleet_procs.planners {
-        if wait_for(planner, GRACE)?.is_none() {
-            let _ = planner.kill();
-            let _ = planner.wait();
+    if interrupted.is_some() {
+        // A planner still starting up has no world to hear the abort from.
+        for planner in &mut fleet_procs.planners {
+            if planner.try_wait()?.is_none() {
+                // SAFETY: kill(2) on a child of ours that has not been
+                // reaped, so its pid cannot have been reused.
+                unsafe { libc::kill(planner.id() as libc::pid_t, libc::SIGTERM) };
+            }
         }
     }
+    // One grace period for all of them, not one each: a hundred planners
+    // must not take minutes to stop.
+    reap_together(&mut fleet_procs.planners, GRACE)?;
     drop(fleet_procs);
     remove_fleet_leftovers(&fleet);
     let elapsed = started.elapsed();

@@ -413,6 +413,22 @@ fn sigterm_shuts_down_cleanly() {
     interrupted_by(libc::SIGTERM, 143, "sigterm");
 }
 
+/// Ctrl-C while the fleet is still starting (planners waiting for a world
+/// that is not up yet): every process still ends promptly, and the
+/// planners' half-made iceoryx2 nodes are cleaned up.
+#[test]
+fn ctrl_c_during_start_up_leaves_nothing() {
+    let dir = tmp();
+    let mut bg = start_fleet("sigint-start", "crowd-20", &["--rate", "5"], dir.path());
+    bg.wait_for_pids();
+    let pids = pids_of(&bg.out);
+    kill(bg.guard.id(), libc::SIGINT);
+    let status = bg.guard.wait(Duration::from_secs(5));
+    assert_eq!(status.code(), Some(130));
+    wait_all_dead(&pids, Duration::from_secs(2));
+    assert_nothing_left(&bg.fleet, &pids);
+}
+
 /// Twenty rounds of "start a fleet, kill -9 every process" leave nothing
 /// that blocks the next run, and nothing at all once a run ends normally.
 #[test]
