@@ -99,6 +99,10 @@ pub struct SuiteArgs {
     /// (default: a temp dir, removed at the end).
     #[arg(long, value_name = "DIR")]
     pub keep: Option<PathBuf>,
+    /// Run every scenario with this seed instead of the one in its file:
+    /// the same scenarios with other random draws (robustness).
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Print nothing but errors (use with --json).
     #[arg(long)]
     pub quiet: bool,
@@ -350,7 +354,13 @@ fn log_tail(log: &Path) -> String {
 }
 
 /// Runs one scenario file to the end (or to a signal) and reads its report.
-fn run_one(name: &str, planner: Algorithm, dir: &Path, fleet: &str) -> anyhow::Result<Outcome> {
+fn run_one(
+    name: &str,
+    planner: Algorithm,
+    seed: Option<u64>,
+    dir: &Path,
+    fleet: &str,
+) -> anyhow::Result<Outcome> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let input = dir.join("scenario.toml");
     let text = SCENARIOS
@@ -362,7 +372,7 @@ fn run_one(name: &str, planner: Algorithm, dir: &Path, fleet: &str) -> anyhow::R
         .with_context(|| format!("cannot write {}", input.display()))?;
     let out = dir.join("run");
     let log = dir.join("fleet-run.log");
-    let args = [
+    let mut args = vec![
         input.display().to_string(),
         "--out".into(),
         out.display().to_string(),
@@ -371,6 +381,9 @@ fn run_one(name: &str, planner: Algorithm, dir: &Path, fleet: &str) -> anyhow::R
         "--fleet".into(),
         fleet.to_string(),
     ];
+    if let Some(seed) = seed {
+        args.extend(["--seed".into(), seed.to_string()]);
+    }
     let mut child = spawn_run(&args, &log)?;
     let mut forwarded: Option<(i32, Instant)> = None;
     let status: ExitStatus = loop {
@@ -392,10 +405,10 @@ fn run_one(name: &str, planner: Algorithm, dir: &Path, fleet: &str) -> anyhow::R
     };
     drop(child);
     if let Some((signal, _)) = forwarded {
-        // `fleet run` cleans up after itself, except when stopped while its
-        // fleet starts (iceoryx2 node files stay); this fleet name is never
-        // used again, so nothing else would remove them. Refused (and
-        // harmless) while a process of the fleet still runs.
+        // `fleet run` cleans up after itself, unless it had to be killed
+        // (its fleet's files stay); this fleet name is never used again,
+        // so nothing else would remove them. Refused (and harmless) while
+        // a process of the fleet still runs.
         let _ = shared::services::reset_stale_fleet(&FleetName::new(fleet)?);
         return Ok(Outcome::Interrupted(signal));
     }
@@ -509,7 +522,7 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
             }
             let dir = work.path.join(format!("{name}-{planner_s}"));
             let fleet = format!("suite-{}-{k}", std::process::id());
-            let outcome = run_one(name, planner, &dir, &fleet);
+            let outcome = run_one(name, planner, args.seed, &dir, &fleet);
             if progress {
                 eprint!("\r\x1b[K");
             }
