@@ -2,49 +2,106 @@
 //!
 //! Buffered Voronoi cells make symmetric crossings freeze: two robots facing
 //! each other each find the best point of their cell straight ahead, on the
-//! shared boundary, and neither may cross it. A robot that has made almost
-//! no progress towards its goal over a few ticks, while still far from it,
-//! takes a detour: for a few ticks it plans towards its goal direction
-//! turned to one side.
+//! shared boundary, and neither may cross it. Three rules keep robots
+//! moving; each only bends the point the robot plans towards (its sub-goal),
+//! so EABC still chooses the step inside the safe region.
 //!
-//! - Among robots the side is always the right (the rule of the road).
-//!   Every robot uses the same rule, so robots meeting head-on both swerve
-//!   right and pass, and a ring of robots converging on one point turns
-//!   into a roundabout.
-//! - A robot pinned against obstacles (a wall between it and its goal, say)
-//!   turns to the side with less obstacle ahead of it nearby, which is the
-//!   way round the shorter end: the right-hand rule would send half the
-//!   robots along a wall away from its door.
+//! 1. **Keep right ahead of a conflict.** A robot whose straight run at its
+//!    goal would bring it into contact with a moving robot within a few
+//!    ticks (both keeping their velocities) aims a little to the right of
+//!    its goal. Every robot does the same, so two robots meeting head-on
+//!    pass each other, and a ring converging on one point turns into a
+//!    roundabout before it jams: the rule of the road, applied before the
+//!    cells force it. Robots that have arrived are not conflicts; they are
+//!    parked bodies to go round (rule 2).
+//! 2. **Detour when stalled.** A robot that has made almost no progress
+//!    over a few ticks, while still far from its goal, plans towards its
+//!    goal direction turned well to one side for a few ticks. Among robots
+//!    the side is the right. A robot pinned against obstacles or parked
+//!    robots (a wall between it and its goal, say) turns to the side with
+//!    less of them ahead nearby, the way round the shorter end: the
+//!    right-hand rule would send half the robots along a wall away from its
+//!    door. The detour ends early once a full step straight at the goal is
+//!    inside the safe region again.
+//! 3. **Back off when detours fail.** A detour that starts less than one
+//!    step closer to the goal than the previous one means the last one did
+//!    not help (three robots wedged in a gap between obstacles, each
+//!    detouring into the others): the next detour lasts twice as long, up
+//!    to eight times, so that one of them gets through and frees the rest.
 //!
-//! The rule only reads the robot's own positions, so it is deterministic:
-//! the same snapshots give the same detours. A restarted planner starts
-//! with an empty history and needs a full window before it detects a stall.
+//! The rules only read the snapshot and the robot's own history, so they
+//! are deterministic: the same snapshots give the same sub-goals. A
+//! restarted planner starts with an empty history and needs a full window
+//! before it detects a stall.
 
-use crate::safety::Body;
+use crate::safety::{Body, SafeRegion};
 use nalgebra::{Rotation2, Vector2};
 use std::collections::VecDeque;
 
-// The four constants below were chosen by measurement on the benchmark
-// suite (scenarios/bench), trying windows of 2-4 ticks, fractions 0.25-0.4,
-// detours of 3-6 ticks and angles of 45-90 degrees. Every combination kept
-// every run collision-free; what they change is how soon a jam dissolves.
-// A short window matters most: a window of 4 ticks took the 128-robot
-// swap 249 ticks, 2-3 ticks took it 172-194.
+// The constants below were chosen by measurement on the benchmark suite
+// (scenarios/bench), with its scenarios' own seeds and with seeds 1-6.
+// Every choice kept every run collision-free; what they change is how soon
+// a jam dissolves. Tried: windows of 2-4 ticks, fractions 0.25-0.5, detours
+// of 3-8 ticks at 45-90 degrees, conflict horizons of 3, 5 and 8 ticks,
+// keep-right angles of 10, 15 and 20 degrees. A short window matters most
+// for the stall rule: a window of 4 ticks took the 128-robot swap 249
+// ticks, 2-3 ticks took it 172-194. Keeping right ahead of conflicts took
+// the 8-robot swap from 34 ticks (a jam of 10 ticks at the centre) to 30,
+// and 28-31 with every seed tried.
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
 /// Stalled: less than this fraction of the possible progress over the window.
 const PROGRESS_FRACTION: f64 = 0.4;
-/// Only robots farther than this many step radii from their goal can stall;
-/// closer ones are finishing, and a detour would only delay them.
+/// Only robots farther than this many step radii from their goal stall or
+/// keep right; closer ones are finishing, and a detour would only delay them.
 const FAR_STEPS: f64 = 2.0;
-/// Ticks a detour lasts.
+/// Ticks a first detour lasts.
 const DETOUR_TICKS: u32 = 4;
 /// How far off the goal direction a detour heads.
 const DETOUR_ANGLE: f64 = std::f64::consts::FRAC_PI_3;
+/// At most this many doublings of a detour that keeps failing.
+const MAX_BACKOFF: u32 = 3;
 /// Obstacles whose surface is within this many metres of the robot decide
 /// the side of a detour.
 const OBSTACLE_RANGE: f64 = 1.0;
+/// Ticks ahead in which a predicted contact with a moving robot counts as
+/// a conflict.
+const CONFLICT_HORIZON_TICKS: f64 = 5.0;
+/// How far right of the goal direction a robot in conflict aims.
+const KEEP_RIGHT_ANGLE: f64 = 15.0 * std::f64::consts::PI / 180.0;
+
+/// Another robot that is still on its way (not arrived).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MovingRobot {
+    pub position: Vector2<f64>,
+    /// m/s, as the world last saw it.
+    pub velocity: Vector2<f64>,
+    pub radius: f64,
+}
+
+/// What one robot's deadlock breaking reads at one tick.
+#[derive(Clone, Copy, Debug)]
+pub struct DeadlockInputs<'a> {
+    pub tick: u64,
+    pub position: Vector2<f64>,
+    /// This robot's body radius.
+    pub radius: f64,
+    pub goal: Vector2<f64>,
+    /// r, the step radius: the farthest the robot gets in one tick.
+    pub step_radius: f64,
+    /// Seconds per tick.
+    pub dt: f64,
+    /// Clearance kept beyond the bodies, metres (the safety layer's).
+    pub margin: f64,
+    /// The other robots still moving: conflicts to keep right of.
+    pub robots: &'a [MovingRobot],
+    /// Obstacles and robots that have arrived: they decide the side of a
+    /// detour (far ones are ignored).
+    pub bodies: &'a [Body],
+    /// This tick's safe region: a detour ends once the way is open.
+    pub region: &'a SafeRegion,
+}
 
 /// One robot's progress history and current detour.
 #[derive(Clone, Debug, Default)]
@@ -55,6 +112,10 @@ pub struct DeadlockBreaker {
     /// Radians, negative for right: the turn of the current detour.
     detour_turn: f64,
     detours: u64,
+    /// Distance to the goal when the last detour started.
+    last_detour_distance: f64,
+    /// Detours in a row that each started less than a step closer.
+    failed_detours: u32,
 }
 
 impl DeadlockBreaker {
@@ -72,17 +133,16 @@ impl DeadlockBreaker {
         self.detour_left > 0
     }
 
-    /// The point to plan towards at `tick`: the goal, or a detour sub-goal.
-    /// Call once per planned tick, in tick order; `obstacles` are the
-    /// obstacles of the snapshot (far ones are ignored).
-    pub fn goal(
-        &mut self,
-        tick: u64,
-        position: Vector2<f64>,
-        goal: Vector2<f64>,
-        step_radius: f64,
-        obstacles: &[Body],
-    ) -> Vector2<f64> {
+    /// The point to plan towards: the goal, or a sub-goal beside it. Call
+    /// once per planned tick, in tick order.
+    pub fn goal(&mut self, inputs: &DeadlockInputs) -> Vector2<f64> {
+        let DeadlockInputs {
+            tick,
+            position,
+            goal,
+            step_radius,
+            ..
+        } = *inputs;
         // A gap in the ticks (the robot held, or the planner restarted)
         // makes the history meaningless.
         if self.last_tick.is_some_and(|t| tick != t + 1) {
@@ -94,32 +154,78 @@ impl DeadlockBreaker {
         if !(distance.is_finite() && step_radius.is_finite() && step_radius > 0.0) {
             return goal;
         }
+        let turned = |angle: f64| position + Rotation2::new(angle) * to_goal;
+        if self.detour_left > 0 && way_open(inputs, to_goal, distance) {
+            self.detour_left = 0;
+            self.distances.clear();
+        }
         if self.detour_left > 0 {
             self.detour_left -= 1;
-            return position + Rotation2::new(self.detour_turn) * to_goal;
+            return turned(self.detour_turn);
         }
         self.distances.push_back(distance);
         if self.distances.len() > WINDOW + 1 {
             self.distances.pop_front();
         }
+        if distance <= FAR_STEPS * step_radius {
+            return goal;
+        }
         let stalled = self.distances.len() > WINDOW
-            && distance > FAR_STEPS * step_radius
             && self.distances[0] - distance < PROGRESS_FRACTION * WINDOW as f64 * step_radius;
         if stalled {
-            self.detours += 1;
-            self.distances.clear();
-            self.detour_left = DETOUR_TICKS - 1;
-            self.detour_turn = if obstacle_weight(position, to_goal, obstacles) > 0.0 {
-                -DETOUR_ANGLE // more obstacle on the left: go right
-            } else if obstacle_weight(position, to_goal, obstacles) < 0.0 {
-                DETOUR_ANGLE
+            if self.detours > 0 && distance > self.last_detour_distance - step_radius {
+                self.failed_detours += 1;
             } else {
-                -DETOUR_ANGLE // the rule of the road
+                self.failed_detours = 0;
+            }
+            self.detours += 1;
+            self.last_detour_distance = distance;
+            self.distances.clear();
+            self.detour_left = (DETOUR_TICKS << self.failed_detours.min(MAX_BACKOFF)) - 1;
+            let weight = obstacle_weight(position, to_goal, inputs.bodies);
+            self.detour_turn = if weight < 0.0 {
+                DETOUR_ANGLE // more obstacle on the right: go left
+            } else {
+                -DETOUR_ANGLE // more on the left, or the rule of the road
             };
-            return position + Rotation2::new(self.detour_turn) * to_goal;
+            return turned(self.detour_turn);
+        }
+        if in_conflict(inputs, to_goal, distance) {
+            return turned(-KEEP_RIGHT_ANGLE);
         }
         goal
     }
+}
+
+/// Whether a full step (or the rest of the way) straight at the goal lies
+/// in the safe region.
+fn way_open(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> bool {
+    distance > 0.0
+        && inputs.region.contains_point(
+            inputs.position + to_goal * (inputs.step_radius.min(distance) / distance),
+        )
+}
+
+/// Whether driving straight at the goal at full speed would bring this
+/// robot into contact with a moving robot within the conflict horizon, if
+/// that robot kept its velocity.
+fn in_conflict(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> bool {
+    if !(inputs.dt.is_finite() && inputs.dt > 0.0) {
+        return false;
+    }
+    let preferred = to_goal * (inputs.step_radius / inputs.dt / distance);
+    let horizon = CONFLICT_HORIZON_TICKS * inputs.dt;
+    inputs.robots.iter().any(|o| {
+        let rel = o.position - inputs.position;
+        let closing = o.velocity - preferred;
+        let speed2 = closing.norm_squared();
+        if speed2 == 0.0 {
+            return false; // the same velocity: the gap never changes
+        }
+        // The time of closest approach, within the horizon.
+        let t = (-rel.dot(&closing) / speed2).clamp(0.0, horizon);
+        t > 0.0 && (rel + closing * t).norm() < inputs.radius + o.radius + inputs.margin
+    })
 }
 
 /// How much nearby obstacle lies ahead on the left minus on the right of
@@ -142,8 +248,64 @@ fn obstacle_weight(position: Vector2<f64>, to_goal: Vector2<f64>, obstacles: &[B
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::safety::SafetyInputs;
 
     const R: f64 = 0.146;
+
+    /// The region of a robot at `position` with these robots around it.
+    fn region(position: Vector2<f64>, robots: &[Body]) -> SafeRegion {
+        SafeRegion::new(&SafetyInputs {
+            position,
+            radius: 0.1,
+            step_radius: R,
+            robots,
+            obstacles: &[],
+            dt: 1.0,
+            margin: 0.01,
+            turn_around: 0.0,
+        })
+    }
+
+    /// A robot right in front (towards +x) that blocks a straight step.
+    fn blocker_ahead(position: Vector2<f64>) -> Body {
+        Body {
+            center: position + Vector2::new(0.25, 0.0),
+            radius: 0.1,
+            speed: 0.0,
+        }
+    }
+
+    fn inputs<'a>(
+        tick: u64,
+        position: Vector2<f64>,
+        goal: Vector2<f64>,
+        robots: &'a [MovingRobot],
+        bodies: &'a [Body],
+        region: &'a SafeRegion,
+    ) -> DeadlockInputs<'a> {
+        DeadlockInputs {
+            tick,
+            position,
+            radius: 0.1,
+            goal,
+            step_radius: R,
+            dt: 1.0,
+            margin: 0.01,
+            robots,
+            bodies,
+            region,
+        }
+    }
+
+    /// A blocked robot that never moves: (tick, sub-goal) for `ticks`.
+    fn stuck(b: &mut DeadlockBreaker, ticks: u64, bodies: &[Body]) -> Vec<Vector2<f64>> {
+        let p = Vector2::zeros();
+        let blocked = region(p, &[blocker_ahead(p)]);
+        let goal = Vector2::new(10.0, 0.0);
+        (0..ticks)
+            .map(|t| b.goal(&inputs(t, p, goal, &[], bodies, &blocked)))
+            .collect()
+    }
 
     #[test]
     fn a_robot_making_progress_keeps_its_goal() {
@@ -151,7 +313,8 @@ mod tests {
         let goal = Vector2::new(10.0, 0.0);
         for t in 0..20 {
             let p = Vector2::new(t as f64 * R, 0.0);
-            assert_eq!(b.goal(t, p, goal, R, &[]), goal);
+            let open = region(p, &[]);
+            assert_eq!(b.goal(&inputs(t, p, goal, &[], &[], &open)), goal);
         }
         assert_eq!(b.detours(), 0);
     }
@@ -159,31 +322,73 @@ mod tests {
     #[test]
     fn a_stalled_robot_detours_right_for_a_few_ticks_then_resumes() {
         let mut b = DeadlockBreaker::new();
+        let goals = stuck(&mut b, WINDOW as u64 + DETOUR_TICKS as u64 + 1, &[]);
         let goal = Vector2::new(10.0, 0.0);
-        let p = Vector2::new(0.0, 0.0);
-        let mut detour_ticks = 0;
-        let mut first = None;
-        for t in 0..(WINDOW as u64 + DETOUR_TICKS as u64 + 1) {
-            let g = b.goal(t, p, goal, R, &[]);
-            if g != goal {
-                detour_ticks += 1;
-                first.get_or_insert(t);
-                // To the right of the goal direction: negative y here.
-                assert!(g.y < 0.0 && g.x > 0.0, "{g:?}");
-                assert!(((g - p).norm() - 10.0).abs() < 1e-9);
+        let detour: Vec<usize> = (0..goals.len()).filter(|&t| goals[t] != goal).collect();
+        assert_eq!(
+            detour,
+            (WINDOW..WINDOW + DETOUR_TICKS as usize).collect::<Vec<_>>()
+        );
+        for &t in &detour {
+            // To the right of the goal direction: negative y here.
+            let g = goals[t];
+            assert!(g.y < 0.0 && g.x > 0.0, "{g:?}");
+            assert!((g.norm() - 10.0).abs() < 1e-9);
+        }
+        assert_eq!(b.detours(), 1);
+    }
+
+    #[test]
+    fn a_detour_ends_once_the_way_is_open() {
+        let mut b = DeadlockBreaker::new();
+        let goal = Vector2::new(10.0, 0.0);
+        let p = Vector2::zeros();
+        let blocked = region(p, &[blocker_ahead(p)]);
+        for t in 0..=WINDOW as u64 {
+            b.goal(&inputs(t, p, goal, &[], &[], &blocked));
+        }
+        assert!(b.on_detour());
+        // The blocker has gone: the next tick heads for the goal again.
+        let open = region(p, &[]);
+        let t = WINDOW as u64 + 1;
+        assert_eq!(b.goal(&inputs(t, p, goal, &[], &[], &open)), goal);
+        assert!(!b.on_detour());
+    }
+
+    #[test]
+    fn detours_that_do_not_help_grow_longer() {
+        let mut b = DeadlockBreaker::new();
+        let goal = Vector2::new(10.0, 0.0);
+        let goals = stuck(&mut b, 200, &[]);
+        // Lengths of the runs of detour ticks, in order.
+        let mut runs = Vec::new();
+        let mut run = 0;
+        for g in &goals {
+            if *g != goal {
+                run += 1;
+            } else if run > 0 {
+                runs.push(run);
+                run = 0;
             }
         }
-        assert_eq!(first, Some(WINDOW as u64));
-        assert_eq!(detour_ticks, DETOUR_TICKS);
-        assert_eq!(b.detours(), 1);
+        let d = DETOUR_TICKS;
+        assert_eq!(runs[..5], [d, 2 * d, 4 * d, 8 * d, 8 * d], "{runs:?}");
     }
 
     #[test]
     fn a_robot_near_its_goal_never_detours() {
         let mut b = DeadlockBreaker::new();
         let goal = Vector2::new(0.2, 0.0);
+        let p = Vector2::zeros();
+        let blocked = region(p, &[blocker_ahead(p)]);
+        let oncoming = [MovingRobot {
+            position: Vector2::new(0.6, 0.0),
+            velocity: Vector2::new(-R, 0.0),
+            radius: 0.1,
+        }];
         for t in 0..20 {
-            assert_eq!(b.goal(t, Vector2::zeros(), goal, R, &[]), goal);
+            let g = b.goal(&inputs(t, p, goal, &oncoming, &[], &blocked));
+            assert_eq!(g, goal);
         }
     }
 
@@ -191,13 +396,19 @@ mod tests {
     fn a_gap_in_ticks_restarts_the_window() {
         let mut b = DeadlockBreaker::new();
         let goal = Vector2::new(10.0, 0.0);
+        let p = Vector2::zeros();
+        let blocked = region(p, &[blocker_ahead(p)]);
         let w = WINDOW as u64;
         // Without the gap tick w would detour; with it the window refills
         // from tick w + 1 and is full at tick 2w + 1.
         for t in (0..w).chain(w + 1..=2 * w) {
-            assert_eq!(b.goal(t, Vector2::zeros(), goal, R, &[]), goal, "tick {t}");
+            let g = b.goal(&inputs(t, p, goal, &[], &[], &blocked));
+            assert_eq!(g, goal, "tick {t}");
         }
-        assert_ne!(b.goal(2 * w + 1, Vector2::zeros(), goal, R, &[]), goal);
+        assert_ne!(
+            b.goal(&inputs(2 * w + 1, p, goal, &[], &[], &blocked)),
+            goal
+        );
     }
 
     #[test]
@@ -212,13 +423,12 @@ mod tests {
             })
             .collect();
         let goal = Vector2::new(5.0, 0.0);
-        let mut b = DeadlockBreaker::new();
-        let mut detour = None;
-        for t in 0..=WINDOW as u64 {
-            let g = b.goal(t, Vector2::zeros(), goal, R, &wall);
-            detour = (g != goal).then_some(g);
-        }
-        assert!(detour.unwrap().y < 0.0, "{detour:?}");
+        let detour = |bodies: &[Body]| {
+            let mut b = DeadlockBreaker::new();
+            stuck(&mut b, WINDOW as u64 + 1, bodies)[WINDOW]
+        };
+        let g = detour(&wall);
+        assert!(g != goal && g.y < 0.0, "{g:?}");
         // Mirrored, it turns left.
         let mirrored: Vec<Body> = wall
             .iter()
@@ -227,11 +437,36 @@ mod tests {
                 ..*o
             })
             .collect();
-        let mut b = DeadlockBreaker::new();
-        for t in 0..=WINDOW as u64 {
-            let g = b.goal(t, Vector2::zeros(), goal, R, &mirrored);
-            detour = (g != goal).then_some(g);
-        }
-        assert!(detour.unwrap().y > 0.0, "{detour:?}");
+        let g = detour(&mirrored);
+        assert!(g != goal && g.y > 0.0, "{g:?}");
+    }
+
+    #[test]
+    fn a_robot_keeps_right_of_an_oncoming_robot() {
+        let p = Vector2::zeros();
+        let goal = Vector2::new(10.0, 0.0);
+        let open = region(p, &[]);
+        let ahead = |velocity: Vector2<f64>, y: f64| MovingRobot {
+            position: Vector2::new(1.0, y),
+            velocity,
+            radius: 0.1,
+        };
+        let sub_goal = |robots: &[MovingRobot]| {
+            DeadlockBreaker::new().goal(&inputs(0, p, goal, robots, &[], &open))
+        };
+        // Head-on, closing at 2r per tick: contact in about 3 ticks.
+        let g = sub_goal(&[ahead(Vector2::new(-R, 0.0), 0.0)]);
+        let angle = g.y.atan2(g.x);
+        assert!((angle + KEEP_RIGHT_ANGLE).abs() < 1e-9, "{g:?}");
+        // Driving the same way at the same speed: no conflict.
+        assert_eq!(sub_goal(&[ahead(Vector2::new(R, 0.0), 0.0)]), goal);
+        // Oncoming in a lane beside it, wider than the two bodies: none.
+        assert_eq!(sub_goal(&[ahead(Vector2::new(-R, 0.0), 0.3)]), goal);
+        // Too far to meet within the horizon: none.
+        let far = MovingRobot {
+            position: Vector2::new(5.0, 0.0),
+            ..ahead(Vector2::new(-R, 0.0), 0.0)
+        };
+        assert_eq!(sub_goal(&[far]), goal);
     }
 }

@@ -3,7 +3,7 @@
 //! point (an EABC step, inside the safety layer's region unless the
 //! scenario says `safety = "none"`, or an ORCA step) and publishes the plan.
 
-use crate::deadlock::DeadlockBreaker;
+use crate::deadlock::{DeadlockBreaker, DeadlockInputs, MovingRobot};
 use crate::objective::{can_contribute, ObstacleTerm, PlanningObjective, Terms, Weights};
 use crate::orca::{orca_step, OrcaNeighbour, OrcaRequest};
 use crate::safety::{Body, SafeRegion, SafetyInputs};
@@ -198,6 +198,10 @@ struct PlannerState {
     obstacles: Vec<ObstacleTerm>,
     robot_bodies: Vec<Body>,
     obstacle_bodies: Vec<Body>,
+    /// Deadlock breaking's view: robots on their way, and the bodies
+    /// (obstacles, arrived robots) that decide a detour's side.
+    moving_robots: Vec<MovingRobot>,
+    side_bodies: Vec<Body>,
     neighbours: Vec<OrcaNeighbour>,
     deadlock: DeadlockBreaker,
     rejected_states: u64,
@@ -445,12 +449,41 @@ fn plan(
                 })
             });
             // Deadlocks come from the cells; the paper's planner has none.
-            let plan_goal = if safe {
-                state
-                    .deadlock
-                    .goal(header.tick, position, goal, r, &state.obstacle_bodies)
-            } else {
-                goal
+            let plan_goal = match &safe_region {
+                Some(region) => {
+                    state.moving_robots.clear();
+                    state.side_bodies.clear();
+                    state.side_bodies.extend_from_slice(&state.obstacle_bodies);
+                    for o in robots.iter().filter(|o| o.id != robot) {
+                        if o.status == RobotStatus::Arrived as u32 {
+                            // Stopped for good: a body to go round.
+                            state.side_bodies.push(Body {
+                                center: vector(o.position),
+                                radius: o.radius,
+                                speed: 0.0,
+                            });
+                        } else {
+                            state.moving_robots.push(MovingRobot {
+                                position: vector(o.position),
+                                velocity: vector(o.velocity),
+                                radius: o.radius,
+                            });
+                        }
+                    }
+                    state.deadlock.goal(&DeadlockInputs {
+                        tick: header.tick,
+                        position,
+                        radius: me.radius,
+                        goal,
+                        step_radius: r,
+                        dt: settings.dt,
+                        margin: settings.safety_margin,
+                        robots: &state.moving_robots,
+                        bodies: &state.side_bodies,
+                        region,
+                    })
+                }
+                None => goal,
             };
             let params = EabcParams::from(settings);
             let result = plan_step(&StepRequest {
