@@ -74,6 +74,44 @@ fn circle_8_with_both_planners_gives_two_rows() {
     assert!(!work_dir(pid).exists(), "temp dir left behind");
 }
 
+/// `--seed N` reaches the run: the kept run directory's scenario (what
+/// the world read) carries seed N instead of the file's, and `--keep`
+/// keeps the directory.
+#[test]
+fn a_seed_replaces_the_files_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let keep = dir.path().join("kept");
+    let keep_s = keep.display().to_string();
+    let mut suite = start(
+        &[
+            "suite",
+            "--only",
+            "circle-8",
+            "--planners",
+            "eabc",
+            "--seed",
+            "7",
+            "--keep",
+            &keep_s,
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    let pid = suite.id();
+    let status = suite.wait(Duration::from_secs(300));
+    let stderr = std::fs::read_to_string(dir.path().join("fleet.stderr")).unwrap();
+    assert_eq!(status.code(), Some(0), "{stderr}");
+    let file = std::fs::read_to_string(format!(
+        "{}/scenarios/bench/circle-8.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    assert!(file.contains("\nseed = 1\n"), "the file's own seed changed");
+    let ran = std::fs::read_to_string(keep.join("circle-8-eabc/run/scenario.toml")).unwrap();
+    assert!(ran.contains("\nseed = 7\n"), "{ran}");
+    assert_nothing_left(&format!("suite-{pid}-0"), &[]);
+}
+
 /// An unknown planner is refused with exit code 2, naming the valid ones.
 #[test]
 fn an_unknown_planner_exits_2_naming_the_valid_ones() {

@@ -47,7 +47,9 @@ use std::collections::VecDeque;
 // for the stall rule: a window of 4 ticks took the 128-robot swap 249
 // ticks, 2-3 ticks took it 172-194. Keeping right ahead of conflicts took
 // the 8-robot swap from 34 ticks (a jam of 10 ticks at the centre) to 30,
-// and 28-31 with every seed tried.
+// and 29-30 with seeds 2-6. Its two constants are the tightest choice: the
+// moving-obstacle crossing took 1.22x ORCA's makespan with them and up to
+// 1.52x at the neighbouring values tried (README, benchmark suite).
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
