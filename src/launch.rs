@@ -563,6 +563,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     let monitor_status = wait_for(&mut fleet_procs.monitor, GRACE + Duration::from_secs(1))?;
     if interrupted.is_some() {
         // A planner still starting up has no world to hear the abort from.
+        // Waiting for the monitor first gives it time to finish making its
+        // node, and with it iceoryx2's handler: a planner signalled while
+        // making its node dies half-way and leaves an empty node directory.
         for planner in &mut fleet_procs.planners {
             if planner.try_wait()?.is_none() {
                 // SAFETY: kill(2) on a child of ours that has not been

@@ -413,11 +413,12 @@ fn sigterm_shuts_down_cleanly() {
     interrupted_by(libc::SIGTERM, 143, "sigterm");
 }
 
-/// Ctrl-C while the fleet is still starting (planners waiting for a world
-/// that is not up yet): every process still ends promptly, and the
-/// planners' half-made iceoryx2 nodes are cleaned up.
+/// Ctrl-C the moment every process is spawned, usually while planners
+/// and monitor still wait for the world: every process still ends
+/// promptly (the old launcher took over 10 s and failed this), and their
+/// half-made iceoryx2 nodes are cleaned up.
 #[test]
-fn ctrl_c_during_start_up_leaves_nothing() {
+fn ctrl_c_right_after_launch_leaves_nothing() {
     let dir = tmp();
     let mut bg = start_fleet("sigint-start", "crowd-20", &["--rate", "5"], dir.path());
     bg.wait_for_pids();
@@ -425,7 +426,6 @@ fn ctrl_c_during_start_up_leaves_nothing() {
     kill(bg.guard.id(), libc::SIGINT);
     let status = bg.guard.wait(Duration::from_secs(5));
     assert_eq!(status.code(), Some(130));
-    wait_all_dead(&pids, Duration::from_secs(2));
     assert_nothing_left(&bg.fleet, &pids);
 }
 
