@@ -21,35 +21,39 @@
 //!    robots (a wall between it and its goal, say) turns to the side with
 //!    less of them ahead nearby, the way round the shorter end: the
 //!    right-hand rule would send half the robots along a wall away from its
-//!    door. The detour ends early once a full step straight at the goal is
-//!    inside the safe region again.
+//!    door. A moving obstacle counts where it will be when the robot could
+//!    reach it, so the detour passes behind it. The detour ends early once
+//!    a full step straight at the goal is inside the safe region again.
 //! 3. **Back off when detours fail.** A detour that starts less than one
 //!    step closer to the goal than the previous one means the last one did
 //!    not help (three robots wedged in a gap between obstacles, each
 //!    detouring into the others): the next detour lasts twice as long, up
 //!    to eight times, so that one of them gets through and frees the rest.
+//!    A long detour still ends early when the way opens (rule 2); the
+//!    count of failures stays, so the next one is as long again. (Keeping
+//!    long detours to the end was tried: no better on the suite.)
 //!
 //! The rules only read the snapshot and the robot's own history, so they
 //! are deterministic: the same snapshots give the same sub-goals. A
 //! restarted planner starts with an empty history and needs a full window
 //! before it detects a stall.
 
-use crate::safety::{Body, SafeRegion};
+use crate::safety::SafeRegion;
 use nalgebra::{Rotation2, Vector2};
 use std::collections::VecDeque;
 
 // The constants below were chosen by measurement on the benchmark suite
-// (scenarios/bench), with its scenarios' own seeds and with seeds 1-6.
-// Every choice kept every run collision-free; what they change is how soon
-// a jam dissolves. Tried: windows of 2-4 ticks, fractions 0.25-0.5, detours
-// of 3-8 ticks at 45-90 degrees, conflict horizons of 3, 5 and 8 ticks,
-// keep-right angles of 10, 15 and 20 degrees. A short window matters most
-// for the stall rule: a window of 4 ticks took the 128-robot swap 249
-// ticks, 2-3 ticks took it 172-194. Keeping right ahead of conflicts took
-// the 8-robot swap from 34 ticks (a jam of 10 ticks at the centre) to 30,
-// and 29-30 with seeds 2-6. Its two constants are the tightest choice: the
-// moving-obstacle crossing took 1.22x ORCA's makespan with them and up to
-// 1.52x at the neighbouring values tried (README, benchmark suite).
+// (scenarios/bench) with its scenarios' own seeds, and checked with seeds
+// 2-6 (`fleet suite --seed N`). Every choice kept every run collision-free;
+// what they change is how soon a jam dissolves. Tried: windows of 2-4
+// ticks, fractions 0.25-0.5, detours of 3-8 ticks at 45-90 degrees,
+// conflict horizons of 3, 5 and 8 ticks, keep-right angles of 10, 15 and
+// 20 degrees. A short window matters most for the stall rule: before the
+// keep-right rule, a window of 4 ticks took the 128-robot swap 249 ticks,
+// 2-3 ticks took it 172-194. Keeping right ahead of conflicts took the
+// 8-robot swap from 34 ticks (a jam of 10 ticks at the centre) to 29-31
+// with every seed tried. Its two constants were picked from 3 x 3 on the
+// files' seeds; the row they move most is the moving-obstacle crossing.
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
@@ -73,11 +77,11 @@ const CONFLICT_HORIZON_TICKS: f64 = 5.0;
 /// How far right of the goal direction a robot in conflict aims.
 const KEEP_RIGHT_ANGLE: f64 = 15.0 * std::f64::consts::PI / 180.0;
 
-/// Another robot that is still on its way (not arrived).
+/// A robot or obstacle as the world last saw it.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MovingRobot {
+pub struct MovingBody {
     pub position: Vector2<f64>,
-    /// m/s, as the world last saw it.
+    /// m/s; zero for a static obstacle or an arrived robot.
     pub velocity: Vector2<f64>,
     pub radius: f64,
 }
@@ -97,10 +101,10 @@ pub struct DeadlockInputs<'a> {
     /// Clearance kept beyond the bodies, metres (the safety layer's).
     pub margin: f64,
     /// The other robots still moving: conflicts to keep right of.
-    pub robots: &'a [MovingRobot],
+    pub robots: &'a [MovingBody],
     /// Obstacles and robots that have arrived: they decide the side of a
     /// detour (far ones are ignored).
-    pub bodies: &'a [Body],
+    pub bodies: &'a [MovingBody],
     /// This tick's safe region: a detour ends once the way is open.
     pub region: &'a SafeRegion,
 }
@@ -130,7 +134,7 @@ impl DeadlockBreaker {
         self.detours
     }
 
-    /// Whether the robot is on a detour this tick (after [`Self::goal`]).
+    /// Whether the detour goes on next tick (after [`Self::goal`]).
     pub fn on_detour(&self) -> bool {
         self.detour_left > 0
     }
@@ -184,7 +188,7 @@ impl DeadlockBreaker {
             self.last_detour_distance = distance;
             self.distances.clear();
             self.detour_left = (DETOUR_TICKS << self.failed_detours.min(MAX_BACKOFF)) - 1;
-            let weight = obstacle_weight(position, to_goal, inputs.bodies);
+            let weight = obstacle_weight(inputs, to_goal);
             self.detour_turn = if weight < 0.0 {
                 DETOUR_ANGLE // more obstacle on the right: go left
             } else {
@@ -200,23 +204,27 @@ impl DeadlockBreaker {
 }
 
 /// Whether a full step (or the rest of the way) straight at the goal lies
-/// in the safe region.
+/// in the safe region. The point is taken a hair inside the step disk: on
+/// its rim, rounding alone would decide.
 fn way_open(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> bool {
+    let reach = inputs.step_radius.min(distance) * (1.0 - 1e-9);
     distance > 0.0
-        && inputs.region.contains_point(
-            inputs.position + to_goal * (inputs.step_radius.min(distance) / distance),
-        )
+        && inputs
+            .region
+            .contains_point(inputs.position + to_goal * (reach / distance))
 }
 
 /// Whether driving straight at the goal at full speed would bring this
 /// robot into contact with a moving robot within the conflict horizon, if
-/// that robot kept its velocity.
+/// that robot kept its velocity. The robot stops at its goal, so the
+/// horizon ends there too: robots crossing beyond the goal are no conflict.
 fn in_conflict(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> bool {
     if !(inputs.dt.is_finite() && inputs.dt > 0.0) {
         return false;
     }
-    let preferred = to_goal * (inputs.step_radius / inputs.dt / distance);
-    let horizon = CONFLICT_HORIZON_TICKS * inputs.dt;
+    let speed = inputs.step_radius / inputs.dt;
+    let preferred = to_goal * (speed / distance);
+    let horizon = (CONFLICT_HORIZON_TICKS * inputs.dt).min(distance / speed);
     inputs.robots.iter().any(|o| {
         let rel = o.position - inputs.position;
         let closing = o.velocity - preferred;
@@ -231,17 +239,37 @@ fn in_conflict(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) ->
 }
 
 /// How much nearby obstacle lies ahead on the left minus on the right of
-/// the goal direction, each obstacle weighted by its closeness.
-fn obstacle_weight(position: Vector2<f64>, to_goal: Vector2<f64>, obstacles: &[Body]) -> f64 {
-    obstacles
+/// the goal direction, each obstacle weighted by its closeness. A moving
+/// obstacle counts where it will be when the robot could reach it (at most
+/// the conflict horizon ahead), so the detour passes behind it instead of
+/// following it across the robot's path.
+fn obstacle_weight(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> f64 {
+    let speed = inputs.step_radius / inputs.dt;
+    let horizon = CONFLICT_HORIZON_TICKS * inputs.dt;
+    inputs
+        .bodies
         .iter()
         .filter_map(|o| {
-            let d = o.center - position;
+            let now = o.position - inputs.position;
+            let reach_time = ((now.norm() - o.radius).max(0.0) / speed).min(horizon);
+            let d = if reach_time.is_finite() {
+                now + o.velocity * reach_time
+            } else {
+                now
+            };
             let surface = d.norm() - o.radius;
             let ahead = d.dot(&to_goal) > 0.0;
             (ahead && surface < OBSTACLE_RANGE).then(|| {
                 let side = to_goal.x * d.y - to_goal.y * d.x; // > 0: left
-                side.signum() * (OBSTACLE_RANGE - surface.max(0.0))
+                                                              // Dead ahead (side 0, of either sign) favours neither side.
+                let sign = if side > 0.0 {
+                    1.0
+                } else if side < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                };
+                sign * (OBSTACLE_RANGE - surface.max(0.0))
             })
         })
         .sum()
@@ -250,7 +278,7 @@ fn obstacle_weight(position: Vector2<f64>, to_goal: Vector2<f64>, obstacles: &[B
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::safety::SafetyInputs;
+    use crate::safety::{Body, SafetyInputs};
 
     const R: f64 = 0.146;
 
@@ -281,8 +309,8 @@ mod tests {
         tick: u64,
         position: Vector2<f64>,
         goal: Vector2<f64>,
-        robots: &'a [MovingRobot],
-        bodies: &'a [Body],
+        robots: &'a [MovingBody],
+        bodies: &'a [MovingBody],
         region: &'a SafeRegion,
     ) -> DeadlockInputs<'a> {
         DeadlockInputs {
@@ -299,11 +327,15 @@ mod tests {
         }
     }
 
-    /// A blocked robot that never moves: (tick, sub-goal) for `ticks`.
-    fn stuck(b: &mut DeadlockBreaker, ticks: u64, bodies: &[Body]) -> Vec<Vector2<f64>> {
+    /// Where [`stuck`] robots head.
+    const STUCK_GOAL: Vector2<f64> = Vector2::new(10.0, 0.0);
+
+    /// The sub-goals, tick by tick, of a blocked robot at the origin that
+    /// never moves, heading for [`STUCK_GOAL`].
+    fn stuck(b: &mut DeadlockBreaker, ticks: u64, bodies: &[MovingBody]) -> Vec<Vector2<f64>> {
         let p = Vector2::zeros();
         let blocked = region(p, &[blocker_ahead(p)]);
-        let goal = Vector2::new(10.0, 0.0);
+        let goal = STUCK_GOAL;
         (0..ticks)
             .map(|t| b.goal(&inputs(t, p, goal, &[], bodies, &blocked)))
             .collect()
@@ -383,7 +415,7 @@ mod tests {
         let goal = Vector2::new(0.2, 0.0);
         let p = Vector2::zeros();
         let blocked = region(p, &[blocker_ahead(p)]);
-        let oncoming = [MovingRobot {
+        let oncoming = [MovingBody {
             position: Vector2::new(0.6, 0.0),
             velocity: Vector2::new(-R, 0.0),
             radius: 0.1,
@@ -417,25 +449,25 @@ mod tests {
     fn a_robot_pinned_on_a_wall_turns_towards_its_shorter_end() {
         // A wall of posts at x = 0.3 from y = -0.5 up to y = 2: the short end
         // is below, so the robot turns right (towards negative y).
-        let wall: Vec<Body> = (0..11)
-            .map(|k| Body {
-                center: Vector2::new(0.3, -0.5 + 0.25 * k as f64),
+        let wall: Vec<MovingBody> = (0..11)
+            .map(|k| MovingBody {
+                position: Vector2::new(0.3, -0.5 + 0.25 * k as f64),
+                velocity: Vector2::zeros(),
                 radius: 0.15,
-                speed: 0.0,
             })
             .collect();
-        let goal = Vector2::new(5.0, 0.0);
-        let detour = |bodies: &[Body]| {
+        let goal = STUCK_GOAL;
+        let detour = |bodies: &[MovingBody]| {
             let mut b = DeadlockBreaker::new();
             stuck(&mut b, WINDOW as u64 + 1, bodies)[WINDOW]
         };
         let g = detour(&wall);
         assert!(g != goal && g.y < 0.0, "{g:?}");
         // Mirrored, it turns left.
-        let mirrored: Vec<Body> = wall
+        let mirrored: Vec<MovingBody> = wall
             .iter()
-            .map(|o| Body {
-                center: Vector2::new(o.center.x, -o.center.y),
+            .map(|o| MovingBody {
+                position: Vector2::new(o.position.x, -o.position.y),
                 ..*o
             })
             .collect();
@@ -444,16 +476,37 @@ mod tests {
     }
 
     #[test]
+    fn a_detour_passes_behind_a_crossing_obstacle() {
+        // An obstacle just left of the robot's way ahead, crossing it to the
+        // right: by the time the robot gets there it is on the right, so
+        // the robot turns left, behind it. Standing still, it would send
+        // the robot right, across its path.
+        let crossing = |vy: f64| {
+            [MovingBody {
+                position: Vector2::new(0.6, 0.1),
+                velocity: Vector2::new(0.0, vy),
+                radius: 0.2,
+            }]
+        };
+        let detour = |bodies: &[MovingBody]| {
+            let mut b = DeadlockBreaker::new();
+            stuck(&mut b, WINDOW as u64 + 1, bodies)[WINDOW]
+        };
+        assert!(detour(&crossing(-0.1)).y > 0.0, "behind: left");
+        assert!(detour(&crossing(0.0)).y < 0.0, "standing: right");
+    }
+
+    #[test]
     fn a_robot_keeps_right_of_an_oncoming_robot() {
         let p = Vector2::zeros();
         let goal = Vector2::new(10.0, 0.0);
         let open = region(p, &[]);
-        let ahead = |velocity: Vector2<f64>, y: f64| MovingRobot {
+        let ahead = |velocity: Vector2<f64>, y: f64| MovingBody {
             position: Vector2::new(1.0, y),
             velocity,
             radius: 0.1,
         };
-        let sub_goal = |robots: &[MovingRobot]| {
+        let sub_goal = |robots: &[MovingBody]| {
             DeadlockBreaker::new().goal(&inputs(0, p, goal, robots, &[], &open))
         };
         // Head-on, closing at 2r per tick: contact in about 3 ticks.
@@ -465,10 +518,20 @@ mod tests {
         // Oncoming in a lane beside it, wider than the two bodies: none.
         assert_eq!(sub_goal(&[ahead(Vector2::new(-R, 0.0), 0.3)]), goal);
         // Too far to meet within the horizon: none.
-        let far = MovingRobot {
+        let far = MovingBody {
             position: Vector2::new(5.0, 0.0),
             ..ahead(Vector2::new(-R, 0.0), 0.0)
         };
         assert_eq!(sub_goal(&[far]), goal);
+        // The same oncoming robot 1.2 m away meets it after about 4 ticks:
+        // a conflict, unless the goal comes first (3 ticks away here).
+        let oncoming = [MovingBody {
+            position: Vector2::new(1.2, 0.0),
+            ..ahead(Vector2::new(-R, 0.0), 0.0)
+        }];
+        assert_ne!(sub_goal(&oncoming), goal);
+        let near_goal = Vector2::new(0.45, 0.0);
+        let g = DeadlockBreaker::new().goal(&inputs(0, p, near_goal, &oncoming, &[], &open));
+        assert_eq!(g, near_goal);
     }
 }

@@ -3,7 +3,7 @@
 //! point (an EABC step, inside the safety layer's region unless the
 //! scenario says `safety = "none"`, or an ORCA step) and publishes the plan.
 
-use crate::deadlock::{DeadlockBreaker, DeadlockInputs, MovingRobot};
+use crate::deadlock::{DeadlockBreaker, DeadlockInputs, MovingBody};
 use crate::objective::{can_contribute, ObstacleTerm, PlanningObjective, Terms, Weights};
 use crate::orca::{orca_step, OrcaNeighbour, OrcaRequest};
 use crate::safety::{Body, SafeRegion, SafetyInputs};
@@ -198,10 +198,11 @@ struct PlannerState {
     obstacles: Vec<ObstacleTerm>,
     robot_bodies: Vec<Body>,
     obstacle_bodies: Vec<Body>,
-    /// Deadlock breaking's view: robots on their way, and the bodies
-    /// (obstacles, arrived robots) that decide a detour's side.
-    moving_robots: Vec<MovingRobot>,
-    side_bodies: Vec<Body>,
+    /// Deadlock breaking's view: robots not arrived (a held one, velocity
+    /// 0, is a standing conflict), and the bodies (obstacles, arrived
+    /// robots) that decide a detour's side.
+    moving_robots: Vec<MovingBody>,
+    side_bodies: Vec<MovingBody>,
     neighbours: Vec<OrcaNeighbour>,
     deadlock: DeadlockBreaker,
     rejected_states: u64,
@@ -453,21 +454,27 @@ fn plan(
                 Some(region) => {
                     state.moving_robots.clear();
                     state.side_bodies.clear();
-                    state.side_bodies.extend_from_slice(&state.obstacle_bodies);
+                    state
+                        .side_bodies
+                        .extend(obstacles.iter().map(|o| MovingBody {
+                            position: vector(o.center),
+                            velocity: vector(o.velocity),
+                            radius: o.radius,
+                        }));
                     for o in robots.iter().filter(|o| o.id != robot) {
+                        let body = MovingBody {
+                            position: vector(o.position),
+                            velocity: vector(o.velocity),
+                            radius: o.radius,
+                        };
                         if o.status == RobotStatus::Arrived as u32 {
                             // Stopped for good: a body to go round.
-                            state.side_bodies.push(Body {
-                                center: vector(o.position),
-                                radius: o.radius,
-                                speed: 0.0,
+                            state.side_bodies.push(MovingBody {
+                                velocity: Vector2::zeros(),
+                                ..body
                             });
                         } else {
-                            state.moving_robots.push(MovingRobot {
-                                position: vector(o.position),
-                                velocity: vector(o.velocity),
-                                radius: o.radius,
-                            });
+                            state.moving_robots.push(body);
                         }
                     }
                     state.deadlock.goal(&DeadlockInputs {
