@@ -229,15 +229,6 @@ fn write_pids(path: &Path, fleet: &Fleet) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// iceoryx2 keeps one small management file per prefix in /dev/shm by
-/// design, and a process killed during start-up or shutdown leaves its node
-/// files in /tmp/iceoryx2. Every process of this fleet has been reaped, so
-/// they are ours to remove; nothing of the fleet stays behind. (Should a
-/// process of the fleet still be alive, nothing is removed.)
-pub(crate) fn remove_fleet_leftovers(fleet: &FleetName) {
-    let _ = shared::services::reset_stale_fleet(fleet);
-}
-
 /// Watches the fleet's ticks through its own subscriber, to time restarts.
 /// Signals stay with the launcher's own handler.
 pub(crate) struct TickWatch {
@@ -578,7 +569,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     // must not take minutes to stop.
     reap_together(&mut fleet_procs.planners, GRACE)?;
     drop(fleet_procs);
-    remove_fleet_leftovers(&fleet);
+    // Every process of the fleet has been reaped: iceoryx2's management
+    // file in /dev/shm and whatever a killed process left in /tmp/iceoryx2
+    // are ours to remove (refused, harmlessly, if one still lived).
+    let _ = shared::services::reset_stale_fleet(&fleet);
     let elapsed = started.elapsed();
 
     if let Some(signal) = interrupted {

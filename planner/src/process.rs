@@ -412,33 +412,55 @@ fn plan(
     let speed = |v: [f64; 2]| v[0].hypot(v[1]);
     match decision {
         Decision::Eabc { safe } => {
-            let safe_region = safe.then(|| {
+            // The safety layer's and deadlock breaking's views of the
+            // others, in one pass over each list.
+            let (safe_region, plan_goal) = if safe {
                 // A robot farther than this cannot cut the cell (the
                 // layer's own exact culling): skip it before copying.
                 let reach =
                     |other_radius: f64| 2.0 * r + me.radius + other_radius + settings.safety_margin;
                 state.robot_bodies.clear();
-                state.robot_bodies.extend(
-                    robots
-                        .iter()
-                        .filter(|o| o.id != robot)
-                        .map(|o| Body {
-                            center: vector(o.position),
-                            radius: o.radius,
-                            speed: 0.0,
-                        })
-                        .filter(|b| (b.center - position).norm() < reach(b.radius)),
-                );
                 state.obstacle_bodies.clear();
-                state.obstacle_bodies.extend(
-                    obstacles.iter().map(|o| Body {
+                state.moving_robots.clear();
+                state.side_bodies.clear();
+                // At most 64 obstacles, all kept: the layer drops cuts that
+                // miss the step disk, and a detour's side looks farther.
+                for o in obstacles {
+                    state.obstacle_bodies.push(Body {
                         center: vector(o.center),
                         radius: o.radius,
                         speed: speed(o.velocity),
-                    }), // At most 64, and deadlock breaking looks
-                        // farther than the cells: keep them all.
-                );
-                SafeRegion::new(&SafetyInputs {
+                    });
+                    state.side_bodies.push(MovingBody {
+                        position: vector(o.center),
+                        velocity: vector(o.velocity),
+                        radius: o.radius,
+                    });
+                }
+                for o in robots.iter().filter(|o| o.id != robot) {
+                    let body = MovingBody {
+                        position: vector(o.position),
+                        velocity: vector(o.velocity),
+                        radius: o.radius,
+                    };
+                    if (body.position - position).norm() < reach(o.radius) {
+                        state.robot_bodies.push(Body {
+                            center: body.position,
+                            radius: o.radius,
+                            speed: 0.0,
+                        });
+                    }
+                    if o.status == RobotStatus::Arrived as u32 {
+                        // Stopped for good: a body to go round.
+                        state.side_bodies.push(MovingBody {
+                            velocity: Vector2::zeros(),
+                            ..body
+                        });
+                    } else {
+                        state.moving_robots.push(body);
+                    }
+                }
+                let region = SafeRegion::new(&SafetyInputs {
                     position,
                     radius: me.radius,
                     step_radius: r,
@@ -447,50 +469,23 @@ fn plan(
                     dt: settings.dt,
                     margin: settings.safety_margin,
                     turn_around: settings.turn_around,
-                })
-            });
-            // Deadlocks come from the cells; the paper's planner has none.
-            let plan_goal = match &safe_region {
-                Some(region) => {
-                    state.moving_robots.clear();
-                    state.side_bodies.clear();
-                    state
-                        .side_bodies
-                        .extend(obstacles.iter().map(|o| MovingBody {
-                            position: vector(o.center),
-                            velocity: vector(o.velocity),
-                            radius: o.radius,
-                        }));
-                    for o in robots.iter().filter(|o| o.id != robot) {
-                        let body = MovingBody {
-                            position: vector(o.position),
-                            velocity: vector(o.velocity),
-                            radius: o.radius,
-                        };
-                        if o.status == RobotStatus::Arrived as u32 {
-                            // Stopped for good: a body to go round.
-                            state.side_bodies.push(MovingBody {
-                                velocity: Vector2::zeros(),
-                                ..body
-                            });
-                        } else {
-                            state.moving_robots.push(body);
-                        }
-                    }
-                    state.deadlock.goal(&DeadlockInputs {
-                        tick: header.tick,
-                        position,
-                        radius: me.radius,
-                        goal,
-                        step_radius: r,
-                        dt: settings.dt,
-                        margin: settings.safety_margin,
-                        robots: &state.moving_robots,
-                        bodies: &state.side_bodies,
-                        region,
-                    })
-                }
-                None => goal,
+                });
+                // Deadlocks come from the cells; the paper's planner has none.
+                let plan_goal = state.deadlock.goal(&DeadlockInputs {
+                    tick: header.tick,
+                    position,
+                    radius: me.radius,
+                    goal,
+                    step_radius: r,
+                    dt: settings.dt,
+                    margin: settings.safety_margin,
+                    robots: &state.moving_robots,
+                    bodies: &state.side_bodies,
+                    region: &region,
+                });
+                (Some(region), plan_goal)
+            } else {
+                (None, goal)
             };
             let params = EabcParams::from(settings);
             let result = plan_step(&StepRequest {

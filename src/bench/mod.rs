@@ -3,7 +3,7 @@
 
 pub mod floor;
 
-use crate::launch::{remove_fleet_leftovers, spawn, TickWatch};
+use crate::launch::{spawn, TickWatch};
 use anyhow::Context;
 use serde_json::{json, Value};
 use shared::FleetName;
@@ -205,7 +205,8 @@ fn run_floor(robots: u32, ticks: u64, burn_ns: u64, wake: floor::Wake) -> anyhow
         let _ = s.kill();
         let _ = s.wait();
     }
-    remove_fleet_leftovers(&name);
+    // Publisher and subscribers are reaped: their fleet's files are ours.
+    let _ = shared::services::reset_stale_fleet(&name);
     anyhow::ensure!(output.status.success(), "the floor publisher failed");
     Ok(serde_json::from_slice(&output.stdout)?)
 }
