@@ -95,7 +95,8 @@ fn bodies(points: &[Vector2<f64>], radius: f64) -> Vec<Body> {
         .map(|&center| Body {
             center,
             radius,
-            speed: 0.0,
+            velocity: Vector2::zeros(),
+            course_time: 0.0,
         })
         .collect()
 }

@@ -301,7 +301,8 @@ mod tests {
         Body {
             center: position + Vector2::new(0.25, 0.0),
             radius: 0.1,
-            speed: 0.0,
+            velocity: Vector2::zeros(),
+            course_time: 0.0,
         }
     }
 

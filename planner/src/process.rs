@@ -409,7 +409,6 @@ fn plan(
             safety: o.safety,
         })
     }));
-    let speed = |v: [f64; 2]| v[0].hypot(v[1]);
     match decision {
         Decision::Eabc { safe } => {
             // The safety layer's and deadlock breaking's views of the
@@ -429,7 +428,8 @@ fn plan(
                     state.obstacle_bodies.push(Body {
                         center: vector(o.center),
                         radius: o.radius,
-                        speed: speed(o.velocity),
+                        velocity: vector(o.velocity),
+                        course_time: o.course_time,
                     });
                     state.side_bodies.push(MovingBody {
                         position: vector(o.center),
@@ -447,7 +447,8 @@ fn plan(
                         state.robot_bodies.push(Body {
                             center: body.position,
                             radius: o.radius,
-                            speed: 0.0,
+                            velocity: Vector2::zeros(),
+                            course_time: 0.0,
                         });
                     }
                     if o.status == RobotStatus::Arrived as u32 {

@@ -8,18 +8,26 @@
 //! `r_i + r_j + m` apart along n: the cells are disjoint by a slab that wide.
 //! Every robot plans from the same snapshot, so no coordination is needed.
 //!
-//! Obstacles. An obstacle of body radius R that moves at most `s·dt` per
-//! tick stays inside the disk `(c, R + s·dt)` for the whole tick. The robot
-//! keeps to the half-plane tangent to that disk inflated by its own radius
-//! and the margin, facing the robot. For a moving obstacle the end point
-//! must clear it by one more `s·dt`, so that the next tick starts safe again
-//! after the obstacle has moved, and by `s·(T + 2·dt)` more, T the time the
-//! robot may need to turn around: a unicycle cannot back away at once, and
-//! a robot that ends a tick short of its target (it was turning) needs a
-//! few ticks in hand to finish its retreat. This is a
-//! guarantee only while the robot can flee: an obstacle faster than the
-//! robot, or one that drives it into a corner, can still reach it. Obstacles
-//! do not cooperate, so nothing a planner alone decides can promise more.
+//! Obstacles. Obstacles do not cooperate, but the world announces each
+//! one's course: its velocity v (speed s) and for how long it keeps it
+//! (until its next waypoint; for ever on a straight line). Over a horizon
+//! H = T + 3·dt the obstacle's centre stays within the segment it sweeps
+//! along v while the course is known, widened by `s·(H − known)` for the
+//! rest of the horizon, in which it may go anywhere within its speed.
+//! The robot keeps to the half-plane tangent to that capsule inflated by
+//! the obstacle's body R, its own radius and the margin, on the side that
+//! faces the robot (the normal runs to the capsule's nearest point, so the
+//! whole capsule is beyond the line). The horizon is this tick, the next
+//! (so that the next tick starts safe again after the obstacle has moved),
+//! T the time the robot may need to turn around (a unicycle cannot back
+//! away at once), and one tick in hand for a robot that ended a tick short
+//! of its target (it was turning) to finish its retreat. A static obstacle
+//! needs only its body. In front of a moving obstacle the keep-out reaches
+//! `s·H` ahead; beside and behind it, only the bodies: a robot passes
+//! behind a crossing obstacle as close as it would pass a static one. This
+//! is a guarantee only while the robot can flee and the course is kept: an
+//! obstacle faster than the robot, or one that drives it into a corner, can
+//! still reach it. Nothing a planner alone decides can promise more.
 //!
 //! The region always contains the robot's position (the disk centre)
 //! except when a moving obstacle forces a retreat, so staying put is safe
@@ -44,8 +52,12 @@ pub struct Body {
     pub center: Vector2<f64>,
     /// Body radius.
     pub radius: f64,
-    /// Upper bound on its speed, m/s (0 for robots: they are in the cells).
-    pub speed: f64,
+    /// Its velocity now, m/s (zero for robots: they keep to their cells).
+    /// Its length bounds the obstacle's speed.
+    pub velocity: Vector2<f64>,
+    /// Seconds for which it keeps `velocity`: the time to its next
+    /// waypoint, infinite for a straight line, 0 when unknown.
+    pub course_time: f64,
 }
 
 /// Everything the safety layer depends on.
@@ -128,7 +140,8 @@ impl SafeRegion {
             b.center.x.is_finite()
                 && b.center.y.is_finite()
                 && b.radius.is_finite()
-                && b.speed.is_finite()
+                && b.velocity.x.is_finite()
+                && b.velocity.y.is_finite()
         };
         if !(inputs.radius.is_finite()
             && inputs.margin.is_finite()
@@ -152,24 +165,36 @@ impl SafeRegion {
             push_cut(&mut planes, d / l, offset.max(0.0), r);
         }
         let hard = planes.len();
-        // Obstacles: the end point clears the obstacle's reach one tick on.
+        // Obstacles: the end point clears everywhere the obstacle can be
+        // within the horizon (see the module doc).
         for o in inputs.obstacles {
-            let d = p - o.center;
-            let l = d.norm();
-            if l < 1e-12 {
-                continue;
-            }
-            let travel = o.speed.abs() * inputs.dt.max(0.0);
-            // Lead time for a moving obstacle: the turn, plus a few ticks
-            // in which a robot that fell short (it was turning) can still
-            // complete its retreat before the obstacle gets there.
-            let lead = if o.speed == 0.0 {
+            let speed = o.velocity.norm();
+            let horizon = if speed == 0.0 {
                 0.0
             } else {
-                o.speed.abs() * (inputs.turn_around.max(0.0) + LEAD_TICKS * inputs.dt.max(0.0))
+                (2.0 + LEAD_TICKS) * inputs.dt.max(0.0) + inputs.turn_around.max(0.0)
             };
-            let keep = o.radius + 2.0 * travel + lead + inputs.radius + inputs.margin;
-            push_cut(&mut planes, -d / l, l - keep - ROUNDING_SLACK, r);
+            // The announced course for as long as it holds (a NaN or
+            // negative time is no course), then anywhere within its speed.
+            let known = o.course_time.max(0.0).min(horizon);
+            let sweep = o.velocity * known;
+            let keep = o.radius + speed * (horizon - known) + inputs.radius + inputs.margin;
+            let along = if sweep.norm_squared() > 0.0 {
+                ((p - o.center).dot(&sweep) / sweep.norm_squared()).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let d = o.center + sweep * along - p;
+            let l = d.norm();
+            let (normal, distance) = if l >= 1e-12 {
+                (d / l, l)
+            } else if sweep.norm_squared() > 0.0 {
+                // On the obstacle's path: step off it to the right.
+                (Vector2::new(-sweep.y, sweep.x) / sweep.norm(), 0.0)
+            } else {
+                continue; // coincident: cannot happen in a valid world
+            };
+            push_cut(&mut planes, normal, distance - keep - ROUNDING_SLACK, r);
         }
         let mut region = Self {
             disk,
@@ -375,7 +400,8 @@ mod tests {
         Body {
             center: Vector2::new(x, y),
             radius: 0.1,
-            speed: 0.0,
+            velocity: Vector2::zeros(),
+            course_time: 0.0,
         }
     }
 
@@ -425,7 +451,8 @@ mod tests {
         let obstacle = Body {
             center: Vector2::new(0.4, 0.0),
             radius: 0.2,
-            speed: 0.0,
+            velocity: Vector2::zeros(),
+            course_time: 0.0,
         };
         let region = SafeRegion::new(&inputs(p, &[], &[obstacle]));
         // The robot's centre may come to 0.4 - 0.2 - 0.1 - 0.01 = 0.09.
@@ -443,7 +470,8 @@ mod tests {
         let obstacle = Body {
             center: Vector2::new(0.55, 0.0),
             radius: 0.2,
-            speed: 0.1,
+            velocity: Vector2::new(-0.1, 0.0),
+            course_time: 0.0,
         };
         let region = SafeRegion::new(&inputs(p, &[], &[obstacle]));
         assert!(!region.contains_point(p));
@@ -456,12 +484,65 @@ mod tests {
     }
 
     #[test]
+    fn a_known_course_keeps_robots_off_the_obstacles_path_only() {
+        // 0.1 m/s along +x for ever; the horizon is 3 ticks (no turning
+        // time here), so the path ahead is the segment to (0.3, 0), and
+        // the bodies need 0.2 + 0.1 + 0.01 = 0.31 from it.
+        let obstacle = Body {
+            center: Vector2::zeros(),
+            radius: 0.2,
+            velocity: Vector2::new(0.1, 0.0),
+            course_time: f64::INFINITY,
+        };
+        let cut_at = |p: Vector2<f64>, o: Body, towards: Vector2<f64>| {
+            let region = SafeRegion::new(&inputs(p, &[], &[o]));
+            assert!(region.contains_point(p));
+            // The farthest point of the region along `towards` from p
+            // (projection stops within 1/1024 of the step of the edge).
+            let mut x = [p.x + towards.x, p.y + towards.y];
+            region.project(&mut x);
+            Vector2::new(x[0], x[1])
+        };
+        // Behind it, as close as to a static obstacle.
+        let behind = cut_at(Vector2::new(-0.45, 0.0), obstacle, Vector2::new(0.146, 0.0));
+        assert!((behind.x + 0.31).abs() < 2e-4, "{behind:?}");
+        // In front, clear of where it will be 3 ticks on.
+        let ahead = cut_at(Vector2::new(0.75, 0.0), obstacle, Vector2::new(-0.146, 0.0));
+        assert!((ahead.x - 0.61).abs() < 2e-4, "{ahead:?}");
+        // Beside its path, clear of the path.
+        let beside = cut_at(
+            Vector2::new(0.15, -0.45),
+            obstacle,
+            Vector2::new(0.0, 0.146),
+        );
+        assert!((beside.y + 0.31).abs() < 2e-4, "{beside:?}");
+        // No course known: 0.2 + 3 x 0.1 + 0.11 = 0.61 all round.
+        let unknown = Body {
+            course_time: f64::NAN,
+            ..obstacle
+        };
+        let behind = cut_at(Vector2::new(-0.75, 0.0), unknown, Vector2::new(0.146, 0.0));
+        assert!((behind.x + 0.61).abs() < 2e-4, "{behind:?}");
+        // A course that ends after 1 s (a waypoint): the path to (0.1, 0),
+        // then anywhere within 2 x 0.1 m: 0.51 from that path.
+        let turning = Body {
+            course_time: 1.0,
+            ..obstacle
+        };
+        let ahead = cut_at(Vector2::new(0.75, 0.0), turning, Vector2::new(-0.146, 0.0));
+        assert!((ahead.x - 0.61).abs() < 2e-4, "{ahead:?}");
+        let behind = cut_at(Vector2::new(-0.65, 0.0), turning, Vector2::new(0.146, 0.0));
+        assert!((behind.x + 0.51).abs() < 2e-4, "{behind:?}");
+    }
+
+    #[test]
     fn a_cornered_robot_backs_off_as_far_as_the_others_let_it() {
         let p = Vector2::new(0.0, 0.0);
         let obstacle = Body {
             center: Vector2::new(0.55, 0.0),
             radius: 0.2,
-            speed: 0.1,
+            velocity: Vector2::new(-0.1, 0.0),
+            course_time: 0.0,
         };
         // Robots behind and on both sides leave 0.005 m of the retreat.
         let around = [robot(-0.22, 0.0), robot(-0.1, 0.215), robot(-0.1, -0.215)];
@@ -480,7 +561,8 @@ mod tests {
         let obstacles = [Body {
             center: Vector2::new(0.0, -0.1),
             radius: 0.05,
-            speed: 0.0,
+            velocity: Vector2::zeros(),
+            course_time: 0.0,
         }];
         let region = SafeRegion::new(&inputs(p, &robots, &obstacles));
         assert!(region.planes().len() >= 3);
@@ -548,6 +630,53 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(96))]
 
+        /// A robot outside every moving obstacle's keep-out: whatever point
+        /// of its region it drives to, the motion stays clear (bodies plus
+        /// margin) of everywhere each obstacle can be during the tick: its
+        /// announced path while the course lasts, anywhere within its speed
+        /// after.
+        #[test]
+        fn a_ticks_motion_clears_moving_obstacles(
+            start in (0.0..std::f64::consts::TAU, 0.3..0.9f64),
+            obstacles in proptest::collection::vec(
+                (-1.5..1.5f64, -1.5..1.5f64, 0.05..0.3f64, -0.1..0.1f64, -0.1..0.1f64, 0..4u8),
+                1..5,
+            ),
+            turn_around in 0.0..1.5f64,
+            seed: u64,
+        ) {
+            let courses = [0.0, 0.4, 2.5, f64::INFINITY];
+            let obstacles: Vec<Body> = obstacles
+                .iter()
+                .map(|&(x, y, radius, vx, vy, k)| Body {
+                    center: Vector2::new(x, y),
+                    radius,
+                    velocity: Vector2::new(vx, vy),
+                    course_time: courses[k as usize],
+                })
+                .collect();
+            // Near the first obstacle, where its cut matters.
+            let p = obstacles[0].center + Vector2::new(start.0.cos(), start.0.sin()) * start.1;
+            let region = SafeRegion::new(&SafetyInputs {
+                turn_around,
+                ..inputs(p, &[], &obstacles)
+            });
+            proptest::prop_assume!(region.contains_point(p));
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            for _ in 0..64 {
+                let mut x = [p.x + rng.gen_range(-0.3..0.3), p.y + rng.gen_range(-0.3..0.3)];
+                region.project(&mut x);
+                let x = Vector2::new(x[0], x[1]);
+                for (k, o) in obstacles.iter().enumerate() {
+                    let known = o.course_time.min(1.0);
+                    let end = o.center + o.velocity * known;
+                    let need = o.radius + 0.1 + 0.01 + o.velocity.norm() * (1.0 - known);
+                    let clear = segment_distance(p, x, o.center, end);
+                    prop_assert!(clear >= need - 1e-9, "obstacle {k}: {clear} < {need}");
+                }
+            }
+        }
+
         /// Every robot of a random snapshot plans its step at once, with the
         /// safety layer: whatever each chose, the chosen points are at least
         /// the sum of the radii (plus the margin) apart, the whole straight
@@ -567,10 +696,10 @@ mod tests {
             let mut robots: Vec<Body> = Vec::new();
             let obstacles: Vec<Body> = obstacles
                 .iter()
-                .map(|&(x, y, r)| Body { center: Vector2::new(x, y), radius: r, speed: 0.0 })
+                .map(|&(x, y, r)| Body { center: Vector2::new(x, y), radius: r, velocity: Vector2::zeros(), course_time: 0.0 })
                 .collect();
             for &(x, y, radius) in &starts {
-                let b = Body { center: Vector2::new(x, y), radius, speed: 0.0 };
+                let b = Body { center: Vector2::new(x, y), radius, velocity: Vector2::zeros(), course_time: 0.0 };
                 let clear = robots.iter().all(|o| (o.center - b.center).norm() >= o.radius + b.radius)
                     && obstacles.iter().all(|o| (o.center - b.center).norm() >= o.radius + b.radius);
                 if clear {

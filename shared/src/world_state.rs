@@ -207,6 +207,10 @@ pub struct ObstacleState {
     /// dobs: centre to security boundary.
     pub safety: f64,
     pub velocity: [f64; 2],
+    /// Seconds for which it keeps `velocity`: the time to its next waypoint,
+    /// infinite for one in a straight line or standing still. Planners
+    /// read a NaN or negative time as no course known.
+    pub course_time: f64,
 }
 
 /// The payload of a world-state sample.
@@ -242,6 +246,7 @@ impl ObstacleState {
         radius: 0.0,
         safety: 0.0,
         velocity: [0.0; 2],
+        course_time: 0.0,
     };
 }
 

@@ -112,6 +112,7 @@ impl Sim {
                 radius: spec.radius,
                 safety: spec.safety,
                 velocity: initial_velocity(spec),
+                course_time: course_time(spec, spec.center, 0),
             };
         }
         let next_waypoint = vec![0; scenario.obstacles.len()];
@@ -301,6 +302,7 @@ impl Sim {
                 o.center = patrol(o.center, &spec.waypoints, next, spec.speed * dt);
                 o.velocity = heading_for(o.center, spec.waypoints[*next], spec.speed);
             }
+            o.course_time = course_time(spec, o.center, self.next_waypoint[k]);
         }
         self.tick += 1;
         self.update_arrivals();
@@ -323,6 +325,15 @@ fn initial_velocity(spec: &ObstacleSpec) -> [f64; 2] {
     match spec.waypoints.first() {
         Some(&w) => heading_for(spec.center, w, spec.speed),
         None => spec.velocity,
+    }
+}
+
+/// How long an obstacle at `at`, heading for waypoint `next`, keeps its
+/// velocity: until it gets there; for ever without waypoints.
+fn course_time(spec: &ObstacleSpec, at: [f64; 2], next: usize) -> f64 {
+    match spec.waypoints.get(next) {
+        Some(w) => (w[0] - at[0]).hypot(w[1] - at[1]) / spec.speed,
+        None => f64::INFINITY,
     }
 }
 
@@ -491,15 +502,27 @@ mod tests {
     #[test]
     fn obstacles_move_in_straight_lines() {
         let mut s = sim(&format!("{ONE}[[obstacles]]\ncenter = [0.0, 2.0]\nradius = 0.1\nsafety = 0.2\nvelocity = [0.1, 0.0]\n"));
+        assert_eq!(s.body().obstacles[0].course_time, f64::INFINITY);
         s.step(&[None]);
         s.step(&[None]);
         assert!((s.body().obstacles[0].center[0] - 0.2).abs() < 1e-12);
+        assert_eq!(s.body().obstacles[0].course_time, f64::INFINITY);
     }
 
     #[test]
     fn obstacles_patrol_their_waypoints_at_constant_speed() {
         let mut s = sim(&format!("{ONE}[[obstacles]]\ncenter = [0.0, 2.0]\nradius = 0.1\nsafety = 0.2\nwaypoints = [[1.0, 2.0], [1.0, 3.0]]\nspeed = 0.4\n"));
         assert!((s.body().obstacles[0].velocity[0] - 0.4).abs() < 1e-12);
+        // The course lasts until the next waypoint: 1 m at 0.4 m/s, then,
+        // 3 ticks on, 0.8 m short of (1, 3) on the next leg.
+        let course = |s: &Sim| s.body().obstacles[0].course_time;
+        assert!((course(&s) - 2.5).abs() < 1e-9, "{}", course(&s));
+        let mut probe = sim(&format!("{ONE}[[obstacles]]\ncenter = [0.0, 2.0]\nradius = 0.1\nsafety = 0.2\nwaypoints = [[1.0, 2.0], [1.0, 3.0]]\nspeed = 0.4\n"));
+        for _ in 0..3 {
+            probe.step(&[None]);
+        }
+        assert!((course(&probe) - 2.0).abs() < 1e-9, "{}", course(&probe));
+        assert!(probe.body().obstacles[0].velocity[1] > 0.39);
         let mut previous = s.body().obstacles[0].center;
         let mut path = 0.0;
         for _ in 0..10 {
