@@ -9,11 +9,14 @@
 //! 1. **Keep right ahead of a conflict.** A robot whose straight run at its
 //!    goal would bring it into contact with a moving robot within a few
 //!    ticks (both keeping their velocities) aims a little to the right of
-//!    its goal. Every robot does the same, so two robots meeting head-on
-//!    pass each other, and a ring converging on one point turns into a
-//!    roundabout before it jams: the rule of the road, applied before the
-//!    cells force it. Robots that have arrived are not conflicts; they are
-//!    parked bodies to go round (rule 2).
+//!    its goal, if it meets that robot head-on or has it on its right. Two
+//!    robots meeting head-on both keep right and pass, and a ring
+//!    converging on one point turns into a roundabout before it jams: the
+//!    rule of the road, applied before the cells force it. Of two robots
+//!    crossing, the one with the other on its right gives way by keeping
+//!    right, behind it, and the other stands on, so that a flow crossing
+//!    another does not turn downstream with it. Robots that have arrived
+//!    are not conflicts; they are parked bodies to go round (rule 2).
 //! 2. **Detour when stalled.** A robot that has made almost no progress
 //!    over a few ticks, while still far from its goal, plans towards its
 //!    goal direction turned well to one side for a few ticks. Among robots
@@ -74,6 +77,9 @@ const OBSTACLE_RANGE: f64 = 1.0;
 /// Ticks ahead in which a predicted contact with a moving robot counts as
 /// a conflict.
 const CONFLICT_HORIZON_TICKS: f64 = 5.0;
+/// Head-on: the other robot's velocity is at least 135 degrees off this
+/// robot's (the cosine of that angle).
+const HEAD_ON_COS: f64 = -std::f64::consts::FRAC_1_SQRT_2;
 /// How far right of the goal direction a robot in conflict aims.
 const KEEP_RIGHT_ANGLE: f64 = 15.0 * std::f64::consts::PI / 180.0;
 
@@ -214,10 +220,15 @@ fn way_open(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> bo
             .contains_point(inputs.position + to_goal * (reach / distance))
 }
 
-/// Whether driving straight at the goal at full speed would bring this
-/// robot into contact with a moving robot within the conflict horizon, if
-/// that robot kept its velocity. The robot stops at its goal, so the
-/// horizon ends there too: robots crossing beyond the goal are no conflict.
+/// Whether this robot should give way: driving straight at the goal at
+/// full speed would bring it into contact with a moving robot within the
+/// conflict horizon, if that robot kept its velocity, and that robot is
+/// met head-on or comes from the right. A robot crossing from the left
+/// gives way itself (it has this one on its right), so this one stands on:
+/// the crossing rule of the road. Were both to keep right, a flow crossing
+/// another would turn downstream with it. The robot stops at its goal, so
+/// the horizon ends there too: robots crossing beyond the goal are no
+/// conflict.
 fn in_conflict(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> bool {
     if !(inputs.dt.is_finite() && inputs.dt > 0.0) {
         return false;
@@ -227,6 +238,12 @@ fn in_conflict(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) ->
     let horizon = (CONFLICT_HORIZON_TICKS * inputs.dt).min(distance / speed);
     inputs.robots.iter().any(|o| {
         let rel = o.position - inputs.position;
+        let on_left = preferred.x * rel.y - preferred.y * rel.x > 0.0;
+        let head_on =
+            o.velocity.dot(&preferred) <= HEAD_ON_COS * o.velocity.norm() * preferred.norm();
+        if on_left && !head_on {
+            return false; // it gives way
+        }
         let closing = o.velocity - preferred;
         let speed2 = closing.norm_squared();
         if speed2 == 0.0 {
@@ -534,5 +551,34 @@ mod tests {
         let near_goal = Vector2::new(0.45, 0.0);
         let g = DeadlockBreaker::new().goal(&inputs(0, p, near_goal, &oncoming, &[], &open));
         assert_eq!(g, near_goal);
+    }
+
+    #[test]
+    fn crossing_robots_pass_behind_the_one_on_the_right() {
+        let p = Vector2::zeros();
+        let goal = Vector2::new(10.0, 0.0);
+        let open = region(p, &[]);
+        let sub_goal = |robots: &[MovingBody]| {
+            DeadlockBreaker::new().goal(&inputs(0, p, goal, robots, &[], &open))
+        };
+        // Square across this robot's way, both arriving at (0.6, 0) about
+        // 4 ticks on: a conflict either way.
+        let crossing = |y: f64| MovingBody {
+            position: Vector2::new(0.6, y),
+            velocity: Vector2::new(0.0, -y.signum() * R),
+            radius: 0.1,
+        };
+        // From the right: this robot gives way, keeping right (behind it).
+        let g = sub_goal(&[crossing(-0.6)]);
+        assert!((g.y.atan2(g.x) + KEEP_RIGHT_ANGLE).abs() < 1e-9, "{g:?}");
+        // From the left: the other gives way, so this one stands on.
+        assert_eq!(sub_goal(&[crossing(0.6)]), goal);
+        // Head-on counts whichever side it is a hair off.
+        let oncoming = MovingBody {
+            position: Vector2::new(1.0, 0.05),
+            velocity: Vector2::new(-R, 0.0),
+            radius: 0.1,
+        };
+        assert_ne!(sub_goal(&[oncoming]), goal);
     }
 }
