@@ -20,7 +20,7 @@ use shared::{
     WorldHeader,
 };
 use std::time::{Duration, Instant};
-use tracing::{info, info_span, warn};
+use tracing::{info, info_span, trace, warn};
 
 /// `planner`: plans for one robot of a running fleet.
 #[derive(Debug, Clone, clap::Args)]
@@ -484,6 +484,13 @@ fn plan(
                     bodies: &state.side_bodies,
                     region: &region,
                 });
+                trace!(
+                    tick = header.tick,
+                    sub_goal = ?plan_goal,
+                    detour = plan_goal != goal,
+                    cuts = region.planes().len(),
+                    "sub-goal"
+                );
                 (Some(region), plan_goal)
             } else {
                 (None, goal)
