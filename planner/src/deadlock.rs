@@ -57,6 +57,8 @@ use std::collections::VecDeque;
 // 8-robot swap from 34 ticks (a jam of 10 ticks at the centre) to 29-31
 // with every seed tried. Its two constants were picked from 3 x 3 on the
 // files' seeds; the row they move most is the moving-obstacle crossing.
+// The head-on angle (135 degrees) was set once, not tuned: what matters is
+// that robots crossing square to each other are not head-on.
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
