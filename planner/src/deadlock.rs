@@ -241,8 +241,7 @@ fn in_conflict(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) ->
     inputs.robots.iter().any(|o| {
         let rel = o.position - inputs.position;
         let on_left = preferred.x * rel.y - preferred.y * rel.x > 0.0;
-        let head_on =
-            o.velocity.dot(&preferred) <= HEAD_ON_COS * o.velocity.norm() * preferred.norm();
+        let head_on = o.velocity.dot(&preferred) <= HEAD_ON_COS * o.velocity.norm() * speed;
         if on_left && !head_on {
             return false; // it gives way
         }

@@ -178,9 +178,10 @@ impl SafeRegion {
             // negative time is no course), then anywhere within its speed.
             let known = o.course_time.max(0.0).min(horizon);
             let sweep = o.velocity * known;
+            let sweep2 = sweep.norm_squared();
             let keep = o.radius + speed * (horizon - known) + inputs.radius + inputs.margin;
-            let along = if sweep.norm_squared() > 0.0 {
-                ((p - o.center).dot(&sweep) / sweep.norm_squared()).clamp(0.0, 1.0)
+            let along = if sweep2 > 0.0 {
+                ((p - o.center).dot(&sweep) / sweep2).clamp(0.0, 1.0)
             } else {
                 0.0
             };
@@ -188,9 +189,9 @@ impl SafeRegion {
             let l = d.norm();
             let (normal, distance) = if l >= 1e-12 {
                 (d / l, l)
-            } else if sweep.norm_squared() > 0.0 {
+            } else if sweep2 > 0.0 {
                 // On the obstacle's path: step off it to the right.
-                (Vector2::new(-sweep.y, sweep.x) / sweep.norm(), 0.0)
+                (Vector2::new(-sweep.y, sweep.x) / sweep2.sqrt(), 0.0)
             } else {
                 continue; // coincident: cannot happen in a valid world
             };
