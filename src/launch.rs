@@ -413,8 +413,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
         .with_context(|| format!("cannot write {}", scenario_path.display()))?;
 
     // After any crash of a fleet of this name, start from nothing; refuse
-    // if one is running.
-    shared::services::reset_stale_fleet(&fleet)?;
+    // if one is running. The claim keeps the name visibly in use until the
+    // children have made their own nodes.
+    let claim = shared::services::claim_fleet(&fleet)?;
     signals::install();
     let out_arg = out.display().to_string();
     let mut world_args = vec![
@@ -569,6 +570,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     // must not take minutes to stop.
     reap_together(&mut fleet_procs.planners, GRACE)?;
     drop(fleet_procs);
+    drop(claim);
     // Every process of the fleet has been reaped: iceoryx2's management
     // file in /dev/shm and whatever a killed process left in /tmp/iceoryx2
     // are ours to remove (refused, harmlessly, if one still lived).

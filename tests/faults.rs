@@ -513,12 +513,9 @@ fn a_running_fleet_name_is_refused() {
         ])
         .output()
         .unwrap();
-    assert_eq!(second.status.code(), Some(2));
-    assert!(
-        String::from_utf8_lossy(&second.stderr).contains("already running"),
-        "{}",
-        String::from_utf8_lossy(&second.stderr)
-    );
+    let stderr = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("already running"), "{stderr}");
     assert!(
         bg.guard.wait(Duration::from_secs(60)).success(),
         "the first fleet was disturbed"

@@ -309,6 +309,47 @@ pub struct FleetInUse {
     pub pids: Vec<i32>,
 }
 
+/// Makes the fleet name ours for a run: clears what a crashed fleet of that
+/// name left ([`reset_stale_fleet`]), then creates the launcher's node, so
+/// that from here on the name is visibly in use, even while the world and
+/// the planners are still making their nodes: a second `fleet run` with the
+/// same name in that window would otherwise find no live node and clear
+/// the files they are creating. Two launchers that get past the check at
+/// the same moment both find the other's node afterwards, and both refuse.
+/// Hold the node for the whole run; drop it before the final reset.
+pub fn claim_fleet(fleet: &FleetName) -> anyhow::Result<Node<Ipc>> {
+    reset_stale_fleet(fleet)?;
+    let claim = node(fleet, node_names::LAUNCHER, SignalHandlingMode::Disabled)?;
+    let others = live_pids(fleet, Some(claim.id()));
+    if !others.is_empty() {
+        return Err(FleetInUse {
+            fleet: fleet.to_string(),
+            pids: others,
+        }
+        .into());
+    }
+    Ok(claim)
+}
+
+/// The pids of the fleet's live nodes, but for the node `except`.
+fn live_pids(fleet: &FleetName, except: Option<&iceoryx2::identifiers::UniqueNodeId>) -> Vec<i32> {
+    use iceoryx2::node::NodeView;
+    let mut pids = Vec::new();
+    let _ = Node::<Ipc>::list(&fleet.config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            if except != Some(view.id()) {
+                pids.push(
+                    view.details()
+                        .as_ref()
+                        .map_or(0, |d| d.process_id().value()),
+                );
+            }
+        }
+        CallbackProgression::Continue
+    });
+    pids
+}
+
 /// Makes a fleet name usable again after any crash. With no live node in
 /// the fleet nobody uses its files, so every file of its prefix goes: this
 /// also removes what iceoryx2's own dead-node cleanup cannot, a node killed
@@ -316,18 +357,7 @@ pub struct FleetInUse {
 /// recognisably dead, and the services it touched would stay forever).
 /// Refuses when a node of the fleet is alive. Returns the files removed.
 pub fn reset_stale_fleet(fleet: &FleetName) -> Result<usize, FleetInUse> {
-    use iceoryx2::node::NodeView;
-    let mut pids = Vec::new();
-    let _ = Node::<Ipc>::list(&fleet.config(), |state| {
-        if let NodeState::Alive(view) = &state {
-            pids.push(
-                view.details()
-                    .as_ref()
-                    .map_or(0, |d| d.process_id().value()),
-            );
-        }
-        CallbackProgression::Continue
-    });
+    let pids = live_pids(fleet, None);
     if !pids.is_empty() {
         return Err(FleetInUse {
             fleet: fleet.to_string(),
@@ -507,5 +537,31 @@ mod tests {
             Some(12)
         );
         assert_eq!(node_names::planner_robot("world"), None);
+    }
+
+    /// A claimed name is refused to the next claim, with the claimer's pid,
+    /// and is free again once the claim is dropped. Real iceoryx2 nodes,
+    /// under a fleet name of this test's own.
+    #[test]
+    fn a_claimed_fleet_name_is_refused_until_released() {
+        let fleet = FleetName::new(&format!("claim-{}", std::process::id())).unwrap();
+        let claim = claim_fleet(&fleet).expect("a fresh name");
+        let refused = claim_fleet(&fleet).expect_err("claimed twice");
+        let in_use = refused.downcast_ref::<FleetInUse>().expect("FleetInUse");
+        assert_eq!(in_use.pids, vec![std::process::id() as i32]);
+        assert!(reset_stale_fleet(&fleet).is_err(), "reset while claimed");
+        drop(claim);
+        let again = claim_fleet(&fleet).expect("free after the drop");
+        drop(again);
+        reset_stale_fleet(&fleet).expect("nothing alive");
+        let leftovers = |dir: &str| {
+            std::fs::read_dir(dir).map_or(0, |entries| {
+                entries
+                    .flatten()
+                    .filter(|e| e.file_name().to_string_lossy().starts_with(&fleet.prefix()))
+                    .count()
+            })
+        };
+        assert_eq!(leftovers("/dev/shm") + leftovers("/tmp/iceoryx2/nodes"), 0);
     }
 }
