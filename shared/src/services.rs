@@ -314,8 +314,10 @@ pub struct FleetInUse {
 /// that from here on the name is visibly in use, even while the world and
 /// the planners are still making their nodes: a second `fleet run` with the
 /// same name in that window would otherwise find no live node and clear
-/// the files they are creating. Two launchers that get past the check at
-/// the same moment both find the other's node afterwards, and both refuse.
+/// the files they are creating. A second check after making the node
+/// catches most of two launchers starting at once (one or both refuse);
+/// what remains is a window of a few milliseconds, between one launcher's
+/// check and its removal of files, that only a lock could close.
 /// Hold the node for the whole run; drop it before the final reset.
 pub fn claim_fleet(fleet: &FleetName) -> anyhow::Result<Node<Ipc>> {
     reset_stale_fleet(fleet)?;
