@@ -511,13 +511,14 @@ mod tests {
 
     #[test]
     fn obstacles_patrol_their_waypoints_at_constant_speed() {
-        let mut s = sim(&format!("{ONE}[[obstacles]]\ncenter = [0.0, 2.0]\nradius = 0.1\nsafety = 0.2\nwaypoints = [[1.0, 2.0], [1.0, 3.0]]\nspeed = 0.4\n"));
+        let patrol = format!("{ONE}[[obstacles]]\ncenter = [0.0, 2.0]\nradius = 0.1\nsafety = 0.2\nwaypoints = [[1.0, 2.0], [1.0, 3.0]]\nspeed = 0.4\n");
+        let mut s = sim(&patrol);
         assert!((s.body().obstacles[0].velocity[0] - 0.4).abs() < 1e-12);
         // The course lasts until the next waypoint: 1 m at 0.4 m/s, then,
         // 3 ticks on, 0.8 m short of (1, 3) on the next leg.
         let course = |s: &Sim| s.body().obstacles[0].course_time;
         assert!((course(&s) - 2.5).abs() < 1e-9, "{}", course(&s));
-        let mut probe = sim(&format!("{ONE}[[obstacles]]\ncenter = [0.0, 2.0]\nradius = 0.1\nsafety = 0.2\nwaypoints = [[1.0, 2.0], [1.0, 3.0]]\nspeed = 0.4\n"));
+        let mut probe = sim(&patrol);
         for _ in 0..3 {
             probe.step(&[None]);
         }
