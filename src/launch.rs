@@ -248,6 +248,23 @@ impl TickWatch {
         }
     }
 
+    /// Watches through `node`, the launcher's claim on the fleet, instead
+    /// of making a second node of its own.
+    pub(crate) fn with_node(
+        fleet: &FleetName,
+        node: iceoryx2::node::Node<shared::services::Ipc>,
+    ) -> Self {
+        Self {
+            node: Some(node),
+            ..Self::new(fleet)
+        }
+    }
+
+    /// Stops watching (the subscriber goes) and gives the node back.
+    pub(crate) fn into_node(self) -> Option<iceoryx2::node::Node<shared::services::Ipc>> {
+        self.node
+    }
+
     /// The newest tick published so far, if any.
     pub(crate) fn latest(&mut self) -> Option<u64> {
         use iceoryx2::prelude::SignalHandlingMode;
@@ -491,7 +508,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     }
 
     // Supervise until the world ends or a signal arrives.
-    let mut ticks = TickWatch::new(&fleet);
+    let mut ticks = TickWatch::with_node(&fleet, claim);
     let mut restarts = Restarts {
         after: args.restart_after,
         scheduled: kills.clone(),
@@ -549,7 +566,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
         }
         std::thread::sleep(POLL);
     };
-    drop(ticks);
+    let claim = ticks.into_node();
     // The monitor writes the report once it sees the last state (or notices
     // the world is gone), then exits.
     let monitor_status = wait_for(&mut fleet_procs.monitor, GRACE + Duration::from_secs(1))?;
