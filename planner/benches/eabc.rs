@@ -92,12 +92,7 @@ fn step(c: &mut Criterion) {
 fn bodies(points: &[Vector2<f64>], radius: f64) -> Vec<Body> {
     points
         .iter()
-        .map(|&center| Body {
-            center,
-            radius,
-            velocity: Vector2::zeros(),
-            course_time: 0.0,
-        })
+        .map(|&center| Body::still(center, radius))
         .collect()
 }
 

@@ -316,12 +316,7 @@ mod tests {
 
     /// A robot right in front (towards +x) that blocks a straight step.
     fn blocker_ahead(position: Vector2<f64>) -> Body {
-        Body {
-            center: position + Vector2::new(0.25, 0.0),
-            radius: 0.1,
-            velocity: Vector2::zeros(),
-            course_time: 0.0,
-        }
+        Body::still(position + Vector2::new(0.25, 0.0), 0.1)
     }
 
     fn inputs<'a>(

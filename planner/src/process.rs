@@ -444,12 +444,9 @@ fn plan(
                         radius: o.radius,
                     };
                     if (body.position - position).norm() < reach(o.radius) {
-                        state.robot_bodies.push(Body {
-                            center: body.position,
-                            radius: o.radius,
-                            velocity: Vector2::zeros(),
-                            course_time: 0.0,
-                        });
+                        state
+                            .robot_bodies
+                            .push(Body::still(body.position, o.radius));
                     }
                     if o.status == RobotStatus::Arrived as u32 {
                         // Stopped for good: a body to go round.

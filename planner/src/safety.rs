@@ -60,6 +60,19 @@ pub struct Body {
     pub course_time: f64,
 }
 
+impl Body {
+    /// A body that does not move: a robot (robots keep to their cells) or
+    /// a static obstacle.
+    pub fn still(center: Vector2<f64>, radius: f64) -> Self {
+        Self {
+            center,
+            radius,
+            velocity: Vector2::zeros(),
+            course_time: 0.0,
+        }
+    }
+}
+
 /// Everything the safety layer depends on.
 #[derive(Clone, Copy, Debug)]
 pub struct SafetyInputs<'a> {
@@ -398,12 +411,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     fn robot(x: f64, y: f64) -> Body {
-        Body {
-            center: Vector2::new(x, y),
-            radius: 0.1,
-            velocity: Vector2::zeros(),
-            course_time: 0.0,
-        }
+        Body::still(Vector2::new(x, y), 0.1)
     }
 
     fn inputs<'a>(p: Vector2<f64>, robots: &'a [Body], obstacles: &'a [Body]) -> SafetyInputs<'a> {
@@ -449,12 +457,7 @@ mod tests {
     #[test]
     fn an_obstacle_keeps_the_body_off_its_body_with_the_margin() {
         let p = Vector2::new(0.0, 0.0);
-        let obstacle = Body {
-            center: Vector2::new(0.4, 0.0),
-            radius: 0.2,
-            velocity: Vector2::zeros(),
-            course_time: 0.0,
-        };
+        let obstacle = Body::still(Vector2::new(0.4, 0.0), 0.2);
         let region = SafeRegion::new(&inputs(p, &[], &[obstacle]));
         // The robot's centre may come to 0.4 - 0.2 - 0.1 - 0.01 = 0.09.
         assert!(region.contains_point(Vector2::new(0.0899, 0.0)));
@@ -559,12 +562,7 @@ mod tests {
     fn stray_trials_are_projected_inside_and_samples_are_inside() {
         let p = Vector2::new(0.2, -0.4);
         let robots = [robot(0.45, -0.4), robot(0.2, -0.15), robot(0.0, -0.6)];
-        let obstacles = [Body {
-            center: Vector2::new(0.0, -0.1),
-            radius: 0.05,
-            velocity: Vector2::zeros(),
-            course_time: 0.0,
-        }];
+        let obstacles = [Body::still(Vector2::new(0.0, -0.1), 0.05)];
         let region = SafeRegion::new(&inputs(p, &robots, &obstacles));
         assert!(region.planes().len() >= 3);
         let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -697,10 +695,10 @@ mod tests {
             let mut robots: Vec<Body> = Vec::new();
             let obstacles: Vec<Body> = obstacles
                 .iter()
-                .map(|&(x, y, r)| Body { center: Vector2::new(x, y), radius: r, velocity: Vector2::zeros(), course_time: 0.0 })
+                .map(|&(x, y, r)| Body::still(Vector2::new(x, y), r))
                 .collect();
             for &(x, y, radius) in &starts {
-                let b = Body { center: Vector2::new(x, y), radius, velocity: Vector2::zeros(), course_time: 0.0 };
+                let b = Body::still(Vector2::new(x, y), radius);
                 let clear = robots.iter().all(|o| (o.center - b.center).norm() >= o.radius + b.radius)
                     && obstacles.iter().all(|o| (o.center - b.center).norm() >= o.radius + b.radius);
                 if clear {
