@@ -3,9 +3,10 @@
 //! Each role can also run on its own: `fleet world`, `fleet planner`, ...
 
 pub mod bench;
+pub mod children;
 pub mod cli;
 pub mod launch;
 pub mod plot;
-pub mod signals;
 pub mod suite;
 pub mod summary;
+pub mod watch;

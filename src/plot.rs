@@ -13,7 +13,7 @@ use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use serde_json::Value;
+use shared::run_dir::{self, Report, RunDir};
 use shared::scenario::{ObstacleSpec, Scenario};
 use std::path::{Path, PathBuf};
 
@@ -55,7 +55,7 @@ pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>> {
 // ---------------------------------------------------------------------------
 // Inputs
 
-/// One row of trajectory.csv.
+/// One row of trajectory.csv, as the plots use it.
 #[derive(Debug, Clone, PartialEq)]
 struct Sample {
     tick: u64,
@@ -73,24 +73,35 @@ struct RunData {
     samples: Vec<Sample>,
     /// The last tick recorded.
     last_tick: u64,
-    report: Value,
+    report: Report,
     /// round_trip_us of each row of latency.csv.
     round_trips: Vec<f64>,
 }
 
 impl RunData {
     fn load(dir: &Path) -> Result<Self> {
-        let scenario_path = dir.join("scenario.toml");
-        let text = read(&scenario_path)?;
+        let run = RunDir::new(dir);
+        let scenario_path = run.file(run_dir::SCENARIO);
+        let text = std::fs::read_to_string(&scenario_path)
+            .with_context(|| format!("cannot read {}", scenario_path.display()))?;
         let scenario = Scenario::parse(&text, &scenario_path.display().to_string())
             .map_err(|e| anyhow::anyhow!("{e}"))?;
 
-        let trajectory_path = dir.join("trajectory.csv");
-        let mut samples = parse_trajectory(&read(&trajectory_path)?, &trajectory_path)?;
+        let mut samples: Vec<Sample> = run
+            .trajectory()?
+            .into_iter()
+            .map(|r| Sample {
+                tick: r.tick,
+                robot: r.robot as usize,
+                x: r.x,
+                y: r.y,
+                g: r.terms.map(|t| t[0]),
+            })
+            .collect();
         if let Some(s) = samples.iter().find(|s| s.robot >= scenario.robots.len()) {
             bail!(
                 "{}: robot {} is not in the scenario, which has {} robot(s)",
-                trajectory_path.display(),
+                run.file(run_dir::TRAJECTORY).display(),
                 s.robot,
                 scenario.robots.len()
             );
@@ -98,27 +109,18 @@ impl RunData {
         samples.sort_by_key(|s| (s.tick, s.robot));
         let last_tick = samples.last().map_or(0, |s| s.tick);
 
-        let report_path = dir.join("report.json");
-        let report: Value = serde_json::from_str(&read(&report_path)?)
-            .with_context(|| format!("{}: not valid JSON", report_path.display()))?;
-        if !report.is_object() {
-            bail!("{}: expected a JSON object", report_path.display());
-        }
+        let report = run.report()?;
         // A report from another run would silently mislabel the figures.
-        if let Some(n) = report.get("robots").and_then(Value::as_u64) {
-            if n as usize != scenario.robots.len() {
-                bail!(
-                    "{}: says {n} robot(s) but {} has {}",
-                    report_path.display(),
-                    scenario_path.display(),
-                    scenario.robots.len()
-                );
-            }
+        if report.robots != scenario.robots.len() {
+            bail!(
+                "{}: says {} robot(s) but {} has {}",
+                run.file(run_dir::REPORT).display(),
+                report.robots,
+                scenario_path.display(),
+                scenario.robots.len()
+            );
         }
-
-        let latency_path = dir.join("latency.csv");
-        let round_trips = parse_latency(&read(&latency_path)?, &latency_path)?;
-
+        let round_trips = run.latency()?.iter().map(|r| r.round_trip_us).collect();
         Ok(Self {
             scenario,
             samples,
@@ -141,110 +143,6 @@ impl RunData {
     fn name(&self) -> &str {
         &self.scenario.name
     }
-}
-
-fn read(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
-}
-
-/// The header of a CSV file, mapping column names to positions, so a
-/// reordered or extended file still reads.
-struct Header<'a> {
-    path: &'a Path,
-    names: Vec<&'a str>,
-}
-
-impl<'a> Header<'a> {
-    fn parse(text: &'a str, path: &'a Path, required: &[&str]) -> Result<Self> {
-        let Some(first) = text.lines().next() else {
-            bail!("{}: empty file, expected a header line", path.display());
-        };
-        let names: Vec<&str> = first.split(',').map(str::trim).collect();
-        for want in required {
-            if !names.contains(want) {
-                bail!(
-                    "{}:1: header has no `{want}` column (header: {first:?})",
-                    path.display()
-                );
-            }
-        }
-        Ok(Self { path, names })
-    }
-
-    fn index(&self, name: &str) -> usize {
-        // parse() checked every required column is present.
-        self.names.iter().position(|n| *n == name).unwrap_or(0)
-    }
-
-    /// The data rows with their 1-based line numbers; blank lines skipped.
-    fn rows(&self, text: &'a str) -> impl Iterator<Item = (usize, Vec<&'a str>)> + 'a {
-        text.lines()
-            .enumerate()
-            .skip(1)
-            .filter(|(_, l)| !l.trim().is_empty())
-            .map(|(i, l)| (i + 1, l.split(',').map(str::trim).collect()))
-    }
-
-    fn cell<'r>(&self, row: &'r [&'a str], line: usize, name: &str) -> Result<&'r str> {
-        row.get(self.index(name)).copied().with_context(|| {
-            format!(
-                "{}:{line}: row has {} cells, no `{name}` column",
-                self.path.display(),
-                row.len()
-            )
-        })
-    }
-
-    fn number<T: std::str::FromStr>(&self, row: &[&str], line: usize, name: &str) -> Result<T> {
-        let cell = self.cell(row, line, name)?;
-        cell.parse().ok().with_context(|| {
-            format!(
-                "{}:{line}: `{name}`: cannot read {cell:?} as a number",
-                self.path.display()
-            )
-        })
-    }
-
-    /// A finite real; NaN or infinity in a record means it is corrupt.
-    fn real(&self, row: &[&str], line: usize, name: &str) -> Result<f64> {
-        let v: f64 = self.number(row, line, name)?;
-        if !v.is_finite() {
-            bail!(
-                "{}:{line}: `{name}`: {v} is not finite",
-                self.path.display()
-            );
-        }
-        Ok(v)
-    }
-}
-
-fn parse_trajectory(text: &str, path: &Path) -> Result<Vec<Sample>> {
-    let header = Header::parse(text, path, &["tick", "robot", "x", "y", "g"])?;
-    header
-        .rows(text)
-        .map(|(line, row)| {
-            let g = if header.cell(&row, line, "g")?.is_empty() {
-                None
-            } else {
-                Some(header.real(&row, line, "g")?)
-            };
-            Ok(Sample {
-                tick: header.number(&row, line, "tick")?,
-                robot: header.number(&row, line, "robot")?,
-                x: header.real(&row, line, "x")?,
-                y: header.real(&row, line, "y")?,
-                g,
-            })
-        })
-        .collect()
-}
-
-fn parse_latency(text: &str, path: &Path) -> Result<Vec<f64>> {
-    let header = Header::parse(text, path, &["round_trip_us"])?;
-    header
-        .rows(text)
-        .map(|(line, row)| header.real(&row, line, "round_trip_us"))
-        .collect()
 }
 
 // ---------------------------------------------------------------------------
@@ -798,13 +696,15 @@ fn plot_latency(data: &RunData, path: &Path) -> Result<()> {
     rt.sort_by(f64::total_cmp);
     if rt.is_empty() {
         // Still write the figure, saying why it is blank; the report's
-        // percentiles, when present, are the next best thing.
-        let summary = &data.report["latency_us"]["round_trip"];
-        let report = match (summary["p50"].as_f64(), summary["p99"].as_f64()) {
-            (Some(p50), Some(p99)) => {
-                format!(" (report.json: p50 {p50:.0} µs, p99 {p99:.0} µs)")
-            }
-            _ => String::new(),
+        // percentiles, when it has any, are the next best thing.
+        let summary = data.report.latency_us.round_trip;
+        let report = if summary.p50 > 0.0 {
+            format!(
+                " (report.json: p50 {:.0} µs, p99 {:.0} µs)",
+                summary.p50, summary.p99
+            )
+        } else {
+            String::new()
         };
         let title = format!(
             "{}: round trip: no data in latency.csv{report}",
@@ -960,9 +860,14 @@ velocity = [0.01, 0.0]
         t
     }
 
-    const REPORT: &str = r#"{"robots": 2, "per_robot": [{"id": 0, "arrived_tick": 4},
-        {"id": 1, "arrived_tick": 4}],
-        "latency_us": {"round_trip": {"p50": 40.0, "p99": 300.0, "max": 310.0}}}"#;
+    /// A report of `robots` robots whose round trip p50 / p99 are given.
+    fn report(robots: usize, p50: f64, p99: f64) -> String {
+        let mut r = Report::nothing_seen("tiny", "t", run_dir::Outcome::Finished);
+        r.robots = robots;
+        r.latency_us.round_trip.p50 = p50;
+        r.latency_us.round_trip.p99 = p99;
+        serde_json::to_string(&r).unwrap()
+    }
 
     const LATENCY: &str = "tick,plans,round_trip_us,down_max_us,compute_max_us,up_max_us\n\
         0,2,45.5,10,20,5\n1,2,38.0,9,19,5\n2,2,310.0,200,20,5\n3,2,41.0,10,20,5\n";
@@ -980,7 +885,7 @@ velocity = [0.01, 0.0]
         run_dir(&[
             ("scenario.toml", SCENARIO),
             ("trajectory.csv", &t),
-            ("report.json", REPORT),
+            ("report.json", &report(2, 40.0, 300.0)),
             ("latency.csv", LATENCY),
         ])
     }
@@ -1073,10 +978,7 @@ velocity = [0.01, 0.0]
         let dir = run_dir(&[
             ("scenario.toml", &one),
             ("trajectory.csv", &traj),
-            (
-                "report.json",
-                r#"{"robots": 1, "latency_us": {"round_trip": {"p50": 40.0, "p99": 300.0}}}"#,
-            ),
+            ("report.json", &report(1, 40.0, 300.0)),
             (
                 "latency.csv",
                 "tick,plans,round_trip_us,down_max_us,compute_max_us,up_max_us\n",
@@ -1092,10 +994,11 @@ velocity = [0.01, 0.0]
     #[test]
     fn errors_name_the_file() {
         let t = trajectory();
+        let report = report(2, 40.0, 300.0);
         let full = [
             ("scenario.toml", SCENARIO),
             ("trajectory.csv", t.as_str()),
-            ("report.json", REPORT),
+            ("report.json", report.as_str()),
             ("latency.csv", LATENCY),
         ];
         for missing in [
@@ -1114,7 +1017,7 @@ velocity = [0.01, 0.0]
         let dir = run_dir(&[
             ("scenario.toml", SCENARIO),
             ("trajectory.csv", &garbled),
-            ("report.json", REPORT),
+            ("report.json", &report),
             ("latency.csv", LATENCY),
         ]);
         let err = format!("{:#}", plot_run(dir.path()).err().unwrap());
@@ -1135,7 +1038,7 @@ velocity = [0.01, 0.0]
         let dir = run_dir(&[
             ("scenario.toml", SCENARIO),
             ("trajectory.csv", &t),
-            ("report.json", REPORT),
+            ("report.json", &report),
             ("latency.csv", "tick,plans\n"),
         ]);
         let err = format!("{:#}", plot_run(dir.path()).err().unwrap());

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use serde_json::Value;
+use shared::run_dir::{Outage, Outcome, Report};
 use std::process::Command;
 use std::time::Duration;
 
@@ -13,15 +13,15 @@ fn tmp() -> tempfile::TempDir {
 }
 
 fn positions_of(run: &Run, robot: u32) -> Vec<(u64, f64, f64)> {
-    trajectory_rows(&run.trajectory())
+    run.rows()
         .into_iter()
-        .filter(|r| r.1 == robot)
-        .map(|r| (r.0, r.2, r.3))
+        .filter(|r| r.robot == robot)
+        .map(|r| (r.tick, r.x, r.y))
         .collect()
 }
 
-fn arrived(r: &Value, robot: usize) -> bool {
-    !r["per_robot"][robot]["arrived_tick"].is_null()
+fn arrived(r: &Report, robot: usize) -> bool {
+    r.per_robot[robot].arrived_tick.is_some()
 }
 
 /// Two planners killed and restarted 3 ticks later: every robot still
@@ -36,27 +36,15 @@ fn killed_and_restarted_planners_rejoin() {
         dir.path(),
     );
     let r = run.report();
-    assert!(run.status.success(), "{r:#}\n{}", run.stderr);
-    let outages = r["planner_outages"].as_array().unwrap();
-    assert_eq!(outages.len(), 2, "{r:#}");
-    assert_eq!(
-        (
-            outages[0]["robot"].as_u64(),
-            outages[0]["killed_tick"].as_u64(),
-            outages[0]["detected_tick"].as_u64(),
-            outages[0]["restarted_tick"].as_u64()
-        ),
-        (Some(2), Some(3), Some(3), Some(6))
-    );
-    assert_eq!(
-        (
-            outages[1]["robot"].as_u64(),
-            outages[1]["killed_tick"].as_u64(),
-            outages[1]["restarted_tick"].as_u64()
-        ),
-        (Some(4), Some(5), Some(8))
-    );
-    assert_eq!(r["collisions"], 0);
+    assert!(run.status.success(), "{r:#?}\n{}", run.stderr);
+    let outage = |robot, killed_tick, restarted_tick| Outage {
+        robot,
+        killed_tick,
+        detected_tick: killed_tick,
+        restarted_tick: Some(restarted_tick),
+    };
+    assert_eq!(r.planner_outages, vec![outage(2, 3, 6), outage(4, 5, 8)]);
+    assert_eq!(r.collisions, 0);
 }
 
 /// Without restarts a killed planner's robot holds where it was; the others
@@ -71,14 +59,14 @@ fn killed_planner_without_restart_holds() {
         dir.path(),
     );
     let r = run.report();
-    assert_eq!(run.status.code(), Some(1), "{r:#}");
-    assert_eq!(r["planner_outages"][0]["robot"], 1);
-    assert!(r["planner_outages"][0]["restarted_tick"].is_null());
+    assert_eq!(run.status.code(), Some(1), "{r:#?}");
+    assert_eq!(r.planner_outages[0].robot, 1);
+    assert_eq!(r.planner_outages[0].restarted_tick, None);
     assert!(!arrived(&r, 1));
     for robot in [0, 2, 3, 4] {
-        assert!(arrived(&r, robot), "robot {robot}: {r:#}");
+        assert!(arrived(&r, robot), "robot {robot}: {r:#?}");
     }
-    assert_eq!(r["collisions"], 0);
+    assert_eq!(r.collisions, 0);
     let held: Vec<_> = positions_of(&run, 1)
         .into_iter()
         .filter(|p| p.0 >= 2)
@@ -109,14 +97,10 @@ fn thirty_percent_random_kills_with_restarts() {
         dir.path(),
     );
     let r = run.report();
-    assert!(run.status.success(), "{r:#}\n{}", run.stderr);
-    assert_eq!(r["planner_outages"].as_array().unwrap().len(), 6, "{r:#}");
-    assert!(r["planner_outages"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .all(|o| !o["restarted_tick"].is_null()));
-    assert_eq!(r["collisions"], 0);
+    assert!(run.status.success(), "{r:#?}\n{}", run.stderr);
+    assert_eq!(r.planner_outages.len(), 6, "{r:#?}");
+    assert!(r.planner_outages.iter().all(|o| o.restarted_tick.is_some()));
+    assert_eq!(r.collisions, 0);
 }
 
 /// Same seed and same kill schedule, twice: identical trajectories.
@@ -149,10 +133,10 @@ fn crashing_planner_is_detected_within_one_tick() {
         dir.path(),
     );
     let r = run.report();
-    let outage = &r["planner_outages"][0];
-    assert_eq!(outage["robot"], 1, "{r:#}");
-    assert_eq!(outage["detected_tick"], 3);
-    assert_eq!(r["collisions"], 0);
+    let outage = &r.planner_outages[0];
+    assert_eq!(outage.robot, 1, "{r:#?}");
+    assert_eq!(outage.detected_tick, 3);
+    assert_eq!(r.collisions, 0);
     assert_eq!(run.status.code(), Some(1), "robot 1 cannot arrive");
 }
 
@@ -175,16 +159,13 @@ fn hanging_planner_costs_one_deadline_per_tick() {
         dir.path(),
     );
     let r = run.report();
-    assert_eq!(r["ticks"], 25, "{r:#}");
-    assert_eq!(r["plans_missing"], 25);
-    assert!(
-        r["planner_outages"].as_array().unwrap().is_empty(),
-        "a live planner is not lost"
-    );
+    assert_eq!(r.ticks, 25, "{r:#?}");
+    assert_eq!(r.plans_missing, 25);
+    assert!(r.planner_outages.is_empty(), "a live planner is not lost");
     assert!(!arrived(&r, 1));
     let p = positions_of(&run, 1);
     assert!(p.iter().all(|q| q.1 == p[0].1 && q.2 == p[0].2));
-    assert_eq!(r["collisions"], 0);
+    assert_eq!(r.collisions, 0);
 }
 
 /// NaN targets, targets beyond the step radius, and plans in another
@@ -208,7 +189,7 @@ fn garbage_plans_are_rejected_and_counted() {
         dir.path(),
     );
     let r = run.report();
-    assert_eq!(r["plans_rejected"], 3 * 20, "{r:#}");
+    assert_eq!(r.plans_rejected, 3 * 20, "{r:#?}");
     for robot in 0..3 {
         let p = positions_of(&run, robot);
         assert!(
@@ -217,7 +198,7 @@ fn garbage_plans_are_rejected_and_counted() {
         );
     }
     assert!(arrived(&r, 3) && arrived(&r, 4));
-    assert_eq!(r["collisions"], 0);
+    assert_eq!(r.collisions, 0);
 }
 
 /// A plan that arrives after its tick closed is refused as late.
@@ -240,9 +221,9 @@ fn late_plans_are_refused() {
     let r = run.report();
     // It sleeps 250 ms per plan, so it answers every second or third tick
     // of 100 ms, always after that tick closed: every plan it sends is late.
-    assert!(r["plans_late"].as_u64().unwrap() >= 3, "{r:#}");
-    assert_eq!(r["plans_late"], r["plans_rejected"]);
-    assert_eq!(r["plans_missing"], 12);
+    assert!(r.plans_late >= 3, "{r:#?}");
+    assert_eq!(r.plans_late, r.plans_rejected);
+    assert_eq!(r.plans_missing, 12);
     let p = positions_of(&run, 1);
     assert!(p.iter().all(|q| q.1 == p[0].1 && q.2 == p[0].2));
 }
@@ -268,10 +249,7 @@ fn hand_kill_refusal_and_hand_restart() {
         String::from_utf8_lossy(&second.stderr)
     );
 
-    kill(
-        pids["planners"]["0"].as_u64().unwrap() as u32,
-        libc::SIGKILL,
-    );
+    kill(pids.planners[&0], libc::SIGKILL);
     std::thread::sleep(Duration::from_millis(600));
     let stdout = std::fs::File::create(dir.path().join("hand.out")).unwrap();
     let mut by_hand = Guard(Some(
@@ -284,10 +262,10 @@ fn hand_kill_refusal_and_hand_restart() {
     let status = bg.guard.wait(Duration::from_secs(60));
     by_hand.wait(Duration::from_secs(5));
     let r = bg.report();
-    assert!(status.success(), "{r:#}");
-    let outage = &r["planner_outages"][0];
-    assert_eq!(outage["robot"], 0, "{r:#}");
-    assert!(!outage["restarted_tick"].is_null());
+    assert!(status.success(), "{r:#?}");
+    let outage = &r.planner_outages[0];
+    assert_eq!(outage.robot, 0, "{r:#?}");
+    assert!(outage.restarted_tick.is_some());
     assert!(arrived(&r, 0));
     assert_nothing_left(&bg.fleet, &pids_of(&bg.out));
 }
@@ -300,20 +278,15 @@ fn world_death_ends_planners_and_monitor() {
     let mut bg = start_fleet("world-dies", "crowd-20", &["--rate", "5"], dir.path());
     let pids = bg.wait_for_pids();
     std::thread::sleep(Duration::from_millis(800));
-    let mut others: Vec<u32> = pids["planners"]
-        .as_object()
-        .unwrap()
-        .values()
-        .map(|p| p.as_u64().unwrap() as u32)
-        .collect();
-    others.push(pids["monitor"].as_u64().unwrap() as u32);
-    kill(pids["world"].as_u64().unwrap() as u32, libc::SIGKILL);
+    let mut others: Vec<u32> = pids.planners.values().copied().collect();
+    others.push(pids.monitor);
+    kill(pids.world, libc::SIGKILL);
     // The launcher kills stragglers only after its 1.5 s grace, so exits
     // before that are the processes' own.
     let took = wait_all_dead(&others, Duration::from_secs(2));
     assert!(took < Duration::from_millis(1500), "took {took:?}");
     assert_eq!(bg.guard.wait(Duration::from_secs(10)).code(), Some(1));
-    assert_eq!(bg.report()["outcome"], "world-lost");
+    assert_eq!(bg.report().outcome, Outcome::WorldLost);
     let again = tmp();
     let fleet = bg.fleet.clone();
     let out = again.path().join("run");
@@ -343,11 +316,11 @@ fn monitor_death_does_not_stop_the_fleet() {
     let mut bg = start_fleet("monitor-dies", "paper-4", &["--rate", "10"], dir.path());
     let pids = bg.wait_for_pids();
     std::thread::sleep(Duration::from_millis(300));
-    kill(pids["monitor"].as_u64().unwrap() as u32, libc::SIGKILL);
+    kill(pids.monitor, libc::SIGKILL);
     let status = bg.guard.wait(Duration::from_secs(60));
     assert_eq!(status.code(), Some(1), "no verdict without a monitor");
-    let rows = trajectory_rows(&std::fs::read_to_string(bg.out.join("trajectory.csv")).unwrap());
-    let last = rows.iter().map(|r| r.0).max().unwrap();
+    let rows = rows_of(&bg.out);
+    let last = rows.iter().map(|r| r.tick).max().unwrap();
     assert!(
         last > 5 && last < 60,
         "the world ran to the end: last tick {last}"
@@ -395,8 +368,8 @@ fn interrupted_by(signal: i32, code: i32, test: &str) {
     assert_eq!(status.code(), Some(code));
     wait_all_dead(&pids, Duration::from_secs(2));
     let r = bg.report();
-    assert_eq!(r["outcome"], "aborted");
-    assert!(r["ticks"].as_u64().unwrap() >= 2, "{r:#}");
+    assert_eq!(r.outcome, Outcome::Aborted);
+    assert!(r.ticks >= 2, "{r:#?}");
     assert_nothing_left(&bg.fleet, &pids);
 }
 

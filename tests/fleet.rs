@@ -3,6 +3,7 @@
 mod common;
 
 use common::*;
+use shared::run_dir::Outcome;
 use std::time::{Duration, Instant};
 
 fn tmp() -> tempfile::TempDir {
@@ -16,13 +17,13 @@ fn paper_example(test: &str, scenario: &str, paper_ticks: f64) {
     let r = run.report();
     assert!(
         run.status.success(),
-        "{scenario} failed: {r:#}\n{}",
+        "{scenario} failed: {r:#?}\n{}",
         run.stderr
     );
-    assert_eq!(r["all_arrived"], true, "{r:#}");
-    assert_eq!(r["collisions"], 0, "{r:#}");
-    assert_eq!(r["plans_rejected"], 0, "{r:#}");
-    let ticks = r["makespan_ticks"].as_f64().unwrap();
+    assert!(r.all_arrived, "{r:#?}");
+    assert_eq!(r.collisions, 0, "{r:#?}");
+    assert_eq!(r.plans_rejected, 0, "{r:#?}");
+    let ticks = r.makespan_ticks.unwrap() as f64;
     assert!(
         (ticks - paper_ticks).abs() <= 0.25 * paper_ticks,
         "{scenario}: {ticks} ticks, the paper reports about {paper_ticks}"
@@ -60,9 +61,9 @@ fn a_run_draws_its_plots() {
     assert!(std::fs::read_to_string(run.out.join("trajectories.svg"))
         .unwrap()
         .contains("x (m)"));
-    // latency.csv: a header and one row per tick that had plans.
-    let latency = std::fs::read_to_string(run.out.join("latency.csv")).unwrap();
-    assert!(latency.lines().count() > 20, "{latency}");
+    // latency.csv: one row per tick that had plans.
+    let latency = shared::run_dir::RunDir::new(&run.out).latency().unwrap();
+    assert!(latency.len() > 20, "{latency:?}");
     let none = tmp();
     let run = run_fleet("no-plots", "paper-1", &["--no-plot"], none.path());
     assert!(run.status.success());
@@ -119,24 +120,20 @@ fn crowd_of_twenty_runs_to_the_end() {
     let dir = tmp();
     let run = run_fleet("crowd", "crowd-20", &[], dir.path());
     let r = run.report();
-    assert_eq!(r["robots"], 20);
-    assert_eq!(r["per_robot"].as_array().unwrap().len(), 20);
-    assert_eq!(r["outcome"], "finished");
-    assert!(r["ticks"].as_u64().unwrap() > 0);
-    assert_eq!(r["ticks_unobserved"], 0);
-    // Trajectory: a header plus 20 rows per observed tick.
-    let rows = run.trajectory().lines().count() - 1;
-    assert_eq!(rows as u64, 20 * (r["ticks"].as_u64().unwrap() + 1));
-    for key in [
-        "min_robot_distance",
-        "min_obstacle_clearance",
-        "makespan_ticks",
-        "plans_missing",
-        "safety_intrusions",
-    ] {
-        assert!(r.get(key).is_some(), "report lacks {key}");
-    }
-    assert!(r["latency_us"]["round_trip"]["p50"].as_f64().unwrap() > 0.0);
+    assert_eq!(r.robots, 20);
+    assert_eq!(r.per_robot.len(), 20);
+    assert_eq!(r.outcome, Outcome::Finished);
+    assert!(r.ticks > 0);
+    assert_eq!(r.ticks_unobserved, 0);
+    // Trajectory: 20 rows per observed tick, every tick whole.
+    let rows = run.rows();
+    assert_eq!(rows.len() as u64, 20 * (r.ticks + 1));
+    assert!(r.min_robot_distance.is_some() && r.min_obstacle_clearance.is_some());
+    assert!(r.latency_us.round_trip.p50 > 0.0);
+    assert!(
+        r.ticks_per_s > 0.0 && r.tick0_publish_ns.is_some(),
+        "{r:#?}"
+    );
 }
 
 /// While a fleet runs, every robot has its own planner process.
@@ -169,26 +166,13 @@ fn one_planner_process_per_robot() {
         std::thread::sleep(Duration::from_millis(20));
     }
     std::thread::sleep(Duration::from_millis(100));
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("pids.json")).unwrap()).unwrap();
-    let planners: Vec<u32> = v["planners"]
-        .as_object()
-        .unwrap()
-        .values()
-        .map(|p| p.as_u64().unwrap() as u32)
-        .collect();
-    assert_eq!(planners.len(), 20);
-    for pid in &planners {
+    let pids = shared::run_dir::RunDir::new(&out).pids().unwrap();
+    assert_eq!(pids.planners.len(), 20);
+    for pid in pids.planners.values() {
         assert_eq!(process_name(*pid).as_deref(), Some("planner"), "pid {pid}");
     }
-    assert_eq!(
-        process_name(v["world"].as_u64().unwrap() as u32).as_deref(),
-        Some("world")
-    );
-    assert_eq!(
-        process_name(v["monitor"].as_u64().unwrap() as u32).as_deref(),
-        Some("monitor")
-    );
+    assert_eq!(process_name(pids.world).as_deref(), Some("world"));
+    assert_eq!(process_name(pids.monitor).as_deref(), Some("monitor"));
     let status = guard.wait(Duration::from_secs(60));
     assert!(status.code().is_some());
     assert_nothing_left(&fleet, &pids_of(&out));

@@ -4,6 +4,7 @@
 mod common;
 
 use common::*;
+use shared::run_dir::{Outcome, Report};
 use std::collections::HashMap;
 
 fn tmp() -> tempfile::TempDir {
@@ -15,12 +16,12 @@ fn bench_scenario(name: &str) -> String {
 }
 
 /// The robot–robot clearance the report gives is surface to surface.
-fn assert_safe_and_arrived(r: &serde_json::Value) {
-    assert_eq!(r["all_arrived"], true, "{r:#}");
-    assert_eq!(r["robot_collisions"], 0, "{r:#}");
-    assert_eq!(r["obstacle_collisions"], 0, "{r:#}");
-    assert_eq!(r["plans_rejected"], 0, "{r:#}");
-    let clearance = r["min_robot_clearance"].as_f64().unwrap();
+fn assert_safe_and_arrived(r: &Report) {
+    assert!(r.all_arrived, "{r:#?}");
+    assert_eq!(r.robot_collisions, 0, "{r:#?}");
+    assert_eq!(r.obstacle_collisions, 0, "{r:#?}");
+    assert_eq!(r.plans_rejected, 0, "{r:#?}");
+    let clearance = r.min_robot_clearance.unwrap();
     assert!(clearance >= 0.0, "bodies touched: {clearance}");
 }
 
@@ -32,9 +33,9 @@ fn circle_32_swap_arrives_without_a_collision() {
     let dir = tmp();
     let run = run_fleet("circle32", &bench_scenario("circle-32"), &[], dir.path());
     let r = run.report();
-    assert!(run.status.success(), "{r:#}\n{}", run.stderr);
+    assert!(run.status.success(), "{r:#?}\n{}", run.stderr);
     assert_safe_and_arrived(&r);
-    assert_eq!(r["robots"], 32);
+    assert_eq!(r.robots, 32);
 }
 
 /// Planners killed at random ticks and restarted while the swap is at its
@@ -57,20 +58,18 @@ fn the_safety_layer_holds_while_planners_are_killed_and_restarted() {
         dir.path(),
     );
     let r = run.report();
-    assert!(run.status.success(), "{r:#}\n{}", run.stderr);
+    assert!(run.status.success(), "{r:#?}\n{}", run.stderr);
     assert_safe_and_arrived(&r);
-    let outages = r["planner_outages"].as_array().unwrap();
-    assert_eq!(outages.len(), 5, "{r:#}");
+    assert_eq!(r.planner_outages.len(), 5, "{r:#?}");
     // While its planner was down, each robot stood still.
-    let rows = trajectory_rows(&run.trajectory());
-    let at: HashMap<(u64, u32), (f64, f64)> = rows
+    let at: HashMap<(u64, u32), (f64, f64)> = run
+        .rows()
         .iter()
-        .map(|&(t, id, x, y)| ((t, id), (x, y)))
+        .map(|r| ((r.tick, r.robot), (r.x, r.y)))
         .collect();
-    for o in outages {
-        let robot = o["robot"].as_u64().unwrap() as u32;
-        let from = o["killed_tick"].as_u64().unwrap();
-        let to = o["restarted_tick"].as_u64().unwrap();
+    for o in &r.planner_outages {
+        let (robot, from) = (o.robot, o.killed_tick);
+        let to = o.restarted_tick.unwrap();
         let held = at[&(from, robot)];
         for t in from..=to {
             assert_eq!(at[&(t, robot)], held, "robot {robot} moved at tick {t}");
@@ -90,9 +89,9 @@ fn robots_cross_moving_obstacles_without_a_collision() {
         dir.path(),
     );
     let r = run.report();
-    assert!(run.status.success(), "{r:#}\n{}", run.stderr);
+    assert!(run.status.success(), "{r:#?}\n{}", run.stderr);
     assert_safe_and_arrived(&r);
-    assert!(r["min_obstacle_clearance"].as_f64().unwrap() >= 0.0);
+    assert!(r.min_obstacle_clearance.unwrap() >= 0.0);
 }
 
 /// The same swap planned by ORCA in the same planner processes: only the
@@ -112,11 +111,11 @@ fn orca_plans_in_the_same_fleet() {
     let r = run.report();
     assert!(
         matches!(run.status.code(), Some(0 | 1)),
-        "{r:#}\n{}",
+        "{r:#?}\n{}",
         run.stderr
     );
-    assert_eq!(r["outcome"], "finished", "{r:#}");
-    assert_eq!(r["all_arrived"], true, "{r:#}");
-    assert_eq!(r["plans_rejected"], 0, "{r:#}");
-    assert_eq!(r["plans_missing"], 0, "{r:#}");
+    assert_eq!(r.outcome, Outcome::Finished, "{r:#?}");
+    assert!(r.all_arrived, "{r:#?}");
+    assert_eq!(r.plans_rejected, 0, "{r:#?}");
+    assert_eq!(r.plans_missing, 0, "{r:#?}");
 }

@@ -166,7 +166,10 @@ fn ctrl_c_stops_the_running_fleet_and_exits_130() {
     let run = work_dir(pid).join("circle-128-eabc/run");
     let until = Instant::now() + Duration::from_secs(60);
     // Interrupt once the fleet ticks: trajectory.csv gets its first rows.
-    while std::fs::metadata(run.join("trajectory.csv")).map_or(true, |m| m.len() == 0) {
+    while shared::run_dir::RunDir::new(&run)
+        .trajectory()
+        .map_or(true, |rows| rows.is_empty())
+    {
         assert!(Instant::now() < until, "the fleet never ticked");
         std::thread::sleep(Duration::from_millis(20));
     }

@@ -1,7 +1,10 @@
 //! Per-tick checks over a stream of world states, with no I/O.
 
-use crate::report::{ContactEvent, Latency, Outage, Percentiles, Report, RobotReport};
 use hdrhistogram::Histogram;
+use shared::run_dir::{
+    ContactEvent, ContactKind, Latency, LatencyRow, Outage, Outcome, Percentiles, Report,
+    RobotReport,
+};
 use shared::{RobotStatus, WorldBody, WorldHeader};
 use std::collections::HashSet;
 
@@ -53,23 +56,12 @@ struct StallTrack {
     stalled: bool,
 }
 
-/// One tick's hop latencies, for `latency.csv` (microseconds; the slowest
-/// planner of the tick for each hop).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TickLatency {
-    pub tick: u64,
-    pub plans: usize,
-    pub round_trip_us: f64,
-    pub down_max_us: f64,
-    pub compute_max_us: f64,
-    pub up_max_us: f64,
-}
-
 /// Everything the monitor learns from the world states it sees.
 pub struct Observer {
     robot_safety: f64,
     goal_tolerance: f64,
     last: Option<(u64, u64)>, // (tick, publish_ns)
+    first: Option<(u64, u64)>,
     start: Vec<[f64; 2]>,
     goals: Vec<[f64; 2]>,
     position: Vec<[f64; 2]>,
@@ -97,8 +89,9 @@ pub struct Observer {
     up: Histogram<u64>,
     round_trip: Histogram<u64>,
     last_round_trip_ns: u64,
-    /// The previous tick's latencies, once this sample carried them.
-    pub tick_latency: Option<TickLatency>,
+    /// The previous tick's row of `latency.csv`, once this sample carried
+    /// its latencies.
+    pub tick_latency: Option<LatencyRow>,
 }
 
 impl Observer {
@@ -108,6 +101,7 @@ impl Observer {
             robot_safety: 0.0,
             goal_tolerance,
             last: None,
+            first: None,
             start: Vec::new(),
             goals: Vec::new(),
             position: Vec::new(),
@@ -158,6 +152,7 @@ impl Observer {
     pub fn observe(&mut self, header: &WorldHeader, body: &WorldBody) {
         let robots = body.robots(header);
         let tick = header.tick;
+        self.tick_latency = None;
         if let Some((last_tick, _)) = self.last {
             if tick <= last_tick {
                 return; // a repeat (history) or out of order: already counted
@@ -184,10 +179,9 @@ impl Observer {
         self.header = *header;
 
         // Latency of the previous tick, carried in this sample.
-        self.tick_latency = None;
         if let Some((last_tick, last_publish_ns)) = self.last {
             if last_tick + 1 == tick {
-                let mut row = TickLatency {
+                let mut row = LatencyRow {
                     tick: last_tick,
                     plans: 0,
                     round_trip_us: header.previous_round_trip_ns as f64 / 1e3,
@@ -218,6 +212,7 @@ impl Observer {
             }
         }
         self.last = Some((tick, header.publish_ns));
+        self.first.get_or_insert((tick, header.publish_ns));
 
         self.lost_planners = 0;
         for (i, r) in robots.iter().enumerate().take(self.position.len()) {
@@ -297,7 +292,7 @@ impl Observer {
                 Pair::Robots(a, b) => {
                     self.robot_collisions += 1;
                     (
-                        "robot-robot",
+                        ContactKind::RobotRobot,
                         a,
                         b,
                         dist(robots[a as usize].position, robots[b as usize].position),
@@ -306,7 +301,7 @@ impl Observer {
                 Pair::Obstacle(a, k) => {
                     self.obstacle_collisions += 1;
                     (
-                        "robot-obstacle",
+                        ContactKind::RobotObstacle,
                         a,
                         k,
                         dist(
@@ -349,12 +344,23 @@ impl Observer {
         )
     }
 
-    pub fn report(&self, scenario: &str, fleet: &str, outcome: &str) -> Report {
+    /// Ticks per second of wall time between the first and the last tick
+    /// observed (0 with fewer than two).
+    fn ticks_per_s(&self) -> f64 {
+        match (self.first, self.last) {
+            (Some((t0, ns0)), Some((t1, ns1))) if t1 > t0 && ns1 > ns0 => {
+                (t1 - t0) as f64 / ((ns1 - ns0) as f64 / 1e9)
+            }
+            _ => 0.0,
+        }
+    }
+
+    pub fn report(&self, scenario: &str, fleet: &str, outcome: Outcome) -> Report {
         let all_arrived = !self.start.is_empty() && self.arrived() == self.robots();
         Report {
             scenario: scenario.to_string(),
             fleet: fleet.to_string(),
-            outcome: outcome.to_string(),
+            outcome,
             robots: self.robots(),
             ticks: self.last_tick().unwrap_or(0),
             all_arrived,
@@ -384,6 +390,8 @@ impl Observer {
             plans_late: self.header.plans_late,
             stalls: self.stalls,
             ticks_unobserved: self.ticks_unobserved,
+            ticks_per_s: self.ticks_per_s(),
+            tick0_publish_ns: self.first.filter(|(t, _)| *t == 0).map(|(_, ns)| ns),
             latency_us: Latency {
                 down: percentiles(&self.down),
                 compute: percentiles(&self.compute),
@@ -488,7 +496,7 @@ mod tests {
         o.observe(&header(4, 1), &lost);
         o.observe(&header(5, 1), &lost);
         o.observe(&header(7, 1), &body(&[[0.0, 0.0]], &[RobotStatus::Holding]));
-        let r = o.report("s", "f", "finished");
+        let r = o.report("s", "f", Outcome::Finished);
         assert_eq!(
             r.planner_outages,
             vec![Outage {

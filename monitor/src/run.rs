@@ -1,24 +1,27 @@
-//! The monitor's iceoryx2 loop.
+//! The monitor's loop: wake on each tick, check every new world state in
+//! order, keep `latency.csv` whole after every tick and `report.json`
+//! current now and then, and write the final report however the run ends.
 
 use crate::check::Observer;
 use anyhow::Context;
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
-use shared::services::{self, node_names, Access, Ipc};
-use shared::FleetName;
-use shared::Phase;
-use std::io::{IsTerminal, Write};
+use shared::lifecycle::{self, WorldWatch};
+use shared::run_dir::{LatencyRow, Outcome, RunDir, TableWriter};
+use shared::services::{self, node_names, Access, Ipc, WorldStateService};
+use shared::{signals, FleetName, Phase};
+use std::io::IsTerminal;
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use tracing::{info, warn};
 
 /// `monitor`: watches a fleet and writes its report.
-#[derive(Debug, Clone, clap::Args)]
+#[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct MonitorArgs {
     /// Fleet name, as given to the world.
     #[arg(long)]
     pub fleet: String,
-    /// Directory for report.json; without it the report goes to stdout.
+    /// Directory for report.json and latency.csv; without it the report
+    /// goes to stdout.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Scenario name for the report.
@@ -32,79 +35,116 @@ pub struct MonitorArgs {
     pub connect_timeout_ms: u64,
 }
 
+impl MonitorArgs {
+    /// Arguments for a fleet with defaults for everything else.
+    pub fn new(fleet: &str) -> Self {
+        Self {
+            fleet: fleet.to_string(),
+            out: None,
+            scenario_name: "unknown".into(),
+            quiet: false,
+            connect_timeout_ms: 10_000,
+        }
+    }
+
+    /// The command line that parses back into exactly these arguments.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = vec![
+            "--fleet".into(),
+            self.fleet.clone(),
+            "--scenario-name".into(),
+            self.scenario_name.clone(),
+            "--connect-timeout-ms".into(),
+            self.connect_timeout_ms.to_string(),
+        ];
+        if let Some(out) = &self.out {
+            a.extend(["--out".into(), out.display().to_string()]);
+        }
+        if self.quiet {
+            a.push("--quiet".into());
+        }
+        a
+    }
+}
+
+/// How often the monitor checks that the world is alive.
 const WORLD_CHECK: Duration = Duration::from_millis(400);
+/// How often, at most, report.json is brought up to date while the run
+/// goes on: what a crash of the monitor would lose.
+const CHECKPOINT: Duration = Duration::from_secs(1);
 /// Without a terminal, a plain progress line every this many ticks.
 const PLAIN_EVERY: u64 = 25;
 
 pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
-    services::quiet_iceoryx2_logs();
     let fleet = FleetName::new(&args.fleet)?;
-    let node = services::node(
-        &fleet,
-        node_names::MONITOR,
-        SignalHandlingMode::HandleTerminationRequests,
-    )?;
+    let run_dir = args.out.as_ref().map(RunDir::new);
+    let node = services::node(&fleet, node_names::MONITOR)?;
+    let mut observer = Observer::new(0.0);
     let timeout = Duration::from_millis(args.connect_timeout_ms);
-    let Some(service) = services::await_world_service(&node, &fleet, timeout, || {
+    // A monitor stopped before the world appeared still leaves a report,
+    // of nothing, saying why.
+    let outcome = match lifecycle::await_world_service(&fleet, timeout, || {
         services::monitor_state(&node, &fleet, Access::Open)
-    })?
-    else {
-        return Ok(shared::exit::INTERRUPTED);
+    })? {
+        None => Outcome::Aborted,
+        Some(service) => watch(
+            &node,
+            &fleet,
+            &service,
+            &args,
+            run_dir.as_ref(),
+            &mut observer,
+        )?,
     };
+    let report = observer.report(&args.scenario_name, fleet.as_str(), outcome);
+    match &run_dir {
+        Some(dir) => dir.write_report(&report)?,
+        None => println!("{}", serde_json::to_string_pretty(&report)?),
+    }
+    info!(%outcome, passed = observer.passed(), "monitor done");
+    Ok(match (outcome, signals::received()) {
+        (_, Some(signal)) => signals::exit_code(signal),
+        (Outcome::Aborted, None) => shared::exit::INTERRUPTED,
+        _ if observer.passed() => shared::exit::OK,
+        _ => shared::exit::FAILED,
+    })
+}
+
+/// Watches the world's stream until the run ends; returns why it ended.
+fn watch(
+    node: &Node<Ipc>,
+    fleet: &FleetName,
+    service: &WorldStateService,
+    args: &MonitorArgs,
+    run_dir: Option<&RunDir>,
+    observer: &mut Observer,
+) -> anyhow::Result<Outcome> {
     let subscriber = service
         .subscriber_builder()
         .buffer_size(services::MONITOR_BUFFER)
         .create()
-        .map_err(|e| {
-            anyhow::anyhow!(
-                "cannot subscribe to the monitor stream: {e:?} (is another monitor running?)"
-            )
-        })?;
-    let listener = services::world_tick(&node, &fleet, Access::Open)?
+        .context("cannot subscribe to the monitor stream (is another monitor running?)")?;
+    let listener = services::world_tick(node, fleet, Access::Open)?
         .listener_builder()
         .create()
-        .map_err(|e| anyhow::anyhow!("cannot listen for ticks: {e:?}"))?;
-    let waitset = WaitSetBuilder::new()
-        .create::<Ipc>()
-        .map_err(|e| anyhow::anyhow!("cannot create a WaitSet: {e:?}"))?;
+        .context("cannot listen for ticks")?;
+    let waitset = services::waitset().context("cannot create a WaitSet")?;
+    let _signal_guard = signals::attach(&waitset).context("cannot watch for signals")?;
     let tick_guard = waitset
         .attach_notification(&listener)
-        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        .context("cannot attach the tick listener")?;
     let check_guard = waitset
         .attach_interval(WORLD_CHECK)
-        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-
-    let mut world = services::WorldWatch::new(&node);
-    let tty = std::io::stderr().is_terminal();
-    // One line updated in place on a terminal; plain lines otherwise.
-    let bar = (tty && !args.quiet).then(|| {
-        let bar = indicatif::ProgressBar::new_spinner();
-        bar.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} {msg}").expect("static template"),
-        );
-        bar
-    });
-    let mut latency_csv = match &args.out {
-        Some(dir) => {
-            let path = dir.join("latency.csv");
-            let mut w = std::io::BufWriter::new(
-                std::fs::File::create(&path)
-                    .with_context(|| format!("cannot write {}", path.display()))?,
-            );
-            writeln!(
-                w,
-                "tick,plans,round_trip_us,down_max_us,compute_max_us,up_max_us"
-            )?;
-            Some(w)
-        }
-        None => None,
-    };
-    let mut observer = Observer::new(0.0);
+        .context("cannot attach the world check")?;
+    let mut latency: Option<TableWriter<LatencyRow>> =
+        run_dir.map(RunDir::create_latency).transpose()?;
+    let mut world = WorldWatch::new(node);
+    let mut progress = Progress::new(args.quiet);
     let mut rejected_states = 0u64;
-    let mut printed_tick = None;
-    let outcome = 'run: loop {
+    let mut checkpoint = Checkpoint::new(run_dir, &args.scenario_name, fleet);
+    loop {
         let mut check_due = false;
-        let result = waitset
+        waitset
             .wait_and_process_once(|id| {
                 if id.has_event_from(&tick_guard) {
                     let _ = listener.try_wait(|_| {});
@@ -113,34 +153,27 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
                 }
                 CallbackProgression::Continue
             })
-            .map_err(|e| anyhow::anyhow!("waiting for the world failed: {e:?}"))?;
+            .context("waiting for the world failed")?;
         // Every sample is checked in order: safety is judged on every tick.
+        let mut ended = None;
         while let Some(sample) = subscriber
             .receive()
-            .map_err(|e| anyhow::anyhow!("cannot receive: {e:?}"))?
+            .context("cannot receive a world state")?
         {
             let header = sample.user_header();
             match header.check() {
                 Ok(phase) => {
                     observer.observe(header, sample.payload());
-                    if let (Some(w), Some(l)) = (latency_csv.as_mut(), observer.tick_latency) {
-                        writeln!(
-                            w,
-                            "{},{},{:.3},{:.3},{:.3},{:.3}",
-                            l.tick,
-                            l.plans,
-                            l.round_trip_us,
-                            l.down_max_us,
-                            l.compute_max_us,
-                            l.up_max_us
-                        )?;
+                    if let (Some(w), Some(row)) = (latency.as_mut(), observer.tick_latency) {
+                        w.push(&row);
                     }
                     if phase != Phase::Running {
-                        break 'run if phase == Phase::Finished {
-                            "finished"
+                        ended = Some(if phase == Phase::Finished {
+                            Outcome::Finished
                         } else {
-                            "aborted"
-                        };
+                            Outcome::Aborted
+                        });
+                        break;
                     }
                 }
                 Err(e) => {
@@ -149,45 +182,143 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
                 }
             }
         }
-        if !args.quiet && observer.last_tick() != printed_tick {
-            printed_tick = observer.last_tick();
-            match &bar {
-                Some(bar) => bar.set_message(observer.status_line()),
-                None if printed_tick.is_some_and(|t| t % PLAIN_EVERY == 0) => {
-                    eprintln!("{}", observer.status_line())
-                }
-                None => {}
+        if let Some(w) = latency.as_mut() {
+            w.commit()?;
+        }
+        progress.show(observer);
+        if let Some(outcome) = ended {
+            progress.clear();
+            return Ok(outcome);
+        }
+        if signals::received().is_some() {
+            progress.clear();
+            return Ok(Outcome::Aborted);
+        }
+        if check_due {
+            if !world.alive(node) {
+                progress.clear();
+                warn!("the world process is gone");
+                eprintln!(
+                    "monitor: the world of fleet {fleet} is gone; writing the report of what was seen"
+                );
+                return Ok(Outcome::WorldLost);
             }
+            checkpoint.maybe_write(observer)?;
         }
-        if result == WaitSetRunResult::TerminationRequest {
-            break "aborted";
-        }
-        if check_due && !world.alive(&node) {
-            warn!("the world process is gone");
-            eprintln!("\nmonitor: the world of fleet {fleet} is gone; writing the report of what was seen");
-            break "world-lost";
-        }
-    };
-    if let Some(bar) = &bar {
-        bar.finish_and_clear();
     }
-    if let Some(w) = latency_csv.as_mut() {
-        w.flush()?;
-    }
-    let report = observer.report(&args.scenario_name, fleet.as_str(), outcome);
-    let json = serde_json::to_string_pretty(&report)?;
-    match &args.out {
-        Some(dir) => {
-            let path = dir.join("report.json");
-            std::fs::write(&path, json + "\n")
-                .with_context(|| format!("cannot write {}", path.display()))?;
+}
+
+/// Brings `report.json` up to date (outcome `running`) at most every
+/// [`CHECKPOINT`], when ticks have passed since the last time.
+struct Checkpoint<'a> {
+    run_dir: Option<&'a RunDir>,
+    scenario: &'a str,
+    fleet: &'a FleetName,
+    written: Option<(Instant, Option<u64>)>,
+}
+
+impl<'a> Checkpoint<'a> {
+    fn new(run_dir: Option<&'a RunDir>, scenario: &'a str, fleet: &'a FleetName) -> Self {
+        Self {
+            run_dir,
+            scenario,
+            fleet,
+            written: None,
         }
-        None => println!("{json}"),
     }
-    info!(outcome, passed = observer.passed(), "monitor done");
-    Ok(match outcome {
-        "aborted" => shared::exit::INTERRUPTED,
-        _ if observer.passed() => shared::exit::OK,
-        _ => shared::exit::FAILED,
-    })
+
+    fn maybe_write(&mut self, observer: &Observer) -> anyhow::Result<()> {
+        let Some(dir) = self.run_dir else {
+            return Ok(());
+        };
+        let tick = observer.last_tick();
+        let due = match self.written {
+            None => tick.is_some(),
+            Some((at, last)) => last != tick && at.elapsed() >= CHECKPOINT,
+        };
+        if due {
+            dir.write_report(&observer.report(
+                self.scenario,
+                self.fleet.as_str(),
+                Outcome::Running,
+            ))?;
+            self.written = Some((Instant::now(), tick));
+        }
+        Ok(())
+    }
+}
+
+/// The status line: one line updated in place on a terminal, a plain line
+/// every [`PLAIN_EVERY`] ticks otherwise, nothing with `--quiet`.
+struct Progress {
+    quiet: bool,
+    bar: Option<indicatif::ProgressBar>,
+    shown: Option<u64>,
+}
+
+impl Progress {
+    fn new(quiet: bool) -> Self {
+        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+            let bar = indicatif::ProgressBar::new_spinner();
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{spinner} {msg}")
+                    .expect("static template"),
+            );
+            bar
+        });
+        Self {
+            quiet,
+            bar,
+            shown: None,
+        }
+    }
+
+    fn show(&mut self, observer: &Observer) {
+        if self.quiet || observer.last_tick() == self.shown {
+            return;
+        }
+        self.shown = observer.last_tick();
+        match &self.bar {
+            Some(bar) => bar.set_message(observer.status_line()),
+            None if self.shown.is_some_and(|t| t % PLAIN_EVERY == 0) => {
+                eprintln!("{}", observer.status_line())
+            }
+            None => {}
+        }
+    }
+
+    fn clear(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: MonitorArgs,
+    }
+
+    /// What the launcher means is what the monitor parses.
+    #[test]
+    fn arguments_survive_the_command_line() {
+        let plain = MonitorArgs::new("f");
+        let full = MonitorArgs {
+            out: Some(PathBuf::from("runs/x y")),
+            scenario_name: "crowd-20".into(),
+            quiet: true,
+            connect_timeout_ms: 5,
+            ..plain.clone()
+        };
+        for args in [plain, full] {
+            let argv = std::iter::once("monitor".to_string()).chain(args.to_args());
+            assert_eq!(Cli::try_parse_from(argv).unwrap().args, args);
+        }
+    }
 }

@@ -1,9 +1,12 @@
 //! The planner crate: the EABC optimiser (Liang & Lee 2015, SPEC §2), the
 //! standard ABC baseline, the paper's test functions, the hybrid planning
-//! objective (SPEC §1) with `plan_step`, and the per-robot planner process.
+//! objective (SPEC §1) with `plan_step`, one robot's whole decision at a
+//! tick ([`decide`]), and the per-robot planner process ([`process`]).
 
 pub mod abc;
 pub mod deadlock;
+pub mod decide;
+pub mod fault;
 pub mod functions;
 pub mod objective;
 pub mod optimizer;

@@ -1,7 +1,8 @@
 //! Exit codes, the same for every binary of the project (see the README).
 
+use crate::lifecycle::{ClaimError, FleetInUse};
 use crate::scenario::ScenarioError;
-use crate::services::{FleetInUse, FleetNameError};
+use crate::services::FleetNameError;
 
 /// Every robot arrived and nothing collided.
 pub const OK: i32 = 0;
@@ -26,12 +27,16 @@ pub fn code_of(result: anyhow::Result<i32>) -> i32 {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            let bad_input = e.chain().any(|c| {
-                c.is::<ScenarioError>()
-                    || c.is::<FleetNameError>()
-                    || c.is::<BadInput>()
-                    || c.is::<FleetInUse>()
-            });
+            // A BadInput given as context is found by downcasting; errors
+            // with a source chain by walking it.
+            let bad_input = e.downcast_ref::<BadInput>().is_some()
+                || e.chain().any(|c| {
+                    c.is::<ScenarioError>()
+                        || c.is::<FleetNameError>()
+                        || c.is::<BadInput>()
+                        || c.is::<FleetInUse>()
+                        || matches!(c.downcast_ref::<ClaimError>(), Some(ClaimError::InUse(_)))
+                });
             if bad_input {
                 BAD_INPUT
             } else {

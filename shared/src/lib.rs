@@ -5,14 +5,19 @@
 //! service names and their sizing, the scenario schema, and the seed
 //! derivation that makes planners reproducible across restarts.
 
+pub mod args;
 pub mod clock;
 pub mod exit;
 pub mod faults;
+pub mod lifecycle;
 pub mod logging;
 pub mod plan;
+pub mod process;
+pub mod run_dir;
 pub mod scenario;
 pub mod seed;
 pub mod services;
+pub mod signals;
 pub mod world_state;
 
 pub use plan::Plan;

@@ -3,14 +3,23 @@
 //!
 //! The world creates every service; the others open them. Attributes live in
 //! these functions only, so a creator and an opener can never disagree.
+//! What happens to a fleet as a whole (claiming its name, clearing what a
+//! crash left, finding and watching its processes) is in [`crate::lifecycle`].
 
 use crate::plan::Plan;
 use crate::world_state::{WorldBody, WorldHeader, MAX_ROBOTS};
 use iceoryx2::config::Config;
+use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::{EventCreateError, EventOpenError};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeCreateError, PublishSubscribeOpenError,
+};
 use iceoryx2::service::port_factory::{event, publish_subscribe};
+use iceoryx2::service::service_name::ServiceNameError;
+use iceoryx2::waitset::WaitSetCreateError;
 use std::fmt;
 
 pub type Ipc = ipc::Service;
@@ -66,8 +75,11 @@ impl FleetName {
     }
 
     /// The iceoryx2 file prefix that isolates this fleet from every other.
+    /// It ends in '.', which no fleet name holds, so one fleet's prefix is
+    /// never the start of another's (`fleet_a.` against `fleet_a_b.`): a
+    /// reset of fleet `a` cannot touch the files of fleet `a_b`.
     pub fn prefix(&self) -> String {
-        format!("fleet_{}_", self.0)
+        format!("fleet_{}.", self.0)
     }
 
     /// An iceoryx2 config that sees only this fleet. Built from defaults, not
@@ -107,6 +119,8 @@ pub mod node_names {
     pub const WORLD: &str = "world";
     pub const MONITOR: &str = "monitor";
     pub const LAUNCHER: &str = "launcher";
+    /// `fleet bench` watching a fleet it started.
+    pub const BENCH: &str = "bench";
     pub fn planner(robot: u32) -> String {
         format!("planner-{robot}")
     }
@@ -123,31 +137,83 @@ pub enum Access {
     Open,
 }
 
-/// An iceoryx2 failure, already worded for a user (which service, which
-/// fleet, and iceoryx2's own reason).
+/// An iceoryx2 failure: which node or service, and iceoryx2's own error as
+/// the source, so `{:#}` prints the whole chain.
 #[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct TransportError(pub String);
+pub enum TransportError {
+    /// iceoryx2 does not take this string as a node name.
+    #[error("{name:?} is not a valid iceoryx2 node name")]
+    NodeName {
+        name: String,
+        #[source]
+        source: SemanticStringError,
+    },
+    /// iceoryx2 does not take this string as a service name.
+    #[error("{name:?} is not a valid iceoryx2 service name")]
+    ServiceName {
+        name: String,
+        #[source]
+        source: ServiceNameError,
+    },
+    /// The process's node in the fleet could not be made.
+    #[error("cannot create iceoryx2 node {name:?} in fleet {fleet}")]
+    Node {
+        name: String,
+        fleet: String,
+        #[source]
+        source: NodeCreationFailure,
+    },
+    /// The world could not create a publish-subscribe service.
+    #[error("cannot create service {name}")]
+    CreateStream {
+        name: String,
+        #[source]
+        source: PublishSubscribeCreateError,
+    },
+    /// A publish-subscribe service is not there (yet) or does not match.
+    #[error("cannot open service {name}")]
+    OpenStream {
+        name: String,
+        #[source]
+        source: PublishSubscribeOpenError,
+    },
+    /// The world could not create an event service.
+    #[error("cannot create service {name}")]
+    CreateEvent {
+        name: String,
+        #[source]
+        source: EventCreateError,
+    },
+    /// An event service is not there (yet) or does not match.
+    #[error("cannot open service {name}")]
+    OpenEvent {
+        name: String,
+        #[source]
+        source: EventOpenError,
+    },
+}
 
 pub type TransportResult<T> = std::result::Result<T, TransportError>;
 
-fn err(msg: String) -> TransportError {
-    TransportError(msg)
-}
-
 fn service_name(name: &str) -> TransportResult<ServiceName> {
-    ServiceName::new(name).map_err(|e| err(format!("bad service name {name:?}: {e:?}")))
+    ServiceName::new(name).map_err(|source| TransportError::ServiceName {
+        name: name.to_string(),
+        source,
+    })
 }
 
+/// Creates or opens a built service, naming it in the error.
 macro_rules! finish {
-    ($builder:expr, $access:expr, $name:expr) => {
+    ($builder:expr, $access:expr, $name:expr, $create:ident, $open:ident) => {
         match $access {
-            Access::Create => $builder
-                .create()
-                .map_err(|e| err(format!("cannot create service {}: {e:?}", $name))),
-            Access::Open => $builder
-                .open()
-                .map_err(|e| err(format!("cannot open service {}: {e:?}", $name))),
+            Access::Create => $builder.create().map_err(|source| TransportError::$create {
+                name: $name,
+                source,
+            }),
+            Access::Open => $builder.open().map_err(|source| TransportError::$open {
+                name: $name,
+                source,
+            }),
         }
     };
 }
@@ -171,7 +237,7 @@ pub fn world_state(
         .subscriber_max_buffer_size(2)
         .subscriber_max_borrowed_samples(2)
         .enable_safe_overflow(true);
-    finish!(builder, access, name)
+    finish!(builder, access, name, CreateStream, OpenStream)
 }
 
 /// World state for the monitor: deep buffer so a descheduled monitor still
@@ -193,7 +259,7 @@ pub fn monitor_state(
         .subscriber_max_buffer_size(MONITOR_BUFFER)
         .subscriber_max_borrowed_samples(2)
         .enable_safe_overflow(true);
-    finish!(builder, access, name)
+    finish!(builder, access, name, CreateStream, OpenStream)
 }
 
 /// One robot's plans. `max_publishers(1)` is the rule that refuses a second
@@ -215,7 +281,7 @@ pub fn plan(
         .subscriber_max_buffer_size(4)
         .subscriber_max_borrowed_samples(2)
         .enable_safe_overflow(true);
-    finish!(builder, access, name)
+    finish!(builder, access, name, CreateStream, OpenStream)
 }
 
 /// Wakes planners and the monitor when a new world state is out.
@@ -231,7 +297,7 @@ pub fn world_tick(
         .max_notifiers(2)
         .max_listeners(MAX_ROBOTS + SLACK)
         .max_nodes(FLEET_NODES);
-    finish!(builder, access, name)
+    finish!(builder, access, name, CreateEvent, OpenEvent)
 }
 
 /// A per-robot wake-up event: the alternative to [`world_tick`] that
@@ -250,7 +316,7 @@ pub fn robot_tick(
         .max_notifiers(2)
         .max_listeners(2)
         .max_nodes(4);
-    finish!(builder, access, name)
+    finish!(builder, access, name, CreateEvent, OpenEvent)
 }
 
 /// Wakes the world when a plan is out.
@@ -269,132 +335,7 @@ pub fn plans_ready(
         // subscriber that has something.
         .event_id_max_value(MAX_ROBOTS)
         .max_nodes(FLEET_NODES);
-    finish!(builder, access, name)
-}
-
-/// Waits for a service the world creates (it may start after us), trying
-/// `open` every 20 ms. `Ok(None)` when a termination request came first.
-pub fn await_world_service<T>(
-    node: &Node<Ipc>,
-    fleet: &FleetName,
-    timeout: std::time::Duration,
-    mut open: impl FnMut() -> TransportResult<T>,
-) -> TransportResult<Option<T>> {
-    let until = std::time::Instant::now() + timeout;
-    loop {
-        match open() {
-            Ok(service) => return Ok(Some(service)),
-            Err(e) if std::time::Instant::now() >= until => {
-                return Err(err(format!(
-                    "no world of fleet {fleet} appeared within {} ms ({e})",
-                    timeout.as_millis()
-                )))
-            }
-            Err(_) => {
-                if node.wait(std::time::Duration::from_millis(20)).is_err() {
-                    return Ok(None);
-                }
-            }
-        }
-    }
-}
-
-/// A fleet name that is in use by a live process.
-#[derive(Debug, thiserror::Error)]
-#[error(
-    "fleet {fleet} is already running (live pids {pids:?}); stop it or use another --fleet name"
-)]
-pub struct FleetInUse {
-    pub fleet: String,
-    pub pids: Vec<i32>,
-}
-
-/// Makes the fleet name ours for a run: clears what a crashed fleet of that
-/// name left ([`reset_stale_fleet`]), then creates the launcher's node, so
-/// that from here on the name is visibly in use, even while the world and
-/// the planners are still making their nodes: a second `fleet run` with the
-/// same name in that window would otherwise find no live node and clear
-/// the files they are creating. A second check after making the node
-/// catches most of two launchers starting at once (one or both refuse);
-/// what remains is a window of a few milliseconds, between one launcher's
-/// check and its removal of files, that only a lock could close.
-/// Hold the node for the whole run; drop it before the final reset.
-pub fn claim_fleet(fleet: &FleetName) -> anyhow::Result<Node<Ipc>> {
-    reset_stale_fleet(fleet)?;
-    let claim = node(fleet, node_names::LAUNCHER, SignalHandlingMode::Disabled)?;
-    let others = live_pids(fleet, Some(claim.id()));
-    if !others.is_empty() {
-        return Err(FleetInUse {
-            fleet: fleet.to_string(),
-            pids: others,
-        }
-        .into());
-    }
-    Ok(claim)
-}
-
-/// The pids of the fleet's live nodes, but for the node `except`.
-fn live_pids(fleet: &FleetName, except: Option<&iceoryx2::identifiers::UniqueNodeId>) -> Vec<i32> {
-    use iceoryx2::node::NodeView;
-    let mut pids = Vec::new();
-    let _ = Node::<Ipc>::list(&fleet.config(), |state| {
-        if let NodeState::Alive(view) = &state {
-            if except != Some(view.id()) {
-                pids.push(
-                    view.details()
-                        .as_ref()
-                        .map_or(0, |d| d.process_id().value()),
-                );
-            }
-        }
-        CallbackProgression::Continue
-    });
-    pids
-}
-
-/// Makes a fleet name usable again after any crash. With no live node in
-/// the fleet nobody uses its files, so every file of its prefix goes: this
-/// also removes what iceoryx2's own dead-node cleanup cannot, a node killed
-/// while it was being created or cleaned up (it is neither alive nor
-/// recognisably dead, and the services it touched would stay forever).
-/// Refuses when a node of the fleet is alive. Returns the files removed.
-pub fn reset_stale_fleet(fleet: &FleetName) -> Result<usize, FleetInUse> {
-    let pids = live_pids(fleet, None);
-    if !pids.is_empty() {
-        return Err(FleetInUse {
-            fleet: fleet.to_string(),
-            pids,
-        });
-    }
-    let prefix = fleet.prefix();
-    let mut removed = 0;
-    let mut stack = vec![
-        std::path::PathBuf::from("/dev/shm"),
-        std::path::PathBuf::from("/tmp/iceoryx2"),
-    ];
-    while let Some(dir) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&dir) else {
-            continue;
-        };
-        for entry in entries.flatten() {
-            let path = entry.path();
-            if path.is_dir() {
-                stack.push(path);
-            } else if entry.file_name().to_string_lossy().starts_with(&prefix)
-                && std::fs::remove_file(&path).is_ok()
-            {
-                removed += 1;
-                // A node directory left empty by this goes too.
-                if let Some(parent) = path
-                    .parent()
-                    .filter(|p| p.starts_with("/tmp/iceoryx2/nodes/"))
-                {
-                    let _ = std::fs::remove_dir(parent);
-                }
-            }
-        }
-    }
-    Ok(removed)
+    finish!(builder, access, name, CreateEvent, OpenEvent)
 }
 
 /// Who removes what dead processes of the fleet left behind.
@@ -410,25 +351,23 @@ pub enum DeadNodeCleanup {
     Explicit,
 }
 
-/// A node of this fleet. Signal handling is the caller's choice: each
-/// process has exactly one owner of SIGINT/SIGTERM.
-pub fn node(
-    fleet: &FleetName,
-    name: &str,
-    signals: SignalHandlingMode,
-) -> TransportResult<Node<Ipc>> {
-    node_with(fleet, name, signals, DeadNodeCleanup::Eager)
+/// A node of this fleet. iceoryx2 never handles signals in this project:
+/// every process owns them itself ([`crate::signals`]), so the node and
+/// every WaitSet are made with [`SignalHandlingMode::Disabled`].
+pub fn node(fleet: &FleetName, name: &str) -> TransportResult<Node<Ipc>> {
+    node_with(fleet, name, DeadNodeCleanup::Eager)
 }
 
 /// [`node`] with a choice of dead-node cleanup.
 pub fn node_with(
     fleet: &FleetName,
     name: &str,
-    signals: SignalHandlingMode,
     cleanup: DeadNodeCleanup,
 ) -> TransportResult<Node<Ipc>> {
-    let node_name =
-        NodeName::new(name).map_err(|e| err(format!("bad node name {name:?}: {e:?}")))?;
+    let node_name = NodeName::new(name).map_err(|source| TransportError::NodeName {
+        name: name.to_string(),
+        source,
+    })?;
     let mut config = fleet.config();
     if cleanup == DeadNodeCleanup::Explicit {
         config.global.node.cleanup_dead_nodes_on_creation = false;
@@ -438,72 +377,21 @@ pub fn node_with(
     NodeBuilder::new()
         .config(&config)
         .name(&node_name)
-        .signal_handling_mode(signals)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
-        .map_err(|e| {
-            err(format!(
-                "cannot create iceoryx2 node {name:?} in fleet {fleet}: {e:?}"
-            ))
+        .map_err(|source| TransportError::Node {
+            name: name.to_string(),
+            fleet: fleet.to_string(),
+            source,
         })
 }
 
-/// The pid of the live node called `name` in this fleet, from iceoryx2's
-/// node list. Listing reads every node's files: resolve a pid once and then
-/// watch it with [`pid_alive`], which is O(1).
-pub fn live_node_pid(node: &Node<Ipc>, name: &str) -> Option<i32> {
-    use iceoryx2::node::NodeView;
-    let mut pid = None;
-    let _ = Node::<Ipc>::list(node.config(), |state| {
-        if let NodeState::Alive(view) = &state {
-            if let Some(d) = view
-                .details()
-                .as_ref()
-                .filter(|d| d.name().as_str() == name)
-            {
-                pid = Some(d.process_id().value());
-                return CallbackProgression::Stop;
-            }
-        }
-        CallbackProgression::Continue
-    });
-    pid
-}
-
-/// The pid of the fleet's live world.
-pub fn world_pid(node: &Node<Ipc>) -> Option<i32> {
-    live_node_pid(node, node_names::WORLD)
-}
-
-/// Whether a process runs. A zombie does not: it is dead, only not reaped.
-pub fn pid_alive(pid: i32) -> bool {
-    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        Ok(stat) => !stat
-            .rsplit(')')
-            .next()
-            .is_some_and(|rest| rest.trim_start().starts_with('Z')),
-        Err(_) => false,
-    }
-}
-
-/// Tells whether the world is still alive, cheaply enough for a timer.
-pub struct WorldWatch {
-    pid: Option<i32>,
-}
-
-impl WorldWatch {
-    pub fn new(node: &Node<Ipc>) -> Self {
-        Self {
-            pid: world_pid(node),
-        }
-    }
-
-    /// False once the world process has gone.
-    pub fn alive(&mut self, node: &Node<Ipc>) -> bool {
-        if self.pid.is_none() {
-            self.pid = world_pid(node);
-        }
-        self.pid.is_some_and(pid_alive)
-    }
+/// A WaitSet that leaves signals to [`crate::signals`]; attach
+/// [`crate::signals::attach`] to it so that a signal wakes it.
+pub fn waitset() -> Result<WaitSet<Ipc>, WaitSetCreateError> {
+    WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
 }
 
 /// Keeps iceoryx2's own logging quiet unless asked for with `IOX2_LOG_LEVEL`:
@@ -529,7 +417,7 @@ mod tests {
         let f = FleetName::new("f1").unwrap();
         assert_eq!(f.world_state(), "f1/world/state");
         assert_eq!(f.plan(7), "f1/robot/7/plan");
-        assert_eq!(f.prefix(), "fleet_f1_");
+        assert_eq!(f.prefix(), "fleet_f1.");
     }
 
     #[test]
@@ -541,29 +429,18 @@ mod tests {
         assert_eq!(node_names::planner_robot("world"), None);
     }
 
-    /// A claimed name is refused to the next claim, with the claimer's pid,
-    /// and is free again once the claim is dropped. Real iceoryx2 nodes,
-    /// under a fleet name of this test's own.
+    /// No fleet's prefix starts another's, whatever the two names.
     #[test]
-    fn a_claimed_fleet_name_is_refused_until_released() {
-        let fleet = FleetName::new(&format!("claim-{}", std::process::id())).unwrap();
-        let claim = claim_fleet(&fleet).expect("a fresh name");
-        let refused = claim_fleet(&fleet).expect_err("claimed twice");
-        let in_use = refused.downcast_ref::<FleetInUse>().expect("FleetInUse");
-        assert_eq!(in_use.pids, vec![std::process::id() as i32]);
-        assert!(reset_stale_fleet(&fleet).is_err(), "reset while claimed");
-        drop(claim);
-        let again = claim_fleet(&fleet).expect("free after the drop");
-        drop(again);
-        reset_stale_fleet(&fleet).expect("nothing alive");
-        let leftovers = |dir: &str| {
-            std::fs::read_dir(dir).map_or(0, |entries| {
-                entries
-                    .flatten()
-                    .filter(|e| e.file_name().to_string_lossy().starts_with(&fleet.prefix()))
-                    .count()
-            })
-        };
-        assert_eq!(leftovers("/dev/shm") + leftovers("/tmp/iceoryx2/nodes"), 0);
+    fn no_prefix_is_the_start_of_another() {
+        let names = ["a", "a_b", "a-b", "ab", "a_", "a__b"];
+        for x in names {
+            for y in names.iter().filter(|y| **y != x) {
+                let (px, py) = (
+                    FleetName::new(x).unwrap().prefix(),
+                    FleetName::new(y).unwrap().prefix(),
+                );
+                assert!(!py.starts_with(&px), "{px} starts {py}");
+            }
+        }
     }
 }

@@ -5,13 +5,93 @@
 //! The ratio of our round trip to this one is our protocol's overhead,
 //! measured on the same machine at the same moment.
 
+use crate::children::{self, ChildGuard, Output, Program};
 use anyhow::Context;
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
+use serde::{Deserialize, Serialize};
 use shared::clock::monotonic_ns;
-use shared::services::{self, Access, Ipc};
-use shared::{FleetName, Phase, Plan, PlannerSettings, WorldBody, WorldHeader};
+use shared::services::{self, Access};
+use shared::{signals, FleetName, Phase, Plan, PlannerSettings, WorldBody, WorldHeader};
 use std::time::{Duration, Instant};
+
+/// What the floor publisher prints: the round trip of the bare transport,
+/// microseconds, over the ticks every subscriber answered.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FloorResult {
+    pub p50: f64,
+    pub p99: f64,
+    pub p999: f64,
+    pub max: f64,
+    /// Replies not in by a tick's deadline.
+    pub misses: u64,
+    /// Ticks measured.
+    pub ticks: u64,
+}
+
+impl Wake {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Shared => "shared",
+            Self::PerRobot => "per-robot",
+        }
+    }
+}
+
+/// Measures the floor for `robots` subscribers over `ticks` ticks, each
+/// subscriber burning `burn_ns` of CPU per reply: one publisher and
+/// `robots` subscriber processes, started and reaped here.
+pub fn measure(robots: u32, ticks: u64, burn_ns: u64, wake: Wake) -> anyhow::Result<FloorResult> {
+    let fleet = FleetName::new(&format!("floor-{}-{robots}", std::process::id()))?;
+    let wake_arg = wake.name().to_string();
+    let publisher_args = [
+        "--fleet".to_string(),
+        fleet.to_string(),
+        "--robots".into(),
+        robots.to_string(),
+        "--ticks".into(),
+        ticks.to_string(),
+        "--wake".into(),
+        wake_arg.clone(),
+    ];
+    let mut publisher = children::start(
+        Program::Fleet("floor-publisher"),
+        &publisher_args,
+        Output::Capture,
+    )?;
+    let mut stdout = publisher.stdout().context("the floor publisher's stdout")?;
+    let mut subscribers: Vec<ChildGuard> = Vec::with_capacity(robots as usize);
+    for robot in 0..robots {
+        let args = [
+            "--fleet".to_string(),
+            fleet.to_string(),
+            "--robot".into(),
+            robot.to_string(),
+            "--burn-ns".into(),
+            burn_ns.to_string(),
+            "--wake".into(),
+            wake_arg.clone(),
+        ];
+        subscribers.push(children::start(
+            Program::Fleet("floor-subscriber"),
+            &args,
+            Output::Inherit,
+        )?);
+    }
+    let mut printed = String::new();
+    std::io::Read::read_to_string(&mut stdout, &mut printed)
+        .context("reading the floor publisher")?;
+    let status = publisher.wait_for(Duration::from_secs(10))?;
+    children::reap_together(subscribers.iter_mut(), Duration::from_secs(3))?;
+    drop(publisher);
+    drop(subscribers);
+    // Publisher and subscribers are reaped: their fleet's files are ours.
+    let _ = shared::lifecycle::reset_stale_fleet(&fleet);
+    anyhow::ensure!(
+        status.is_some_and(|s| s.success()),
+        "the floor publisher failed ({status:?})"
+    );
+    serde_json::from_str(&printed).context("the floor publisher printed no result")
+}
 
 /// `fleet floor-publisher`: the world's stand-in.
 #[derive(Debug, Clone, clap::Args)]
@@ -73,16 +153,8 @@ fn header(tick: u64, robots: u32, phase: Phase) -> WorldHeader {
 /// Runs the floor publisher; prints one JSON object with the round-trip
 /// distribution (µs) on stdout.
 pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
-    services::quiet_iceoryx2_logs();
     let fleet = FleetName::new(&args.fleet)?;
-    let e = |what: &str, err: &dyn std::fmt::Debug| {
-        anyhow::anyhow!("floor: cannot create {what}: {err:?}")
-    };
-    let node = services::node(
-        &fleet,
-        shared::services::node_names::WORLD,
-        SignalHandlingMode::HandleTerminationRequests,
-    )?;
+    let node = services::node(&fleet, shared::services::node_names::WORLD)?;
     let n = args.robots as usize;
     let mut plans = Vec::with_capacity(n);
     let mut plan_services = Vec::with_capacity(n);
@@ -91,18 +163,18 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
         plans.push(
             s.subscriber_builder()
                 .create()
-                .map_err(|x| e("a plan subscriber", &x))?,
+                .context("floor: a plan subscriber")?,
         );
         plan_services.push(s);
     }
     let ready = services::plans_ready(&node, &fleet, Access::Create)?
         .listener_builder()
         .create()
-        .map_err(|x| e("the listener", &x))?;
+        .context("floor: the listener")?;
     let tick = services::world_tick(&node, &fleet, Access::Create)?
         .notifier_builder()
         .create()
-        .map_err(|x| e("the notifier", &x))?;
+        .context("floor: the notifier")?;
     let mut per_robot = Vec::new();
     if args.wake == Wake::PerRobot {
         for robot in 0..args.robots {
@@ -110,20 +182,19 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
                 services::robot_tick(&node, &fleet, robot, Access::Create)?
                     .notifier_builder()
                     .create()
-                    .map_err(|x| e("a robot notifier", &x))?,
+                    .context("floor: a robot notifier")?,
             );
         }
     }
     let state = services::world_state(&node, &fleet, Access::Create)?
         .publisher_builder()
         .create()
-        .map_err(|x| e("the publisher", &x))?;
-    let waitset = WaitSetBuilder::new()
-        .create::<Ipc>()
-        .map_err(|x| e("a WaitSet", &x))?;
+        .context("floor: the publisher")?;
+    let waitset = services::waitset().context("floor: a WaitSet")?;
+    let _signal_guard = signals::attach(&waitset).context("floor: the signal wake-up")?;
     let guard = waitset
         .attach_notification(&ready)
-        .map_err(|x| e("the attachment", &x))?;
+        .context("floor: the attachment")?;
     let body = Box::new(WorldBody::EMPTY);
 
     let until = Instant::now() + Duration::from_secs(20);
@@ -132,6 +203,9 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
         .any(|s| s.dynamic_config().number_of_publishers() == 0)
     {
         anyhow::ensure!(Instant::now() < until, "floor: subscribers did not start");
+        if let Some(signal) = signals::received() {
+            return Ok(signals::exit_code(signal));
+        }
         let _ = waitset.wait_and_process_once_with_timeout(
             |_| {
                 let _ = ready.try_wait(|_| {});
@@ -151,18 +225,18 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
         } else {
             Phase::Running
         };
-        let mut sample = state.loan_uninit().map_err(|x| e("a sample", &x))?;
+        let mut sample = state.loan_uninit().context("floor: a sample")?;
         let publish = header(t, args.robots, phase);
         *sample.user_header_mut() = publish;
         sample
             .write_payload(*body)
             .send()
-            .map_err(|x| e("a send", &x))?;
+            .context("floor: a send")?;
         if per_robot.is_empty() || phase == Phase::Finished {
-            tick.notify().map_err(|x| e("a notify", &x))?;
+            tick.notify().context("floor: a notify")?;
         }
         for notifier in &per_robot {
-            notifier.notify().map_err(|x| e("a notify", &x))?;
+            notifier.notify().context("floor: a notify")?;
         }
         if phase == Phase::Finished {
             break;
@@ -178,7 +252,7 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
                 break;
             }
             woken.clear();
-            let r = waitset
+            waitset
                 .wait_and_process_once_with_timeout(
                     |id| {
                         if id.has_event_from(&guard) {
@@ -188,12 +262,12 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
                     },
                     close - now,
                 )
-                .map_err(|x| e("a wait", &x))?;
-            if r == WaitSetRunResult::TerminationRequest {
-                return Ok(shared::exit::INTERRUPTED);
+                .context("floor: a wait")?;
+            if let Some(signal) = signals::received() {
+                return Ok(signals::exit_code(signal));
             }
             for &i in woken.iter().filter(|i| **i < n) {
-                while let Some(p) = plans[i].receive().map_err(|x| e("a receive", &x))? {
+                while let Some(p) = plans[i].receive().context("floor: a receive")? {
                     if p.payload().tick == t && !answered[i] {
                         answered[i] = true;
                         pending -= 1;
@@ -207,43 +281,37 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
         }
     }
     let us = |q: f64| histogram.value_at_quantile(q) as f64 / 1e3;
-    println!(
-        "{}",
-        serde_json::json!({ "p50": us(0.5), "p99": us(0.99), "p999": us(0.999), "max": histogram.max() as f64 / 1e3, "misses": misses, "ticks": histogram.len() })
-    );
+    let result = FloorResult {
+        p50: us(0.5),
+        p99: us(0.99),
+        p999: us(0.999),
+        max: histogram.max() as f64 / 1e3,
+        misses,
+        ticks: histogram.len(),
+    };
+    println!("{}", serde_json::to_string(&result)?);
     Ok(shared::exit::OK)
 }
 
 /// Runs one floor subscriber until the publisher says it is finished.
 pub fn subscriber(args: FloorSubscriberArgs) -> anyhow::Result<i32> {
-    services::quiet_iceoryx2_logs();
     let fleet = FleetName::new(&args.fleet)?;
-    let e = |what: &str, err: &dyn std::fmt::Debug| {
-        anyhow::anyhow!("floor subscriber: cannot create {what}: {err:?}")
-    };
-    let node = services::node(
-        &fleet,
-        &services::node_names::planner(args.robot),
-        SignalHandlingMode::HandleTerminationRequests,
-    )?;
-    let until = Instant::now() + Duration::from_secs(20);
-    let state = loop {
-        match services::world_state(&node, &fleet, Access::Open) {
-            Ok(s) => break s,
-            Err(err) if Instant::now() >= until => {
-                return Err(err).context("floor publisher did not appear")
-            }
-            Err(_) => std::thread::sleep(Duration::from_millis(10)),
-        }
+    let node = services::node(&fleet, &services::node_names::planner(args.robot))?;
+    let Some(state) =
+        shared::lifecycle::await_world_service(&fleet, Duration::from_secs(20), || {
+            services::world_state(&node, &fleet, Access::Open)
+        })?
+    else {
+        return Ok(signals::received().map_or(shared::exit::INTERRUPTED, signals::exit_code));
     };
     let subscriber = state
         .subscriber_builder()
         .create()
-        .map_err(|x| e("the subscriber", &x))?;
+        .context("floor: the subscriber")?;
     let listener = services::world_tick(&node, &fleet, Access::Open)?
         .listener_builder()
         .create()
-        .map_err(|x| e("the listener", &x))?;
+        .context("floor: the listener")?;
     let robot_listener = match args.wake {
         Wake::PerRobot => {
             // The publisher creates these before the world-state service.
@@ -252,7 +320,7 @@ pub fn subscriber(args: FloorSubscriberArgs) -> anyhow::Result<i32> {
                 service
                     .listener_builder()
                     .create()
-                    .map_err(|x| e("the robot listener", &x))?,
+                    .context("floor: the robot listener")?,
             )
         }
         Wake::Shared => None,
@@ -260,31 +328,30 @@ pub fn subscriber(args: FloorSubscriberArgs) -> anyhow::Result<i32> {
     let ready = services::plans_ready(&node, &fleet, Access::Open)?
         .notifier_builder()
         .create()
-        .map_err(|x| e("the notifier", &x))?;
+        .context("floor: the notifier")?;
     let publisher = services::plan(&node, &fleet, args.robot, Access::Open)?
         .publisher_builder()
         .create()
-        .map_err(|x| e("the publisher", &x))?;
+        .context("floor: the publisher")?;
     let id = EventId::new(args.robot as usize);
     let _ = ready.notify_with_custom_event_id(id);
-    let waitset = WaitSetBuilder::new()
-        .create::<Ipc>()
-        .map_err(|x| e("a WaitSet", &x))?;
+    let waitset = services::waitset().context("floor: a WaitSet")?;
+    let _signal_guard = signals::attach(&waitset).context("floor: the signal wake-up")?;
     let _guard = waitset
         .attach_notification(&listener)
-        .map_err(|x| e("the attachment", &x))?;
+        .context("floor: the attachment")?;
     let _robot_guard = match &robot_listener {
         Some(l) => Some(
             waitset
                 .attach_notification(l)
-                .map_err(|x| e("the attachment", &x))?,
+                .context("floor: the attachment")?,
         ),
         None => None,
     };
     let mut last = None;
     loop {
         let mut newest = None;
-        while let Some(s) = subscriber.receive().map_err(|x| e("a receive", &x))? {
+        while let Some(s) = subscriber.receive().context("floor: a receive")? {
             newest = Some(s);
         }
         if let Some(sample) = newest {
@@ -313,23 +380,24 @@ pub fn subscriber(args: FloorSubscriberArgs) -> anyhow::Result<i32> {
                 };
                 publisher
                     .loan_uninit()
-                    .map_err(|x| e("a loan", &x))?
+                    .context("floor: a loan")?
                     .write_payload(plan)
                     .send()
-                    .map_err(|x| e("a send", &x))?;
+                    .context("floor: a send")?;
                 let _ = ready.notify_with_custom_event_id(id);
             }
         }
-        match waitset.wait_and_process_once(|_| {
-            let _ = listener.try_wait(|_| {});
-            if let Some(l) = &robot_listener {
-                let _ = l.try_wait(|_| {});
-            }
-            CallbackProgression::Continue
-        }) {
-            Ok(WaitSetRunResult::TerminationRequest) => return Ok(shared::exit::INTERRUPTED),
-            Ok(_) => {}
-            Err(x) => return Err(e("a wait", &x)),
+        waitset
+            .wait_and_process_once(|_| {
+                let _ = listener.try_wait(|_| {});
+                if let Some(l) = &robot_listener {
+                    let _ = l.try_wait(|_| {});
+                }
+                CallbackProgression::Continue
+            })
+            .context("floor: a wait")?;
+        if let Some(signal) = signals::received() {
+            return Ok(signals::exit_code(signal));
         }
     }
 }

@@ -3,13 +3,17 @@
 
 pub mod floor;
 
-use crate::launch::{spawn, TickWatch};
+use crate::children::{self, Output, Program};
+use crate::launch::RunArgs;
+use crate::watch::TickWatch;
 use anyhow::Context;
-use serde_json::{json, Value};
+use serde::{Deserialize, Serialize};
+use shared::clock::monotonic_ns;
+use shared::run_dir::{Percentiles, Pids, Report, RunDir};
+use shared::services::node_names;
 use shared::FleetName;
 use std::path::{Path, PathBuf};
-use std::process::Stdio;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use world::run::Mode;
 
 /// `fleet bench`: run a synthetic fleet at each size and report latency.
@@ -19,12 +23,12 @@ pub struct BenchArgs {
     #[arg(long, value_delimiter = ',', default_values_t = [1u32, 5, 10, 50, 100])]
     pub robots: Vec<u32>,
     /// Ticks per size.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, value_parser = clap::value_parser!(u64).range(2..))]
     pub ticks: u64,
     #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
     pub mode: Mode,
     /// Tick rate for real time (implies --mode realtime; default 10 Hz there).
-    #[arg(long)]
+    #[arg(long, value_parser = shared::args::tick_rate)]
     pub rate: Option<f64>,
     /// Write one JSON object per size here (measures the floor too).
     #[arg(long)]
@@ -39,6 +43,89 @@ pub struct BenchArgs {
     #[arg(long, value_enum, default_value_t = floor::Wake::Shared)]
     pub floor_wake: floor::Wake,
 }
+
+/// The median and the 99th percentile, microseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Median {
+    pub p50: f64,
+    pub p99: f64,
+}
+
+/// The tail of a distribution, microseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Tail {
+    pub p50: f64,
+    pub p99: f64,
+    pub p999: f64,
+    pub max: f64,
+}
+
+impl From<Percentiles> for Median {
+    fn from(p: Percentiles) -> Self {
+        Self {
+            p50: p.p50,
+            p99: p.p99,
+        }
+    }
+}
+
+impl From<Percentiles> for Tail {
+    fn from(p: Percentiles) -> Self {
+        Self {
+            p50: p.p50,
+            p99: p.p99,
+            p999: p.p999,
+            max: p.max,
+        }
+    }
+}
+
+/// One fleet size of `fleet bench --json`. Scripts read these keys.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BenchRow {
+    pub robots: u32,
+    /// "lockstep" or "realtime".
+    pub mode: String,
+    /// Ticks the run lasted.
+    pub ticks: u64,
+    pub ticks_per_s: f64,
+    /// World publish → the tick's last plan received.
+    pub round_trip_us: Tail,
+    pub compute_us: Median,
+    /// World publish → planner receive.
+    pub down_us: Median,
+    /// Plans not in by their tick's deadline.
+    pub deadline_misses: u64,
+    /// The largest planner's resident set at mid-run, KiB.
+    pub planner_rss_kib: u64,
+    /// The largest planner's proportional set (shared pages divided among
+    /// the processes sharing them) at mid-run, KiB.
+    pub planner_pss_kib: u64,
+    /// Launch of `fleet run` → tick 0 published.
+    pub startup_ms: f64,
+    /// The bare transport's round trip, same size, same moment (null
+    /// without `--floor` or `--json`).
+    pub floor_round_trip_us: Option<Median>,
+    /// Round trip p50 over the floor's p50.
+    pub floor_ratio: Option<f64>,
+}
+
+/// The keys of every `--json` row; the README documents each.
+pub const BENCH_KEYS: [&str; 13] = [
+    "robots",
+    "mode",
+    "ticks",
+    "ticks_per_s",
+    "round_trip_us",
+    "compute_us",
+    "down_us",
+    "deadline_misses",
+    "planner_rss_kib",
+    "planner_pss_kib",
+    "startup_ms",
+    "floor_round_trip_us",
+    "floor_ratio",
+];
 
 /// A grid of robots 1 m apart driving toward goals 1 km away: every
 /// planner plans every tick for the whole run, with a few neighbours.
@@ -57,170 +144,113 @@ fn synthetic_scenario(robots: u32, ticks: u64) -> String {
     s
 }
 
-fn rss_kib(pid: u32) -> Option<u64> {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
+/// A `/proc/PID/...` field in kB, e.g. `VmRSS:` of `status`, `Pss:` of
+/// `smaps_rollup`.
+fn proc_kib(pid: u32, file: &str, field: &str) -> Option<u64> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/{file}")).ok()?;
+    let line = text.lines().find(|l| l.starts_with(field))?;
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
-fn planner_pids(out: &Path) -> Vec<u32> {
-    let Ok(text) = std::fs::read_to_string(out.join("pids.json")) else {
-        return Vec::new();
+/// The largest planner's RSS and PSS, KiB.
+fn planner_memory(pids: &Pids) -> (u64, u64) {
+    let max = |file, field| {
+        pids.planners
+            .values()
+            .filter_map(|&p| proc_kib(p, file, field))
+            .max()
+            .unwrap_or(0)
     };
-    let Ok(v) = serde_json::from_str::<Value>(&text) else {
-        return Vec::new();
-    };
-    v["planners"]
-        .as_object()
-        .map(|m| {
-            m.values()
-                .filter_map(|p| p.as_u64())
-                .map(|p| p as u32)
-                .collect()
-        })
-        .unwrap_or_default()
+    (max("status", "VmRSS:"), max("smaps_rollup", "Pss:"))
 }
 
+/// What one size's fleet run gave.
 struct FleetResult {
-    report: Value,
+    report: Report,
     startup_ms: f64,
-    ticks_per_s: f64,
     planner_rss_kib: u64,
+    planner_pss_kib: u64,
 }
 
 fn run_size(args: &BenchArgs, robots: u32, dir: &Path) -> anyhow::Result<FleetResult> {
     let scenario = dir.join("scenario-in.toml");
     std::fs::write(&scenario, synthetic_scenario(robots, args.ticks))?;
-    let fleet = format!("bench-{}-{robots}", std::process::id());
-    let out = dir.join("run");
-    let mut run_args = vec![
-        scenario.display().to_string(),
-        "--out".into(),
-        out.display().to_string(),
-        "--fleet".into(),
-        fleet.clone(),
-        "--quiet".into(),
-    ];
-    if let Some(rate) = args.rate {
-        run_args.extend(["--rate".into(), rate.to_string()]);
-    } else if args.mode == Mode::Realtime {
-        run_args.extend(["--mode".into(), "realtime".into()]);
-    }
-    let launched = Instant::now();
-    let mut child = spawn("run", &run_args, true)?;
-    let mut watch = TickWatch::new(&FleetName::new(&fleet)?);
-    let (mut first, mut last_seen, mut rss) = (None, None, 0u64);
-    let mut rss_sampled = false;
+    let fleet = FleetName::new(&format!("bench-{}-{robots}", std::process::id()))?;
+    let run = RunDir::new(dir.join("run"));
+    let run_args = RunArgs {
+        out: Some(run.path().to_path_buf()),
+        fleet: Some(fleet.to_string()),
+        quiet: true,
+        no_plot: true,
+        mode: args.mode,
+        rate: args.rate,
+        ..RunArgs::new(&scenario.display().to_string())
+    };
+    let launched_ns = monotonic_ns();
+    let mut child = children::start(Program::Fleet("run"), &run_args.to_args(), Output::Quiet)?;
+    // Memory is sampled at mid-run through a node of our own in the
+    // fleet, made only once the launcher has claimed the name (pids.json
+    // is written after that) and dropped right after the sample.
+    let mut watch = None;
+    let mut memory = (0, 0);
+    let mut sampled = false;
     let status = loop {
         if let Some(status) = child.try_wait()? {
             break status;
         }
-        if let Some(tick) = watch.latest() {
-            if tick >= 1 && first.is_none() {
-                first = Some((Instant::now(), tick));
-            }
-            if last_seen.is_none_or(|(_, t)| t < tick) {
-                last_seen = Some((Instant::now(), tick));
-            }
-            if !rss_sampled && tick >= args.ticks / 2 {
-                rss = planner_pids(&out)
-                    .iter()
-                    .filter_map(|p| rss_kib(*p))
-                    .max()
-                    .unwrap_or(0);
-                rss_sampled = true;
+        if !sampled {
+            if let Ok(pids) = run.pids() {
+                let w = watch.get_or_insert_with(|| TickWatch::new(&fleet, node_names::BENCH));
+                if w.latest().is_some_and(|t| t >= args.ticks / 2) {
+                    memory = planner_memory(&pids);
+                    sampled = true;
+                    watch = None;
+                }
             }
         }
-        std::thread::sleep(Duration::from_millis(1));
+        std::thread::sleep(Duration::from_millis(2));
     };
-    drop(watch);
-    let _ = status; // robots never arrive in the synthetic scenario: exit 1 is expected
-    let report: Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("report.json"))
-            .context("the bench fleet wrote no report")?,
-    )?;
-    let (t1, tick1) = first.context("the bench fleet never ticked")?;
-    let (tn, tickn) = last_seen.expect("set with first");
-    let ticks_per_s = if tickn > tick1 {
-        (tickn - tick1) as f64 / (tn - t1).as_secs_f64()
-    } else {
-        0.0
-    };
+    // A run that ended before mid-run: our node kept the launcher from
+    // clearing the fleet's last files, so clear them now.
+    if watch.take().is_some() {
+        let _ = shared::lifecycle::reset_stale_fleet(&fleet);
+    }
+    // Robots never arrive in the synthetic scenario: exit 1 is expected.
+    let report = run.report().with_context(|| {
+        format!(
+            "the bench fleet of {robots} robots wrote no report (`fleet run` exited with {status})"
+        )
+    })?;
+    let startup_ms = report
+        .tick0_publish_ns
+        .map_or(f64::NAN, |ns| ns.saturating_sub(launched_ns) as f64 / 1e6);
     Ok(FleetResult {
         report,
-        startup_ms: (t1 - launched).as_secs_f64() * 1e3,
-        ticks_per_s,
-        planner_rss_kib: rss,
+        startup_ms,
+        planner_rss_kib: memory.0,
+        planner_pss_kib: memory.1,
     })
 }
 
-fn run_floor(robots: u32, ticks: u64, burn_ns: u64, wake: floor::Wake) -> anyhow::Result<Value> {
-    let wake_arg = match wake {
-        floor::Wake::Shared => "shared",
-        floor::Wake::PerRobot => "per-robot",
-    };
-    let fleet = format!("floor-{}-{robots}", std::process::id());
-    let name = FleetName::new(&fleet)?;
-    let exe = std::env::current_exe()?;
-    let publisher = std::process::Command::new(&exe)
-        .args([
-            "floor-publisher",
-            "--fleet",
-            &fleet,
-            "--robots",
-            &robots.to_string(),
-            "--ticks",
-            &ticks.to_string(),
-            "--wake",
-            wake_arg,
-        ])
-        .stdout(Stdio::piped())
-        .stdin(Stdio::null())
-        .spawn()?;
-    let mut subscribers = Vec::new();
-    for robot in 0..robots {
-        subscribers.push(
-            std::process::Command::new(&exe)
-                .args([
-                    "floor-subscriber",
-                    "--fleet",
-                    &fleet,
-                    "--robot",
-                    &robot.to_string(),
-                    "--burn-ns",
-                    &burn_ns.to_string(),
-                    "--wake",
-                    wake_arg,
-                ])
-                .stdin(Stdio::null())
-                .spawn()?,
-        );
-    }
-    let output = publisher.wait_with_output()?;
-    for mut s in subscribers {
-        let until = Instant::now() + Duration::from_secs(3);
-        while s.try_wait()?.is_none() && Instant::now() < until {
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        let _ = s.kill();
-        let _ = s.wait();
-    }
-    // Publisher and subscribers are reaped: their fleet's files are ours.
-    let _ = shared::services::reset_stale_fleet(&name);
-    anyhow::ensure!(output.status.success(), "the floor publisher failed");
-    Ok(serde_json::from_slice(&output.stdout)?)
-}
-
 pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
-    let temp = tempdir_under(args.keep.as_deref())?;
+    for &n in &args.robots {
+        if n == 0 || n as usize > shared::MAX_ROBOTS {
+            return Err(shared::exit::BadInput(format!(
+                "--robots {n}: sizes are 1..={}",
+                shared::MAX_ROBOTS
+            ))
+            .into());
+        }
+    }
+    let temp = WorkDir::new(args.keep.as_deref())?;
     let mode = if args.rate.is_some() || args.mode == Mode::Realtime {
-        "realtime"
+        Mode::Realtime
     } else {
-        "lockstep"
+        Mode::Lockstep
     };
     let with_floor = args.floor || args.json.is_some();
     println!(
-        "{:>6} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>6} {:>8} {:>8} {}",
+        "{:>6} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>6} {:>8} {:>8} {:>8} {}",
         "robots",
         "ticks/s",
         "rt p50",
@@ -232,6 +262,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
         "dn p99",
         "miss",
         "rss KiB",
+        "pss KiB",
         "start ms",
         if with_floor {
             "floor p50 / p99 (ratio)"
@@ -241,52 +272,63 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
     );
     let mut rows = Vec::new();
     for &n in &args.robots {
-        anyhow::ensure!(
-            n >= 1 && n as usize <= shared::MAX_ROBOTS,
-            "--robots {n}: sizes are 1..={}",
-            shared::MAX_ROBOTS
-        );
+        if let Some(signal) = shared::signals::received() {
+            return Ok(shared::signals::exit_code(signal));
+        }
         let dir = temp.path.join(format!("n{n}"));
         std::fs::create_dir_all(&dir)?;
         let r = run_size(&args, n, &dir)?;
-        let lat = &r.report["latency_us"];
-        let f = |v: &Value| v.as_f64().unwrap_or(0.0);
-        let compute_p50_ns = (f(&lat["compute"]["p50"]) * 1e3) as u64;
+        let lat = r.report.latency_us;
         let floor = if with_floor {
-            Some(run_floor(n, args.ticks, compute_p50_ns, args.floor_wake)?)
+            let burn_ns = (lat.compute.p50 * 1e3) as u64;
+            Some(floor::measure(n, args.ticks, burn_ns, args.floor_wake)?)
         } else {
             None
         };
-        let floor_text = floor.as_ref().map_or(String::new(), |fl| {
-            format!(
-                "{:.0} / {:.0} us ({:.2}x)",
-                f(&fl["p50"]),
-                f(&fl["p99"]),
-                f(&lat["round_trip"]["p50"]) / f(&fl["p50"]).max(1e-9)
-            )
-        });
+        let row = BenchRow {
+            robots: n,
+            mode: mode.name().to_string(),
+            ticks: r.report.ticks,
+            ticks_per_s: r.report.ticks_per_s,
+            round_trip_us: lat.round_trip.into(),
+            compute_us: lat.compute.into(),
+            down_us: lat.down.into(),
+            deadline_misses: r.report.plans_missing,
+            planner_rss_kib: r.planner_rss_kib,
+            planner_pss_kib: r.planner_pss_kib,
+            startup_ms: r.startup_ms,
+            floor_round_trip_us: floor.map(|f| Median {
+                p50: f.p50,
+                p99: f.p99,
+            }),
+            floor_ratio: floor.map(|f| lat.round_trip.p50 / f.p50.max(1e-9)),
+        };
+        let floor_text = match (row.floor_round_trip_us, row.floor_ratio) {
+            (Some(f), Some(ratio)) => format!("{:.0} / {:.0} us ({ratio:.2}x)", f.p50, f.p99),
+            _ => String::new(),
+        };
         println!(
-            "{:>6} {:>9.0} {:>9.0} {:>9.0} {:>9.0} {:>9.0} {:>8.1} {:>8.0} {:>8.0} {:>6} {:>8} {:>8.0} {}",
-            n, r.ticks_per_s, f(&lat["round_trip"]["p50"]), f(&lat["round_trip"]["p99"]), f(&lat["round_trip"]["p999"]), f(&lat["round_trip"]["max"]),
-            f(&lat["compute"]["p50"]), f(&lat["down"]["p50"]), f(&lat["down"]["p99"]), r.report["plans_missing"], r.planner_rss_kib, r.startup_ms, floor_text
+            "{:>6} {:>9.0} {:>9.0} {:>9.0} {:>9.0} {:>9.0} {:>8.1} {:>8.0} {:>8.0} {:>6} {:>8} {:>8} {:>8.0} {}",
+            n,
+            row.ticks_per_s,
+            row.round_trip_us.p50,
+            row.round_trip_us.p99,
+            row.round_trip_us.p999,
+            row.round_trip_us.max,
+            row.compute_us.p50,
+            row.down_us.p50,
+            row.down_us.p99,
+            row.deadline_misses,
+            row.planner_rss_kib,
+            row.planner_pss_kib,
+            row.startup_ms,
+            floor_text
         );
-        rows.push(json!({
-            "robots": n,
-            "mode": mode,
-            "ticks": r.report["ticks"],
-            "ticks_per_s": r.ticks_per_s,
-            "round_trip_us": { "p50": lat["round_trip"]["p50"], "p99": lat["round_trip"]["p99"], "p999": lat["round_trip"]["p999"], "max": lat["round_trip"]["max"] },
-            "compute_us": { "p50": lat["compute"]["p50"], "p99": lat["compute"]["p99"] },
-            "down_us": { "p50": lat["down"]["p50"], "p99": lat["down"]["p99"] },
-            "deadline_misses": r.report["plans_missing"],
-            "planner_rss_kib": r.planner_rss_kib,
-            "startup_ms": r.startup_ms,
-            "floor_round_trip_us": floor.as_ref().map(|fl| json!({ "p50": fl["p50"], "p99": fl["p99"] })),
-        }));
+        rows.push(row);
     }
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&rows)? + "\n")
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        let text = serde_json::to_string_pretty(&rows)? + "\n";
+        shared::run_dir::write_atomically(path, text.as_bytes())?;
     }
     Ok(shared::exit::OK)
 }
@@ -298,6 +340,21 @@ struct WorkDir {
     remove: bool,
 }
 
+impl WorkDir {
+    fn new(keep: Option<&Path>) -> anyhow::Result<Self> {
+        let (path, remove) = match keep {
+            Some(p) => (p.to_path_buf(), false),
+            None => (
+                std::env::temp_dir().join(format!("fleet-bench-{}", std::process::id())),
+                true,
+            ),
+        };
+        std::fs::create_dir_all(&path)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        Ok(Self { path, remove })
+    }
+}
+
 impl Drop for WorkDir {
     fn drop(&mut self) {
         if self.remove {
@@ -306,19 +363,45 @@ impl Drop for WorkDir {
     }
 }
 
-fn tempdir_under(keep: Option<&Path>) -> anyhow::Result<WorkDir> {
-    match keep {
-        Some(p) => {
-            std::fs::create_dir_all(p)?;
-            Ok(WorkDir {
-                path: p.to_path_buf(),
-                remove: false,
-            })
-        }
-        None => {
-            let path = std::env::temp_dir().join(format!("fleet-bench-{}", std::process::id()));
-            std::fs::create_dir_all(&path)?;
-            Ok(WorkDir { path, remove: true })
-        }
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_row_has_exactly_the_documented_keys() {
+        let tail = Tail {
+            p50: 1.0,
+            p99: 2.0,
+            p999: 3.0,
+            max: 4.0,
+        };
+        let median = Median { p50: 1.0, p99: 2.0 };
+        let row = BenchRow {
+            robots: 3,
+            mode: "lockstep".into(),
+            ticks: 30,
+            ticks_per_s: 100.0,
+            round_trip_us: tail,
+            compute_us: median,
+            down_us: median,
+            deadline_misses: 0,
+            planner_rss_kib: 6000,
+            planner_pss_kib: 1500,
+            startup_ms: 80.0,
+            floor_round_trip_us: Some(median),
+            floor_ratio: Some(1.1),
+        };
+        let value = serde_json::to_value(&row).unwrap();
+        let mut keys: Vec<&str> = value
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        let mut documented = BENCH_KEYS.to_vec();
+        keys.sort();
+        documented.sort();
+        assert_eq!(keys, documented);
+        assert_eq!(serde_json::from_value::<BenchRow>(value).unwrap(), row);
     }
 }

@@ -12,6 +12,6 @@ struct Cli {
 }
 
 fn main() {
-    shared::logging::init("monitor");
+    shared::process::init("monitor");
     std::process::exit(shared::exit::code_of(monitor::run(Cli::parse().args)));
 }

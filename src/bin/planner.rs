@@ -12,7 +12,7 @@ struct Cli {
 }
 
 fn main() {
-    shared::logging::init("planner");
+    shared::process::init("planner");
     std::process::exit(shared::exit::code_of(planner::process::run(
         Cli::parse().args,
     )));

@@ -12,7 +12,7 @@ struct Cli {
 }
 
 fn main() {
-    shared::logging::init("world");
+    shared::process::init("world");
     std::process::exit(shared::exit::code_of(
         world::run(Cli::parse().args).map(world::run::WorldExit::code),
     ));

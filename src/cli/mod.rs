@@ -84,6 +84,9 @@ pub enum Command {
 }
 
 pub fn main() -> i32 {
+    // Signals first, before anything can be slow: the role is known only
+    // once the arguments are parsed.
+    shared::signals::install();
     let cli = Cli::parse();
     let role = match &cli.command {
         Command::World(_) => "world",
@@ -91,8 +94,7 @@ pub fn main() -> i32 {
         Command::Monitor(_) => "monitor",
         _ => "fleet",
     };
-    shared::logging::init(role);
-    shared::services::quiet_iceoryx2_logs();
+    shared::process::init(role);
     shared::exit::code_of(run(cli))
 }
 

@@ -5,17 +5,18 @@
 
 pub mod scenarios;
 
-use crate::signals;
+use crate::children::{self, Output, Program};
+use crate::launch::RunArgs;
 use anyhow::Context;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use shared::exit::BadInput;
+use shared::run_dir::{Outcome, Report, RunDir};
 use shared::scenario::{Algorithm, Scenario};
-use shared::FleetName;
+use shared::{signals, FleetName};
 use std::io::{IsTerminal, Write};
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::ExitStatus;
 use std::time::{Duration, Instant};
 
 /// The benchmark scenarios, compiled in so the suite runs from anywhere.
@@ -150,54 +151,10 @@ pub struct Row {
     pub ticks: u64,
 }
 
-/// The part of report.json the suite reads; a missing key is an error
-/// that names it.
-#[derive(Debug, Deserialize)]
-struct ReportView {
-    outcome: String,
-    robots: u64,
-    ticks: u64,
-    all_arrived: bool,
-    collisions: u64,
-    robot_collisions: u64,
-    obstacle_collisions: u64,
-    min_robot_clearance: Option<f64>,
-    min_obstacle_clearance: Option<f64>,
-    makespan_ticks: Option<u64>,
-    per_robot: Vec<RobotView>,
-    latency_us: LatencyView,
-}
-
-#[derive(Debug, Deserialize)]
-struct RobotView {
-    path_length: f64,
-    straight_line: f64,
-}
-
-#[derive(Debug, Deserialize)]
-struct LatencyView {
-    compute: P50,
-}
-
-#[derive(Debug, Deserialize)]
-struct P50 {
-    p50: f64,
-}
-
-impl ReportView {
-    /// Reads report.json text.
-    fn parse(json: &str) -> anyhow::Result<Self> {
-        serde_json::from_str(json).context("report.json is not a report")
-    }
-}
-
 impl Row {
     /// The row of one run's report.
-    fn new(scenario: &str, planner: Algorithm, r: &ReportView) -> Row {
-        let min_clearance = match (r.min_robot_clearance, r.min_obstacle_clearance) {
-            (Some(a), Some(b)) => Some(a.min(b)),
-            (a, b) => a.or(b),
-        };
+    pub fn new(scenario: &str, planner: Algorithm, r: &Report) -> Row {
+        let min_clearance = r.min_clearance();
         // A robot that starts on its goal has no ratio to contribute.
         let ratios: Vec<f64> = r
             .per_robot
@@ -210,8 +167,8 @@ impl Row {
         Row {
             scenario: scenario.to_string(),
             planner: planner_name(planner),
-            robots: r.robots,
-            success: r.outcome == "finished" && r.all_arrived,
+            robots: r.robots as u64,
+            success: r.outcome == Outcome::Finished && r.all_arrived,
             collisions: r.collisions,
             min_clearance,
             makespan_ticks: r.makespan_ticks.filter(|_| r.all_arrived),
@@ -221,11 +178,6 @@ impl Row {
             obstacle_collisions: r.obstacle_collisions,
             ticks: r.ticks,
         }
-    }
-
-    /// The row of one run's report.json text.
-    pub fn from_report(scenario: &str, planner: Algorithm, json: &str) -> anyhow::Result<Row> {
-        Ok(Row::new(scenario, planner, &ReportView::parse(json)?))
     }
 }
 
@@ -288,58 +240,12 @@ pub fn with_planner(name: &str, text: &str, planner: Algorithm) -> anyhow::Resul
 }
 
 /// How long a forwarded signal may take before the run is killed: `fleet
-/// run` ends within 2 s of one once its fleet ticks, but stopped during
-/// start-up it waits about 10 s for its planners.
-const STOP_GRACE: Duration = Duration::from_secs(15);
+/// run` stops within a second or two of one at any stage.
+const STOP_GRACE: Duration = Duration::from_secs(10);
 const POLL: Duration = Duration::from_millis(20);
 
-/// A `fleet run` child, killed (by its pid) on drop so no error path
-/// leaves a fleet running.
-struct RunChild(Child);
-
-impl Drop for RunChild {
-    fn drop(&mut self) {
-        if self.0.try_wait().ok().flatten().is_none() {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-}
-
-/// Starts `fleet run <args>` with stdout and stderr into `log`.
-fn spawn_run(args: &[String], log: &Path) -> anyhow::Result<RunChild> {
-    let exe = std::env::current_exe().context("cannot find the fleet executable")?;
-    let log =
-        std::fs::File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
-    let suite = std::process::id() as libc::pid_t;
-    let mut command = Command::new(exe);
-    command
-        .arg("run")
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(log.try_clone()?)
-        .stderr(log);
-    // SAFETY: only async-signal-safe calls between fork and exec.
-    unsafe {
-        command.pre_exec(move || {
-            // Own process group: a terminal's Ctrl-C reaches the suite
-            // only, which forwards it so the run ends in order.
-            libc::setpgid(0, 0);
-            // If the suite dies, even by SIGKILL, the run is told to stop.
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-            if libc::getppid() != suite {
-                libc::_exit(shared::exit::FAILED);
-            }
-            Ok(())
-        });
-    }
-    Ok(RunChild(
-        command.spawn().context("cannot start `fleet run`")?,
-    ))
-}
-
 /// What became of one run.
-enum Outcome {
+enum RunEnd {
     Done(Row),
     /// The run could not be completed: why.
     Failed(String),
@@ -360,7 +266,7 @@ fn run_one(
     seed: Option<u64>,
     dir: &Path,
     fleet: &str,
-) -> anyhow::Result<Outcome> {
+) -> anyhow::Result<RunEnd> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let input = dir.join("scenario.toml");
     let text = SCENARIOS
@@ -370,34 +276,33 @@ fn run_one(
         .expect("a known scenario");
     std::fs::write(&input, with_planner(name, text, planner)?)
         .with_context(|| format!("cannot write {}", input.display()))?;
-    let out = dir.join("run");
+    let run = RunDir::new(dir.join("run"));
     let log = dir.join("fleet-run.log");
-    let mut args = vec![
-        input.display().to_string(),
-        "--out".into(),
-        out.display().to_string(),
-        "--no-plot".into(),
-        "--quiet".into(),
-        "--fleet".into(),
-        fleet.to_string(),
-    ];
-    if let Some(seed) = seed {
-        args.extend(["--seed".into(), seed.to_string()]);
-    }
-    let mut child = spawn_run(&args, &log)?;
+    let args = RunArgs {
+        out: Some(run.path().to_path_buf()),
+        no_plot: true,
+        quiet: true,
+        fleet: Some(fleet.to_string()),
+        seed,
+        ..RunArgs::new(&input.display().to_string())
+    };
+    let mut child = children::start(
+        Program::Fleet("run"),
+        &args.to_args(),
+        Output::Log(log.clone()),
+    )?;
     let mut forwarded: Option<(i32, Instant)> = None;
     let status: ExitStatus = loop {
-        if let Some(status) = child.0.try_wait()? {
+        if let Some(status) = child.try_wait()? {
             break status;
         }
         match (signals::received(), forwarded) {
             (Some(signal), None) => {
-                // SAFETY: kill(2) on the pid of the child we started.
-                unsafe { libc::kill(child.0.id() as libc::pid_t, signal) };
+                child.signal(signal)?;
                 forwarded = Some((signal, Instant::now()));
             }
             (_, Some((_, at))) if at.elapsed() > STOP_GRACE => {
-                let _ = child.0.kill();
+                child.kill()?;
             }
             _ => {}
         }
@@ -409,30 +314,29 @@ fn run_one(
         // (its fleet's files stay); this fleet name is never used again,
         // so nothing else would remove them. Refused (and harmless) while
         // a process of the fleet still runs.
-        let _ = shared::services::reset_stale_fleet(&FleetName::new(fleet)?);
-        return Ok(Outcome::Interrupted(signal));
+        let _ = shared::lifecycle::reset_stale_fleet(&FleetName::new(fleet)?);
+        return Ok(RunEnd::Interrupted(signal));
     }
-    let report = out.join("report.json");
-    let Ok(json) = std::fs::read_to_string(&report) else {
-        return Ok(Outcome::Failed(format!(
-            "`fleet run` exited with {status} and wrote no report.json\n  {}",
-            log_tail(&log)
-        )));
-    };
-    let report = match ReportView::parse(&json) {
+    let report = match run.report() {
         Ok(r) => r,
-        Err(e) => return Ok(Outcome::Failed(format!("{}: {e:#}", report.display()))),
+        Err(e) => {
+            return Ok(RunEnd::Failed(format!(
+                "`fleet run` exited with {status}: {:#}\n  {}",
+                anyhow::Error::from(e),
+                log_tail(&log)
+            )))
+        }
     };
-    let outcome = &report.outcome;
+    let outcome = report.outcome;
     // 0: passed; 1: a collision or a robot that did not arrive (or a
     // failure, which the outcome then shows).
-    if outcome != "finished" || !matches!(status.code(), Some(0 | 1)) {
-        return Ok(Outcome::Failed(format!(
+    if outcome != Outcome::Finished || !matches!(status.code(), Some(0 | 1)) {
+        return Ok(RunEnd::Failed(format!(
             "`fleet run` exited with {status}, the run ended {outcome}\n  {}",
             log_tail(&log)
         )));
     }
-    Ok(Outcome::Done(Row::new(name, planner, &report)))
+    Ok(RunEnd::Done(Row::new(name, planner, &report)))
 }
 
 /// The directory the runs go to, removed on drop unless the user keeps it.
@@ -505,7 +409,6 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
         .filter(|n| only.is_empty() || only.iter().any(|o| o == n))
         .collect();
     let work = WorkDir::new(args.keep.as_deref())?;
-    signals::install();
     let total = selected.len() * planners.len();
     let progress = !args.quiet && std::io::stderr().is_terminal();
     if !args.quiet {
@@ -527,18 +430,18 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
                 eprint!("\r\x1b[K");
             }
             match outcome? {
-                Outcome::Done(row) => {
+                RunEnd::Done(row) => {
                     if !args.quiet {
                         println!("{}", table_row(&row));
                         let _ = std::io::stdout().flush();
                     }
                     rows.push(row);
                 }
-                Outcome::Failed(why) => {
+                RunEnd::Failed(why) => {
                     failed += 1;
                     eprintln!("error: {name} with {planner_s} did not complete: {why}");
                 }
-                Outcome::Interrupted(signal) => {
+                RunEnd::Interrupted(signal) => {
                     eprintln!("interrupted during {name} with {planner_s}; no JSON written");
                     return Ok(signals::exit_code(signal));
                 }
@@ -546,8 +449,8 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
         }
     }
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&rows)? + "\n")
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        let text = serde_json::to_string_pretty(&rows)? + "\n";
+        shared::run_dir::write_atomically(path, text.as_bytes())?;
     }
     if !args.quiet {
         let succeeded = rows.iter().filter(|r| r.success).count();
@@ -580,25 +483,40 @@ mod tests {
         args: SuiteArgs,
     }
 
-    fn report(clearances: (&str, &str), all_arrived: bool, makespan: &str) -> String {
-        format!(
-            r#"{{"scenario": "s", "outcome": "finished", "robots": 2, "ticks": 40,
-            "all_arrived": {all_arrived}, "collisions": 3, "robot_collisions": 1,
-            "obstacle_collisions": 2, "min_robot_clearance": {},
-            "min_obstacle_clearance": {}, "makespan_ticks": {makespan},
-            "per_robot": [
-              {{"id": 0, "arrived_tick": 30, "path_length": 3.0, "straight_line": 2.0}},
-              {{"id": 1, "arrived_tick": null, "path_length": 1.0, "straight_line": 1.0}},
-              {{"id": 2, "arrived_tick": 0, "path_length": 0.0, "straight_line": 0.0}}],
-            "latency_us": {{"compute": {{"p50": 12.5, "p99": 40.0}}}}}}"#,
-            clearances.0, clearances.1
-        )
+    fn report(
+        clearances: (Option<f64>, Option<f64>),
+        all_arrived: bool,
+        makespan: Option<u64>,
+    ) -> Report {
+        let robot = |id, arrived_tick, path_length, straight_line| shared::run_dir::RobotReport {
+            id,
+            arrived_tick,
+            path_length,
+            straight_line,
+        };
+        let mut r = Report::nothing_seen("s", "f", Outcome::Finished);
+        r.robots = 2;
+        r.ticks = 40;
+        r.all_arrived = all_arrived;
+        (r.collisions, r.robot_collisions, r.obstacle_collisions) = (3, 1, 2);
+        (r.min_robot_clearance, r.min_obstacle_clearance) = clearances;
+        r.makespan_ticks = makespan;
+        r.per_robot = vec![
+            robot(0, Some(30), 3.0, 2.0),
+            robot(1, None, 1.0, 1.0),
+            robot(2, Some(0), 0.0, 0.0),
+        ];
+        r.latency_us.compute.p50 = 12.5;
+        r
     }
 
     #[test]
     fn a_row_reads_the_report() {
-        let row =
-            Row::from_report("s", Algorithm::Orca, &report(("0.2", "-0.05"), true, "38")).unwrap();
+        let row = Row::new(
+            "s",
+            Algorithm::Orca,
+            &report((Some(0.2), Some(-0.05)), true, Some(38)),
+        );
         assert_eq!(row.planner, "orca");
         assert_eq!(row.min_clearance, Some(-0.05));
         assert_eq!(row.makespan_ticks, Some(38));
@@ -620,20 +538,14 @@ mod tests {
 
     #[test]
     fn missing_clearances_and_makespan_are_dashes() {
-        let row = Row::from_report(
+        let row = Row::new(
             "s",
             Algorithm::Eabc,
-            &report(("null", "0.3"), false, "null"),
-        )
-        .unwrap();
+            &report((None, Some(0.3)), false, None),
+        );
         assert_eq!(row.min_clearance, Some(0.3));
         assert!(!row.success);
-        let row = Row::from_report(
-            "s",
-            Algorithm::Eabc,
-            &report(("null", "null"), false, "null"),
-        )
-        .unwrap();
+        let row = Row::new("s", Algorithm::Eabc, &report((None, None), false, None));
         assert_eq!(row.min_clearance, None);
         let line = table_row(&row);
         assert!(line.contains(" no "), "{line}");
@@ -642,8 +554,11 @@ mod tests {
 
     #[test]
     fn the_json_row_has_the_issue_keys() {
-        let row =
-            Row::from_report("s", Algorithm::Eabc, &report(("0.1", "0.2"), true, "38")).unwrap();
+        let row = Row::new(
+            "s",
+            Algorithm::Eabc,
+            &report((Some(0.1), Some(0.2)), true, Some(38)),
+        );
         let v = serde_json::to_value(&row).unwrap();
         for key in JSON_KEYS {
             assert!(v.get(key).is_some(), "{key}");
@@ -651,9 +566,10 @@ mod tests {
     }
 
     #[test]
-    fn a_report_without_a_key_is_refused_naming_it() {
-        let e = Row::from_report("s", Algorithm::Eabc, r#"{"outcome": "finished"}"#).unwrap_err();
-        assert!(format!("{e:#}").contains("robots"), "{e:#}");
+    fn a_run_that_did_not_finish_is_no_success() {
+        let mut r = report((Some(0.1), Some(0.2)), true, Some(38));
+        r.outcome = Outcome::Aborted;
+        assert!(!Row::new("s", Algorithm::Eabc, &r).success);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! started on drop, and check that nothing of the fleet is left behind.
 #![allow(dead_code)]
 
-use serde_json::Value;
+use shared::run_dir::{Pids, Report, RunDir, TrajectoryRow};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -76,14 +76,19 @@ pub struct Run {
 }
 
 impl Run {
-    pub fn report(&self) -> Value {
-        let text = std::fs::read_to_string(self.out.join("report.json"))
-            .unwrap_or_else(|e| panic!("no report.json ({e}); stderr:\n{}", self.stderr));
-        serde_json::from_str(&text).unwrap()
+    pub fn report(&self) -> Report {
+        report_of(&self.out, &self.stderr)
     }
 
+    /// trajectory.csv as text, to compare runs byte for byte.
     pub fn trajectory(&self) -> String {
-        std::fs::read_to_string(self.out.join("trajectory.csv")).unwrap()
+        std::fs::read_to_string(RunDir::new(&self.out).file(shared::run_dir::TRAJECTORY)).unwrap()
+    }
+
+    /// trajectory.csv's rows, read through the contract (a torn or
+    /// unreadable row fails the test).
+    pub fn rows(&self) -> Vec<TrajectoryRow> {
+        rows_of(&self.out)
     }
 
     pub fn pids(&self) -> Vec<u32> {
@@ -91,22 +96,23 @@ impl Run {
     }
 }
 
+/// A run directory's report; `context` goes into the panic message.
+pub fn report_of(out: &Path, context: &str) -> Report {
+    RunDir::new(out)
+        .report()
+        .unwrap_or_else(|e| panic!("{:#}\n{context}", anyhow::Error::from(e)))
+}
+
+/// A run directory's trajectory rows.
+pub fn rows_of(out: &Path) -> Vec<TrajectoryRow> {
+    RunDir::new(out)
+        .trajectory()
+        .unwrap_or_else(|e| panic!("{:#}", anyhow::Error::from(e)))
+}
+
 /// Every pid in a run directory's pids.json.
 pub fn pids_of(out: &Path) -> Vec<u32> {
-    let v: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("pids.json")).unwrap()).unwrap();
-    let mut pids = vec![
-        v["world"].as_u64().unwrap() as u32,
-        v["monitor"].as_u64().unwrap() as u32,
-    ];
-    pids.extend(
-        v["planners"]
-            .as_object()
-            .unwrap()
-            .values()
-            .map(|p| p.as_u64().unwrap() as u32),
-    );
-    pids
+    RunDir::new(out).pids().expect("pids.json").all()
 }
 
 /// Runs `fleet run <scenario> --out <tmp>/run --fleet <name> --quiet <extra>`
@@ -134,36 +140,12 @@ pub fn run_fleet(test: &str, scenario: &str, extra: &[&str], tmp: &Path) -> Run 
 
 fn alive(pid: u32) -> bool {
     // A zombie is dead for our purposes; its parent reaps it.
-    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        Ok(stat) => !stat
-            .rsplit(')')
-            .next()
-            .unwrap_or("")
-            .trim_start()
-            .starts_with('Z'),
-        Err(_) => false,
-    }
+    shared::lifecycle::pid_alive(pid as i32)
 }
 
 /// Files of this fleet's iceoryx2 prefix under /dev/shm and /tmp/iceoryx2.
 pub fn leftovers(fleet: &str) -> Vec<PathBuf> {
-    let prefix = format!("fleet_{fleet}_");
-    let mut found = Vec::new();
-    let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
-    while let Some(dir) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&dir) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            let path = e.path();
-            if path.is_dir() {
-                stack.push(path);
-            } else if e.file_name().to_string_lossy().contains(&prefix) {
-                found.push(path);
-            }
-        }
-    }
-    found
+    shared::lifecycle::fleet_files(&shared::FleetName::new(fleet).expect("a fleet name"))
 }
 
 /// No process of the run alive and no file of its fleet left, within 3 s.
@@ -210,25 +192,35 @@ pub fn start_fleet(test: &str, scenario: &str, extra: &[&str], tmp: &Path) -> Ba
 }
 
 impl Background {
-    /// pids.json once it is there and every process in it is running.
-    pub fn wait_for_pids(&self) -> serde_json::Value {
+    /// pids.json once it is there (it is written whole, by a rename).
+    pub fn wait_for_pids(&self) -> Pids {
         let until = Instant::now() + Duration::from_secs(30);
         loop {
-            if let Ok(text) = std::fs::read_to_string(self.out.join("pids.json")) {
-                if let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) {
-                    return v;
-                }
+            if let Ok(pids) = RunDir::new(&self.out).pids() {
+                return pids;
             }
             assert!(Instant::now() < until, "no pids.json");
             std::thread::sleep(Duration::from_millis(20));
         }
     }
 
-    pub fn report(&self) -> serde_json::Value {
-        serde_json::from_str(
-            &std::fs::read_to_string(self.out.join("report.json")).expect("report.json"),
-        )
-        .unwrap()
+    /// The first tick with rows in trajectory.csv: the fleet has ticked.
+    pub fn wait_for_ticks(&self, ticks: u64) {
+        let until = Instant::now() + Duration::from_secs(60);
+        while RunDir::new(&self.out)
+            .trajectory()
+            .map_or(true, |rows| rows.last().is_none_or(|r| r.tick < ticks))
+        {
+            assert!(
+                Instant::now() < until,
+                "the fleet did not reach tick {ticks}"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    pub fn report(&self) -> Report {
+        report_of(&self.out, "")
     }
 }
 
@@ -254,20 +246,4 @@ pub fn wait_all_dead(pids: &[u32], timeout: Duration) -> Duration {
         std::thread::sleep(Duration::from_millis(10));
     }
     start.elapsed()
-}
-
-/// The rows of trajectory.csv as (tick, robot, x, y).
-pub fn trajectory_rows(text: &str) -> Vec<(u64, u32, f64, f64)> {
-    text.lines()
-        .skip(1)
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (
-                f[0].parse().unwrap(),
-                f[1].parse().unwrap(),
-                f[2].parse().unwrap(),
-                f[3].parse().unwrap(),
-            )
-        })
-        .collect()
 }

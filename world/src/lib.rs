@@ -1,12 +1,15 @@
 //! The world process: owns the truth. It loads a scenario, publishes one
 //! world state per tick, collects one plan per robot, and moves the robots.
 //!
-//! [`sim`] is the deterministic simulation with no I/O; [`run`] is the
-//! iceoryx2 loop around it.
+//! [`sim`] is the deterministic simulation with no I/O; [`run`] is the loop
+//! around it, over [`ports`] (the fleet's services), [`collect`] (one
+//! tick's plans) and [`schedule`] (kills and restarts on a schedule).
 
+pub mod collect;
 pub mod kinematics;
+pub mod ports;
 pub mod run;
+pub mod schedule;
 pub mod sim;
-pub mod trajectory;
 
 pub use run::{run, WorldArgs};

@@ -1,19 +1,20 @@
-//! The world's iceoryx2 loop: publish a tick, collect plans until every
-//! expected one is in or the deadline passes, step the simulation.
+//! The world's loop: before each tick the fault schedule acts
+//! ([`crate::schedule`]), then the tick is published ([`crate::ports`]), its
+//! plans collected ([`crate::collect`]), recorded in `trajectory.csv`, and
+//! the simulation stepped ([`crate::sim`]).
 
-use crate::sim::{check_plan, AcceptedPlan, PlanRejection, Sim};
-use crate::trajectory::TrajectoryWriter;
-use anyhow::{bail, Context};
-use iceoryx2::node::NodeView;
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
-use shared::clock::monotonic_ns;
+use crate::collect::{detect_lost_planners, Closed, Collector};
+use crate::ports::Ports;
+use crate::schedule::FaultSchedule;
+use crate::sim::Sim;
+use anyhow::Context;
+use shared::run_dir::{RunDir, TableWriter, TrajectoryRow};
 use shared::scenario::Scenario;
-use shared::services::{self, node_names, Access, Ipc, PlanSubscriber, WorldStatePublisher};
-use shared::{FleetName, Phase, RobotStatus};
+use shared::services::{self, node_names};
+use shared::{signals, FleetName, Phase};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
-use tracing::{info, warn};
+use tracing::info;
 
 /// How ticks advance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -25,8 +26,18 @@ pub enum Mode {
     Realtime,
 }
 
+impl Mode {
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Lockstep => "lockstep",
+            Self::Realtime => "realtime",
+        }
+    }
+}
+
 /// `world`: the process that owns the truth.
-#[derive(Debug, Clone, clap::Args)]
+#[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct WorldArgs {
     /// Fleet name; isolates this fleet's shared memory from every other.
     #[arg(long)]
@@ -40,7 +51,7 @@ pub struct WorldArgs {
     #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
     pub mode: Mode,
     /// Tick rate in Hz for real-time mode (implies `--mode realtime`).
-    #[arg(long)]
+    #[arg(long, value_parser = shared::args::tick_rate)]
     pub rate: Option<f64>,
     /// Lockstep: how long to wait for a tick's plans before robots hold.
     #[arg(long, default_value_t = 1000)]
@@ -67,13 +78,75 @@ pub struct WorldArgs {
     pub restart_after: Option<u64>,
 }
 
+impl WorldArgs {
+    /// Arguments for a fleet with defaults for everything else.
+    pub fn new(fleet: &str, scenario: &str) -> Self {
+        Self {
+            fleet: fleet.to_string(),
+            scenario: scenario.to_string(),
+            out: None,
+            mode: Mode::Lockstep,
+            rate: None,
+            deadline_ms: 1000,
+            startup_timeout_ms: 10_000,
+            expect_monitor: false,
+            seed: None,
+            max_ticks: None,
+            kills: Vec::new(),
+            restart_after: None,
+        }
+    }
+
+    /// The command line that parses back into exactly these arguments.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = vec![
+            "--fleet".into(),
+            self.fleet.clone(),
+            "--scenario".into(),
+            self.scenario.clone(),
+            "--mode".into(),
+            self.mode.name().into(),
+            "--deadline-ms".into(),
+            self.deadline_ms.to_string(),
+            "--startup-timeout-ms".into(),
+            self.startup_timeout_ms.to_string(),
+        ];
+        if let Some(out) = &self.out {
+            a.extend(["--out".into(), out.display().to_string()]);
+        }
+        if let Some(rate) = self.rate {
+            a.extend(["--rate".into(), rate.to_string()]);
+        }
+        if self.expect_monitor {
+            a.push("--expect-monitor".into());
+        }
+        if let Some(seed) = self.seed {
+            a.extend(["--seed".into(), seed.to_string()]);
+        }
+        if let Some(max_ticks) = self.max_ticks {
+            a.extend(["--max-ticks".into(), max_ticks.to_string()]);
+        }
+        for kill in &self.kills {
+            a.extend(["--kill".into(), kill.to_string()]);
+        }
+        if let Some(after) = self.restart_after {
+            a.extend(["--restart-after".into(), after.to_string()]);
+        }
+        a
+    }
+
+    fn realtime(&self) -> bool {
+        self.rate.is_some() || self.mode == Mode::Realtime
+    }
+}
+
 /// How the world's run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WorldExit {
     /// Every robot arrived or `max_ticks` was reached.
     Finished,
-    /// SIGINT or SIGTERM; the last sample said `Aborted`.
-    Interrupted,
+    /// A signal stopped it; the last sample said `Aborted`.
+    Signalled(i32),
 }
 
 impl WorldExit {
@@ -81,23 +154,37 @@ impl WorldExit {
     pub fn code(self) -> i32 {
         match self {
             Self::Finished => shared::exit::OK,
-            Self::Interrupted => shared::exit::INTERRUPTED,
+            Self::Signalled(signal) => signals::exit_code(signal),
         }
     }
 }
 
-struct Ports {
-    state: WorldStatePublisher,
-    monitor: WorldStatePublisher,
-    tick: iceoryx2::port::notifier::Notifier<Ipc>,
-    ready: iceoryx2::port::listener::Listener<Ipc>,
-    plan_services: Vec<services::PlanService>,
-    plans: Vec<PlanSubscriber>,
-    monitor_service: services::WorldStateService,
+/// Writes tick `sim.tick` to `trajectory.csv`, whole: the positions
+/// published at the tick and, from `collector`, the terms of each plan
+/// accepted for it.
+fn record(
+    trajectory: &mut TableWriter<TrajectoryRow>,
+    sim: &Sim,
+    collector: Option<&Collector>,
+) -> anyhow::Result<()> {
+    for (i, r) in sim.robots().iter().enumerate() {
+        let terms = collector
+            .and_then(|c| c.accepted()[i])
+            .map(|a| [a.plan.g, a.plan.g1, a.plan.g2, a.plan.g3]);
+        trajectory.push(&TrajectoryRow {
+            tick: sim.tick,
+            robot: r.id,
+            x: r.position[0],
+            y: r.position[1],
+            theta: r.heading,
+            terms,
+        });
+    }
+    trajectory.commit()?;
+    Ok(())
 }
 
 pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
-    services::quiet_iceoryx2_logs();
     let fleet = FleetName::new(&args.fleet)?;
     let mut scenario = Scenario::load(&args.scenario)?;
     if let Some(seed) = args.seed {
@@ -106,80 +193,41 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     if let Some(max_ticks) = args.max_ticks {
         scenario.world.max_ticks = max_ticks;
     }
-    let realtime = args.rate.is_some() || args.mode == Mode::Realtime;
+    let realtime = args.realtime();
     let period = Duration::from_secs_f64(1.0 / args.rate.unwrap_or(10.0));
-    if let Some(rate) = args.rate {
-        if !(rate.is_finite() && rate > 0.0) {
-            bail!("--rate must be a positive number of Hz, got {rate}");
-        }
-    }
     let deadline = if realtime {
         period
     } else {
         Duration::from_millis(args.deadline_ms)
     };
 
-    let node = services::node(
-        &fleet,
-        node_names::WORLD,
-        SignalHandlingMode::HandleTerminationRequests,
-    )?;
-    let ports = open_ports(&node, &fleet, scenario.robots.len())?;
-    let waitset = WaitSetBuilder::new()
-        .create::<Ipc>()
-        .map_err(|e| anyhow::anyhow!("cannot create a WaitSet: {e:?}"))?;
+    let node = services::node(&fleet, node_names::WORLD)?;
+    let n = scenario.robots.len();
+    let ports = Ports::create(&node, &fleet, n)?;
+    let waitset = services::waitset().context("cannot create a WaitSet")?;
+    let _signal_guard = signals::attach(&waitset).context("cannot watch for signals")?;
     let ready_guard = waitset
         .attach_notification(&ports.ready)
-        .map_err(|e| anyhow::anyhow!("cannot attach the plan listener: {e:?}"))?;
-
+        .context("cannot attach the plan listener")?;
     let mut trajectory = match &args.out {
-        Some(dir) => Some(
-            TrajectoryWriter::create(&dir.join("trajectory.csv"))
-                .with_context(|| format!("cannot write trajectory.csv in {}", dir.display()))?,
-        ),
+        Some(dir) => Some(RunDir::new(dir).create_trajectory()?),
         None => None,
     };
+    let schedule = FaultSchedule::new(&args.kills, args.restart_after, n);
     let mut sim = Sim::new(scenario);
-    let n = sim.robot_count();
-    let step_radius = sim.scenario.planner.step_radius;
+    let mut collector = Collector::new(n);
 
-    let mut stop = !wait_for_fleet(
-        &waitset,
-        &ports,
-        n,
-        args.expect_monitor,
-        Duration::from_millis(args.startup_timeout_ms),
-    );
+    let startup = Duration::from_millis(args.startup_timeout_ms);
+    let mut stop = !ports.wait_for_fleet(&waitset, args.expect_monitor, startup);
     info!(fleet = %fleet, robots = n, realtime, "world starts ticking");
-
-    let mut woken: Vec<usize> = Vec::with_capacity(n);
-    let mut accepted: Vec<Option<AcceptedPlan>> = vec![None; n];
-    let mut terms = vec![[f64::NAN; 4]; n];
-    // Per-tick scratch, reused so the tick loop does not allocate.
-    let mut expected = vec![false; n];
-    let mut missing: Vec<usize> = Vec::with_capacity(n);
     let mut next_tick_at = Instant::now();
+    let mut recorded = None;
     loop {
+        stop |= signals::received().is_some();
         if !stop {
-            let tick = sim.tick;
-            for kill in args
-                .kills
-                .iter()
-                .filter(|k| k.tick == tick && (k.robot as usize) < n)
-            {
-                kill_planner(&node, &mut sim, kill.robot as usize);
-            }
-            if let Some(after) = args.restart_after {
-                for kill in args
-                    .kills
-                    .iter()
-                    .filter(|k| k.tick + after == tick && (k.robot as usize) < n)
-                {
-                    await_rejoin(&waitset, &ports, kill.robot as usize, deadline);
-                }
-            }
+            schedule.before_publish(&node, &waitset, &ports, &mut sim, deadline);
         }
-        rejoin_planners(&mut sim, &ports);
+        ports.rejoin_planners(&mut sim);
         let phase = if stop {
             Phase::Aborted
         } else if sim.finished() {
@@ -187,387 +235,88 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         } else {
             Phase::Running
         };
-        let publish_ns = publish(&ports, &sim, phase)?;
-        let tick_started = Instant::now();
+        let publish_ns = ports.publish(&sim, phase)?;
         if phase != Phase::Running {
-            if let Some(t) = trajectory.as_mut() {
-                t.write_tick(sim.tick, sim.robots(), &vec![[f64::NAN; 4]; n])?;
-                t.flush()?;
+            // A run stopped mid-tick has recorded this tick already.
+            if let (Some(t), false) = (trajectory.as_mut(), recorded == Some(sim.tick)) {
+                record(t, &sim, None)?;
             }
             info!(tick = sim.tick, ?phase, "world done");
-            return Ok(if phase == Phase::Aborted {
-                WorldExit::Interrupted
-            } else {
-                WorldExit::Finished
+            return Ok(match signals::received() {
+                Some(signal) if phase == Phase::Aborted => WorldExit::Signalled(signal),
+                _ => WorldExit::Finished,
             });
         }
-
-        accepted.iter_mut().for_each(|a| *a = None);
-        for (i, e) in expected.iter_mut().enumerate() {
-            *e = sim.expects_plan(i);
-        }
-        let mut pending = expected.iter().filter(|e| **e).count();
         let close_at = if realtime {
             next_tick_at += period;
             next_tick_at
         } else {
-            tick_started + deadline
+            Instant::now() + deadline
         };
-        // Lockstep closes the tick as soon as every plan is in; real time
-        // always waits for the tick boundary. With nothing to wait for the
-        // deadline still runs, so a fleet of lost planners cannot spin.
-        while (realtime || pending > 0 || expected.iter().all(|e| !e)) && !stop {
-            let now = Instant::now();
-            if now >= close_at {
-                break;
-            }
-            woken.clear();
-            let result = waitset
-                .wait_and_process_once_with_timeout(
-                    |id| {
-                        if id.has_event_from(&ready_guard) {
-                            let _ = ports.ready.try_wait(|a| woken.push(a.id.as_value()));
-                        }
-                        CallbackProgression::Continue
-                    },
-                    close_at - now,
-                )
-                .map_err(|e| anyhow::anyhow!("waiting for plans failed: {e:?}"))?;
-            if result == WaitSetRunResult::TerminationRequest {
-                stop = true;
-            }
-            for &id in &woken {
-                if id < n {
-                    pending -= drain(
-                        &ports.plans[id],
-                        id,
-                        &mut sim,
-                        &expected,
-                        &mut accepted,
-                        step_radius,
-                    )?;
-                }
-            }
+        let closed =
+            collector.collect(&waitset, &ready_guard, &ports, &mut sim, close_at, realtime)?;
+        stop |= closed == Closed::BySignal;
+        if !collector.missing().is_empty() && !stop {
+            detect_lost_planners(&node, &mut sim, &ports, collector.missing());
         }
-        // A notification can be coalesced away; one last look at everyone
-        // still pending before the tick closes.
-        for i in 0..n {
-            if expected[i] && accepted[i].is_none() {
-                drain(
-                    &ports.plans[i],
-                    i,
-                    &mut sim,
-                    &expected,
-                    &mut accepted,
-                    step_radius,
-                )?;
-            }
-        }
-
-        missing.clear();
-        missing.extend((0..n).filter(|&i| expected[i] && accepted[i].is_none()));
-        sim.counters.plans_missing += missing.len() as u64;
-        if !missing.is_empty() && !stop {
-            detect_lost_planners(&node, &mut sim, &ports, &missing);
-        }
-        sim.previous_round_trip_ns = accepted
-            .iter()
-            .flatten()
-            .map(|a| a.arrival_ns.saturating_sub(publish_ns))
-            .max()
-            .unwrap_or(0);
-        for (t, a) in terms.iter_mut().zip(&accepted) {
-            *t = a.map_or([f64::NAN; 4], |a| {
-                [a.plan.g, a.plan.g1, a.plan.g2, a.plan.g3]
-            });
-        }
+        sim.previous_round_trip_ns = collector.round_trip_ns(publish_ns);
         if let Some(t) = trajectory.as_mut() {
-            t.write_tick(sim.tick, sim.robots(), &terms)?;
+            record(t, &sim, Some(&collector))?;
+            recorded = Some(sim.tick);
         }
-        if stop {
-            continue; // publish the Aborted sample at the top
-        }
-        sim.step(&accepted);
-    }
-}
-
-fn open_ports(node: &Node<Ipc>, fleet: &FleetName, n: usize) -> anyhow::Result<Ports> {
-    let e = |what: &str, err: &dyn std::fmt::Debug| {
-        anyhow::anyhow!("cannot create the world's {what}: {err:?}")
-    };
-    // Every other service first: planners and the monitor take the world
-    // state service as the sign that the whole fleet's services exist.
-    let mut plan_services = Vec::with_capacity(n);
-    let mut plans = Vec::with_capacity(n);
-    for robot in 0..n as u32 {
-        let service = services::plan(node, fleet, robot, Access::Create).with_context(|| {
-            format!("is a world of fleet {fleet} already running? Use another --fleet name (after a crash, `fleet run` clears a fleet name nothing uses)")
-        })?;
-        plans.push(
-            service
-                .subscriber_builder()
-                .create()
-                .map_err(|x| e("plan subscriber", &x))?,
-        );
-        plan_services.push(service);
-    }
-    let ready = services::plans_ready(node, fleet, Access::Create)?
-        .listener_builder()
-        .create()
-        .map_err(|x| e("plan listener", &x))?;
-    let tick = services::world_tick(node, fleet, Access::Create)?
-        .notifier_builder()
-        .create()
-        .map_err(|x| e("tick notifier", &x))?;
-    let monitor_service = services::monitor_state(node, fleet, Access::Create)?;
-    let monitor = monitor_service
-        .publisher_builder()
-        .create()
-        .map_err(|x| e("monitor publisher", &x))?;
-    let state = services::world_state(node, fleet, Access::Create)?
-        .publisher_builder()
-        .create()
-        .map_err(|x| e("state publisher", &x))?;
-    Ok(Ports {
-        state,
-        monitor,
-        tick,
-        ready,
-        plan_services,
-        plans,
-        monitor_service,
-    })
-}
-
-/// Waits until every planner has a publisher (and the monitor subscribed,
-/// when expected). Returns false if a termination request came first.
-fn wait_for_fleet(
-    waitset: &WaitSet<Ipc>,
-    ports: &Ports,
-    n: usize,
-    expect_monitor: bool,
-    timeout: Duration,
-) -> bool {
-    let until = Instant::now() + timeout;
-    loop {
-        let planners = ports
-            .plan_services
-            .iter()
-            .filter(|s| s.dynamic_config().number_of_publishers() > 0)
-            .count();
-        let monitor = !expect_monitor
-            || ports
-                .monitor_service
-                .dynamic_config()
-                .number_of_subscribers()
-                > 0;
-        if planners == n && monitor {
-            return true;
-        }
-        let now = Instant::now();
-        if now >= until {
-            warn!(
-                planners,
-                robots = n,
-                monitor,
-                "start-up timeout: starting without the missing processes"
-            );
-            return true;
-        }
-        // Planners announce themselves on the plan listener; the short
-        // timeout covers the monitor, which does not.
-        match waitset.wait_and_process_once_with_timeout(
-            |_| {
-                let _ = ports.ready.try_wait(|_| {});
-                CallbackProgression::Continue
-            },
-            (until - now).min(Duration::from_millis(10)),
-        ) {
-            Ok(WaitSetRunResult::TerminationRequest) | Err(_) => return false,
-            _ => {}
+        if !stop {
+            sim.step(collector.accepted());
         }
     }
 }
 
-fn publish(ports: &Ports, sim: &Sim, phase: Phase) -> anyhow::Result<u64> {
-    let mut publish_ns = 0;
-    for publisher in [&ports.state, &ports.monitor] {
-        let mut sample = publisher
-            .loan_uninit()
-            .map_err(|e| anyhow::anyhow!("cannot loan a world-state sample: {e:?}"))?;
-        publish_ns = monotonic_ns();
-        *sample.user_header_mut() = sim.header(phase, publish_ns);
-        let sample = sample.write_payload(*sim.body());
-        sample
-            .send()
-            .map_err(|e| anyhow::anyhow!("cannot send the world state: {e:?}"))?;
-    }
-    ports
-        .tick
-        .notify()
-        .map_err(|e| anyhow::anyhow!("cannot notify planners: {e:?}"))?;
-    Ok(publish_ns)
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
 
-/// Takes every plan waiting on robot `i`'s service; returns 1 if it
-/// accepted the plan this tick was waiting for.
-fn drain(
-    subscriber: &PlanSubscriber,
-    i: usize,
-    sim: &mut Sim,
-    expected: &[bool],
-    accepted: &mut [Option<AcceptedPlan>],
-    step_radius: f64,
-) -> anyhow::Result<usize> {
-    let mut newly = 0;
-    while let Some(sample) = subscriber
-        .receive()
-        .map_err(|e| anyhow::anyhow!("cannot receive robot {i}'s plan: {e:?}"))?
-    {
-        let arrival_ns = monotonic_ns();
-        let plan = *sample.payload();
-        match check_plan(&plan, sim.robot(i), sim.tick, step_radius) {
-            Ok(()) if expected[i] && accepted[i].is_none() => {
-                accepted[i] = Some(AcceptedPlan { plan, arrival_ns });
-                newly = 1;
-            }
-            Ok(()) => {
-                sim.counters.plans_rejected += 1;
-                warn!(
-                    robot = i,
-                    tick = sim.tick,
-                    "rejected a second plan for the same tick"
-                );
-            }
-            Err(reason) => {
-                sim.counters.plans_rejected += 1;
-                if matches!(reason, PlanRejection::WrongTick { got, open } if got < open) {
-                    sim.counters.plans_late += 1;
-                }
-                warn!(robot = i, tick = sim.tick, "rejected plan: {reason}");
-            }
-        }
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: WorldArgs,
     }
-    Ok(newly)
-}
 
-/// A planner that missed its deadline may be dead: ask iceoryx2. A dead
-/// planner's robot is marked lost and its stale resources are removed so a
-/// new planner can take the robot's plan service.
-fn detect_lost_planners(node: &Node<Ipc>, sim: &mut Sim, ports: &Ports, missing: &[usize]) {
-    let mut dead = Vec::new();
-    let listed = Node::<Ipc>::list(node.config(), |state| {
-        if let NodeState::Dead(view) = state {
-            let robot = view
-                .details()
-                .as_ref()
-                .and_then(|d| node_names::planner_robot(d.name().as_str()));
-            if let Some(robot) = robot {
-                dead.push((robot as usize, view));
-            }
-        }
-        CallbackProgression::Continue
-    });
-    if let Err(e) = listed {
-        warn!("cannot list the fleet's nodes: {e:?}");
+    fn parse(args: &[String]) -> WorldArgs {
+        Cli::try_parse_from(std::iter::once("world".to_string()).chain(args.iter().cloned()))
+            .unwrap()
+            .args
     }
-    for (robot, view) in dead {
-        if robot < sim.robot_count() && missing.contains(&robot) {
-            warn!(
-                robot,
-                tick = sim.tick,
-                "planner process is dead; robot holds until a planner rejoins"
-            );
-            sim.mark_lost(robot);
-        }
-        if let Err(e) = view.try_remove_stale_resources() {
-            warn!(robot, "cannot remove a dead planner's resources yet: {e:?}");
-        }
-    }
-    // A planner that exited on its own left no dead node but no publisher.
-    for &i in missing {
-        if ports.plan_services[i]
-            .dynamic_config()
-            .number_of_publishers()
-            == 0
-            && sim.status(i) != RobotStatus::PlannerLost
-        {
-            warn!(
-                robot = i,
-                tick = sim.tick,
-                "planner is gone; robot holds until a planner rejoins"
-            );
-            sim.mark_lost(i);
-        }
-    }
-}
 
-/// A lost robot whose plan service has a publisher again has a planner.
-fn rejoin_planners(sim: &mut Sim, ports: &Ports) {
-    for i in 0..sim.robot_count() {
-        if sim.status(i) == RobotStatus::PlannerLost
-            && ports.plan_services[i]
-                .dynamic_config()
-                .number_of_publishers()
-                > 0
-        {
-            info!(robot = i, tick = sim.tick, "a planner rejoined");
-            sim.set_status(i, RobotStatus::Holding);
-        }
+    /// The launcher builds a world's command line from these arguments;
+    /// what the world parses is what the launcher meant.
+    #[test]
+    fn arguments_survive_the_command_line() {
+        let plain = WorldArgs::new("f", "paper-4");
+        assert_eq!(parse(&plain.to_args()), plain);
+        let full = WorldArgs {
+            out: Some(PathBuf::from("/tmp/run dir")),
+            mode: Mode::Realtime,
+            rate: Some(12.5),
+            deadline_ms: 300,
+            startup_timeout_ms: 50,
+            expect_monitor: true,
+            seed: Some(u64::MAX),
+            max_ticks: Some(7),
+            kills: vec!["2@3".parse().unwrap(), "0@1".parse().unwrap()],
+            restart_after: Some(4),
+            ..plain
+        };
+        assert_eq!(parse(&full.to_args()), full);
     }
-}
 
-/// Fault injection: SIGKILL a planner before the tick is published, and make
-/// sure it is dead, so it cannot answer this tick: the outcome does not
-/// depend on how fast the kill lands.
-fn kill_planner(node: &Node<Ipc>, sim: &mut Sim, robot: usize) {
-    let Some(pid) = services::live_node_pid(node, &node_names::planner(robot as u32)) else {
-        warn!(
-            robot,
-            tick = sim.tick,
-            "scheduled kill: robot has no live planner"
-        );
-        return;
-    };
-    info!(
-        robot,
-        pid,
-        tick = sim.tick,
-        "fault injection: SIGKILL to the planner"
-    );
-    // SAFETY: kill(2) with a pid iceoryx2 reported for this fleet's node.
-    unsafe { libc::kill(pid, libc::SIGKILL) };
-    sim.mark_killed(robot);
-    let until = Instant::now() + Duration::from_secs(2);
-    while services::pid_alive(pid) && Instant::now() < until {
-        std::thread::sleep(Duration::from_millis(1));
-    }
-}
-
-/// Holds the tick until robot `robot`'s restarted planner has a publisher,
-/// at most `deadline`.
-fn await_rejoin(waitset: &WaitSet<Ipc>, ports: &Ports, robot: usize, deadline: Duration) {
-    let until = Instant::now() + deadline;
-    while ports.plan_services[robot]
-        .dynamic_config()
-        .number_of_publishers()
-        == 0
-    {
-        let now = Instant::now();
-        if now >= until {
-            warn!(
-                robot,
-                "the restarted planner did not join within the deadline"
-            );
-            return;
+    #[test]
+    fn a_rate_out_of_range_is_a_usage_error() {
+        for rate in ["0", "-3", "inf"] {
+            let e =
+                Cli::try_parse_from(["world", "--fleet", "f", "--scenario", "s", "--rate", rate])
+                    .err()
+                    .expect("refused");
+            assert_eq!(e.exit_code(), 2, "{rate}: {e}");
         }
-        // The new planner says hello on the plan event.
-        let _ = waitset.wait_and_process_once_with_timeout(
-            |_| {
-                let _ = ports.ready.try_wait(|_| {});
-                CallbackProgression::Continue
-            },
-            (until - now).min(Duration::from_millis(5)),
-        );
     }
 }

@@ -1,0 +1,490 @@
+//! One robot's decision at one tick, from the world's snapshot alone: no
+//! iceoryx2, no clock, no I/O. The planner process hands it the snapshot
+//! read in place in shared memory; tests hand it one built by hand.
+//!
+//! The decision is the paper's EABC step (on the plain step disk, or inside
+//! the safety layer's region with deadlock breaking, `safety = "bvc"`) or
+//! one ORCA step. The only state kept between ticks is deadlock breaking's
+//! history and scratch buffers (so the tick path does not allocate).
+
+use crate::deadlock::{DeadlockBreaker, DeadlockInputs, MovingBody};
+use crate::objective::{can_contribute, ObstacleTerm, PlanningObjective, Terms, Weights};
+use crate::orca::{orca_step, OrcaNeighbour, OrcaRequest};
+use crate::safety::{Body, SafeRegion, SafetyInputs};
+use crate::{plan_step, EabcParams, StepRequest};
+use nalgebra::Vector2;
+use shared::seed::step_seed;
+use shared::{
+    ObstacleState, PlannerAlgorithm, PlannerSettings, RobotState, RobotStatus, SafetyLayer,
+};
+use tracing::trace;
+
+/// How the robot decides, from the settings on the wire.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// The paper's EABC step, on the plain disk or the safe region.
+    Eabc {
+        safe: bool,
+    },
+    Orca,
+}
+
+impl Method {
+    /// The method the settings name; None for a value this build does not
+    /// know (a sample not to be trusted).
+    pub fn of(settings: &PlannerSettings) -> Option<Self> {
+        Some(match PlannerAlgorithm::from_wire(settings.algorithm)? {
+            PlannerAlgorithm::Eabc => Self::Eabc {
+                safe: SafetyLayer::from_wire(settings.safety)? == SafetyLayer::Bvc,
+            },
+            PlannerAlgorithm::Orca => Self::Orca,
+        })
+    }
+}
+
+/// What the robot sees at one tick.
+#[derive(Clone, Copy, Debug)]
+pub struct Snapshot<'a> {
+    pub tick: u64,
+    pub settings: &'a PlannerSettings,
+    /// Every robot, this one included (by id).
+    pub robots: &'a [RobotState],
+    pub obstacles: &'a [ObstacleState],
+}
+
+/// The decision: the next reference point, the paper's objective terms at
+/// it (towards the real goal, whatever sub-goal deadlock breaking chose),
+/// and the objective evaluations it took.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Decision {
+    pub target: Vector2<f64>,
+    pub terms: Terms,
+    pub evaluations: u64,
+}
+
+/// A robot's decision maker: deadlock breaking's history and the buffers
+/// each tick fills.
+#[derive(Default)]
+pub struct Decider {
+    /// The others' positions and the obstacles the paper's objective can
+    /// feel from this step disk.
+    others: Vec<Vector2<f64>>,
+    obstacles: Vec<ObstacleTerm>,
+    /// The safety layer's view: robots close enough to cut the cell, and
+    /// every obstacle (the layer drops cuts that miss the disk itself).
+    robot_bodies: Vec<Body>,
+    obstacle_bodies: Vec<Body>,
+    /// Deadlock breaking's view: robots not arrived (a held one, velocity
+    /// 0, is a standing conflict), and the bodies (obstacles, arrived
+    /// robots) that decide a detour's side.
+    moving_robots: Vec<MovingBody>,
+    side_bodies: Vec<MovingBody>,
+    neighbours: Vec<OrcaNeighbour>,
+    deadlock: DeadlockBreaker,
+}
+
+fn vector(v: [f64; 2]) -> Vector2<f64> {
+    Vector2::new(v[0], v[1])
+}
+
+impl Decider {
+    /// Decides robot `me`'s next point (`me` is one of `snapshot.robots`).
+    pub fn decide(&mut self, method: Method, snapshot: &Snapshot, me: &RobotState) -> Decision {
+        self.cull_for_objective(snapshot, me);
+        match method {
+            Method::Eabc { safe } => self.eabc(snapshot, me, safe),
+            Method::Orca => self.orca(snapshot, me),
+        }
+    }
+
+    /// Keeps only what can matter to the paper's objective from this disk.
+    fn cull_for_objective(&mut self, snapshot: &Snapshot, me: &RobotState) {
+        let s = snapshot.settings;
+        let position = vector(me.position);
+        let r = s.step_radius;
+        self.others.clear();
+        self.others.extend(
+            snapshot
+                .robots
+                .iter()
+                .filter(|o| o.id != me.id)
+                .map(|o| vector(o.position))
+                .filter(|&p| can_contribute(position, r, p, s.robot_safety)),
+        );
+        self.obstacles.clear();
+        self.obstacles
+            .extend(snapshot.obstacles.iter().filter_map(|o| {
+                let center = vector(o.center);
+                can_contribute(position, r, center, o.safety).then_some(ObstacleTerm {
+                    center,
+                    safety: o.safety,
+                })
+            }));
+    }
+
+    fn weights(settings: &PlannerSettings) -> Weights {
+        Weights {
+            goal: settings.weights[0],
+            obstacle: settings.weights[1],
+            robot: settings.weights[2],
+        }
+    }
+
+    fn eabc(&mut self, snapshot: &Snapshot, me: &RobotState, safe: bool) -> Decision {
+        let s = snapshot.settings;
+        let goal = vector(me.goal);
+        let (region, plan_goal) = if safe {
+            let region = self.safe_region(snapshot, me);
+            let plan_goal = self.sub_goal(snapshot, me, &region);
+            (Some(region), plan_goal)
+        } else {
+            // The paper's planner has no cells, so no deadlocks to break.
+            (None, goal)
+        };
+        let params = EabcParams::from(s);
+        let result = plan_step(&StepRequest {
+            position: vector(me.position),
+            goal: plan_goal,
+            others: &self.others,
+            obstacles: &self.obstacles,
+            weights: Self::weights(s),
+            robot_safety: s.robot_safety,
+            step_radius: s.step_radius,
+            params: &params,
+            seed: step_seed(s.seed, me.id, snapshot.tick),
+            safe_region: region.as_ref(),
+        });
+        // Report the objective towards the real goal, so that plots and the
+        // monitor do not see a detour as a jump in g.
+        let terms = if plan_goal == goal {
+            result.terms
+        } else {
+            self.objective_terms(s, goal, result.target)
+        };
+        Decision {
+            target: result.target,
+            terms,
+            evaluations: result.evaluations,
+        }
+    }
+
+    /// The safety layer's region for this tick, filling the layer's and
+    /// deadlock breaking's views of the others in one pass over each list.
+    fn safe_region(&mut self, snapshot: &Snapshot, me: &RobotState) -> SafeRegion {
+        let s = snapshot.settings;
+        let position = vector(me.position);
+        let r = s.step_radius;
+        // A robot farther than this cannot cut the cell (the layer's own
+        // exact culling): skip it before copying.
+        let reach = |other_radius: f64| 2.0 * r + me.radius + other_radius + s.safety_margin;
+        self.robot_bodies.clear();
+        self.obstacle_bodies.clear();
+        self.moving_robots.clear();
+        self.side_bodies.clear();
+        for o in snapshot.obstacles {
+            self.obstacle_bodies.push(Body {
+                center: vector(o.center),
+                radius: o.radius,
+                velocity: vector(o.velocity),
+                course_time: o.course_time,
+            });
+            self.side_bodies.push(MovingBody {
+                position: vector(o.center),
+                velocity: vector(o.velocity),
+                radius: o.radius,
+            });
+        }
+        for o in snapshot.robots.iter().filter(|o| o.id != me.id) {
+            let body = MovingBody {
+                position: vector(o.position),
+                velocity: vector(o.velocity),
+                radius: o.radius,
+            };
+            if (body.position - position).norm() < reach(o.radius) {
+                self.robot_bodies.push(Body::still(body.position, o.radius));
+            }
+            if o.status == RobotStatus::Arrived as u32 {
+                // Stopped for good: a body to go round.
+                self.side_bodies.push(MovingBody {
+                    velocity: Vector2::zeros(),
+                    ..body
+                });
+            } else {
+                self.moving_robots.push(body);
+            }
+        }
+        SafeRegion::new(&SafetyInputs {
+            position,
+            radius: me.radius,
+            step_radius: r,
+            robots: &self.robot_bodies,
+            obstacles: &self.obstacle_bodies,
+            dt: s.dt,
+            margin: s.safety_margin,
+            turn_around: s.turn_around,
+        })
+    }
+
+    /// The point to plan towards this tick: the goal, or deadlock
+    /// breaking's detour (deadlocks come from the cells).
+    fn sub_goal(
+        &mut self,
+        snapshot: &Snapshot,
+        me: &RobotState,
+        region: &SafeRegion,
+    ) -> Vector2<f64> {
+        let s = snapshot.settings;
+        let goal = vector(me.goal);
+        let sub_goal = self.deadlock.goal(&DeadlockInputs {
+            tick: snapshot.tick,
+            position: vector(me.position),
+            radius: me.radius,
+            goal,
+            step_radius: s.step_radius,
+            dt: s.dt,
+            margin: s.safety_margin,
+            robots: &self.moving_robots,
+            bodies: &self.side_bodies,
+            region,
+        });
+        trace!(
+            tick = snapshot.tick,
+            sub_goal = ?sub_goal,
+            detour = sub_goal != goal,
+            cuts = region.planes().len(),
+            "sub-goal"
+        );
+        sub_goal
+    }
+
+    fn orca(&mut self, snapshot: &Snapshot, me: &RobotState) -> Decision {
+        let s = snapshot.settings;
+        // orca_step itself drops what cannot matter within its horizon.
+        self.neighbours.clear();
+        self.neighbours.extend(
+            snapshot
+                .robots
+                .iter()
+                .filter(|o| o.id != me.id)
+                .map(|o| OrcaNeighbour {
+                    position: vector(o.position),
+                    velocity: vector(o.velocity),
+                    radius: o.radius,
+                    cooperative: true,
+                })
+                .chain(snapshot.obstacles.iter().map(|o| OrcaNeighbour {
+                    position: vector(o.center),
+                    velocity: vector(o.velocity),
+                    radius: o.radius,
+                    cooperative: false,
+                })),
+        );
+        let goal = vector(me.goal);
+        let out = orca_step(&OrcaRequest {
+            position: vector(me.position),
+            velocity: vector(me.velocity),
+            radius: me.radius,
+            goal,
+            step_radius: s.step_radius,
+            dt: s.dt,
+            time_horizon: s.orca_time_horizon,
+            neighbours: &self.neighbours,
+            margin: s.safety_margin,
+            jitter: orca_jitter(
+                step_seed(s.seed, me.id, snapshot.tick),
+                s.step_radius / s.dt,
+            ),
+        });
+        Decision {
+            target: out.target,
+            terms: self.objective_terms(s, goal, out.target),
+            evaluations: 0,
+        }
+    }
+
+    /// The paper's objective terms at `at`, for the plan's report.
+    fn objective_terms(&self, s: &PlannerSettings, goal: Vector2<f64>, at: Vector2<f64>) -> Terms {
+        PlanningObjective::new(
+            goal,
+            Self::weights(s),
+            s.robot_safety,
+            &self.others,
+            &self.obstacles,
+        )
+        .terms(at)
+    }
+}
+
+/// RVO2's symmetry breaking: a perturbation of 1e-4 of the preferred speed
+/// in a random direction, drawn from this step's seed so runs reproduce.
+fn orca_jitter(seed: u64, max_speed: f64) -> Vector2<f64> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let angle = rng.gen::<f64>() * std::f64::consts::TAU;
+    let size = rng.gen::<f64>() * 1e-4 * max_speed;
+    Vector2::new(angle.cos(), angle.sin()) * size
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The paper's planning parameters with the given method.
+    fn settings(algorithm: PlannerAlgorithm, safety: SafetyLayer) -> PlannerSettings {
+        PlannerSettings {
+            weights: [0.5, 0.25, 0.25],
+            robot_safety: 0.25,
+            step_radius: 0.146,
+            similarity_threshold: 0.1,
+            similarity_distance: 0.0292,
+            population: 10,
+            min_population: 2,
+            max_population: 20,
+            generations: 20,
+            seed: 7,
+            dt: 1.0,
+            safety_margin: 0.01,
+            orca_time_horizon: 10.0,
+            turn_around: 0.0,
+            algorithm: algorithm as u32,
+            safety: safety as u32,
+        }
+    }
+
+    fn robot(id: u32, position: [f64; 2], goal: [f64; 2]) -> RobotState {
+        RobotState {
+            id,
+            position,
+            goal,
+            radius: 0.1,
+            ..RobotState::EMPTY
+        }
+    }
+
+    fn decide(
+        method: Method,
+        s: &PlannerSettings,
+        robots: &[RobotState],
+        obstacles: &[ObstacleState],
+        tick: u64,
+    ) -> Decision {
+        let snapshot = Snapshot {
+            tick,
+            settings: s,
+            robots,
+            obstacles,
+        };
+        Decider::default().decide(method, &snapshot, &robots[0])
+    }
+
+    const ALL: [(PlannerAlgorithm, SafetyLayer, Method); 3] = [
+        (
+            PlannerAlgorithm::Eabc,
+            SafetyLayer::None,
+            Method::Eabc { safe: false },
+        ),
+        (
+            PlannerAlgorithm::Eabc,
+            SafetyLayer::Bvc,
+            Method::Eabc { safe: true },
+        ),
+        (PlannerAlgorithm::Orca, SafetyLayer::Bvc, Method::Orca),
+    ];
+
+    #[test]
+    fn the_method_comes_from_the_wire() {
+        for (algorithm, safety, method) in ALL {
+            assert_eq!(Method::of(&settings(algorithm, safety)), Some(method));
+        }
+        let mut bad = settings(PlannerAlgorithm::Eabc, SafetyLayer::Bvc);
+        bad.algorithm = 9;
+        assert_eq!(Method::of(&bad), None);
+        bad.algorithm = 0;
+        bad.safety = 9;
+        assert_eq!(Method::of(&bad), None);
+    }
+
+    /// Alone in free space every method steps a full step straight at
+    /// the goal, and reports g1 as the distance left.
+    #[test]
+    fn a_lone_robot_steps_towards_its_goal() {
+        let robots = [robot(0, [0.0, 0.0], [2.0, 2.0])];
+        for (algorithm, safety, method) in ALL {
+            let s = settings(algorithm, safety);
+            let d = decide(method, &s, &robots, &[], 0);
+            let step = d.target.norm();
+            assert!(step <= s.step_radius * (1.0 + 1e-9), "{method:?}: {step}");
+            assert!(step > 0.9 * s.step_radius, "{method:?}: {step}");
+            let left = (Vector2::new(2.0, 2.0) - d.target).norm();
+            assert!((d.terms.g1 - left).abs() < 1e-12, "{method:?}");
+            assert!(left < 8f64.sqrt() - 0.13, "{method:?}: {left}");
+        }
+    }
+
+    /// The same snapshot and seed give the same decision to the bit, and
+    /// another tick (another random stream) may not.
+    #[test]
+    fn a_decision_depends_only_on_the_snapshot() {
+        let robots = [
+            robot(0, [0.0, 0.0], [2.0, 0.0]),
+            robot(1, [0.35, 0.05], [-2.0, 0.0]),
+        ];
+        let obstacles = [ObstacleState {
+            center: [0.3, -0.3],
+            radius: 0.1,
+            safety: 0.25,
+            ..ObstacleState::EMPTY
+        }];
+        for (algorithm, safety, method) in ALL {
+            let s = settings(algorithm, safety);
+            let a = decide(method, &s, &robots, &obstacles, 3);
+            let b = decide(method, &s, &robots, &obstacles, 3);
+            assert_eq!(a.target.x.to_bits(), b.target.x.to_bits(), "{method:?}");
+            assert_eq!(a.target.y.to_bits(), b.target.y.to_bits(), "{method:?}");
+            assert_eq!(a, b);
+        }
+    }
+
+    /// With the safety layer, two robots heading at each other both stay
+    /// in their cells: their targets keep the bodies and the margin apart.
+    #[test]
+    fn with_the_layer_two_robots_head_on_keep_apart() {
+        let s = settings(PlannerAlgorithm::Eabc, SafetyLayer::Bvc);
+        let a = robot(0, [0.0, 0.0], [1.0, 0.0]);
+        let b = robot(1, [0.3, 0.0], [-0.7, 0.0]);
+        let snapshot = Snapshot {
+            tick: 1,
+            settings: &s,
+            robots: &[a, b],
+            obstacles: &[],
+        };
+        let method = Method::Eabc { safe: true };
+        let ta = Decider::default().decide(method, &snapshot, &a).target;
+        let tb = Decider::default().decide(method, &snapshot, &b).target;
+        assert!((ta - tb).norm() >= a.radius + b.radius + s.safety_margin - 1e-9);
+    }
+
+    /// Robots and obstacles far beyond the step disk and the layer's reach
+    /// change nothing: culling is exact.
+    #[test]
+    fn far_away_robots_change_no_bit() {
+        let near = [
+            robot(0, [0.0, 0.0], [2.0, 1.0]),
+            robot(1, [0.4, 0.1], [-2.0, 0.0]),
+        ];
+        let mut far = near.to_vec();
+        far.extend((0..50).map(|k| robot(2 + k, [20.0 + k as f64, -30.0], [0.0, 0.0])));
+        let far_obstacle = [ObstacleState {
+            center: [-40.0, 9.0],
+            radius: 0.5,
+            safety: 0.8,
+            ..ObstacleState::EMPTY
+        }];
+        for (algorithm, safety, method) in ALL {
+            let s = settings(algorithm, safety);
+            let alone = decide(method, &s, &near, &[], 4);
+            let crowded = decide(method, &s, &far, &far_obstacle, 4);
+            assert_eq!(alone, crowded, "{method:?}");
+        }
+    }
+}

@@ -1,0 +1,120 @@
+//! Test fixtures: a planner that misbehaves on purpose (`--fault`, hidden),
+//! so end-to-end tests can check what the world and the monitor make of a
+//! planner that crashes, hangs, lies or answers late.
+
+use shared::Plan;
+use std::fmt;
+use std::time::Duration;
+
+/// Ways a planner can go wrong.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fault {
+    /// Abort the process (no cleanup) when asked for a plan at this tick.
+    CrashAt(u64),
+    /// Never answer, but stay alive.
+    Hang,
+    /// Answer with NaN targets.
+    Nan,
+    /// Answer with a target beyond the step radius.
+    Far,
+    /// Answer on our service in another robot's name.
+    WrongId,
+    /// Answer this many milliseconds late.
+    LateMs(u64),
+}
+
+impl std::str::FromStr for Fault {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (kind, value) = s.split_once('=').unwrap_or((s, ""));
+        let number = || {
+            value
+                .parse::<u64>()
+                .map_err(|_| format!("{kind} needs a number: {kind}=N"))
+        };
+        Ok(match kind {
+            "crash-at" => Self::CrashAt(number()?),
+            "hang" => Self::Hang,
+            "nan" => Self::Nan,
+            "far" => Self::Far,
+            "wrong-id" => Self::WrongId,
+            "late-ms" => Self::LateMs(number()?),
+            _ => return Err(format!("unknown fault {s:?}")),
+        })
+    }
+}
+
+impl fmt::Display for Fault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::CrashAt(t) => write!(f, "crash-at={t}"),
+            Self::Hang => f.write_str("hang"),
+            Self::Nan => f.write_str("nan"),
+            Self::Far => f.write_str("far"),
+            Self::WrongId => f.write_str("wrong-id"),
+            Self::LateMs(ms) => write!(f, "late-ms={ms}"),
+        }
+    }
+}
+
+/// What a faulty planner does when asked for a plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OnTick {
+    Plan,
+    /// Stay silent this tick.
+    Skip,
+    /// Die now, leaving everything as it is.
+    Crash,
+}
+
+/// What `fault` makes of the request to plan tick `tick`.
+pub fn on_tick(fault: Option<Fault>, tick: u64) -> OnTick {
+    match fault {
+        Some(Fault::CrashAt(t)) if tick >= t => OnTick::Crash,
+        Some(Fault::Hang) => OnTick::Skip,
+        _ => OnTick::Plan,
+    }
+}
+
+/// Spoils a plan the way `fault` says, before it is sent (a late planner
+/// sleeps here). `position` and `step_radius` are the robot's.
+pub fn spoil(fault: Option<Fault>, plan: &mut Plan, position: [f64; 2], step_radius: f64) {
+    match fault {
+        Some(Fault::Nan) => plan.target = [f64::NAN, f64::NAN],
+        Some(Fault::Far) => plan.target = [position[0] + 10.0 * step_radius, position[1]],
+        Some(Fault::WrongId) => plan.robot_id += 1,
+        Some(Fault::LateMs(ms)) => std::thread::sleep(Duration::from_millis(ms)),
+        _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn faults_parse_and_print_back() {
+        for (text, fault) in [
+            ("crash-at=3", Fault::CrashAt(3)),
+            ("late-ms=250", Fault::LateMs(250)),
+            ("hang", Fault::Hang),
+            ("nan", Fault::Nan),
+            ("far", Fault::Far),
+            ("wrong-id", Fault::WrongId),
+        ] {
+            assert_eq!(text.parse(), Ok(fault));
+            assert_eq!(fault.to_string(), text);
+        }
+        assert!("crash-at".parse::<Fault>().is_err());
+        assert!("explode".parse::<Fault>().is_err());
+    }
+
+    #[test]
+    fn a_crash_waits_for_its_tick() {
+        assert_eq!(on_tick(Some(Fault::CrashAt(3)), 2), OnTick::Plan);
+        assert_eq!(on_tick(Some(Fault::CrashAt(3)), 3), OnTick::Crash);
+        assert_eq!(on_tick(Some(Fault::Hang), 0), OnTick::Skip);
+        assert_eq!(on_tick(None, 0), OnTick::Plan);
+    }
+}

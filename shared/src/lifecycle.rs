@@ -1,0 +1,267 @@
+//! A fleet's life as a whole, seen from outside its processes: claiming a
+//! fleet name for a run, clearing what a crashed fleet left, finding a live
+//! process of the fleet, and noticing that the world has gone.
+//!
+//! Everything here reads iceoryx2's node list or the files of the fleet's
+//! prefix; none of it is on a tick path.
+
+use crate::services::{self, node_names, FleetName, Ipc, TransportError};
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// A fleet name that is in use by a live process.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "fleet {fleet} is already running (live pids {pids:?}); stop it or use another --fleet name"
+)]
+pub struct FleetInUse {
+    pub fleet: String,
+    pub pids: Vec<i32>,
+}
+
+/// Why a fleet name could not be claimed for a run.
+#[derive(Debug, thiserror::Error)]
+pub enum ClaimError {
+    /// A live process uses the name.
+    #[error(transparent)]
+    InUse(#[from] FleetInUse),
+    /// The launcher's own node could not be made.
+    #[error("cannot hold fleet name {fleet}")]
+    Node {
+        fleet: String,
+        #[source]
+        source: TransportError,
+    },
+}
+
+/// Why waiting for the world's services ended without them.
+#[derive(Debug, thiserror::Error)]
+pub enum AwaitWorldError {
+    /// The world did not create the service in time.
+    #[error("no world of fleet {fleet} appeared within {} ms", .waited.as_millis())]
+    Timeout {
+        fleet: String,
+        waited: Duration,
+        #[source]
+        last: TransportError,
+    },
+}
+
+/// Makes the fleet name ours for a run: clears what a crashed fleet of that
+/// name left ([`reset_stale_fleet`]), then creates the launcher's node, so
+/// that from here on the name is visibly in use, even while the world and
+/// the planners are still making their nodes: a second `fleet run` with the
+/// same name in that window would otherwise find no live node and clear
+/// the files they are creating. A second check after making the node
+/// catches most of two launchers starting at once (one or both refuse);
+/// what remains is a window of a few milliseconds, between one launcher's
+/// check and its removal of files, that only a lock could close.
+/// Hold the node for the whole run; drop it before the final reset.
+pub fn claim_fleet(fleet: &FleetName) -> Result<Node<Ipc>, ClaimError> {
+    reset_stale_fleet(fleet)?;
+    let claim = services::node(fleet, node_names::LAUNCHER).map_err(|source| ClaimError::Node {
+        fleet: fleet.to_string(),
+        source,
+    })?;
+    let others = live_pids(fleet, Some(claim.id()));
+    if !others.is_empty() {
+        return Err(FleetInUse {
+            fleet: fleet.to_string(),
+            pids: others,
+        }
+        .into());
+    }
+    Ok(claim)
+}
+
+/// The pids of the fleet's live nodes, but for the node `except`.
+fn live_pids(fleet: &FleetName, except: Option<&iceoryx2::identifiers::UniqueNodeId>) -> Vec<i32> {
+    let mut pids = Vec::new();
+    let _ = Node::<Ipc>::list(&fleet.config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            if except != Some(view.id()) {
+                pids.push(
+                    view.details()
+                        .as_ref()
+                        .map_or(0, |d| d.process_id().value()),
+                );
+            }
+        }
+        CallbackProgression::Continue
+    });
+    pids
+}
+
+/// Every file of the fleet's prefix in `/dev/shm` and `/tmp/iceoryx2`.
+pub fn fleet_files(fleet: &FleetName) -> Vec<PathBuf> {
+    let prefix = fleet.prefix();
+    let mut found = Vec::new();
+    let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
+    while let Some(dir) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if entry.file_name().to_string_lossy().starts_with(&prefix) {
+                found.push(path);
+            }
+        }
+    }
+    found
+}
+
+/// Makes a fleet name usable again after any crash. With no live node in
+/// the fleet nobody uses its files, so every file of its prefix goes: this
+/// also removes what iceoryx2's own dead-node cleanup cannot, a node killed
+/// while it was being created or cleaned up (it is neither alive nor
+/// recognisably dead, and the services it touched would stay forever).
+/// Refuses when a node of the fleet is alive. Returns the files removed.
+pub fn reset_stale_fleet(fleet: &FleetName) -> Result<usize, FleetInUse> {
+    let pids = live_pids(fleet, None);
+    if !pids.is_empty() {
+        return Err(FleetInUse {
+            fleet: fleet.to_string(),
+            pids,
+        });
+    }
+    let mut removed = 0;
+    for path in fleet_files(fleet) {
+        if std::fs::remove_file(&path).is_ok() {
+            removed += 1;
+            // A node directory left empty by this goes too.
+            if let Some(parent) = path
+                .parent()
+                .filter(|p| p.starts_with("/tmp/iceoryx2/nodes/"))
+            {
+                let _ = std::fs::remove_dir(parent);
+            }
+        }
+    }
+    Ok(removed)
+}
+
+/// Waits for a service the world creates (it may start after us), trying
+/// `open` every 20 ms. `Ok(None)` when a signal ([`crate::signals`]) came
+/// first.
+pub fn await_world_service<T>(
+    fleet: &FleetName,
+    timeout: Duration,
+    mut open: impl FnMut() -> Result<T, TransportError>,
+) -> Result<Option<T>, AwaitWorldError> {
+    let until = Instant::now() + timeout;
+    loop {
+        if crate::signals::received().is_some() {
+            return Ok(None);
+        }
+        match open() {
+            Ok(service) => return Ok(Some(service)),
+            Err(last) if Instant::now() >= until => {
+                return Err(AwaitWorldError::Timeout {
+                    fleet: fleet.to_string(),
+                    waited: timeout,
+                    last,
+                })
+            }
+            Err(_) => std::thread::sleep(Duration::from_millis(20)),
+        }
+    }
+}
+
+/// The pid of the live node called `name` in this fleet, from iceoryx2's
+/// node list. Listing reads every node's files: resolve a pid once and then
+/// watch it with [`pid_alive`], which is O(1).
+pub fn live_node_pid(node: &Node<Ipc>, name: &str) -> Option<i32> {
+    let mut pid = None;
+    let _ = Node::<Ipc>::list(node.config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            if let Some(d) = view
+                .details()
+                .as_ref()
+                .filter(|d| d.name().as_str() == name)
+            {
+                pid = Some(d.process_id().value());
+                return CallbackProgression::Stop;
+            }
+        }
+        CallbackProgression::Continue
+    });
+    pid
+}
+
+/// Whether a process runs. A zombie does not: it is dead, only not reaped.
+pub fn pid_alive(pid: i32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => !stat
+            .rsplit(')')
+            .next()
+            .is_some_and(|rest| rest.trim_start().starts_with('Z')),
+        Err(_) => false,
+    }
+}
+
+/// Tells whether the world is still alive, cheaply enough for a timer.
+pub struct WorldWatch {
+    pid: Option<i32>,
+}
+
+impl WorldWatch {
+    pub fn new(node: &Node<Ipc>) -> Self {
+        Self {
+            pid: live_node_pid(node, node_names::WORLD),
+        }
+    }
+
+    /// False once the world process has gone.
+    pub fn alive(&mut self, node: &Node<Ipc>) -> bool {
+        if self.pid.is_none() {
+            self.pid = live_node_pid(node, node_names::WORLD);
+        }
+        self.pid.is_some_and(pid_alive)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A claimed name is refused to the next claim, with the claimer's pid,
+    /// and is free again once the claim is dropped. Real iceoryx2 nodes,
+    /// under a fleet name of this test's own.
+    #[test]
+    fn a_claimed_fleet_name_is_refused_until_released() {
+        let fleet = FleetName::new(&format!("claim-{}", std::process::id())).unwrap();
+        let claim = claim_fleet(&fleet).expect("a fresh name");
+        let refused = claim_fleet(&fleet).expect_err("claimed twice");
+        let ClaimError::InUse(in_use) = refused else {
+            panic!("{refused:?}")
+        };
+        assert_eq!(in_use.pids, vec![std::process::id() as i32]);
+        assert!(reset_stale_fleet(&fleet).is_err(), "reset while claimed");
+        drop(claim);
+        let again = claim_fleet(&fleet).expect("free after the drop");
+        drop(again);
+        reset_stale_fleet(&fleet).expect("nothing alive");
+        assert_eq!(fleet_files(&fleet), Vec::<PathBuf>::new());
+    }
+
+    /// Resetting fleet `X` leaves a live fleet `X_b` alone: its files are
+    /// not under `X`'s prefix.
+    #[test]
+    fn a_reset_spares_a_fleet_whose_name_it_starts() {
+        let short = FleetName::new(&format!("iso-{}", std::process::id())).unwrap();
+        let long = FleetName::new(&format!("{short}_b")).unwrap();
+        let held = claim_fleet(&long).expect("a fresh name");
+        let before = fleet_files(&long);
+        assert!(!before.is_empty());
+        reset_stale_fleet(&short).expect("nothing of the short name runs");
+        assert_eq!(fleet_files(&long), before);
+        drop(held);
+        reset_stale_fleet(&long).unwrap();
+        reset_stale_fleet(&short).unwrap();
+    }
+}

@@ -1,0 +1,342 @@
+//! The run directory: what `fleet run` leaves for people and scripts. The
+//! file names, the CSV columns and row types, and the `report.json` and
+//! `pids.json` structures are defined here and nowhere else; every writer
+//! (world, monitor, launcher) and every reader (summary, plot, bench,
+//! suite, tests) goes through this module.
+//!
+//! Files a user reads are whole after any crash: the CSV files end on a
+//! row boundary after every tick ([`TableWriter`]), and the JSON files are
+//! written to a temporary file and renamed over the old one, so a reader
+//! sees the old file or the new one, never half of one.
+
+mod report;
+mod table;
+
+pub use report::*;
+pub use table::{
+    header, parse_table, read_table, Cells, LatencyRow, Row, TableWriter, TrajectoryRow,
+};
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The monitor's account of the run ([`Report`]).
+pub const REPORT: &str = "report.json";
+/// One row per robot per tick ([`TrajectoryRow`]), written by the world.
+pub const TRAJECTORY: &str = "trajectory.csv";
+/// One row per tick ([`LatencyRow`]), written by the monitor.
+pub const LATENCY: &str = "latency.csv";
+/// The fleet's process ids ([`Pids`]), written by the launcher.
+pub const PIDS: &str = "pids.json";
+/// The scenario as the world ran it, overrides applied.
+pub const SCENARIO: &str = "scenario.toml";
+
+/// Why a file of the run directory could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    /// The file could not be read (missing, unreadable).
+    #[error("cannot read {}", path.display())]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file could not be written.
+    #[error("cannot write {}", path.display())]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A JSON file does not hold what it should.
+    #[error("{} is not a {what}", path.display())]
+    Json {
+        path: PathBuf,
+        what: &'static str,
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A CSV row that cannot be read.
+    #[error("{}:{line}: {message}", path.display())]
+    Row {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+}
+
+/// `pids.json`: the processes of a running fleet.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Pids {
+    pub world: u32,
+    pub monitor: u32,
+    /// Robot id → pid of its current planner (keys are strings in JSON).
+    pub planners: BTreeMap<u32, u32>,
+}
+
+impl Pids {
+    /// Every pid: world, monitor, then the planners in robot order.
+    pub fn all(&self) -> Vec<u32> {
+        [self.world, self.monitor]
+            .into_iter()
+            .chain(self.planners.values().copied())
+            .collect()
+    }
+}
+
+/// Writes `bytes` to `path` so that a reader never sees a partial file: to
+/// a temporary file beside it, then renamed over it.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), RunDirError> {
+    let name = path
+        .file_name()
+        .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
+    let temp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    let error = |source| RunDirError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    if let Err(e) = std::fs::write(&temp, bytes) {
+        let _ = std::fs::remove_file(&temp);
+        return Err(error(e));
+    }
+    std::fs::rename(&temp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&temp);
+        error(e)
+    })
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    what: &'static str,
+) -> Result<T, RunDirError> {
+    let text = std::fs::read_to_string(path).map_err(|source| RunDirError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|source| RunDirError::Json {
+        path: path.to_path_buf(),
+        what,
+        source,
+    })
+}
+
+fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), RunDirError> {
+    let text = serde_json::to_string_pretty(value).expect("run-directory types serialise") + "\n";
+    write_atomically(path, text.as_bytes())
+}
+
+/// A run directory, and the one way to read and write its files.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunDir(PathBuf);
+
+impl RunDir {
+    pub fn new(path: impl Into<PathBuf>) -> Self {
+        Self(path.into())
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+
+    /// The path of one of its files ([`REPORT`], [`TRAJECTORY`], ...).
+    pub fn file(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+
+    pub fn report(&self) -> Result<Report, RunDirError> {
+        read_json(&self.file(REPORT), "report")
+    }
+
+    pub fn write_report(&self, report: &Report) -> Result<(), RunDirError> {
+        write_json(&self.file(REPORT), report)
+    }
+
+    pub fn pids(&self) -> Result<Pids, RunDirError> {
+        read_json(&self.file(PIDS), "pid table")
+    }
+
+    pub fn write_pids(&self, pids: &Pids) -> Result<(), RunDirError> {
+        write_json(&self.file(PIDS), pids)
+    }
+
+    pub fn trajectory(&self) -> Result<Vec<TrajectoryRow>, RunDirError> {
+        read_table(&self.file(TRAJECTORY))
+    }
+
+    pub fn latency(&self) -> Result<Vec<LatencyRow>, RunDirError> {
+        read_table(&self.file(LATENCY))
+    }
+
+    pub fn create_trajectory(&self) -> Result<TableWriter<TrajectoryRow>, RunDirError> {
+        TableWriter::create(&self.file(TRAJECTORY))
+    }
+
+    pub fn create_latency(&self) -> Result<TableWriter<LatencyRow>, RunDirError> {
+        TableWriter::create(&self.file(LATENCY))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) fn sample_report() -> Report {
+        let p = |x: f64| Percentiles {
+            p50: x,
+            p90: 2.0 * x,
+            p99: 3.0 * x,
+            p999: 4.0 * x,
+            max: 5.0 * x,
+        };
+        Report {
+            scenario: "paper-4".into(),
+            fleet: "demo".into(),
+            outcome: Outcome::WorldLost,
+            robots: 2,
+            ticks: 30,
+            all_arrived: false,
+            arrived: 1,
+            collisions: 1,
+            robot_collisions: 1,
+            obstacle_collisions: 0,
+            safety_intrusions: 2,
+            min_robot_distance: Some(0.19),
+            min_robot_clearance: Some(-0.01),
+            min_obstacle_clearance: None,
+            makespan_ticks: None,
+            per_robot: vec![
+                RobotReport {
+                    id: 0,
+                    arrived_tick: Some(12),
+                    path_length: 1.5,
+                    straight_line: 1.4,
+                },
+                RobotReport {
+                    id: 1,
+                    arrived_tick: None,
+                    path_length: 0.3,
+                    straight_line: 2.0,
+                },
+            ],
+            plans_missing: 3,
+            plans_rejected: 1,
+            plans_late: 1,
+            stalls: 1,
+            ticks_unobserved: 0,
+            ticks_per_s: 812.5,
+            tick0_publish_ns: Some(123_456_789),
+            latency_us: Latency {
+                down: p(1.0),
+                compute: p(2.0),
+                up: p(3.0),
+                round_trip: p(4.0),
+            },
+            planner_outages: vec![Outage {
+                robot: 1,
+                killed_tick: 5,
+                detected_tick: 5,
+                restarted_tick: None,
+            }],
+            collision_events: vec![ContactEvent {
+                tick: 9,
+                kind: ContactKind::RobotRobot,
+                a: 0,
+                b: 1,
+                distance: 0.19,
+            }],
+        }
+    }
+
+    /// A report goes to disk and comes back unchanged, with exactly the
+    /// documented keys, in order, and the wire names of its enums.
+    #[test]
+    fn a_report_round_trips_with_every_documented_key() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = RunDir::new(dir.path());
+        let report = sample_report();
+        run.write_report(&report).unwrap();
+        assert_eq!(run.report().unwrap(), report);
+        let text = std::fs::read_to_string(run.file(REPORT)).unwrap();
+        let value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let keys: Vec<&str> = value
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        let mut documented = REPORT_KEYS.to_vec();
+        documented.sort();
+        assert_eq!(keys, documented, "serde_json sorts keys");
+        assert_eq!(value["outcome"], "world-lost");
+        assert_eq!(value["collision_events"][0]["kind"], "robot-robot");
+        for hop in ["down", "compute", "up", "round_trip"] {
+            for q in ["p50", "p90", "p99", "p999", "max"] {
+                assert!(value["latency_us"][hop][q].is_f64(), "{hop}.{q}");
+            }
+        }
+        for key in ["robot", "killed_tick", "detected_tick", "restarted_tick"] {
+            assert!(value["planner_outages"][0].get(key).is_some(), "{key}");
+        }
+        for key in ["id", "arrived_tick", "path_length", "straight_line"] {
+            assert!(value["per_robot"][0].get(key).is_some(), "{key}");
+        }
+        for o in [
+            Outcome::Running,
+            Outcome::Finished,
+            Outcome::Aborted,
+            Outcome::WorldLost,
+            Outcome::MonitorLost,
+        ] {
+            assert_eq!(serde_json::to_value(o).unwrap(), o.name());
+        }
+    }
+
+    /// A missing key is an error that names it and the file.
+    #[test]
+    fn a_report_without_a_key_is_refused_naming_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = RunDir::new(dir.path());
+        std::fs::write(run.file(REPORT), r#"{"scenario": "s"}"#).unwrap();
+        let e = run.report().unwrap_err();
+        let text = format!("{:#}", anyhow::Error::from(e));
+        assert!(
+            text.contains("report.json") && text.contains("fleet"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn pids_keep_their_json_shape() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = RunDir::new(dir.path());
+        let pids = Pids {
+            world: 10,
+            monitor: 11,
+            planners: [(0, 12), (1, 13), (10, 14)].into_iter().collect(),
+        };
+        run.write_pids(&pids).unwrap();
+        let value: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.file(PIDS)).unwrap()).unwrap();
+        assert_eq!(value["planners"]["10"], 14);
+        assert_eq!(value["world"], 10);
+        assert_eq!(run.pids().unwrap(), pids);
+        assert_eq!(pids.all(), vec![10, 11, 12, 13, 14]);
+    }
+
+    /// The temporary file is gone after the rename; an old file is
+    /// replaced whole.
+    #[test]
+    fn atomic_writes_leave_only_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x.json");
+        write_atomically(&path, b"old").unwrap();
+        write_atomically(&path, b"new").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"new");
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("x.json")]);
+    }
+}

@@ -1,0 +1,227 @@
+//! `report.json`: the monitor's account of a run. Scripts read these keys:
+//! renaming a field here breaks the build of every reader, not a script.
+
+use serde::{Deserialize, Serialize};
+
+/// Why the report ends where it does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Outcome {
+    /// The run is still going: the monitor writes the report now and then
+    /// while it runs, so a crash of the monitor leaves what it had seen.
+    Running,
+    /// The world finished: every robot arrived or `max_ticks` was reached.
+    Finished,
+    /// A signal stopped the run (the world's or the monitor's own).
+    Aborted,
+    /// The world process disappeared without a last word.
+    WorldLost,
+    /// The monitor died before the end; the report is its last one, marked
+    /// so by the launcher.
+    MonitorLost,
+}
+
+impl Outcome {
+    /// The name in `report.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Running => "running",
+            Self::Finished => "finished",
+            Self::Aborted => "aborted",
+            Self::WorldLost => "world-lost",
+            Self::MonitorLost => "monitor-lost",
+        }
+    }
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A latency distribution in microseconds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Percentiles {
+    pub p50: f64,
+    pub p90: f64,
+    pub p99: f64,
+    pub p999: f64,
+    pub max: f64,
+}
+
+/// `latency_us`: one distribution per hop.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Latency {
+    /// World publish → planner receive.
+    pub down: Percentiles,
+    /// Planner compute.
+    pub compute: Percentiles,
+    /// Planner send → world receive.
+    pub up: Percentiles,
+    /// World publish → the tick's last plan received.
+    pub round_trip: Percentiles,
+}
+
+/// One entry of `per_robot`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobotReport {
+    pub id: u32,
+    pub arrived_tick: Option<u64>,
+    pub path_length: f64,
+    pub straight_line: f64,
+}
+
+/// What two bodies were when they touched.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ContactKind {
+    RobotRobot,
+    RobotObstacle,
+}
+
+/// One entry of `collision_events`: the onset of a contact.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ContactEvent {
+    pub tick: u64,
+    pub kind: ContactKind,
+    /// The robot, and the other robot or the obstacle index.
+    pub a: u32,
+    pub b: u32,
+    /// Centre-to-centre distance at onset.
+    pub distance: f64,
+}
+
+/// One planner outage: killed (or first silent) at `killed_tick`, declared
+/// lost by the world at `detected_tick`, back at `restarted_tick`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Outage {
+    pub robot: u32,
+    pub killed_tick: u64,
+    pub detected_tick: u64,
+    pub restarted_tick: Option<u64>,
+}
+
+/// The whole of `report.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    pub scenario: String,
+    pub fleet: String,
+    pub outcome: Outcome,
+    pub robots: usize,
+    /// The last tick observed.
+    pub ticks: u64,
+    pub all_arrived: bool,
+    pub arrived: usize,
+    /// Contact episodes (bodies overlap), robot–robot plus robot–obstacle.
+    pub collisions: u64,
+    pub robot_collisions: u64,
+    pub obstacle_collisions: u64,
+    /// Episodes of a robot inside `robot_safety` of another or inside an
+    /// obstacle's security radius.
+    pub safety_intrusions: u64,
+    /// Smallest centre-to-centre distance between two robots (null: one robot).
+    pub min_robot_distance: Option<f64>,
+    /// Smallest robot–robot surface-to-surface distance (negative: overlap).
+    pub min_robot_clearance: Option<f64>,
+    /// Smallest robot–obstacle surface-to-surface distance (null: no obstacle).
+    pub min_obstacle_clearance: Option<f64>,
+    /// Tick at which the last robot arrived (null unless all arrived).
+    pub makespan_ticks: Option<u64>,
+    pub per_robot: Vec<RobotReport>,
+    pub plans_missing: u64,
+    pub plans_rejected: u64,
+    pub plans_late: u64,
+    /// Episodes of a robot making no progress for a while far from its goal.
+    pub stalls: u64,
+    /// World states the monitor never saw (it fell behind); 0 in a sound run.
+    pub ticks_unobserved: u64,
+    /// Ticks per second of wall time, from the publish stamps of the first
+    /// and last tick observed (0 with fewer than two).
+    pub ticks_per_s: f64,
+    /// CLOCK_MONOTONIC ns at which tick 0 was published (null if unseen):
+    /// a launcher that noted its own start gets the start-up time.
+    pub tick0_publish_ns: Option<u64>,
+    pub latency_us: Latency,
+    pub planner_outages: Vec<Outage>,
+    /// The first contact events, for a person to look at.
+    pub collision_events: Vec<ContactEvent>,
+}
+
+/// The top-level keys of `report.json`, in order. The README documents
+/// each; a test checks this list against the struct and the README.
+pub const REPORT_KEYS: [&str; 26] = [
+    "scenario",
+    "fleet",
+    "outcome",
+    "robots",
+    "ticks",
+    "all_arrived",
+    "arrived",
+    "collisions",
+    "robot_collisions",
+    "obstacle_collisions",
+    "safety_intrusions",
+    "min_robot_distance",
+    "min_robot_clearance",
+    "min_obstacle_clearance",
+    "makespan_ticks",
+    "per_robot",
+    "plans_missing",
+    "plans_rejected",
+    "plans_late",
+    "stalls",
+    "ticks_unobserved",
+    "ticks_per_s",
+    "tick0_publish_ns",
+    "latency_us",
+    "planner_outages",
+    "collision_events",
+];
+
+impl Report {
+    /// The report of a run of which nothing was seen.
+    pub fn nothing_seen(scenario: &str, fleet: &str, outcome: Outcome) -> Self {
+        Self {
+            scenario: scenario.to_string(),
+            fleet: fleet.to_string(),
+            outcome,
+            robots: 0,
+            ticks: 0,
+            all_arrived: false,
+            arrived: 0,
+            collisions: 0,
+            robot_collisions: 0,
+            obstacle_collisions: 0,
+            safety_intrusions: 0,
+            min_robot_distance: None,
+            min_robot_clearance: None,
+            min_obstacle_clearance: None,
+            makespan_ticks: None,
+            per_robot: Vec::new(),
+            plans_missing: 0,
+            plans_rejected: 0,
+            plans_late: 0,
+            stalls: 0,
+            ticks_unobserved: 0,
+            ticks_per_s: 0.0,
+            tick0_publish_ns: None,
+            latency_us: Latency::default(),
+            planner_outages: Vec::new(),
+            collision_events: Vec::new(),
+        }
+    }
+
+    /// Whether the run passed: every robot arrived and nothing collided.
+    pub fn passed(&self) -> bool {
+        self.all_arrived && self.collisions == 0
+    }
+
+    /// Smallest surface-to-surface distance to a robot or an obstacle.
+    pub fn min_clearance(&self) -> Option<f64> {
+        match (self.min_robot_clearance, self.min_obstacle_clearance) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
+    }
+}

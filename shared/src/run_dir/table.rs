@@ -1,0 +1,416 @@
+//! The run directory's CSV files: one row type each with its header, a
+//! writer that ends every tick on a row boundary, and a reader that names
+//! the file, line and column of anything it cannot read.
+
+use super::RunDirError;
+use std::fmt::Write as _;
+use std::fs::File;
+use std::io::Write as _;
+use std::marker::PhantomData;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+/// One row type of a CSV file of the run directory.
+pub trait Row: Sized {
+    /// The header's column names, in the order rows are written.
+    const COLUMNS: &'static [&'static str];
+    /// Appends this row as one line, with its end of line.
+    fn write_line(&self, out: &mut String);
+    /// Reads one row from its cells; the error names the column.
+    fn read(cells: &Cells<'_>) -> Result<Self, String>;
+}
+
+/// The cells of one line, looked up by column (an index into
+/// [`Row::COLUMNS`]) whatever order the file's header has them in.
+pub struct Cells<'a> {
+    columns: &'static [&'static str],
+    positions: &'a [usize],
+    cells: Vec<&'a str>,
+}
+
+impl Cells<'_> {
+    fn text(&self, column: usize) -> Result<&str, String> {
+        self.cells
+            .get(self.positions[column])
+            .copied()
+            .ok_or_else(|| {
+                format!(
+                    "row has {} cells, no `{}` column",
+                    self.cells.len(),
+                    self.columns[column]
+                )
+            })
+    }
+
+    /// A number of any kind that parses from the cell.
+    pub fn number<T: FromStr>(&self, column: usize) -> Result<T, String> {
+        let cell = self.text(column)?;
+        cell.parse().map_err(|_| {
+            format!(
+                "`{}`: cannot read {cell:?} as a number",
+                self.columns[column]
+            )
+        })
+    }
+
+    /// A finite real: NaN or infinity in a record means it is corrupt.
+    pub fn real(&self, column: usize) -> Result<f64, String> {
+        let v: f64 = self.number(column)?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(format!("`{}`: {v} is not finite", self.columns[column]))
+        }
+    }
+
+    /// A finite real, or nothing for an empty cell.
+    pub fn optional_real(&self, column: usize) -> Result<Option<f64>, String> {
+        if self.text(column)?.is_empty() {
+            Ok(None)
+        } else {
+            self.real(column).map(Some)
+        }
+    }
+}
+
+/// Appends `v` as a CSV cell: its shortest exact form, empty if it is not
+/// finite.
+fn real_cell(out: &mut String, v: f64) {
+    if v.is_finite() {
+        let _ = write!(out, "{v}");
+    }
+}
+
+/// `trajectory.csv`: one row per robot per tick, the position at the tick
+/// and the objective terms of the plan made at that tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrajectoryRow {
+    pub tick: u64,
+    pub robot: u32,
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    /// g, g1, g2, g3 of the plan for this tick; none when the robot had no
+    /// plan (arrived, lost, or the final tick).
+    pub terms: Option<[f64; 4]>,
+}
+
+impl Row for TrajectoryRow {
+    const COLUMNS: &'static [&'static str] =
+        &["tick", "robot", "x", "y", "theta", "g", "g1", "g2", "g3"];
+
+    fn write_line(&self, out: &mut String) {
+        let _ = write!(out, "{},{},", self.tick, self.robot);
+        for v in [self.x, self.y, self.theta] {
+            real_cell(out, v);
+            out.push(',');
+        }
+        let terms = self.terms.unwrap_or([f64::NAN; 4]);
+        for (k, v) in terms.into_iter().enumerate() {
+            real_cell(out, v);
+            out.push(if k == 3 { '\n' } else { ',' });
+        }
+    }
+
+    fn read(cells: &Cells<'_>) -> Result<Self, String> {
+        let terms = [
+            cells.optional_real(5)?,
+            cells.optional_real(6)?,
+            cells.optional_real(7)?,
+            cells.optional_real(8)?,
+        ];
+        let terms = match terms {
+            [Some(g), Some(g1), Some(g2), Some(g3)] => Some([g, g1, g2, g3]),
+            [None, None, None, None] => None,
+            _ => return Err("`g`..`g3`: some terms are given and some are not".into()),
+        };
+        Ok(Self {
+            tick: cells.number(0)?,
+            robot: cells.number(1)?,
+            x: cells.real(2)?,
+            y: cells.real(3)?,
+            theta: cells.real(4)?,
+            terms,
+        })
+    }
+}
+
+/// `latency.csv`: one row per tick that had plans, microseconds; the
+/// slowest planner of the tick for each hop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatencyRow {
+    pub tick: u64,
+    pub plans: u64,
+    pub round_trip_us: f64,
+    pub down_max_us: f64,
+    pub compute_max_us: f64,
+    pub up_max_us: f64,
+}
+
+impl Row for LatencyRow {
+    const COLUMNS: &'static [&'static str] = &[
+        "tick",
+        "plans",
+        "round_trip_us",
+        "down_max_us",
+        "compute_max_us",
+        "up_max_us",
+    ];
+
+    fn write_line(&self, out: &mut String) {
+        let _ = writeln!(
+            out,
+            "{},{},{:.3},{:.3},{:.3},{:.3}",
+            self.tick,
+            self.plans,
+            self.round_trip_us,
+            self.down_max_us,
+            self.compute_max_us,
+            self.up_max_us
+        );
+    }
+
+    fn read(cells: &Cells<'_>) -> Result<Self, String> {
+        Ok(Self {
+            tick: cells.number(0)?,
+            plans: cells.number(1)?,
+            round_trip_us: cells.real(2)?,
+            down_max_us: cells.real(3)?,
+            compute_max_us: cells.real(4)?,
+            up_max_us: cells.real(5)?,
+        })
+    }
+}
+
+/// The header line of `R`'s file, with its end of line.
+pub fn header<R: Row>() -> String {
+    R::COLUMNS.join(",") + "\n"
+}
+
+/// Writes a CSV file of the run directory so that it always ends on a row
+/// boundary: rows are gathered with [`push`](Self::push) and reach the file
+/// together, in one write, at [`commit`](Self::commit). A process killed at
+/// any moment leaves every committed row whole (a crash can at worst cut
+/// the one write it was in, which the reader reports as a torn last row).
+pub struct TableWriter<R: Row> {
+    file: File,
+    path: PathBuf,
+    pending: String,
+    _row: PhantomData<R>,
+}
+
+impl<R: Row> TableWriter<R> {
+    /// Creates (or truncates) the file and writes its header.
+    pub fn create(path: &Path) -> Result<Self, RunDirError> {
+        let write_error = |source| RunDirError::Write {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut file = File::create(path).map_err(write_error)?;
+        file.write_all(header::<R>().as_bytes())
+            .map_err(write_error)?;
+        Ok(Self {
+            file,
+            path: path.to_path_buf(),
+            pending: String::new(),
+            _row: PhantomData,
+        })
+    }
+
+    /// Adds a row to the next commit.
+    pub fn push(&mut self, row: &R) {
+        row.write_line(&mut self.pending);
+    }
+
+    /// Writes every row pushed since the last commit, in one write. The
+    /// buffer keeps its capacity, so a steady tick loop does not allocate.
+    pub fn commit(&mut self) -> Result<(), RunDirError> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let written = self.file.write_all(self.pending.as_bytes());
+        self.pending.clear();
+        written.map_err(|source| RunDirError::Write {
+            path: self.path.clone(),
+            source,
+        })
+    }
+}
+
+/// Reads every row of `R`'s file at `path`. The header may order the
+/// columns differently or add some; a missing column, a cell that does not
+/// parse, or a last row without its end of line (a torn write) is an error
+/// naming the line.
+pub fn read_table<R: Row>(path: &Path) -> Result<Vec<R>, RunDirError> {
+    let text = std::fs::read_to_string(path).map_err(|source| RunDirError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse_table(&text, path)
+}
+
+/// [`read_table`] on text already read; `path` names it in errors.
+pub fn parse_table<R: Row>(text: &str, path: &Path) -> Result<Vec<R>, RunDirError> {
+    let at = |line: usize, message: String| RunDirError::Row {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    let mut lines = text.split_inclusive('\n').enumerate();
+    let Some((_, first)) = lines.next() else {
+        return Err(at(1, "empty file, expected a header line".into()));
+    };
+    let names: Vec<&str> = first.trim_end().split(',').map(str::trim).collect();
+    let mut positions = Vec::with_capacity(R::COLUMNS.len());
+    for want in R::COLUMNS {
+        match names.iter().position(|n| n == want) {
+            Some(p) => positions.push(p),
+            None => {
+                return Err(at(
+                    1,
+                    format!(
+                        "header has no `{want}` column (header: {:?})",
+                        first.trim_end()
+                    ),
+                ))
+            }
+        }
+    }
+    let mut rows = Vec::new();
+    for (i, line) in lines {
+        let number = i + 1;
+        if !line.ends_with('\n') {
+            return Err(at(
+                number,
+                "the last row is cut short (no end of line): the file was torn".into(),
+            ));
+        }
+        let line = line.trim_end();
+        if line.is_empty() {
+            continue;
+        }
+        let cells = Cells {
+            columns: R::COLUMNS,
+            positions: &positions,
+            cells: line.split(',').map(str::trim).collect(),
+        };
+        rows.push(R::read(&cells).map_err(|message| at(number, message))?);
+    }
+    Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn path() -> &'static Path {
+        Path::new("run/trajectory.csv")
+    }
+
+    #[test]
+    fn trajectory_rows_round_trip_exactly() {
+        let rows = [
+            TrajectoryRow {
+                tick: 3,
+                robot: 1,
+                x: 0.1 + 0.2,
+                y: -1.0e-17,
+                theta: std::f64::consts::PI,
+                terms: Some([1.5, 2.0 / 3.0, 0.0, 1e300]),
+            },
+            TrajectoryRow {
+                tick: 4,
+                robot: 0,
+                x: 2.0,
+                y: 2.0,
+                theta: 0.0,
+                terms: None,
+            },
+        ];
+        let mut text = header::<TrajectoryRow>();
+        rows.iter().for_each(|r| r.write_line(&mut text));
+        assert!(
+            text.starts_with("tick,robot,x,y,theta,g,g1,g2,g3\n"),
+            "{text}"
+        );
+        assert!(text.ends_with("4,0,2,2,0,,,,\n"), "{text}");
+        let back: Vec<TrajectoryRow> = parse_table(&text, path()).unwrap();
+        assert_eq!(back, rows);
+    }
+
+    #[test]
+    fn latency_rows_round_trip_to_the_nanosecond() {
+        let row = LatencyRow {
+            tick: 7,
+            plans: 20,
+            round_trip_us: 1234.567,
+            down_max_us: 0.001,
+            compute_max_us: 40.0,
+            up_max_us: 5.5,
+        };
+        let mut text = header::<LatencyRow>();
+        row.write_line(&mut text);
+        let back: Vec<LatencyRow> = parse_table(&text, Path::new("latency.csv")).unwrap();
+        assert_eq!(back, vec![row]);
+    }
+
+    #[test]
+    fn columns_are_found_by_name() {
+        let text = "x,tick,extra,robot,y,theta,g3,g2,g1,g\n1.5,2,?,0,3,0,,,,\n";
+        let rows: Vec<TrajectoryRow> = parse_table(text, path()).unwrap();
+        assert_eq!((rows[0].tick, rows[0].x, rows[0].y), (2, 1.5, 3.0));
+    }
+
+    #[test]
+    fn errors_name_the_line_and_the_column() {
+        let e = |text: &str| {
+            parse_table::<TrajectoryRow>(text, path())
+                .unwrap_err()
+                .to_string()
+        };
+        let head = header::<TrajectoryRow>();
+        assert!(e("").contains("trajectory.csv:1"), "{}", e(""));
+        let no_y = e("tick,robot,x\n");
+        assert!(no_y.contains(":1") && no_y.contains("`y`"), "{no_y}");
+        let bad = e(&format!("{head}0,0,1,2,0,,,,\n0,1,zero.25,2,0,,,,\n"));
+        assert!(
+            bad.contains("trajectory.csv:3") && bad.contains("zero.25"),
+            "{bad}"
+        );
+        let torn = e(&format!("{head}0,0,1,2,0,,,,\n0,1,1,2"));
+        assert!(torn.contains(":3") && torn.contains("torn"), "{torn}");
+        let short = e(&format!("{head}0,0,1\n"));
+        assert!(short.contains(":2") && short.contains("cells"), "{short}");
+        let half = e(&format!("{head}0,0,1,2,0,1,,,\n"));
+        assert!(half.contains("some terms"), "{half}");
+        let nan = e(&format!("{head}0,0,NaN,2,0,,,,\n"));
+        assert!(nan.contains("not finite"), "{nan}");
+    }
+
+    /// Rows reach the file only at a commit, all of them at once.
+    #[test]
+    fn a_writer_commits_whole_rows() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("latency.csv");
+        let mut w = TableWriter::<LatencyRow>::create(&path).unwrap();
+        let row = |tick| LatencyRow {
+            tick,
+            plans: 1,
+            round_trip_us: 1.0,
+            down_max_us: 0.0,
+            compute_max_us: 0.0,
+            up_max_us: 0.0,
+        };
+        w.push(&row(0));
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            header::<LatencyRow>()
+        );
+        w.commit().unwrap();
+        w.push(&row(1));
+        w.push(&row(2));
+        w.commit().unwrap();
+        let rows = read_table::<LatencyRow>(&path).unwrap();
+        assert_eq!(rows, vec![row(0), row(1), row(2)]);
+    }
+}

@@ -1,0 +1,450 @@
+//! `fleet run`: start a fleet as separate OS processes, supervise it
+//! ([`fleet`]), stop it in order, and leave a whole run directory.
+
+mod fleet;
+mod restarts;
+
+use crate::summary;
+use crate::watch::TickWatch;
+use anyhow::{bail, Context};
+use fleet::{Ended, Fleet};
+use planner::fault::Fault;
+use shared::exit::BadInput;
+use shared::faults::Kill;
+use shared::lifecycle;
+use shared::run_dir::{Outcome, Report, RunDir};
+use shared::scenario::Scenario;
+use shared::{signals, FleetName};
+use std::path::PathBuf;
+use std::str::FromStr;
+use std::time::{Duration, Instant, SystemTime};
+use world::run::Mode;
+
+/// `fleet run`: launch a fleet and wait for the end.
+#[derive(Debug, Clone, PartialEq, clap::Args)]
+pub struct RunArgs {
+    /// Scenario: a .toml path or a built-in name (`fleet scenarios` lists them).
+    pub scenario: String,
+    /// Run directory (default runs/<scenario>-<time>): report.json,
+    /// trajectory.csv, latency.csv, pids.json, scenario.toml, plots.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
+    pub mode: Mode,
+    /// Tick rate in Hz (implies --mode realtime; default 10 Hz there).
+    #[arg(long, value_parser = shared::args::tick_rate)]
+    pub rate: Option<f64>,
+    /// Override the scenario's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Override the scenario's world.max_ticks.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_ticks: Option<u64>,
+    /// Fleet name (default <scenario>-<launcher pid>); two fleets with
+    /// different names run side by side.
+    #[arg(long)]
+    pub fleet: Option<String>,
+    /// Print nothing but errors.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Do not draw the plots at the end (see `fleet plot`).
+    #[arg(long)]
+    pub no_plot: bool,
+    /// Lockstep: how long the world waits for a tick's plans.
+    #[arg(long, default_value_t = 1000)]
+    pub deadline_ms: u64,
+    /// Fault injection: SIGKILL robot ROBOT's planner just before tick TICK
+    /// (repeatable), e.g. --kill 2@3 --kill 4@5.
+    #[arg(long = "kill", value_name = "ROBOT@TICK")]
+    pub kills: Vec<Kill>,
+    /// Fault injection: SIGKILL K distinct planners at random ticks, drawn
+    /// from the scenario seed.
+    #[arg(long, value_name = "K")]
+    pub kill_random: Option<u32>,
+    /// Restart each killed planner this many ticks later (also one killed
+    /// by hand). Without it, killed planners stay dead and their robots hold.
+    #[arg(long, value_name = "TICKS")]
+    pub restart_after: Option<u64>,
+    /// Test fixture: start robot ROBOT's planner misbehaving (ROBOT:FAULT,
+    /// FAULT one of crash-at=N, hang, nan, far, wrong-id, late-ms=N).
+    #[arg(long, value_name = "ROBOT:FAULT", hide = true)]
+    pub planner_fault: Vec<PlannerFault>,
+}
+
+/// `--planner-fault ROBOT:FAULT`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlannerFault {
+    pub robot: u32,
+    pub fault: Fault,
+}
+
+impl FromStr for PlannerFault {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (robot, fault) = s
+            .split_once(':')
+            .ok_or_else(|| format!("{s:?} is not ROBOT:FAULT"))?;
+        Ok(Self {
+            robot: robot
+                .parse()
+                .map_err(|_| format!("{robot:?} in {s:?} is not a robot id"))?,
+            fault: fault.parse()?,
+        })
+    }
+}
+
+impl std::fmt::Display for PlannerFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:{}", self.robot, self.fault)
+    }
+}
+
+impl RunArgs {
+    /// A run of `scenario` with defaults for everything else.
+    pub fn new(scenario: &str) -> Self {
+        Self {
+            scenario: scenario.to_string(),
+            out: None,
+            mode: Mode::Lockstep,
+            rate: None,
+            seed: None,
+            max_ticks: None,
+            fleet: None,
+            quiet: false,
+            no_plot: false,
+            deadline_ms: 1000,
+            kills: Vec::new(),
+            kill_random: None,
+            restart_after: None,
+            planner_fault: Vec::new(),
+        }
+    }
+
+    /// The command line (after `fleet run`) that parses back into exactly
+    /// these arguments: how `fleet suite` and `fleet bench` start runs.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = vec![
+            self.scenario.clone(),
+            "--mode".into(),
+            self.mode.name().into(),
+            "--deadline-ms".into(),
+            self.deadline_ms.to_string(),
+        ];
+        let mut opt = |flag: &str, value: Option<String>| {
+            if let Some(v) = value {
+                a.extend([flag.to_string(), v]);
+            }
+        };
+        opt("--out", self.out.as_ref().map(|p| p.display().to_string()));
+        opt("--rate", self.rate.map(|r| r.to_string()));
+        opt("--seed", self.seed.map(|s| s.to_string()));
+        opt("--max-ticks", self.max_ticks.map(|t| t.to_string()));
+        opt("--fleet", self.fleet.clone());
+        opt("--kill-random", self.kill_random.map(|k| k.to_string()));
+        opt("--restart-after", self.restart_after.map(|t| t.to_string()));
+        for kill in &self.kills {
+            a.extend(["--kill".into(), kill.to_string()]);
+        }
+        for fault in &self.planner_fault {
+            a.extend(["--planner-fault".into(), fault.to_string()]);
+        }
+        if self.quiet {
+            a.push("--quiet".into());
+        }
+        if self.no_plot {
+            a.push("--no-plot".into());
+        }
+        a
+    }
+}
+
+/// How long processes get to exit on their own before being killed.
+const GRACE: Duration = Duration::from_millis(1500);
+
+/// Everything a run needs, checked before anything starts: bad input is
+/// refused (exit 2) with no process started.
+struct Plan {
+    scenario: Scenario,
+    fleet: FleetName,
+    run_dir: RunDir,
+    kills: Vec<Kill>,
+    /// Per robot, the fault its first planner is started with.
+    faults: Vec<Option<Fault>>,
+}
+
+impl Plan {
+    fn new(args: &RunArgs) -> anyhow::Result<Self> {
+        let mut scenario = Scenario::load(&args.scenario)?;
+        if let Some(seed) = args.seed {
+            scenario.seed = seed;
+        }
+        if let Some(max_ticks) = args.max_ticks {
+            scenario.world.max_ticks = max_ticks;
+        }
+        let robots = scenario.robots.len();
+        let mut kills = args.kills.clone();
+        if let Some(bad) = kills.iter().find(|k| k.robot as usize >= robots) {
+            return Err(BadInput(format!(
+                "--kill {bad}: the scenario has {robots} robots (ids 0..{})",
+                robots - 1
+            ))
+            .into());
+        }
+        if let Some(k) = args.kill_random {
+            kills.extend(shared::faults::random_kills(
+                scenario.seed,
+                robots as u32,
+                k,
+                longest_straight_run(&scenario),
+            ));
+        }
+        let mut faults = vec![None; robots];
+        for f in &args.planner_fault {
+            let slot = faults.get_mut(f.robot as usize).ok_or_else(|| {
+                BadInput(format!(
+                    "--planner-fault {f}: the scenario has {robots} robots"
+                ))
+            })?;
+            *slot = Some(f.fault);
+        }
+        let fleet = FleetName::new(
+            &args
+                .fleet
+                .clone()
+                .unwrap_or_else(|| fleet_name_for(&scenario.name)),
+        )?;
+        let run_dir = RunDir::new(
+            args.out
+                .clone()
+                .unwrap_or_else(|| default_out_dir(&scenario.name)),
+        );
+        Ok(Self {
+            scenario,
+            fleet,
+            run_dir,
+            kills,
+            faults,
+        })
+    }
+}
+
+/// Ticks the longest straight path of the scenario takes (at most
+/// `max_ticks`): random kills fall inside the run.
+fn longest_straight_run(scenario: &Scenario) -> u64 {
+    scenario
+        .robots
+        .iter()
+        .map(|r| {
+            ((r.goal[0] - r.start[0]).hypot(r.goal[1] - r.start[1]) / scenario.planner.step_radius)
+                .ceil() as u64
+        })
+        .max()
+        .unwrap_or(1)
+        .min(scenario.world.max_ticks)
+        .max(1)
+}
+
+fn default_out_dir(name: &str) -> PathBuf {
+    let secs = SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    PathBuf::from("runs").join(format!(
+        "{name}-{year:04}{month:02}{day:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    ))
+}
+
+fn fleet_name_for(scenario: &str) -> String {
+    let clean: String = scenario
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .take(32)
+        .collect();
+    format!("{clean}-{}", std::process::id())
+}
+
+pub fn run(args: RunArgs) -> anyhow::Result<i32> {
+    let plan = Plan::new(&args)?;
+    let dir = plan.run_dir.path();
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create the run directory {}", dir.display()))?;
+    let scenario_path = plan.run_dir.file(shared::run_dir::SCENARIO);
+    std::fs::write(&scenario_path, plan.scenario.to_toml())
+        .with_context(|| format!("cannot write {}", scenario_path.display()))?;
+
+    // After any crash of a fleet of this name, start from nothing; refuse
+    // if one is running. The claim keeps the name visibly in use until the
+    // children have made their own nodes.
+    let claim = lifecycle::claim_fleet(&plan.fleet)?;
+    let started = Instant::now();
+    let mut procs = Fleet::start(&plan, &args)?;
+    plan.run_dir.write_pids(&procs.pids())?;
+    if !args.quiet {
+        procs.announce(&plan);
+    }
+    let mut ticks = TickWatch::with_node(&plan.fleet, claim);
+    let ended = procs.supervise(&plan, &args, &mut ticks)?;
+    let monitor_status = match ended {
+        Ended::Signal(_) => {
+            // Everyone at once: the world publishes its last state, the
+            // monitor writes what it saw, planners leave, whatever stage
+            // of start-up each was in.
+            procs.signal_all(libc::SIGTERM)?;
+            crate::children::reap_together(procs.all(), GRACE)?;
+            procs.monitor.try_wait()?
+        }
+        Ended::World(_) => {
+            // The monitor writes the report once it sees the last state
+            // (or notices the world is gone), then exits; planners leave
+            // on the last state too.
+            let status = procs.monitor.wait_for(GRACE + Duration::from_secs(1))?;
+            crate::children::reap_together(procs.planners.iter_mut(), GRACE)?;
+            status
+        }
+    };
+    drop(procs);
+    drop(ticks);
+    // Every process of the fleet has been reaped: iceoryx2's management
+    // file in /dev/shm and whatever a killed process left in /tmp/iceoryx2
+    // are ours to remove (refused, harmlessly, if one still lived).
+    let _ = lifecycle::reset_stale_fleet(&plan.fleet);
+    let elapsed = started.elapsed();
+    let monitor_lost = settle_report(&plan)?;
+
+    if let Ended::Signal(signal) = ended {
+        if !args.quiet {
+            eprintln!(
+                "interrupted; the report holds what happened up to now: {}",
+                plan.run_dir.file(shared::run_dir::REPORT).display()
+            );
+        }
+        return Ok(signals::exit_code(signal));
+    }
+    match ended {
+        Ended::World(s) if s.success() => {}
+        Ended::World(s) => bail!("the world process failed ({s}); see its messages above"),
+        Ended::Signal(_) => unreachable!("returned above"),
+    }
+    if let Some(seen) = monitor_lost {
+        eprintln!(
+            "error: the monitor died ({}) before the end; {} holds what it saw up to tick {seen}, marked monitor-lost",
+            monitor_status.map_or("killed after the grace period".to_string(), |s| s.to_string()),
+            plan.run_dir.file(shared::run_dir::REPORT).display()
+        );
+        return Ok(shared::exit::FAILED);
+    }
+    if !args.quiet {
+        summary::print(&plan.run_dir, elapsed)?;
+    }
+    if !args.no_plot {
+        match crate::plot::plot_run(plan.run_dir.path()) {
+            Ok(paths) if !args.quiet => println!(
+                "  plots             {}",
+                paths
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ),
+            Ok(_) => {}
+            // A run's verdict does not depend on its pictures.
+            Err(e) => eprintln!("warning: no plots: {e:#}"),
+        }
+    }
+    Ok(match monitor_status {
+        Some(s) if s.success() => shared::exit::OK,
+        _ => shared::exit::FAILED,
+    })
+}
+
+/// Makes sure `report.json` says how the run ended. A monitor that died
+/// left its last checkpoint (outcome `running`) or nothing: the report is
+/// then marked `monitor-lost`, and this returns the last tick it saw.
+fn settle_report(plan: &Plan) -> anyhow::Result<Option<u64>> {
+    let report = match plan.run_dir.report() {
+        Ok(r) if r.outcome != Outcome::Running => return Ok(None),
+        Ok(r) => r,
+        Err(_) => Report::nothing_seen(
+            &plan.scenario.name,
+            plan.fleet.as_str(),
+            Outcome::MonitorLost,
+        ),
+    };
+    let seen = report.ticks;
+    plan.run_dir.write_report(&Report {
+        outcome: Outcome::MonitorLost,
+        ..report
+    })?;
+    Ok(Some(seen))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: RunArgs,
+    }
+
+    /// `fleet suite` and `fleet bench` build `fleet run`'s command line from
+    /// these arguments: what the run parses is what they meant.
+    #[test]
+    fn arguments_survive_the_command_line() {
+        let plain = RunArgs::new("paper-4");
+        let full = RunArgs {
+            out: Some(PathBuf::from("runs/a b")),
+            mode: Mode::Realtime,
+            rate: Some(7.5),
+            seed: Some(3),
+            max_ticks: Some(40),
+            fleet: Some("f-1".into()),
+            quiet: true,
+            no_plot: true,
+            deadline_ms: 300,
+            kills: vec!["2@3".parse().unwrap()],
+            kill_random: Some(2),
+            restart_after: Some(3),
+            planner_fault: vec!["1:late-ms=250".parse().unwrap(), "0:hang".parse().unwrap()],
+            ..plain.clone()
+        };
+        for args in [plain, full] {
+            let argv = std::iter::once("run".to_string()).chain(args.to_args());
+            assert_eq!(Cli::try_parse_from(argv).unwrap().args, args);
+        }
+    }
+
+    #[test]
+    fn bad_values_are_usage_errors() {
+        for argv in [
+            &["run", "paper-1", "--rate", "0"][..],
+            &["run", "paper-1", "--max-ticks", "0"],
+            &["run", "paper-1", "--planner-fault", "1"],
+            &["run", "paper-1", "--planner-fault", "1:explode"],
+        ] {
+            let e = Cli::try_parse_from(argv).err().expect("refused");
+            assert_eq!(e.exit_code(), 2, "{argv:?}: {e}");
+        }
+    }
+}

@@ -1,0 +1,217 @@
+//! The tick collector: after a tick is published, gather one plan per
+//! expected robot until every one is in (lockstep) or the tick closes,
+//! check each, and find out whether a silent planner is dead.
+
+use crate::ports::Ports;
+use crate::sim::{check_plan, AcceptedPlan, PlanRejection, Sim};
+use anyhow::Context;
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+use shared::clock::monotonic_ns;
+use shared::services::{node_names, Ipc, PlanSubscriber};
+use shared::RobotStatus;
+use std::time::Instant;
+use tracing::warn;
+
+/// One tick's plans, in buffers reused from tick to tick so the tick loop
+/// does not allocate.
+pub struct Collector {
+    /// Robot ids the last wake-up named.
+    woken: Vec<usize>,
+    accepted: Vec<Option<AcceptedPlan>>,
+    expected: Vec<bool>,
+    missing: Vec<usize>,
+}
+
+/// How a tick's collection ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Closed {
+    /// Every expected plan is in, or the tick's time is up.
+    Normally,
+    /// A signal arrived: the run stops after this tick.
+    BySignal,
+}
+
+impl Collector {
+    pub fn new(robots: usize) -> Self {
+        Self {
+            woken: Vec::with_capacity(robots),
+            accepted: vec![None; robots],
+            expected: vec![false; robots],
+            missing: Vec::with_capacity(robots),
+        }
+    }
+
+    /// Collects the plans for the open tick of `sim` until `close_at`; in
+    /// lockstep (`!realtime`) the tick closes as soon as every expected
+    /// plan is in, in real time always at `close_at`.
+    pub fn collect(
+        &mut self,
+        waitset: &WaitSet<Ipc>,
+        ready_guard: &WaitSetGuard<'_, '_, Ipc>,
+        ports: &Ports,
+        sim: &mut Sim,
+        close_at: Instant,
+        realtime: bool,
+    ) -> anyhow::Result<Closed> {
+        let n = sim.robot_count();
+        self.accepted.iter_mut().for_each(|a| *a = None);
+        for (i, e) in self.expected.iter_mut().enumerate() {
+            *e = sim.expects_plan(i);
+        }
+        let mut pending = self.expected.iter().filter(|e| **e).count();
+        let mut closed = Closed::Normally;
+        // With nothing to wait for the deadline still runs, so a fleet of
+        // lost planners cannot spin.
+        let nothing_expected = pending == 0;
+        while realtime || pending > 0 || nothing_expected {
+            if shared::signals::received().is_some() {
+                closed = Closed::BySignal;
+                break;
+            }
+            let now = Instant::now();
+            if now >= close_at {
+                break;
+            }
+            self.woken.clear();
+            let woken = &mut self.woken;
+            waitset
+                .wait_and_process_once_with_timeout(
+                    |id| {
+                        if id.has_event_from(ready_guard) {
+                            let _ = ports.ready.try_wait(|a| woken.push(a.id.as_value()));
+                        }
+                        CallbackProgression::Continue
+                    },
+                    close_at - now,
+                )
+                .context("waiting for plans failed")?;
+            for k in 0..self.woken.len() {
+                let id = self.woken[k];
+                if id < n {
+                    pending -= self.drain(&ports.plans[id], id, sim)?;
+                }
+            }
+        }
+        // A notification can be coalesced away; one last look at everyone
+        // still pending before the tick closes.
+        for i in 0..n {
+            if self.expected[i] && self.accepted[i].is_none() {
+                self.drain(&ports.plans[i], i, sim)?;
+            }
+        }
+        self.missing.clear();
+        let (expected, accepted) = (&self.expected, &self.accepted);
+        self.missing
+            .extend((0..n).filter(|&i| expected[i] && accepted[i].is_none()));
+        sim.counters.plans_missing += self.missing.len() as u64;
+        Ok(closed)
+    }
+
+    /// Takes every plan waiting on robot `i`'s service; returns 1 if it
+    /// accepted the plan this tick was waiting for.
+    fn drain(
+        &mut self,
+        subscriber: &PlanSubscriber,
+        i: usize,
+        sim: &mut Sim,
+    ) -> anyhow::Result<usize> {
+        let step_radius = sim.scenario.planner.step_radius;
+        let mut newly = 0;
+        while let Some(sample) = subscriber
+            .receive()
+            .with_context(|| format!("cannot receive robot {i}'s plan"))?
+        {
+            let arrival_ns = monotonic_ns();
+            let plan = *sample.payload();
+            match check_plan(&plan, sim.robot(i), sim.tick, step_radius) {
+                Ok(()) if self.expected[i] && self.accepted[i].is_none() => {
+                    self.accepted[i] = Some(AcceptedPlan { plan, arrival_ns });
+                    newly = 1;
+                }
+                Ok(()) => {
+                    sim.counters.plans_rejected += 1;
+                    warn!(
+                        robot = i,
+                        tick = sim.tick,
+                        "rejected a second plan for the same tick"
+                    );
+                }
+                Err(reason) => {
+                    sim.counters.plans_rejected += 1;
+                    if matches!(reason, PlanRejection::WrongTick { got, open } if got < open) {
+                        sim.counters.plans_late += 1;
+                    }
+                    warn!(robot = i, tick = sim.tick, "rejected plan: {reason}");
+                }
+            }
+        }
+        Ok(newly)
+    }
+
+    /// The accepted plans of the tick, by robot.
+    pub fn accepted(&self) -> &[Option<AcceptedPlan>] {
+        &self.accepted
+    }
+
+    /// Robots whose expected plan did not come.
+    pub fn missing(&self) -> &[usize] {
+        &self.missing
+    }
+
+    /// Publish to the last accepted plan's arrival; 0 when none came.
+    pub fn round_trip_ns(&self, publish_ns: u64) -> u64 {
+        self.accepted
+            .iter()
+            .flatten()
+            .map(|a| a.arrival_ns.saturating_sub(publish_ns))
+            .max()
+            .unwrap_or(0)
+    }
+}
+
+/// A planner that missed its deadline may be dead: ask iceoryx2. A dead
+/// planner's robot is marked lost and its stale resources are removed so a
+/// new planner can take the robot's plan service.
+pub fn detect_lost_planners(node: &Node<Ipc>, sim: &mut Sim, ports: &Ports, missing: &[usize]) {
+    let mut dead = Vec::new();
+    let listed = Node::<Ipc>::list(node.config(), |state| {
+        if let NodeState::Dead(view) = state {
+            let robot = view
+                .details()
+                .as_ref()
+                .and_then(|d| node_names::planner_robot(d.name().as_str()));
+            if let Some(robot) = robot {
+                dead.push((robot as usize, view));
+            }
+        }
+        CallbackProgression::Continue
+    });
+    if let Err(e) = listed {
+        warn!("cannot list the fleet's nodes: {e}");
+    }
+    for (robot, view) in dead {
+        if robot < sim.robot_count() && missing.contains(&robot) {
+            warn!(
+                robot,
+                tick = sim.tick,
+                "planner process is dead; robot holds until a planner rejoins"
+            );
+            sim.mark_lost(robot);
+        }
+        if let Err(e) = view.try_remove_stale_resources() {
+            warn!(robot, "cannot remove a dead planner's resources yet: {e}");
+        }
+    }
+    // A planner that exited on its own left no dead node but no publisher.
+    for &i in missing {
+        if !ports.has_planner(i) && sim.status(i) != RobotStatus::PlannerLost {
+            warn!(
+                robot = i,
+                tick = sim.tick,
+                "planner is gone; robot holds until a planner rejoins"
+            );
+            sim.mark_lost(i);
+        }
+    }
+}

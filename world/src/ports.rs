@@ -1,0 +1,162 @@
+//! The world's iceoryx2 ports: it creates every service of the fleet,
+//! publishes the state of each tick, and tells from the plan services'
+//! publisher counts which planners are there.
+
+use crate::sim::Sim;
+use anyhow::Context;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::*;
+use shared::clock::monotonic_ns;
+use shared::services::{self, Access, Ipc, PlanService, PlanSubscriber, WorldStatePublisher};
+use shared::{FleetName, Phase, RobotStatus};
+use std::time::{Duration, Instant};
+use tracing::{info, warn};
+
+/// Everything the world publishes on and listens to.
+pub struct Ports {
+    state: WorldStatePublisher,
+    monitor: WorldStatePublisher,
+    tick: Notifier<Ipc>,
+    /// Planners notify it with their robot id when a plan is out.
+    pub ready: Listener<Ipc>,
+    plan_services: Vec<PlanService>,
+    /// Robot i's plans.
+    pub plans: Vec<PlanSubscriber>,
+    monitor_service: services::WorldStateService,
+}
+
+impl Ports {
+    /// Creates the fleet's services for `robots` robots.
+    pub fn create(node: &Node<Ipc>, fleet: &FleetName, robots: usize) -> anyhow::Result<Self> {
+        // Every other service first: planners and the monitor take the world
+        // state service as the sign that the whole fleet's services exist.
+        let mut plan_services = Vec::with_capacity(robots);
+        let mut plans = Vec::with_capacity(robots);
+        for robot in 0..robots as u32 {
+            let service = services::plan(node, fleet, robot, Access::Create).with_context(|| {
+                format!("is a world of fleet {fleet} already running? Use another --fleet name (after a crash, `fleet run` clears a fleet name nothing uses)")
+            })?;
+            plans.push(
+                service
+                    .subscriber_builder()
+                    .create()
+                    .context("cannot create the world's plan subscriber")?,
+            );
+            plan_services.push(service);
+        }
+        let ready = services::plans_ready(node, fleet, Access::Create)?
+            .listener_builder()
+            .create()
+            .context("cannot create the world's plan listener")?;
+        let tick = services::world_tick(node, fleet, Access::Create)?
+            .notifier_builder()
+            .create()
+            .context("cannot create the world's tick notifier")?;
+        let monitor_service = services::monitor_state(node, fleet, Access::Create)?;
+        let monitor = monitor_service
+            .publisher_builder()
+            .create()
+            .context("cannot create the world's monitor publisher")?;
+        let state = services::world_state(node, fleet, Access::Create)?
+            .publisher_builder()
+            .create()
+            .context("cannot create the world's state publisher")?;
+        Ok(Self {
+            state,
+            monitor,
+            tick,
+            ready,
+            plan_services,
+            plans,
+            monitor_service,
+        })
+    }
+
+    /// Whether robot `robot`'s plan service has a publisher: a planner.
+    pub fn has_planner(&self, robot: usize) -> bool {
+        self.plan_services[robot]
+            .dynamic_config()
+            .number_of_publishers()
+            > 0
+    }
+
+    /// Waits until every planner has a publisher (and the monitor
+    /// subscribed, when expected), at most `timeout`; after that the run
+    /// starts without the missing ones. False if a signal came first.
+    pub fn wait_for_fleet(
+        &self,
+        waitset: &WaitSet<Ipc>,
+        expect_monitor: bool,
+        timeout: Duration,
+    ) -> bool {
+        let until = Instant::now() + timeout;
+        let n = self.plan_services.len();
+        loop {
+            if shared::signals::received().is_some() {
+                return false;
+            }
+            let planners = (0..n).filter(|&i| self.has_planner(i)).count();
+            let monitor = !expect_monitor
+                || self
+                    .monitor_service
+                    .dynamic_config()
+                    .number_of_subscribers()
+                    > 0;
+            if planners == n && monitor {
+                return true;
+            }
+            let now = Instant::now();
+            if now >= until {
+                warn!(
+                    planners,
+                    robots = n,
+                    monitor,
+                    "start-up timeout: starting without the missing processes"
+                );
+                return true;
+            }
+            // Planners announce themselves on the plan listener; the short
+            // timeout covers the monitor, which does not. A signal wakes it.
+            if waitset
+                .wait_and_process_once_with_timeout(
+                    |_| {
+                        let _ = self.ready.try_wait(|_| {});
+                        CallbackProgression::Continue
+                    },
+                    (until - now).min(Duration::from_millis(10)),
+                )
+                .is_err()
+            {
+                return false;
+            }
+        }
+    }
+
+    /// Publishes the state of `sim` in `phase` to the planners and the
+    /// monitor and wakes them. Returns the planners' sample's publish stamp.
+    pub fn publish(&self, sim: &Sim, phase: Phase) -> anyhow::Result<u64> {
+        let mut publish_ns = 0;
+        for publisher in [&self.state, &self.monitor] {
+            let mut sample = publisher
+                .loan_uninit()
+                .context("cannot loan a world-state sample")?;
+            publish_ns = monotonic_ns();
+            *sample.user_header_mut() = sim.header(phase, publish_ns);
+            let sample = sample.write_payload(*sim.body());
+            sample.send().context("cannot send the world state")?;
+        }
+        self.tick.notify().context("cannot notify planners")?;
+        Ok(publish_ns)
+    }
+
+    /// A lost robot whose plan service has a publisher again has a planner.
+    pub fn rejoin_planners(&self, sim: &mut Sim) {
+        for i in 0..sim.robot_count() {
+            if sim.status(i) == RobotStatus::PlannerLost && self.has_planner(i) {
+                info!(robot = i, tick = sim.tick, "a planner rejoined");
+                sim.set_status(i, RobotStatus::Holding);
+            }
+        }
+    }
+}
