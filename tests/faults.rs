@@ -286,7 +286,7 @@ fn world_death_ends_planners_and_monitor() {
     let took = wait_all_dead(&others, Duration::from_secs(2));
     assert!(took < Duration::from_millis(1500), "took {took:?}");
     assert_eq!(bg.guard.wait(Duration::from_secs(10)).code(), Some(1));
-    assert_eq!(bg.report().outcome, Outcome::WorldLost);
+    assert_world_loss_is_on_disk(&bg);
     let again = tmp();
     let fleet = bg.fleet.clone();
     let out = again.path().join("run");
@@ -309,22 +309,65 @@ fn world_death_ends_planners_and_monitor() {
     assert_nothing_left(&fleet, &pids_of(&out));
 }
 
-/// If the monitor dies, the fleet carries on to the end (without a verdict).
+/// After a `kill -9` of the world, what it published is on disk and
+/// whole: trajectory.csv holds every tick up to the one it was collecting
+/// (whole ticks, no torn row), latency.csv parses, and report.json says
+/// what the monitor saw and that the world was lost.
+fn assert_world_loss_is_on_disk(bg: &Background) {
+    let r = bg.report();
+    assert_eq!(r.outcome, Outcome::WorldLost, "{r:#?}");
+    let last = assert_whole_ticks(&rows_of(&bg.out), 20);
+    assert!(
+        last + 1 >= r.ticks && last <= r.ticks,
+        "trajectory ends at tick {last}, the monitor saw {}",
+        r.ticks
+    );
+    let latency = shared::run_dir::RunDir::new(&bg.out).latency().unwrap();
+    assert!(latency.iter().all(|row| row.tick < r.ticks));
+}
+
+/// `kill -9` of the world at several ticks: each time the files are whole
+/// up to the kill.
+#[test]
+fn the_world_killed_at_any_tick_leaves_whole_files() {
+    for tick in [1, 7, 16] {
+        let dir = tmp();
+        let mut bg = start_fleet(
+            &format!("world-kill-{tick}"),
+            "crowd-20",
+            &["--rate", "20"],
+            dir.path(),
+        );
+        let pids = bg.wait_for_pids();
+        bg.wait_for_ticks(tick);
+        kill(pids.world, libc::SIGKILL);
+        assert_eq!(bg.guard.wait(Duration::from_secs(20)).code(), Some(1));
+        assert_world_loss_is_on_disk(&bg);
+        assert_nothing_left(&bg.fleet, &pids.all());
+    }
+}
+
+/// If the monitor dies, the fleet carries on to the end without a
+/// verdict (exit 1); report.json is the monitor's last, marked
+/// monitor-lost, and latency.csv is whole.
 #[test]
 fn monitor_death_does_not_stop_the_fleet() {
     let dir = tmp();
-    let mut bg = start_fleet("monitor-dies", "paper-4", &["--rate", "10"], dir.path());
+    let mut bg = start_fleet("monitor-dies", "crowd-20", &["--rate", "20"], dir.path());
     let pids = bg.wait_for_pids();
-    std::thread::sleep(Duration::from_millis(300));
+    // The monitor brings report.json up to date about every second.
+    bg.wait_for_ticks(30);
     kill(pids.monitor, libc::SIGKILL);
     let status = bg.guard.wait(Duration::from_secs(60));
     assert_eq!(status.code(), Some(1), "no verdict without a monitor");
-    let rows = rows_of(&bg.out);
-    let last = rows.iter().map(|r| r.tick).max().unwrap();
-    assert!(
-        last > 5 && last < 60,
-        "the world ran to the end: last tick {last}"
-    );
+    let stderr = std::fs::read_to_string(dir.path().join("fleet.stderr")).unwrap();
+    assert!(stderr.contains("the monitor died"), "{stderr}");
+    let r = bg.report();
+    assert_eq!(r.outcome, Outcome::MonitorLost, "{r:#?}");
+    assert!(r.ticks >= 5 && r.robots == 20, "what it saw: {r:#?}");
+    let last = assert_whole_ticks(&rows_of(&bg.out), 20);
+    assert!(last > r.ticks, "the world ran on to tick {last}");
+    shared::run_dir::RunDir::new(&bg.out).latency().unwrap();
     assert_nothing_left(&bg.fleet, &pids_of(&bg.out));
 }
 
@@ -370,6 +413,12 @@ fn interrupted_by(signal: i32, code: i32, test: &str) {
     let r = bg.report();
     assert_eq!(r.outcome, Outcome::Aborted);
     assert!(r.ticks >= 2, "{r:#?}");
+    let last = assert_whole_ticks(&rows_of(&bg.out), 20);
+    assert!(
+        last == r.ticks || last + 1 == r.ticks,
+        "{last} against {}",
+        r.ticks
+    );
     assert_nothing_left(&bg.fleet, &pids);
 }
 

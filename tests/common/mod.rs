@@ -247,3 +247,22 @@ pub fn wait_all_dead(pids: &[u32], timeout: Duration) -> Duration {
     }
     start.elapsed()
 }
+
+/// The rows are whole ticks, 0 to the last, each with every one of
+/// `robots` robots once and in order: no tick cut short, none repeated.
+/// Returns the last tick.
+pub fn assert_whole_ticks(rows: &[TrajectoryRow], robots: u32) -> u64 {
+    assert!(!rows.is_empty(), "no rows");
+    assert_eq!(rows.len() % robots as usize, 0, "a tick is cut short");
+    for (k, tick) in rows.chunks(robots as usize).enumerate() {
+        for (i, row) in tick.iter().enumerate() {
+            assert_eq!(
+                (row.tick, row.robot),
+                (k as u64, i as u32),
+                "row {} is not tick {k}, robot {i}",
+                k * robots as usize + i
+            );
+        }
+    }
+    rows.last().unwrap().tick
+}

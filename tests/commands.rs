@@ -1,0 +1,364 @@
+//! End-to-end: every user-facing command, run the way the README runs it.
+//! A command that stops working fails here, not in a user's hands.
+
+mod common;
+
+use common::*;
+use shared::run_dir::{self, Outcome, RunDir};
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+/// `fleet <args>` in `cwd`, to the end.
+fn fleet(args: &[&str], cwd: &Path) -> Output {
+    Command::new(FLEET)
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("start fleet")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// The README's first command, `fleet run paper-4`, with nothing else:
+/// the default run directory under `runs/` holds every file the README
+/// lists, whole, and the summary says PASS.
+#[test]
+fn the_demo_runs_with_no_arguments() {
+    let dir = tmp();
+    let out = fleet(&["run", "paper-4"], dir.path());
+    let stdout = text(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout}\n{}",
+        text(&out.stderr)
+    );
+    assert!(stdout.contains("PASS  paper-4"), "{stdout}");
+    let runs: Vec<_> = std::fs::read_dir(dir.path().join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(runs.len(), 1, "{runs:?}");
+    let name = runs[0].file_name().unwrap().to_string_lossy().into_owned();
+    assert!(name.starts_with("paper-4-20"), "{name}");
+    let run = RunDir::new(&runs[0]);
+    for file in [
+        run_dir::REPORT,
+        run_dir::TRAJECTORY,
+        run_dir::LATENCY,
+        run_dir::PIDS,
+        run_dir::SCENARIO,
+        "trajectories.svg",
+        "objective.svg",
+        "distance.svg",
+        "latency.svg",
+    ] {
+        assert!(run.file(file).is_file(), "{name} lacks {file}");
+    }
+    let report = run.report().unwrap();
+    assert!(report.passed() && report.outcome == Outcome::Finished);
+    assert_whole_ticks(&run.trajectory().unwrap(), 5);
+    assert!(!run.latency().unwrap().is_empty());
+    // The default fleet name is <scenario>-<launcher pid>.
+    assert!(report.fleet.starts_with("paper-4-"), "{}", report.fleet);
+    assert_nothing_left(&report.fleet, &run.pids().unwrap().all());
+}
+
+/// `fleet scenarios` lists every built-in scenario with its first line.
+#[test]
+fn scenarios_lists_every_builtin() {
+    let out = fleet(&["scenarios"], Path::new("."));
+    assert_eq!(out.status.code(), Some(0));
+    let stdout = text(&out.stdout);
+    for (name, _) in shared::scenario::BUILTIN {
+        assert!(
+            stdout.lines().any(|l| l.starts_with(name)),
+            "{name} missing:\n{stdout}"
+        );
+    }
+    assert_eq!(stdout.lines().count(), shared::scenario::BUILTIN.len());
+}
+
+/// `fleet validate` takes a built-in name or a file, and says what it has.
+#[test]
+fn validate_takes_names_and_files() {
+    let out = fleet(&["validate", "paper-2"], Path::new("."));
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("ok: paper-2 (1 robots, 3 obstacles)"));
+    let file = format!("{}/scenarios/crowd-20.toml", env!("CARGO_MANIFEST_DIR"));
+    let out = fleet(&["validate", &file], Path::new("."));
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("20 robots"));
+    let out = fleet(&["validate", "paper-9"], Path::new("."));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("paper-1"), "names the built-ins");
+}
+
+/// `fleet plot RUN_DIR` redraws the four figures of a finished run.
+#[test]
+fn plot_redraws_a_run() {
+    let dir = tmp();
+    let run = run_fleet("plot", "paper-2", &["--no-plot"], dir.path());
+    assert!(run.status.success(), "{}", run.stderr);
+    let out = fleet(&["plot", run.out.to_str().unwrap()], dir.path());
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let printed = text(&out.stdout);
+    for name in [
+        "trajectories.svg",
+        "objective.svg",
+        "distance.svg",
+        "latency.svg",
+    ] {
+        let svg = std::fs::read_to_string(run.out.join(name)).unwrap();
+        assert!(svg.trim_end().ends_with("</svg>"), "{name}");
+        assert!(printed.contains(name), "{printed}");
+    }
+    let out = fleet(
+        &["plot", dir.path().join("nothing").to_str().unwrap()],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text(&out.stderr).contains("scenario.toml"),
+        "names the missing file"
+    );
+}
+
+/// `fleet bench --json`: a row per size with every documented key, a
+/// floor measured beside it, and nothing left behind.
+#[test]
+fn bench_measures_each_size_beside_its_floor() {
+    let dir = tmp();
+    let json = dir.path().join("b.json");
+    let mut bench = start(
+        &[
+            "bench",
+            "--robots",
+            "1,3",
+            "--ticks",
+            "30",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    let pid = bench.id();
+    let status = bench.wait(Duration::from_secs(120));
+    let stderr = std::fs::read_to_string(dir.path().join("fleet.stderr")).unwrap();
+    assert!(status.success(), "{stderr}");
+    let rows: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(rows.len(), 2);
+    for (row, robots) in rows.iter().zip([1, 3]) {
+        let keys: Vec<&String> = row.as_object().unwrap().keys().collect();
+        assert_eq!(keys.len(), fleet::bench::BENCH_KEYS.len(), "{row}");
+        for key in fleet::bench::BENCH_KEYS {
+            assert!(!row[key].is_null(), "{key} is missing or null: {row}");
+        }
+        let row: fleet::bench::BenchRow = serde_json::from_value(row.clone()).unwrap();
+        assert_eq!(
+            (row.robots, row.ticks, row.deadline_misses),
+            (robots, 30, 0)
+        );
+        assert!(row.ticks_per_s > 0.0 && row.startup_ms > 0.0, "{row:?}");
+        assert!(
+            row.planner_rss_kib > 0 && row.planner_pss_kib > 0,
+            "{row:?}"
+        );
+        assert!(row.planner_pss_kib <= row.planner_rss_kib, "{row:?}");
+        let floor = row.floor_round_trip_us.unwrap();
+        let ratio = row.floor_ratio.unwrap();
+        assert!(floor.p50 > 0.0 && row.round_trip_us.p50 > 0.0, "{row:?}");
+        // Our fleet does the floor's work and more: on a loaded machine
+        // the two are noisy, but neither is off by orders of magnitude.
+        assert!((0.2..50.0).contains(&ratio), "ratio {ratio}: {row:?}");
+        assert!((ratio - row.round_trip_us.p50 / floor.p50).abs() < 1e-9);
+    }
+    for name in [
+        format!("bench-{pid}-1"),
+        format!("bench-{pid}-3"),
+        format!("floor-{pid}-1"),
+        format!("floor-{pid}-3"),
+    ] {
+        assert_nothing_left(&name, &[]);
+    }
+    assert!(!std::env::temp_dir()
+        .join(format!("fleet-bench-{pid}"))
+        .exists());
+}
+
+/// The README's "Starting each process by hand": the three role
+/// binaries in three terminals, world first.
+#[test]
+fn the_three_roles_started_by_hand_run_a_fleet() {
+    let dir = tmp();
+    let fleet_name = fleet_name("by-hand");
+    let out = dir.path().join("demo");
+    let out_s = out.to_str().unwrap();
+    std::fs::create_dir_all(&out).unwrap();
+    let spawn = |program: String, args: &[&str]| {
+        Guard(Some(
+            Command::new(program)
+                .args(args)
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .unwrap(),
+        ))
+    };
+    let mut world = spawn(
+        env!("CARGO_BIN_EXE_world").to_string(),
+        &[
+            "--fleet",
+            &fleet_name,
+            "--scenario",
+            "paper-4",
+            "--out",
+            out_s,
+            "--expect-monitor",
+        ],
+    );
+    let mut monitor = spawn(
+        env!("CARGO_BIN_EXE_monitor").to_string(),
+        &["--fleet", &fleet_name, "--out", out_s],
+    );
+    let mut planners: Vec<Guard> = (0..5)
+        .map(|i| {
+            spawn(
+                env!("CARGO_BIN_EXE_planner").to_string(),
+                &["--fleet", &fleet_name, "--robot", &i.to_string()],
+            )
+        })
+        .collect();
+    let pids: Vec<u32> = [&world, &monitor]
+        .into_iter()
+        .chain(&planners)
+        .map(Guard::id)
+        .collect();
+    assert!(world.wait(Duration::from_secs(60)).success());
+    assert!(
+        monitor.wait(Duration::from_secs(10)).success(),
+        "the monitor's verdict"
+    );
+    for p in &mut planners {
+        assert!(p.wait(Duration::from_secs(10)).success());
+    }
+    let report = report_of(&out, "");
+    assert!(report.passed(), "{report:#?}");
+    assert_eq!(report.scenario, "unknown", "no --scenario-name was given");
+    assert_whole_ticks(&rows_of(&out), 5);
+    // Processes started by hand leave only iceoryx2's management file,
+    // which the next `fleet run` of this name clears.
+    let until = Instant::now() + Duration::from_secs(3);
+    while leftovers(&fleet_name).len() > 1 && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(
+        leftovers(&fleet_name).len() <= 1,
+        "{:?}",
+        leftovers(&fleet_name)
+    );
+    shared::lifecycle::reset_stale_fleet(&shared::FleetName::new(&fleet_name).unwrap()).unwrap();
+    assert_nothing_left(&fleet_name, &pids);
+}
+
+/// The text of the README's code: fenced blocks and `inline` spans.
+fn readme_code() -> String {
+    let readme =
+        std::fs::read_to_string(format!("{}/README.md", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    // Pieces are kept apart by a word no command starts with, so the end
+    // of one span never runs into the next.
+    let mut code = String::new();
+    for (k, block) in readme.split("```").enumerate() {
+        if k % 2 == 1 {
+            // Past the fence's language tag.
+            code += block.split_once('\n').map_or("", |(_, body)| body);
+            code += "\n|\n";
+        } else {
+            for (j, span) in block.split('`').enumerate() {
+                if j % 2 == 1 {
+                    code += span;
+                    code += "\n|\n";
+                }
+            }
+        }
+    }
+    code
+}
+
+/// Every `fleet` subcommand the README shows answers `--help`: a renamed
+/// or removed command breaks this test before it breaks the README.
+#[test]
+fn every_command_the_readme_names_exists() {
+    let code = readme_code();
+    let words: Vec<&str> = code.split_whitespace().collect();
+    let mut named = Vec::new();
+    for (i, w) in words.iter().enumerate() {
+        let after_fleet = *w == "fleet" || w.ends_with("/fleet");
+        let after_cargo_run = words[i..].starts_with(&["cargo", "run", "--release", "--"]);
+        let next = if after_fleet {
+            words.get(i + 1)
+        } else if after_cargo_run {
+            words.get(i + 4)
+        } else {
+            None
+        };
+        if let Some(sub) = next.filter(|s| {
+            !s.starts_with('-') && s.chars().all(|c| c.is_ascii_lowercase() || c == '-')
+        }) {
+            named.push(sub.to_string());
+        }
+    }
+    named.sort();
+    named.dedup();
+    for sub in ["run", "scenarios", "validate", "plot", "bench", "suite"] {
+        assert!(
+            named.iter().any(|n| n == sub),
+            "the README does not show `fleet {sub}`: {named:?}"
+        );
+    }
+    for sub in &named {
+        let out = fleet(&[sub, "--help"], Path::new("."));
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "`fleet {sub}` is in the README but does not exist: {}",
+            text(&out.stderr)
+        );
+    }
+}
+
+/// The README's run-directory section names every key and column the
+/// contract defines, and `fleet bench --json`'s keys.
+#[test]
+fn the_readme_documents_every_key_and_column() {
+    use shared::run_dir::{header, LatencyRow, TrajectoryRow, REPORT_KEYS};
+    let code = readme_code();
+    let spans: Vec<&str> = code.split("\n|\n").map(str::trim).collect();
+    let documented = |key: &str| spans.contains(&key);
+    for key in REPORT_KEYS.iter().chain(&fleet::bench::BENCH_KEYS) {
+        assert!(documented(key), "the README does not document `{key}`");
+    }
+    for columns in [header::<TrajectoryRow>(), header::<LatencyRow>()] {
+        assert!(
+            documented(columns.trim_end()),
+            "the README does not show {columns}"
+        );
+    }
+    for outcome in [
+        Outcome::Running,
+        Outcome::Finished,
+        Outcome::Aborted,
+        Outcome::WorldLost,
+        Outcome::MonitorLost,
+    ] {
+        assert!(documented(outcome.name()), "outcome {outcome}");
+    }
+}
