@@ -114,6 +114,68 @@ fn two_fleets_run_side_by_side() {
     assert_eq!(rb.trajectory(), alone.trajectory());
 }
 
+/// Fleets `X` and `X_b` side by side: a whole run of `X` (which clears
+/// fleet `X` at its start and end) leaves `X_b` untouched, and a planner of
+/// `X_b` killed afterwards and started again by hand still rejoins, which
+/// needs every one of `X_b`'s service files.
+#[test]
+fn resetting_a_fleet_spares_the_fleet_whose_name_it_starts() {
+    let (long_dir, short_dir) = (tmp(), tmp());
+    // The old prefix `fleet_<name>_` of the short name was the start of
+    // the long one's.
+    let short = fleet_name("iso");
+    let long = start_named_fleet(
+        &format!("{short}_b"),
+        "crowd-20",
+        &["--rate", "10"],
+        long_dir.path(),
+    );
+    let pids = long.wait_for_pids();
+    long.wait_for_ticks(2);
+    let files = leftovers(&long.fleet).len();
+    let out = short_dir.path().join("run");
+    let mut g = start(
+        &[
+            "run",
+            "paper-1",
+            "--fleet",
+            &short,
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ],
+        short_dir.path(),
+    );
+    assert!(g.wait(Duration::from_secs(60)).success());
+    assert_nothing_left(&short, &pids_of(&out));
+    assert_eq!(
+        leftovers(&long.fleet).len(),
+        files,
+        "fleet {short} touched {}",
+        long.fleet
+    );
+    kill(pids.planners[&3], libc::SIGKILL);
+    std::thread::sleep(Duration::from_millis(500));
+    let mut by_hand = Guard(Some(
+        std::process::Command::new(FLEET)
+            .args(["planner", "--fleet", &long.fleet, "--robot", "3"])
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    ));
+    let mut long = long;
+    let status = long.guard.wait(Duration::from_secs(60));
+    assert!(
+        by_hand.wait(Duration::from_secs(5)).success(),
+        "the planner by hand rejoined and saw the end"
+    );
+    let r = long.report();
+    assert!(status.success(), "{r:#?}");
+    assert_eq!(r.planner_outages.len(), 1, "{r:#?}");
+    assert!(r.planner_outages[0].restarted_tick.is_some(), "{r:#?}");
+    assert_nothing_left(&long.fleet, &pids_of(&long.out));
+}
+
 /// Twenty robots crossing through obstacles run to the end with a full report.
 #[test]
 fn crowd_of_twenty_runs_to_the_end() {

@@ -180,7 +180,12 @@ pub struct Background {
 }
 
 pub fn start_fleet(test: &str, scenario: &str, extra: &[&str], tmp: &Path) -> Background {
-    let fleet = fleet_name(test);
+    start_named_fleet(&fleet_name(test), scenario, extra, tmp)
+}
+
+/// [`start_fleet`] with a fleet name of the caller's own.
+pub fn start_named_fleet(fleet: &str, scenario: &str, extra: &[&str], tmp: &Path) -> Background {
+    let fleet = fleet.to_string();
     let out = tmp.join("run");
     let out_s = out.display().to_string();
     let mut args = vec![
