@@ -400,16 +400,35 @@ fn launcher_death_leaves_no_orphan() {
     assert_nothing_left(&bg.fleet, &pids_of(&out));
 }
 
+/// How long a signalled process and the processes it took with it may
+/// take to be gone. The processes themselves need tens of milliseconds
+/// (the test prints what it measured); the limit is for a machine busy
+/// with the rest of the suite.
+const STOP_LIMIT: Duration = Duration::from_secs(5);
+
+/// Sends `signal` to `guard`'s process and waits until it and every one
+/// of `pids` are gone. Returns its exit code and the time that took.
+fn stop(guard: &mut Guard, signal: i32, pids: &[u32], what: &str) -> (Option<i32>, Duration) {
+    let started = std::time::Instant::now();
+    kill(guard.id(), signal);
+    let status = guard.wait(STOP_LIMIT);
+    wait_all_dead(pids, STOP_LIMIT.saturating_sub(started.elapsed()));
+    let took = started.elapsed();
+    eprintln!(
+        "{what}: stopped by signal {signal} in {} ms",
+        took.as_millis()
+    );
+    (status.code(), took)
+}
+
 fn interrupted_by(signal: i32, code: i32, test: &str) {
     let dir = tmp();
     let mut bg = start_fleet(test, "crowd-20", &["--rate", "5"], dir.path());
     bg.wait_for_pids();
-    std::thread::sleep(Duration::from_millis(1000));
+    bg.wait_for_ticks(3);
     let pids = pids_of(&bg.out);
-    kill(bg.guard.id(), signal);
-    let status = bg.guard.wait(Duration::from_secs(5));
-    assert_eq!(status.code(), Some(code));
-    wait_all_dead(&pids, Duration::from_secs(2));
+    let (status, _) = stop(&mut bg.guard, signal, &pids, "a fleet mid-run");
+    assert_eq!(status, Some(code));
     let r = bg.report();
     assert_eq!(r.outcome, Outcome::Aborted);
     assert!(r.ticks >= 2, "{r:#?}");
@@ -422,7 +441,7 @@ fn interrupted_by(signal: i32, code: i32, test: &str) {
     assert_nothing_left(&bg.fleet, &pids);
 }
 
-/// Ctrl-C (SIGINT): every process ends within 2 s, the report holds what
+/// Ctrl-C (SIGINT) mid-run: every process ends, the report holds what
 /// happened, exit code 130, nothing left behind.
 #[test]
 fn ctrl_c_shuts_down_cleanly() {
@@ -435,20 +454,107 @@ fn sigterm_shuts_down_cleanly() {
     interrupted_by(libc::SIGTERM, 143, "sigterm");
 }
 
-/// Ctrl-C the moment every process is spawned, usually while planners
-/// and monitor still wait for the world: every process still ends
-/// promptly (the old launcher took over 10 s and failed this), and their
-/// half-made iceoryx2 nodes are cleaned up.
-#[test]
-fn ctrl_c_right_after_launch_leaves_nothing() {
+/// A signal the moment every process is spawned, while planners and the
+/// monitor wait for the world and the world for them: every process ends
+/// at once (the launcher once took 2.6 s here, waiting for a monitor that
+/// waited for a world already gone), the exit code says which signal, the
+/// report says the run was aborted, and nothing is left behind.
+fn stopped_during_start_up(signal: i32, code: i32, test: &str) {
     let dir = tmp();
-    let mut bg = start_fleet("sigint-start", "crowd-20", &["--rate", "5"], dir.path());
+    let mut bg = start_fleet(test, "crowd-20", &["--rate", "5"], dir.path());
     bg.wait_for_pids();
     let pids = pids_of(&bg.out);
-    kill(bg.guard.id(), libc::SIGINT);
-    let status = bg.guard.wait(Duration::from_secs(5));
-    assert_eq!(status.code(), Some(130));
+    let (status, _) = stop(&mut bg.guard, signal, &pids, "a fleet starting up");
+    assert_eq!(status, Some(code));
+    assert_eq!(bg.report().outcome, Outcome::Aborted);
     assert_nothing_left(&bg.fleet, &pids);
+}
+
+#[test]
+fn ctrl_c_right_after_launch_leaves_nothing() {
+    stopped_during_start_up(libc::SIGINT, 130, "sigint-start");
+}
+
+#[test]
+fn sigterm_right_after_launch_leaves_nothing() {
+    stopped_during_start_up(libc::SIGTERM, 143, "sigterm-start");
+}
+
+/// Processes started by hand that wait for what never comes (planners
+/// and a monitor without a world, a world without planners) stop at once
+/// on SIGINT or SIGTERM with that signal's exit code; the monitor still
+/// writes a report, of nothing, saying the run was aborted.
+#[test]
+fn processes_waiting_for_each_other_stop_at_once() {
+    let dir = tmp();
+    let fleet = fleet_name("waiting");
+    let spawn = |program: &str, args: &[&str]| {
+        Guard(Some(
+            Command::new(program)
+                .args(args)
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .unwrap(),
+        ))
+    };
+    let out = dir.path().to_str().unwrap();
+    let mut planners: Vec<Guard> = (0..3)
+        .map(|i| {
+            spawn(
+                env!("CARGO_BIN_EXE_planner"),
+                &["--fleet", &fleet, "--robot", &i.to_string()],
+            )
+        })
+        .collect();
+    let mut monitor = spawn(
+        env!("CARGO_BIN_EXE_monitor"),
+        &["--fleet", &fleet, "--out", out],
+    );
+    let lonely = fleet_name("lonely");
+    let mut world = spawn(
+        env!("CARGO_BIN_EXE_world"),
+        &["--fleet", &lonely, "--scenario", "paper-4"],
+    );
+    // Long enough for every one of them to be waiting.
+    std::thread::sleep(Duration::from_millis(500));
+    for (k, p) in planners.iter_mut().enumerate() {
+        let (signal, code) = if k % 2 == 0 {
+            (libc::SIGINT, 130)
+        } else {
+            (libc::SIGTERM, 143)
+        };
+        assert_eq!(
+            stop(p, signal, &[], "a planner waiting for its world").0,
+            Some(code)
+        );
+    }
+    assert_eq!(
+        stop(
+            &mut monitor,
+            libc::SIGINT,
+            &[],
+            "a monitor waiting for its world"
+        )
+        .0,
+        Some(130)
+    );
+    assert_eq!(report_of(dir.path(), "").outcome, Outcome::Aborted);
+    assert_eq!(
+        stop(
+            &mut world,
+            libc::SIGTERM,
+            &[],
+            "a world waiting for its planners"
+        )
+        .0,
+        Some(143)
+    );
+    for name in [&fleet, &lonely] {
+        // Clean exits leave iceoryx2's management file only.
+        assert!(leftovers(name).len() <= 1, "{:?}", leftovers(name));
+        shared::lifecycle::reset_stale_fleet(&shared::FleetName::new(name).unwrap()).unwrap();
+        assert_nothing_left(name, &[]);
+    }
 }
 
 /// Twenty rounds of "start a fleet, kill -9 every process" leave nothing
