@@ -160,6 +160,16 @@ impl ChildGuard {
         }
     }
 
+    /// Waits for it to end, however long that takes.
+    pub fn wait(&mut self) -> anyhow::Result<ExitStatus> {
+        if let Some(status) = self.status {
+            return Ok(status);
+        }
+        let status = self.child.wait().context("cannot wait for a child")?;
+        self.status = Some(status);
+        Ok(status)
+    }
+
     /// SIGKILL unless reaped, then reap.
     pub fn kill(&mut self) -> anyhow::Result<ExitStatus> {
         if let Some(status) = self.try_wait()? {

@@ -1,45 +1,29 @@
-//! Watching a running fleet's ticks from outside it, through a subscriber
-//! of its world state: the launcher times restarts with it, the bench its
-//! memory samples. Signals stay with the watching process.
+//! Watching a running fleet's ticks from its launcher, through a
+//! subscriber of its world state, to time planner restarts. Signals stay
+//! with the launcher.
 
 use iceoryx2::node::Node;
-use shared::services::{self, node_names, Access, Ipc, WorldStateSubscriber};
+use shared::services::{self, Access, Ipc, WorldStateSubscriber};
 use shared::{FleetName, Phase};
 
 /// The newest tick and phase a fleet has published.
 pub struct TickWatch {
     fleet: FleetName,
-    node_name: &'static str,
-    node: Option<Node<Ipc>>,
+    /// The launcher's claim on the fleet: no second node is needed.
+    node: Node<Ipc>,
     subscriber: Option<WorldStateSubscriber>,
     latest: Option<(u64, Phase)>,
 }
 
 impl TickWatch {
-    /// Watches through a node of its own called `node_name`, made at the
-    /// first look (after the fleet's launcher has claimed the name).
-    pub fn new(fleet: &FleetName, node_name: &'static str) -> Self {
+    /// Watches `fleet` through `node`, the launcher's claim on it.
+    pub fn new(fleet: &FleetName, node: Node<Ipc>) -> Self {
         Self {
             fleet: fleet.clone(),
-            node_name,
-            node: None,
+            node,
             subscriber: None,
             latest: None,
         }
-    }
-
-    /// Watches through `node`, the launcher's claim on the fleet, instead
-    /// of making a second node.
-    pub fn with_node(fleet: &FleetName, node: Node<Ipc>) -> Self {
-        Self {
-            node: Some(node),
-            ..Self::new(fleet, node_names::LAUNCHER)
-        }
-    }
-
-    /// Stops watching (the subscriber goes) and gives the node back.
-    pub fn into_node(self) -> Option<Node<Ipc>> {
-        self.node
     }
 
     /// The newest tick published so far, if any.
@@ -54,12 +38,9 @@ impl TickWatch {
     }
 
     fn look(&mut self) -> Option<(u64, Phase)> {
-        if self.node.is_none() {
-            self.node = services::node(&self.fleet, self.node_name).ok();
-        }
-        if let (Some(node), None) = (&self.node, &self.subscriber) {
+        if self.subscriber.is_none() {
             // The world creates the service; until then there is no tick.
-            if let Ok(service) = services::world_state(node, &self.fleet, Access::Open) {
+            if let Ok(service) = services::world_state(&self.node, &self.fleet, Access::Open) {
                 self.subscriber = service.subscriber_builder().create().ok();
             }
         }

@@ -71,6 +71,36 @@ fn the_demo_runs_with_no_arguments() {
     assert_nothing_left(&report.fleet, &run.pids().unwrap().all());
 }
 
+/// `fleet run --sample-memory-at T` leaves memory.json: every process of
+/// the fleet, by node name, with its resident and proportional set.
+#[test]
+fn a_run_samples_the_memory_of_every_process_when_asked() {
+    let dir = tmp();
+    let run = run_fleet(
+        "memory",
+        "paper-4",
+        &["--sample-memory-at", "3"],
+        dir.path(),
+    );
+    assert!(run.status.success(), "{}", run.stderr);
+    let sample = RunDir::new(&run.out).memory().unwrap();
+    assert_eq!(sample.tick, 3);
+    let mut nodes: Vec<&str> = sample.processes.iter().map(|p| p.node.as_str()).collect();
+    nodes.sort();
+    let planners: Vec<String> = (0..5).map(|i| format!("planner-{i}")).collect();
+    let mut expected = vec!["launcher", "monitor", "world"];
+    expected.extend(planners.iter().map(String::as_str));
+    expected.sort();
+    assert_eq!(nodes, expected);
+    let pids = RunDir::new(&run.out).pids().unwrap();
+    for p in &sample.processes {
+        assert!(p.pss_kib > 0 && p.pss_kib <= p.rss_kib, "{p:?}");
+        if let Some(robot) = p.node.strip_prefix("planner-") {
+            assert_eq!(pids.planners[&robot.parse::<u32>().unwrap()], p.pid);
+        }
+    }
+}
+
 /// `fleet scenarios` lists every built-in scenario with its first line.
 #[test]
 fn scenarios_lists_every_builtin() {
@@ -173,6 +203,11 @@ fn bench_measures_each_size_beside_its_floor() {
             "{row:?}"
         );
         assert!(row.planner_pss_kib <= row.planner_rss_kib, "{row:?}");
+        // World, monitor, launcher and every planner.
+        assert!(
+            row.fleet_pss_kib >= (robots as u64 + 3) * row.planner_pss_kib / 3,
+            "{row:?}"
+        );
         let floor = row.floor_round_trip_us.unwrap();
         let ratio = row.floor_ratio.unwrap();
         assert!(floor.p50 > 0.0 && row.round_trip_us.p50 > 0.0, "{row:?}");

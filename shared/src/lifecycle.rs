@@ -5,6 +5,7 @@
 //! Everything here reads iceoryx2's node list or the files of the fleet's
 //! prefix; none of it is on a tick path.
 
+use crate::run_dir::ProcessMemory;
 use crate::services::{self, node_names, FleetName, Ipc, TransportError};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
@@ -191,6 +192,42 @@ pub fn live_node_pid(node: &Node<Ipc>, name: &str) -> Option<i32> {
         CallbackProgression::Continue
     });
     pid
+}
+
+/// A `/proc/PID/<file>` field in kB (`VmRSS:` of `status`, `Pss:` of
+/// `smaps_rollup`).
+fn proc_kib(pid: u32, file: &str, field: &str) -> Option<u64> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/{file}")).ok()?;
+    let line = text.lines().find(|l| l.starts_with(field))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// The memory of every live process of the fleet `node` is in, by node
+/// name. Reads every node's files and two /proc files per process: for a
+/// sample now and then, not for a tick loop.
+pub fn fleet_memory(node: &Node<Ipc>) -> Vec<ProcessMemory> {
+    let mut live = Vec::new();
+    let _ = Node::<Ipc>::list(node.config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            if let Some(d) = view.details().as_ref() {
+                live.push((d.name().as_str().to_string(), d.process_id().value() as u32));
+            }
+        }
+        CallbackProgression::Continue
+    });
+    let mut processes: Vec<ProcessMemory> = live
+        .into_iter()
+        .filter_map(|(node, pid)| {
+            Some(ProcessMemory {
+                rss_kib: proc_kib(pid, "status", "VmRSS:")?,
+                pss_kib: proc_kib(pid, "smaps_rollup", "Pss:")?,
+                node,
+                pid,
+            })
+        })
+        .collect();
+    processes.sort_by(|a, b| a.node.cmp(&b.node));
+    processes
 }
 
 /// Whether a process runs. A zombie does not: it is dead, only not reaped.

@@ -119,8 +119,6 @@ pub mod node_names {
     pub const WORLD: &str = "world";
     pub const MONITOR: &str = "monitor";
     pub const LAUNCHER: &str = "launcher";
-    /// `fleet bench` watching a fleet it started.
-    pub const BENCH: &str = "bench";
     pub fn planner(robot: u32) -> String {
         format!("planner-{robot}")
     }

@@ -5,15 +5,12 @@ pub mod floor;
 
 use crate::children::{self, Output, Program};
 use crate::launch::RunArgs;
-use crate::watch::TickWatch;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use shared::clock::monotonic_ns;
-use shared::run_dir::{Percentiles, Pids, Report, RunDir};
-use shared::services::node_names;
+use shared::run_dir::{MemorySample, Percentiles, Report, RunDir};
 use shared::FleetName;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 use world::run::Mode;
 
 /// `fleet bench`: run a synthetic fleet at each size and report latency.
@@ -101,6 +98,9 @@ pub struct BenchRow {
     /// The largest planner's proportional set (shared pages divided among
     /// the processes sharing them) at mid-run, KiB.
     pub planner_pss_kib: u64,
+    /// The whole fleet's proportional set at mid-run (world, monitor,
+    /// launcher and every planner), KiB: the memory it occupies.
+    pub fleet_pss_kib: u64,
     /// Launch of `fleet run` → tick 0 published.
     pub startup_ms: f64,
     /// The bare transport's round trip, same size, same moment (null
@@ -111,7 +111,7 @@ pub struct BenchRow {
 }
 
 /// The keys of every `--json` row; the README documents each.
-pub const BENCH_KEYS: [&str; 13] = [
+pub const BENCH_KEYS: [&str; 14] = [
     "robots",
     "mode",
     "ticks",
@@ -122,6 +122,7 @@ pub const BENCH_KEYS: [&str; 13] = [
     "deadline_misses",
     "planner_rss_kib",
     "planner_pss_kib",
+    "fleet_pss_kib",
     "startup_ms",
     "floor_round_trip_us",
     "floor_ratio",
@@ -144,32 +145,11 @@ fn synthetic_scenario(robots: u32, ticks: u64) -> String {
     s
 }
 
-/// A `/proc/PID/...` field in kB, e.g. `VmRSS:` of `status`, `Pss:` of
-/// `smaps_rollup`.
-fn proc_kib(pid: u32, file: &str, field: &str) -> Option<u64> {
-    let text = std::fs::read_to_string(format!("/proc/{pid}/{file}")).ok()?;
-    let line = text.lines().find(|l| l.starts_with(field))?;
-    line.split_whitespace().nth(1)?.parse().ok()
-}
-
-/// The largest planner's RSS and PSS, KiB.
-fn planner_memory(pids: &Pids) -> (u64, u64) {
-    let max = |file, field| {
-        pids.planners
-            .values()
-            .filter_map(|&p| proc_kib(p, file, field))
-            .max()
-            .unwrap_or(0)
-    };
-    (max("status", "VmRSS:"), max("smaps_rollup", "Pss:"))
-}
-
 /// What one size's fleet run gave.
 struct FleetResult {
     report: Report,
+    memory: MemorySample,
     startup_ms: f64,
-    planner_rss_kib: u64,
-    planner_pss_kib: u64,
 }
 
 fn run_size(args: &BenchArgs, robots: u32, dir: &Path) -> anyhow::Result<FleetResult> {
@@ -184,51 +164,30 @@ fn run_size(args: &BenchArgs, robots: u32, dir: &Path) -> anyhow::Result<FleetRe
         no_plot: true,
         mode: args.mode,
         rate: args.rate,
+        // The world samples at mid-run, between two ticks: an outside
+        // poll could miss a run of a few milliseconds.
+        sample_memory_at: Some(args.ticks / 2),
         ..RunArgs::new(&scenario.display().to_string())
     };
     let launched_ns = monotonic_ns();
     let mut child = children::start(Program::Fleet("run"), &run_args.to_args(), Output::Quiet)?;
-    // Memory is sampled at mid-run through a node of our own in the
-    // fleet, made only once the launcher has claimed the name (pids.json
-    // is written after that) and dropped right after the sample.
-    let mut watch = None;
-    let mut memory = (0, 0);
-    let mut sampled = false;
-    let status = loop {
-        if let Some(status) = child.try_wait()? {
-            break status;
-        }
-        if !sampled {
-            if let Ok(pids) = run.pids() {
-                let w = watch.get_or_insert_with(|| TickWatch::new(&fleet, node_names::BENCH));
-                if w.latest().is_some_and(|t| t >= args.ticks / 2) {
-                    memory = planner_memory(&pids);
-                    sampled = true;
-                    watch = None;
-                }
-            }
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    };
-    // A run that ended before mid-run: our node kept the launcher from
-    // clearing the fleet's last files, so clear them now.
-    if watch.take().is_some() {
-        let _ = shared::lifecycle::reset_stale_fleet(&fleet);
-    }
+    let status = child.wait()?;
     // Robots never arrive in the synthetic scenario: exit 1 is expected.
     let report = run.report().with_context(|| {
         format!(
             "the bench fleet of {robots} robots wrote no report (`fleet run` exited with {status})"
         )
     })?;
+    let memory = run.memory().with_context(|| {
+        format!("the bench fleet of {robots} robots took no memory sample (`fleet run` exited with {status})")
+    })?;
     let startup_ms = report
         .tick0_publish_ns
         .map_or(f64::NAN, |ns| ns.saturating_sub(launched_ns) as f64 / 1e6);
     Ok(FleetResult {
         report,
+        memory,
         startup_ms,
-        planner_rss_kib: memory.0,
-        planner_pss_kib: memory.1,
     })
 }
 
@@ -279,6 +238,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
         std::fs::create_dir_all(&dir)?;
         let r = run_size(&args, n, &dir)?;
         let lat = r.report.latency_us;
+        let planners: Vec<_> = r.memory.of("planner-").collect();
         let floor = if with_floor {
             let burn_ns = (lat.compute.p50 * 1e3) as u64;
             Some(floor::measure(n, args.ticks, burn_ns, args.floor_wake)?)
@@ -294,8 +254,9 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
             compute_us: lat.compute.into(),
             down_us: lat.down.into(),
             deadline_misses: r.report.plans_missing,
-            planner_rss_kib: r.planner_rss_kib,
-            planner_pss_kib: r.planner_pss_kib,
+            planner_rss_kib: planners.iter().map(|p| p.rss_kib).max().unwrap_or(0),
+            planner_pss_kib: planners.iter().map(|p| p.pss_kib).max().unwrap_or(0),
+            fleet_pss_kib: r.memory.processes.iter().map(|p| p.pss_kib).sum(),
             startup_ms: r.startup_ms,
             floor_round_trip_us: floor.map(|f| Median {
                 p50: f.p50,
@@ -387,6 +348,7 @@ mod tests {
             deadline_misses: 0,
             planner_rss_kib: 6000,
             planner_pss_kib: 1500,
+            fleet_pss_kib: 9000,
             startup_ms: 80.0,
             floor_round_trip_us: Some(median),
             floor_ratio: Some(1.1),

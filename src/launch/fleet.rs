@@ -67,6 +67,7 @@ impl Fleet {
             expect_monitor: true,
             kills: plan.kills.clone(),
             restart_after: args.restart_after,
+            sample_memory_at: args.sample_memory_at,
             // The scenario file already carries --seed and --max-ticks.
             ..WorldArgs::new(
                 plan.fleet.as_str(),

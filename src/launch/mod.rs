@@ -69,6 +69,10 @@ pub struct RunArgs {
     /// FAULT one of crash-at=N, hang, nan, far, wrong-id, late-ms=N).
     #[arg(long, value_name = "ROBOT:FAULT", hide = true)]
     pub planner_fault: Vec<PlannerFault>,
+    /// Write memory.json: the RSS and PSS of every process of the fleet,
+    /// taken by the world just before tick TICK.
+    #[arg(long, value_name = "TICK")]
+    pub sample_memory_at: Option<u64>,
 }
 
 /// `--planner-fault ROBOT:FAULT`.
@@ -117,6 +121,7 @@ impl RunArgs {
             kill_random: None,
             restart_after: None,
             planner_fault: Vec::new(),
+            sample_memory_at: None,
         }
     }
 
@@ -142,6 +147,10 @@ impl RunArgs {
         opt("--fleet", self.fleet.clone());
         opt("--kill-random", self.kill_random.map(|k| k.to_string()));
         opt("--restart-after", self.restart_after.map(|t| t.to_string()));
+        opt(
+            "--sample-memory-at",
+            self.sample_memory_at.map(|t| t.to_string()),
+        );
         for kill in &self.kills {
             a.extend(["--kill".into(), kill.to_string()]);
         }
@@ -301,7 +310,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     if !args.quiet {
         procs.announce(&plan);
     }
-    let mut ticks = TickWatch::with_node(&plan.fleet, claim);
+    let mut ticks = TickWatch::new(&plan.fleet, claim);
     let ended = procs.supervise(&plan, &args, &mut ticks)?;
     let monitor_status = match ended {
         Ended::Signal(_) => {
@@ -427,6 +436,7 @@ mod tests {
             kill_random: Some(2),
             restart_after: Some(3),
             planner_fault: vec!["1:late-ms=250".parse().unwrap(), "0:hang".parse().unwrap()],
+            sample_memory_at: Some(9),
             ..plain.clone()
         };
         for args in [plain, full] {

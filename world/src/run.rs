@@ -8,7 +8,8 @@ use crate::ports::Ports;
 use crate::schedule::FaultSchedule;
 use crate::sim::Sim;
 use anyhow::Context;
-use shared::run_dir::{RunDir, TableWriter, TrajectoryRow};
+use shared::lifecycle;
+use shared::run_dir::{MemorySample, RunDir, TableWriter, TrajectoryRow};
 use shared::scenario::Scenario;
 use shared::services::{self, node_names};
 use shared::{signals, FleetName, Phase};
@@ -76,6 +77,10 @@ pub struct WorldArgs {
     /// deadline long, so seeded runs stay reproducible.
     #[arg(long, value_name = "TICKS")]
     pub restart_after: Option<u64>,
+    /// Write memory.json into --out: the RSS and PSS of every process of
+    /// the fleet, taken just before tick TICK is published.
+    #[arg(long, value_name = "TICK")]
+    pub sample_memory_at: Option<u64>,
 }
 
 impl WorldArgs {
@@ -94,6 +99,7 @@ impl WorldArgs {
             max_ticks: None,
             kills: Vec::new(),
             restart_after: None,
+            sample_memory_at: None,
         }
     }
 
@@ -131,6 +137,9 @@ impl WorldArgs {
         }
         if let Some(after) = self.restart_after {
             a.extend(["--restart-after".into(), after.to_string()]);
+        }
+        if let Some(tick) = self.sample_memory_at {
+            a.extend(["--sample-memory-at".into(), tick.to_string()]);
         }
         a
     }
@@ -209,10 +218,11 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     let ready_guard = waitset
         .attach_notification(&ports.ready)
         .context("cannot attach the plan listener")?;
-    let mut trajectory = match &args.out {
-        Some(dir) => Some(RunDir::new(dir).create_trajectory()?),
-        None => None,
-    };
+    let run_dir = args.out.as_ref().map(RunDir::new);
+    let mut trajectory = run_dir
+        .as_ref()
+        .map(RunDir::create_trajectory)
+        .transpose()?;
     let schedule = FaultSchedule::new(&args.kills, args.restart_after, n);
     let mut sim = Sim::new(scenario);
     let mut collector = Collector::new(n);
@@ -226,6 +236,13 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         stop |= signals::received().is_some();
         if !stop {
             schedule.before_publish(&node, &waitset, &ports, &mut sim, deadline);
+            if let (Some(dir), true) = (&run_dir, args.sample_memory_at == Some(sim.tick)) {
+                // Between ticks: the sample's cost lands in no round trip.
+                dir.write_memory(&MemorySample {
+                    tick: sim.tick,
+                    processes: lifecycle::fleet_memory(&node),
+                })?;
+            }
         }
         ports.rejoin_planners(&mut sim);
         let phase = if stop {
@@ -304,6 +321,7 @@ mod tests {
             max_ticks: Some(7),
             kills: vec!["2@3".parse().unwrap(), "0@1".parse().unwrap()],
             restart_after: Some(4),
+            sample_memory_at: Some(15),
             ..plain
         };
         assert_eq!(parse(&full.to_args()), full);

@@ -31,6 +31,9 @@ pub const LATENCY: &str = "latency.csv";
 pub const PIDS: &str = "pids.json";
 /// The scenario as the world ran it, overrides applied.
 pub const SCENARIO: &str = "scenario.toml";
+/// Every process's memory at one tick ([`MemorySample`]), written by the
+/// world when asked (`--sample-memory-at`).
+pub const MEMORY: &str = "memory.json";
 
 /// Why a file of the run directory could not be read or written.
 #[derive(Debug, thiserror::Error)]
@@ -82,6 +85,36 @@ impl Pids {
             .into_iter()
             .chain(self.planners.values().copied())
             .collect()
+    }
+}
+
+/// `memory.json`: the memory of every live process of the fleet, taken by
+/// the world just before it published `tick`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MemorySample {
+    pub tick: u64,
+    pub processes: Vec<ProcessMemory>,
+}
+
+/// One process's memory.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ProcessMemory {
+    /// Its iceoryx2 node name: `world`, `monitor`, `launcher`, `planner-<id>`.
+    pub node: String,
+    pub pid: u32,
+    /// Resident set, KiB.
+    pub rss_kib: u64,
+    /// Proportional set (each shared page divided among the processes that
+    /// share it), KiB: what the process adds to the machine's memory.
+    pub pss_kib: u64,
+}
+
+impl MemorySample {
+    /// The processes whose node name starts with `prefix`.
+    pub fn of<'a>(&'a self, prefix: &'a str) -> impl Iterator<Item = &'a ProcessMemory> + 'a {
+        self.processes
+            .iter()
+            .filter(move |p| p.node.starts_with(prefix))
     }
 }
 
@@ -158,6 +191,14 @@ impl RunDir {
 
     pub fn write_pids(&self, pids: &Pids) -> Result<(), RunDirError> {
         write_json(&self.file(PIDS), pids)
+    }
+
+    pub fn memory(&self) -> Result<MemorySample, RunDirError> {
+        read_json(&self.file(MEMORY), "memory sample")
+    }
+
+    pub fn write_memory(&self, sample: &MemorySample) -> Result<(), RunDirError> {
+        write_json(&self.file(MEMORY), sample)
     }
 
     pub fn trajectory(&self) -> Result<Vec<TrajectoryRow>, RunDirError> {
