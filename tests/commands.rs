@@ -228,6 +228,29 @@ fn bench_measures_each_size_beside_its_floor() {
     assert!(!std::env::temp_dir()
         .join(format!("fleet-bench-{pid}"))
         .exists());
+    // The other wake-up strategy the README compares, printed as a table.
+    let out = fleet(
+        &[
+            "bench",
+            "--robots",
+            "2",
+            "--ticks",
+            "20",
+            "--floor",
+            "--floor-wake",
+            "per-robot",
+        ],
+        dir.path(),
+    );
+    let table = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{table}\n{}", text(&out.stderr));
+    assert!(
+        table
+            .lines()
+            .nth(1)
+            .is_some_and(|l| l.trim_start().starts_with("2 ") && l.contains("x)")),
+        "{table}"
+    );
 }
 
 /// The README's "Starting each process by hand": the three role

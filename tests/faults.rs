@@ -557,6 +557,59 @@ fn processes_waiting_for_each_other_stop_at_once() {
     }
 }
 
+/// SIGTERM to the world alone: it publishes its last state as aborted
+/// and exits 143, and its planners, started by hand, leave with the
+/// interrupted code (130), not 0: the run did not finish.
+#[test]
+fn planners_of_an_aborted_world_exit_interrupted() {
+    let dir = tmp();
+    let fleet = fleet_name("aborted");
+    let out = dir.path().to_str().unwrap();
+    let spawn = |program: &str, args: &[&str]| {
+        Guard(Some(
+            Command::new(program)
+                .args(args)
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .unwrap(),
+        ))
+    };
+    let mut world = spawn(
+        env!("CARGO_BIN_EXE_world"),
+        &[
+            "--fleet",
+            &fleet,
+            "--scenario",
+            "paper-4",
+            "--rate",
+            "5",
+            "--out",
+            out,
+        ],
+    );
+    let mut planners: Vec<Guard> = (0..5)
+        .map(|i| {
+            spawn(
+                env!("CARGO_BIN_EXE_planner"),
+                &["--fleet", &fleet, "--robot", &i.to_string()],
+            )
+        })
+        .collect();
+    let ticking = Background {
+        guard: Guard(None),
+        out: dir.path().to_path_buf(),
+        fleet: fleet.clone(),
+    };
+    ticking.wait_for_ticks(1);
+    kill(world.id(), libc::SIGTERM);
+    assert_eq!(world.wait(STOP_LIMIT).code(), Some(143));
+    for p in &mut planners {
+        assert_eq!(p.wait(STOP_LIMIT).code(), Some(130));
+    }
+    shared::lifecycle::reset_stale_fleet(&shared::FleetName::new(&fleet).unwrap()).unwrap();
+    assert_nothing_left(&fleet, &[]);
+}
+
 /// Twenty rounds of "start a fleet, kill -9 every process" leave nothing
 /// that blocks the next run, and nothing at all once a run ends normally.
 #[test]
