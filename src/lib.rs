@@ -10,3 +10,4 @@ pub mod plot;
 pub mod suite;
 pub mod summary;
 pub mod watch;
+pub mod work_dir;

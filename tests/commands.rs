@@ -262,18 +262,8 @@ fn the_three_roles_started_by_hand_run_a_fleet() {
     let out = dir.path().join("demo");
     let out_s = out.to_str().unwrap();
     std::fs::create_dir_all(&out).unwrap();
-    let spawn = |program: String, args: &[&str]| {
-        Guard(Some(
-            Command::new(program)
-                .args(args)
-                .stdout(std::process::Stdio::null())
-                .stderr(std::process::Stdio::null())
-                .spawn()
-                .unwrap(),
-        ))
-    };
-    let mut world = spawn(
-        env!("CARGO_BIN_EXE_world").to_string(),
+    let mut world = start_role(
+        env!("CARGO_BIN_EXE_world"),
         &[
             "--fleet",
             &fleet_name,
@@ -284,14 +274,14 @@ fn the_three_roles_started_by_hand_run_a_fleet() {
             "--expect-monitor",
         ],
     );
-    let mut monitor = spawn(
-        env!("CARGO_BIN_EXE_monitor").to_string(),
+    let mut monitor = start_role(
+        env!("CARGO_BIN_EXE_monitor"),
         &["--fleet", &fleet_name, "--out", out_s],
     );
     let mut planners: Vec<Guard> = (0..5)
         .map(|i| {
-            spawn(
-                env!("CARGO_BIN_EXE_planner").to_string(),
+            start_role(
+                env!("CARGO_BIN_EXE_planner"),
                 &["--fleet", &fleet_name, "--robot", &i.to_string()],
             )
         })

@@ -421,63 +421,63 @@ fn stop(guard: &mut Guard, signal: i32, pids: &[u32], what: &str) -> (Option<i32
     (status.code(), took)
 }
 
-fn interrupted_by(signal: i32, code: i32, test: &str) {
+/// A signal to a running crowd: right after every process is spawned
+/// (`ticks` None), while planners and the monitor wait for the world and
+/// the world for them, or once the fleet has reached tick `ticks`. Every
+/// process ends at once (the launcher once took 2.6 s during start-up,
+/// waiting for a monitor that waited for a world already gone), the exit
+/// code says which signal, the report says the run was aborted, the
+/// trajectory is whole and repeats no tick, nothing is left behind.
+fn stopped_by(signal: i32, code: i32, test: &str, ticks: Option<u64>) {
     let dir = tmp();
     let mut bg = start_fleet(test, "crowd-20", &["--rate", "5"], dir.path());
     bg.wait_for_pids();
-    bg.wait_for_ticks(3);
+    if let Some(ticks) = ticks {
+        bg.wait_for_ticks(ticks);
+    }
     let pids = pids_of(&bg.out);
-    let (status, _) = stop(&mut bg.guard, signal, &pids, "a fleet mid-run");
+    let stage = if ticks.is_some() {
+        "a fleet mid-run"
+    } else {
+        "a fleet starting up"
+    };
+    let (status, _) = stop(&mut bg.guard, signal, &pids, stage);
     assert_eq!(status, Some(code));
     let r = bg.report();
-    assert_eq!(r.outcome, Outcome::Aborted);
-    assert!(r.ticks >= 2, "{r:#?}");
-    let last = assert_whole_ticks(&rows_of(&bg.out), 20);
-    assert!(
-        last == r.ticks || last + 1 == r.ticks,
-        "{last} against {}",
-        r.ticks
-    );
+    assert_eq!(r.outcome, Outcome::Aborted, "{r:#?}");
+    let rows = rows_of(&bg.out);
+    if let Some(ticks) = ticks {
+        assert!(r.ticks >= ticks, "{r:#?}");
+        let last = assert_whole_ticks(&rows, 20);
+        assert!(
+            last == r.ticks || last + 1 == r.ticks,
+            "{last} against {}",
+            r.ticks
+        );
+    } else if !rows.is_empty() {
+        assert_whole_ticks(&rows, 20);
+    }
     assert_nothing_left(&bg.fleet, &pids);
 }
 
-/// Ctrl-C (SIGINT) mid-run: every process ends, the report holds what
-/// happened, exit code 130, nothing left behind.
 #[test]
 fn ctrl_c_shuts_down_cleanly() {
-    interrupted_by(libc::SIGINT, 130, "sigint");
+    stopped_by(libc::SIGINT, 130, "sigint", Some(3));
 }
 
-/// SIGTERM: the same, with exit code 143.
 #[test]
 fn sigterm_shuts_down_cleanly() {
-    interrupted_by(libc::SIGTERM, 143, "sigterm");
-}
-
-/// A signal the moment every process is spawned, while planners and the
-/// monitor wait for the world and the world for them: every process ends
-/// at once (the launcher once took 2.6 s here, waiting for a monitor that
-/// waited for a world already gone), the exit code says which signal, the
-/// report says the run was aborted, and nothing is left behind.
-fn stopped_during_start_up(signal: i32, code: i32, test: &str) {
-    let dir = tmp();
-    let mut bg = start_fleet(test, "crowd-20", &["--rate", "5"], dir.path());
-    bg.wait_for_pids();
-    let pids = pids_of(&bg.out);
-    let (status, _) = stop(&mut bg.guard, signal, &pids, "a fleet starting up");
-    assert_eq!(status, Some(code));
-    assert_eq!(bg.report().outcome, Outcome::Aborted);
-    assert_nothing_left(&bg.fleet, &pids);
+    stopped_by(libc::SIGTERM, 143, "sigterm", Some(3));
 }
 
 #[test]
 fn ctrl_c_right_after_launch_leaves_nothing() {
-    stopped_during_start_up(libc::SIGINT, 130, "sigint-start");
+    stopped_by(libc::SIGINT, 130, "sigint-start", None);
 }
 
 #[test]
 fn sigterm_right_after_launch_leaves_nothing() {
-    stopped_during_start_up(libc::SIGTERM, 143, "sigterm-start");
+    stopped_by(libc::SIGTERM, 143, "sigterm-start", None);
 }
 
 /// Processes started by hand that wait for what never comes (planners
@@ -488,30 +488,21 @@ fn sigterm_right_after_launch_leaves_nothing() {
 fn processes_waiting_for_each_other_stop_at_once() {
     let dir = tmp();
     let fleet = fleet_name("waiting");
-    let spawn = |program: &str, args: &[&str]| {
-        Guard(Some(
-            Command::new(program)
-                .args(args)
-                .stderr(std::process::Stdio::null())
-                .spawn()
-                .unwrap(),
-        ))
-    };
     let out = dir.path().to_str().unwrap();
     let mut planners: Vec<Guard> = (0..3)
         .map(|i| {
-            spawn(
+            start_role(
                 env!("CARGO_BIN_EXE_planner"),
                 &["--fleet", &fleet, "--robot", &i.to_string()],
             )
         })
         .collect();
-    let mut monitor = spawn(
+    let mut monitor = start_role(
         env!("CARGO_BIN_EXE_monitor"),
         &["--fleet", &fleet, "--out", out],
     );
     let lonely = fleet_name("lonely");
-    let mut world = spawn(
+    let mut world = start_role(
         env!("CARGO_BIN_EXE_world"),
         &["--fleet", &lonely, "--scenario", "paper-4"],
     );
@@ -565,16 +556,7 @@ fn planners_of_an_aborted_world_exit_interrupted() {
     let dir = tmp();
     let fleet = fleet_name("aborted");
     let out = dir.path().to_str().unwrap();
-    let spawn = |program: &str, args: &[&str]| {
-        Guard(Some(
-            Command::new(program)
-                .args(args)
-                .stderr(std::process::Stdio::null())
-                .spawn()
-                .unwrap(),
-        ))
-    };
-    let mut world = spawn(
+    let mut world = start_role(
         env!("CARGO_BIN_EXE_world"),
         &[
             "--fleet",
@@ -589,7 +571,7 @@ fn planners_of_an_aborted_world_exit_interrupted() {
     );
     let mut planners: Vec<Guard> = (0..5)
         .map(|i| {
-            spawn(
+            start_role(
                 env!("CARGO_BIN_EXE_planner"),
                 &["--fleet", &fleet, "--robot", &i.to_string()],
             )

@@ -5,6 +5,7 @@ pub mod floor;
 
 use crate::children::{self, Output, Program};
 use crate::launch::RunArgs;
+use crate::work_dir::WorkDir;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use shared::clock::monotonic_ns;
@@ -201,7 +202,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
             .into());
         }
     }
-    let temp = WorkDir::new(args.keep.as_deref())?;
+    let temp = WorkDir::new(args.keep.as_deref(), "fleet-bench")?;
     let mode = if args.rate.is_some() || args.mode == Mode::Realtime {
         Mode::Realtime
     } else {
@@ -292,36 +293,6 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
         shared::run_dir::write_atomically(path, text.as_bytes())?;
     }
     Ok(shared::exit::OK)
-}
-
-/// A directory for the run directories, removed on drop unless the user
-/// asked to keep it.
-struct WorkDir {
-    path: PathBuf,
-    remove: bool,
-}
-
-impl WorkDir {
-    fn new(keep: Option<&Path>) -> anyhow::Result<Self> {
-        let (path, remove) = match keep {
-            Some(p) => (p.to_path_buf(), false),
-            None => (
-                std::env::temp_dir().join(format!("fleet-bench-{}", std::process::id())),
-                true,
-            ),
-        };
-        std::fs::create_dir_all(&path)
-            .with_context(|| format!("cannot create {}", path.display()))?;
-        Ok(Self { path, remove })
-    }
-}
-
-impl Drop for WorkDir {
-    fn drop(&mut self) {
-        if self.remove {
-            let _ = std::fs::remove_dir_all(&self.path);
-        }
-    }
 }
 
 #[cfg(test)]

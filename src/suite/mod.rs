@@ -7,6 +7,7 @@ pub mod scenarios;
 
 use crate::children::{self, Output, Program};
 use crate::launch::RunArgs;
+use crate::work_dir::WorkDir;
 use anyhow::Context;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use serde::Serialize;
@@ -339,35 +340,6 @@ fn run_one(
     Ok(RunEnd::Done(Row::new(name, planner, &report)))
 }
 
-/// The directory the runs go to, removed on drop unless the user keeps it.
-struct WorkDir {
-    path: PathBuf,
-    remove: bool,
-}
-
-impl WorkDir {
-    fn new(keep: Option<&Path>) -> anyhow::Result<Self> {
-        let (path, remove) = match keep {
-            Some(p) => (p.to_path_buf(), false),
-            None => (
-                std::env::temp_dir().join(format!("fleet-suite-{}", std::process::id())),
-                true,
-            ),
-        };
-        std::fs::create_dir_all(&path)
-            .with_context(|| format!("cannot create {}", path.display()))?;
-        Ok(Self { path, remove })
-    }
-}
-
-impl Drop for WorkDir {
-    fn drop(&mut self) {
-        if self.remove {
-            let _ = std::fs::remove_dir_all(&self.path);
-        }
-    }
-}
-
 fn write_scenarios(dir: &Path) -> anyhow::Result<i32> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let all = scenarios::all();
@@ -408,7 +380,7 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
         .map(|(n, _)| *n)
         .filter(|n| only.is_empty() || only.iter().any(|o| o == n))
         .collect();
-    let work = WorkDir::new(args.keep.as_deref())?;
+    let work = WorkDir::new(args.keep.as_deref(), "fleet-suite")?;
     let total = selected.len() * planners.len();
     let progress = !args.quiet && std::io::stderr().is_terminal();
     if !args.quiet {

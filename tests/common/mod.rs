@@ -52,6 +52,19 @@ impl Drop for Guard {
     }
 }
 
+/// Starts one of the role binaries by hand (`world`, `planner`,
+/// `monitor`: pass its `env!("CARGO_BIN_EXE_...")`), output discarded.
+pub fn start_role(program: &str, args: &[&str]) -> Guard {
+    Guard(Some(
+        Command::new(program)
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start a role binary"),
+    ))
+}
+
 /// Starts `fleet <args>` with output captured to files in `dir`.
 pub fn start(args: &[&str], dir: &Path) -> Guard {
     let stdout = std::fs::File::create(dir.join("fleet.stdout")).unwrap();
