@@ -170,6 +170,46 @@ impl ChildGuard {
         Ok(status)
     }
 
+    /// Waits up to `timeout`, or less if this process gets a signal
+    /// ([`shared::signals`]); None if it still runs.
+    pub fn wait_unless_signalled(
+        &mut self,
+        timeout: Duration,
+    ) -> anyhow::Result<Option<ExitStatus>> {
+        let until = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.try_wait()? {
+                return Ok(Some(status));
+            }
+            if Instant::now() >= until || shared::signals::received().is_some() {
+                return Ok(None);
+            }
+            std::thread::sleep(POLL);
+        }
+    }
+
+    /// Waits for it to end. A signal to this process is passed on to it,
+    /// once; if it has not ended `grace` after that, it is killed. Returns
+    /// its status and the signal passed on, if any.
+    pub fn wait_passing_signals(
+        &mut self,
+        grace: Duration,
+    ) -> anyhow::Result<(ExitStatus, Option<i32>)> {
+        loop {
+            if let Some(status) = self.wait_unless_signalled(Duration::from_secs(3600))? {
+                return Ok((status, shared::signals::received()));
+            }
+            if let Some(signal) = shared::signals::received() {
+                self.signal(signal)?;
+                let status = match self.wait_for(grace)? {
+                    Some(status) => status,
+                    None => self.kill()?,
+                };
+                return Ok((status, Some(signal)));
+            }
+        }
+    }
+
     /// SIGKILL unless reaped, then reap.
     pub fn kill(&mut self) -> anyhow::Result<ExitStatus> {
         if let Some(status) = self.try_wait()? {

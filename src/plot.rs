@@ -13,7 +13,7 @@ use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use shared::run_dir::{self, Report, RunDir};
+use shared::run_dir::{self, LatencyRow, Report, RunDir, TrajectoryRow};
 use shared::scenario::{ObstacleSpec, Scenario};
 use std::path::{Path, PathBuf};
 
@@ -32,19 +32,36 @@ pub fn run(args: PlotArgs) -> Result<i32> {
     Ok(0)
 }
 
+type Plotter = fn(&RunData, &Path) -> Result<()>;
+
+/// The figures, by file name, in the order they are drawn.
+const FIGURES: [(&str, Plotter); 4] = [
+    ("trajectories.svg", plot_trajectories),
+    ("objective.svg", plot_objective),
+    ("distance.svg", plot_distance),
+    ("latency.svg", plot_latency),
+];
+
+/// Removes the figures of an earlier run from `dir`.
+pub fn clear(dir: &Path) -> Result<()> {
+    for (name, _) in FIGURES {
+        let path = dir.join(name);
+        match std::fs::remove_file(&path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(e).with_context(|| format!("cannot remove {}", path.display()))
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 /// Writes `trajectories.svg`, `objective.svg`, `distance.svg` and
 /// `latency.svg` into `dir` and returns their paths, in that order.
 pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>> {
     let data = RunData::load(dir)?;
     let mut written = Vec::new();
-    type Plotter = fn(&RunData, &Path) -> Result<()>;
-    let plots: [(&str, Plotter); 4] = [
-        ("trajectories.svg", plot_trajectories),
-        ("objective.svg", plot_objective),
-        ("distance.svg", plot_distance),
-        ("latency.svg", plot_latency),
-    ];
-    for (name, draw) in plots {
+    for (name, draw) in FIGURES {
         let path = dir.join(name);
         draw(&data, &path).with_context(|| format!("cannot draw {}", path.display()))?;
         written.push(path);
@@ -87,8 +104,19 @@ impl RunData {
         let scenario = Scenario::parse(&text, &scenario_path.display().to_string())
             .map_err(|e| anyhow::anyhow!("{e}"))?;
 
-        let mut samples: Vec<Sample> = run
-            .trajectory()?
+        // A crash can tear the last row of a file; draw what is whole.
+        let torn = |name: &str, line: Option<usize>| {
+            if let Some(line) = line {
+                eprintln!(
+                    "warning: {}:{line}: the last row is cut short (a crash); left out",
+                    run.file(name).display()
+                );
+            }
+        };
+        let (rows, torn_at) =
+            run_dir::read_whole_rows::<TrajectoryRow>(&run.file(run_dir::TRAJECTORY))?;
+        torn(run_dir::TRAJECTORY, torn_at);
+        let mut samples: Vec<Sample> = rows
             .into_iter()
             .map(|r| Sample {
                 tick: r.tick,
@@ -120,7 +148,9 @@ impl RunData {
                 scenario.robots.len()
             );
         }
-        let round_trips = run.latency()?.iter().map(|r| r.round_trip_us).collect();
+        let (rows, torn_at) = run_dir::read_whole_rows::<LatencyRow>(&run.file(run_dir::LATENCY))?;
+        torn(run_dir::LATENCY, torn_at);
+        let round_trips = rows.iter().map(|r| r.round_trip_us).collect();
         Ok(Self {
             scenario,
             samples,

@@ -26,18 +26,8 @@ impl TickWatch {
         }
     }
 
-    /// The newest tick published so far, if any.
-    pub fn latest(&mut self) -> Option<u64> {
-        self.look().map(|(tick, _)| tick)
-    }
-
-    /// Whether the world has published its last state (finished or aborted).
-    pub fn world_done(&mut self) -> bool {
-        self.look()
-            .is_some_and(|(_, phase)| phase != Phase::Running)
-    }
-
-    fn look(&mut self) -> Option<(u64, Phase)> {
+    /// The newest tick published so far and its phase, if any.
+    pub fn look(&mut self) -> Option<(u64, Phase)> {
         if self.subscriber.is_none() {
             // The world creates the service; until then there is no tick.
             if let Ok(service) = services::world_state(&self.node, &self.fleet, Access::Open) {

@@ -411,3 +411,44 @@ fn the_readme_documents_every_key_and_column() {
         assert!(documented(outcome.name()), "outcome {outcome}");
     }
 }
+
+/// Ctrl-C during `fleet bench` stops the fleet it is measuring in order:
+/// exit 130, no JSON (a partial table is not the one asked for), no
+/// process, file or temporary directory left.
+#[test]
+fn ctrl_c_stops_a_bench() {
+    let dir = tmp();
+    let json = dir.path().join("b.json");
+    let mut bench = start(
+        &[
+            "bench",
+            "--robots",
+            "3",
+            "--ticks",
+            "100000",
+            "--rate",
+            "50",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    let pid = bench.id();
+    let run = std::env::temp_dir().join(format!("fleet-bench-{pid}/n3/run"));
+    wait_for_ticks(&run, 2);
+    let pids = pids_of(&run);
+    let started = Instant::now();
+    kill(pid, libc::SIGINT);
+    let status = bench.wait(Duration::from_secs(10));
+    wait_all_dead(&pids, Duration::from_secs(5));
+    eprintln!(
+        "a bench stopped by SIGINT in {} ms",
+        started.elapsed().as_millis()
+    );
+    assert_eq!(status.code(), Some(130));
+    assert!(!json.exists(), "an interrupted bench writes no JSON");
+    assert_nothing_left(&format!("bench-{pid}-3"), &pids);
+    assert!(!std::env::temp_dir()
+        .join(format!("fleet-bench-{pid}"))
+        .exists());
+}

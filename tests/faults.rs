@@ -355,8 +355,18 @@ fn monitor_death_does_not_stop_the_fleet() {
     let dir = tmp();
     let mut bg = start_fleet("monitor-dies", "crowd-20", &["--rate", "20"], dir.path());
     let pids = bg.wait_for_pids();
-    // The monitor brings report.json up to date about every second.
-    bg.wait_for_ticks(30);
+    // Kill it once it has brought report.json up to date with what it saw.
+    let until = std::time::Instant::now() + Duration::from_secs(30);
+    while shared::run_dir::RunDir::new(&bg.out)
+        .report()
+        .map_or(true, |r| r.outcome != Outcome::Running || r.ticks < 5)
+    {
+        assert!(
+            std::time::Instant::now() < until,
+            "no checkpoint of report.json"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
     kill(pids.monitor, libc::SIGKILL);
     let status = bg.guard.wait(Duration::from_secs(60));
     assert_eq!(status.code(), Some(1), "no verdict without a monitor");
@@ -449,8 +459,11 @@ fn stopped_by(signal: i32, code: i32, test: &str, ticks: Option<u64>) {
     if let Some(ticks) = ticks {
         assert!(r.ticks >= ticks, "{r:#?}");
         let last = assert_whole_ticks(&rows, 20);
+        // The world records the tick it stops in; a signal between a step
+        // and the next publish makes that one tick past what the monitor,
+        // stopped at the same moment, saw.
         assert!(
-            last == r.ticks || last + 1 == r.ticks,
+            last == r.ticks || last == r.ticks + 1,
             "{last} against {}",
             r.ticks
         );
@@ -506,8 +519,12 @@ fn processes_waiting_for_each_other_stop_at_once() {
         env!("CARGO_BIN_EXE_world"),
         &["--fleet", &lonely, "--scenario", "paper-4"],
     );
-    // Long enough for every one of them to be waiting.
-    std::thread::sleep(Duration::from_millis(500));
+    // Every one of them waiting, its handler in place: processes started by
+    // hand do not start with the signals blocked as the launcher's do.
+    for p in planners.iter().chain([&monitor, &world]) {
+        wait_for_signal_handler(p.id());
+    }
+    std::thread::sleep(Duration::from_millis(100));
     for (k, p) in planners.iter_mut().enumerate() {
         let (signal, code) = if k % 2 == 0 {
             (libc::SIGINT, 130)
@@ -577,12 +594,7 @@ fn planners_of_an_aborted_world_exit_interrupted() {
             )
         })
         .collect();
-    let ticking = Background {
-        guard: Guard(None),
-        out: dir.path().to_path_buf(),
-        fleet: fleet.clone(),
-    };
-    ticking.wait_for_ticks(1);
+    wait_for_ticks(dir.path(), 1);
     kill(world.id(), libc::SIGTERM);
     assert_eq!(world.wait(STOP_LIMIT).code(), Some(143));
     for p in &mut planners {

@@ -127,12 +127,13 @@ fn resetting_a_fleet_spares_the_fleet_whose_name_it_starts() {
     let long = start_named_fleet(
         &format!("{short}_b"),
         "crowd-20",
-        &["--rate", "10"],
+        &["--rate", "5"],
         long_dir.path(),
     );
     let pids = long.wait_for_pids();
     long.wait_for_ticks(2);
-    let files = leftovers(&long.fleet).len();
+    let mut files = leftovers(&long.fleet);
+    files.sort();
     let out = short_dir.path().join("run");
     let mut g = start(
         &[
@@ -148,12 +149,9 @@ fn resetting_a_fleet_spares_the_fleet_whose_name_it_starts() {
     );
     assert!(g.wait(Duration::from_secs(60)).success());
     assert_nothing_left(&short, &pids_of(&out));
-    assert_eq!(
-        leftovers(&long.fleet).len(),
-        files,
-        "fleet {short} touched {}",
-        long.fleet
-    );
+    let mut after = leftovers(&long.fleet);
+    after.sort();
+    assert_eq!(after, files, "fleet {short} touched {}", long.fleet);
     kill(pids.planners[&3], libc::SIGKILL);
     std::thread::sleep(Duration::from_millis(500));
     let mut by_hand = Guard(Some(

@@ -305,6 +305,15 @@ mod tests {
         args: MonitorArgs,
     }
 
+    /// `new` has the command line's defaults.
+    #[test]
+    fn new_has_the_command_line_defaults() {
+        let parsed = Cli::try_parse_from(["monitor", "--fleet", "f"])
+            .unwrap()
+            .args;
+        assert_eq!(parsed, MonitorArgs::new("f"));
+    }
+
     /// What the launcher means is what the monitor parses.
     #[test]
     fn arguments_survive_the_command_line() {

@@ -421,8 +421,10 @@ mod tests {
         }
     }
 
-    /// The same snapshot and seed give the same decision to the bit, and
-    /// another tick (another random stream) may not.
+    /// The same snapshot gives the same decision to the bit, whatever the
+    /// decider did before (on the first tick deadlock breaking has no
+    /// history); another tick draws another random stream, and EABC a
+    /// different point.
     #[test]
     fn a_decision_depends_only_on_the_snapshot() {
         let robots = [
@@ -438,10 +440,30 @@ mod tests {
         for (algorithm, safety, method) in ALL {
             let s = settings(algorithm, safety);
             let a = decide(method, &s, &robots, &obstacles, 3);
-            let b = decide(method, &s, &robots, &obstacles, 3);
+            // A decider that has planned a different scene before.
+            let mut used = Decider::default();
+            let elsewhere = [robot(0, [5.0, 5.0], [9.0, 9.0])];
+            let other = Snapshot {
+                tick: 3,
+                settings: &s,
+                robots: &elsewhere,
+                obstacles: &[],
+            };
+            used.decide(method, &other, &elsewhere[0]);
+            let snapshot = Snapshot {
+                tick: 3,
+                settings: &s,
+                robots: &robots,
+                obstacles: &obstacles,
+            };
+            let b = used.decide(method, &snapshot, &robots[0]);
             assert_eq!(a.target.x.to_bits(), b.target.x.to_bits(), "{method:?}");
             assert_eq!(a.target.y.to_bits(), b.target.y.to_bits(), "{method:?}");
             assert_eq!(a, b);
+            if let Method::Eabc { .. } = method {
+                let later = decide(method, &s, &robots, &obstacles, 4);
+                assert_ne!(a.target, later.target, "{method:?}: the seed is the tick's");
+            }
         }
     }
 

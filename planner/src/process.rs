@@ -12,7 +12,7 @@ use shared::clock::monotonic_ns;
 use shared::exit::BadInput;
 use shared::lifecycle::{self, WorldWatch};
 use shared::services::{self, node_names, Access, Ipc, PlanPublisher, WorldStateSubscriber};
-use shared::{signals, FleetName, Phase, Plan, RobotStatus};
+use shared::{signals, FleetName, Phase, Plan, RobotState, RobotStatus, WorldBody, WorldHeader};
 use std::time::{Duration, Instant};
 use tracing::{info, info_span, warn};
 
@@ -75,7 +75,7 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
     )?;
     let timeout = Duration::from_millis(args.connect_timeout_ms);
     let Some(ports) = Ports::open(&node, &fleet, args.robot, timeout)? else {
-        return Ok(stopped_by_signal());
+        return Ok(signals::stop_code());
     };
     let waitset = services::waitset().context("cannot create a WaitSet")?;
     let _signal_guard = signals::attach(&waitset).context("cannot watch for signals")?;
@@ -103,7 +103,7 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
         }
         if signals::received().is_some() {
             info!("stopped by a signal");
-            return Ok(stopped_by_signal());
+            return Ok(signals::stop_code());
         }
         let mut check_due = false;
         waitset
@@ -116,9 +116,12 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
                 CallbackProgression::Continue
             })
             .context("waiting for the world failed")?;
-        // The final sample may have come with the timer: plan_newest reads
-        // it at the top of the loop before the world is declared gone.
-        if check_due && !world.alive(&node) && planner.plan_newest(&ports)?.is_none() {
+        if check_due && !world.alive(&node) {
+            // The final sample may have come with the timer: it decides
+            // the exit code if it is there.
+            if let Some(code) = planner.plan_newest(&ports)? {
+                return Ok(code);
+            }
             warn!("the world process is gone; exiting");
             eprintln!(
                 "planner {}: the world of fleet {fleet} is gone, exiting",
@@ -127,11 +130,6 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
             return Ok(shared::exit::FAILED);
         }
     }
-}
-
-/// The exit code for a stop by the signal received.
-fn stopped_by_signal() -> i32 {
-    signals::received().map_or(shared::exit::INTERRUPTED, signals::exit_code)
 }
 
 /// The planner's ports in its fleet.
@@ -224,6 +222,17 @@ struct Planner {
     rejected_states: u64,
 }
 
+/// What to do with a world state.
+enum Verdict<'a> {
+    /// Plan for this robot with this method.
+    Plan(&'a RobotState, Method),
+    /// Nothing to do this time (a repeat, an arrived or lost robot, a
+    /// state not trusted).
+    Skip,
+    /// The world said its last word: exit with this code.
+    Exit(i32),
+}
+
 impl Planner {
     /// Plans for the newest world state, if it is new. Returns an exit
     /// code when the planner should stop: 0 when the world finished, the
@@ -242,32 +251,11 @@ impl Planner {
         };
         let receive_ns = monotonic_ns();
         let (header, body) = (sample.user_header(), sample.payload());
-        let phase = match header.check() {
-            Ok(phase) => phase,
-            Err(e) => return Ok(self.reject(format_args!("{e}"))),
+        let (me, method) = match self.judge(header, body)? {
+            Verdict::Plan(me, method) => (me, method),
+            Verdict::Skip => return Ok(None),
+            Verdict::Exit(code) => return Ok(Some(code)),
         };
-        match phase {
-            Phase::Finished => return Ok(Some(shared::exit::OK)),
-            Phase::Aborted => return Ok(Some(shared::exit::INTERRUPTED)),
-            Phase::Running => {}
-        }
-        if self.last_tick.is_some_and(|t| header.tick <= t) {
-            return Ok(None);
-        }
-        let robots = body.robots(header);
-        let Some(me) = robots.get(self.robot as usize) else {
-            return Err(BadInput(format!(
-                "the fleet has {} robots, there is no robot {}",
-                header.robot_count, self.robot
-            ))
-            .into());
-        };
-        self.last_tick = Some(header.tick);
-        match RobotStatus::from_wire(me.status) {
-            Some(RobotStatus::Arrived | RobotStatus::PlannerLost) => return Ok(None),
-            Some(_) => {}
-            None => return Ok(self.reject(format_args!("unknown robot status {}", me.status))),
-        }
         match fault::on_tick(self.fault, header.tick) {
             OnTick::Plan => {}
             OnTick::Skip => return Ok(None),
@@ -279,17 +267,10 @@ impl Planner {
                 std::process::abort();
             }
         }
-        let settings = &header.planner;
-        let Some(method) = Method::of(settings) else {
-            return Ok(self.reject(format_args!(
-                "unknown planner setting (algorithm {}, safety {})",
-                settings.algorithm, settings.safety
-            )));
-        };
         let snapshot = Snapshot {
             tick: header.tick,
-            settings,
-            robots,
+            settings: &header.planner,
+            robots: body.robots(header),
             obstacles: body.obstacles(header),
         };
         let started = Instant::now();
@@ -310,7 +291,9 @@ impl Planner {
             send_ns: 0,
             compute_ns,
         };
-        let (position, step_radius) = (me.position, settings.step_radius);
+        let (position, step_radius) = (me.position, header.planner.step_radius);
+        // The world may write the next state into this sample's memory
+        // once it is released: everything needed is copied out by now.
         drop(sample);
         fault::spoil(self.fault, &mut plan, position, step_radius);
         let loan = ports
@@ -325,14 +308,62 @@ impl Planner {
         Ok(None)
     }
 
+    /// Decides whether and how to plan for a world state from another
+    /// process, trusting nothing in it that was not checked.
+    fn judge<'a>(
+        &mut self,
+        header: &'a WorldHeader,
+        body: &'a WorldBody,
+    ) -> anyhow::Result<Verdict<'a>> {
+        let phase = match header.check() {
+            Ok(phase) => phase,
+            Err(e) => return Ok(self.reject(format_args!("{e}"))),
+        };
+        match phase {
+            Phase::Finished => return Ok(Verdict::Exit(shared::exit::OK)),
+            Phase::Aborted => return Ok(Verdict::Exit(shared::exit::INTERRUPTED)),
+            Phase::Running => {}
+        }
+        if self.last_tick.is_some_and(|t| header.tick <= t) {
+            return Ok(Verdict::Skip);
+        }
+        let robot = self.robot;
+        let Some(me) = body.robots(header).get(robot as usize) else {
+            return Err(BadInput(format!(
+                "the fleet has {} robots, there is no robot {robot}",
+                header.robot_count
+            ))
+            .into());
+        };
+        self.last_tick = Some(header.tick);
+        // The id seeds the robot's random stream and tells it apart from
+        // the others: a state with another robot in its slot is bad.
+        if me.id != robot {
+            return Ok(self.reject(format_args!("robot {robot}'s slot holds robot {}", me.id)));
+        }
+        match RobotStatus::from_wire(me.status) {
+            Some(RobotStatus::Arrived | RobotStatus::PlannerLost) => return Ok(Verdict::Skip),
+            Some(_) => {}
+            None => return Ok(self.reject(format_args!("unknown robot status {}", me.status))),
+        }
+        let settings = &header.planner;
+        match Method::of(settings) {
+            Some(method) => Ok(Verdict::Plan(me, method)),
+            None => Ok(self.reject(format_args!(
+                "unknown planner setting (algorithm {}, safety {})",
+                settings.algorithm, settings.safety
+            ))),
+        }
+    }
+
     /// Counts and logs a world state not to be trusted; planning goes on.
-    fn reject(&mut self, why: std::fmt::Arguments) -> Option<i32> {
+    fn reject<'a>(&mut self, why: std::fmt::Arguments) -> Verdict<'a> {
         self.rejected_states += 1;
         warn!(
             rejected_states = self.rejected_states,
             "ignored a world state: {why}"
         );
-        None
+        Verdict::Skip
     }
 }
 
@@ -345,6 +376,15 @@ mod tests {
     struct Cli {
         #[command(flatten)]
         args: PlannerArgs,
+    }
+
+    /// `new` has the command line's defaults.
+    #[test]
+    fn new_has_the_command_line_defaults() {
+        let parsed = Cli::try_parse_from(["planner", "--fleet", "f", "--robot", "3"])
+            .unwrap()
+            .args;
+        assert_eq!(parsed, PlannerArgs::new("f", 3));
     }
 
     /// What the launcher means is what the planner parses.

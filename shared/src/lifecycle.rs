@@ -37,17 +37,15 @@ pub enum ClaimError {
     },
 }
 
-/// Why waiting for the world's services ended without them.
+/// The world did not create its services in time.
 #[derive(Debug, thiserror::Error)]
-pub enum AwaitWorldError {
-    /// The world did not create the service in time.
-    #[error("no world of fleet {fleet} appeared within {} ms", .waited.as_millis())]
-    Timeout {
-        fleet: String,
-        waited: Duration,
-        #[source]
-        last: TransportError,
-    },
+#[error("no world of fleet {fleet} appeared within {} ms", .waited.as_millis())]
+pub struct NoWorld {
+    pub fleet: String,
+    pub waited: Duration,
+    /// Why the last try to open the service failed.
+    #[source]
+    pub last: TransportError,
 }
 
 /// Makes the fleet name ours for a run: clears what a crashed fleet of that
@@ -153,7 +151,7 @@ pub fn await_world_service<T>(
     fleet: &FleetName,
     timeout: Duration,
     mut open: impl FnMut() -> Result<T, TransportError>,
-) -> Result<Option<T>, AwaitWorldError> {
+) -> Result<Option<T>, NoWorld> {
     let until = Instant::now() + timeout;
     loop {
         if crate::signals::received().is_some() {
@@ -162,7 +160,7 @@ pub fn await_world_service<T>(
         match open() {
             Ok(service) => return Ok(Some(service)),
             Err(last) if Instant::now() >= until => {
-                return Err(AwaitWorldError::Timeout {
+                return Err(NoWorld {
                     fleet: fleet.to_string(),
                     waited: timeout,
                     last,

@@ -28,6 +28,23 @@ use std::sync::OnceLock;
 /// The signals that end a process of the fleet.
 const HANDLED: [libc::c_int; 3] = [libc::SIGINT, libc::SIGTERM, libc::SIGHUP];
 
+/// The other signals iceoryx2's handler catches (and then only records,
+/// which in this project nothing reads): given back their default, so
+/// Ctrl-Z, Ctrl-\ and SIGUSR1 do what they do in any program.
+const GIVEN_BACK: [libc::c_int; 11] = [
+    libc::SIGCONT,
+    libc::SIGABRT,
+    libc::SIGQUIT,
+    libc::SIGTSTP,
+    libc::SIGTTIN,
+    libc::SIGTTOU,
+    libc::SIGUSR1,
+    libc::SIGUSR2,
+    libc::SIGPROF,
+    libc::SIGURG,
+    libc::SIGVTALRM,
+];
+
 /// The first handled signal received, 0 while none.
 static RECEIVED: AtomicI32 = AtomicI32::new(0);
 /// The write end of the wake-up pipe, -1 before [`install`].
@@ -79,9 +96,14 @@ pub fn install() {
         return;
     }
     // iceoryx2 installs its own handlers the first time anything asks for
-    // its signal handler (zeroing a new shared-memory segment does). Make
-    // that happen now, so that ours, installed next, are the ones that stay.
+    // its signal handler (zeroing a new shared-memory segment does), and
+    // never again. Make that happen now, so that ours, installed next, and
+    // the defaults given back are what stays.
     let _ = iceoryx2_bb_posix::signal::SignalHandler::last_signal();
+    for signal in GIVEN_BACK {
+        // SAFETY: restoring a signal's default disposition.
+        unsafe { libc::signal(signal, libc::SIG_DFL) };
+    }
     let mut fds = [-1; 2];
     // SAFETY: pipe2 writes two descriptors into `fds`.
     let piped = unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_NONBLOCK | libc::O_CLOEXEC) };
@@ -126,6 +148,12 @@ pub fn received() -> Option<i32> {
 /// (130 for SIGINT, 143 for SIGTERM).
 pub fn exit_code(signal: i32) -> i32 {
     128 + signal
+}
+
+/// The exit code of a process stopping because of the signal it received
+/// (the interrupted code if, oddly, none did).
+pub fn stop_code() -> i32 {
+    received().map_or(crate::exit::INTERRUPTED, exit_code)
 }
 
 /// Attaches the signal wake-up to `waitset`; keep the guard as long as the

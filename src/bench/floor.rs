@@ -39,8 +39,14 @@ impl Wake {
 
 /// Measures the floor for `robots` subscribers over `ticks` ticks, each
 /// subscriber burning `burn_ns` of CPU per reply: one publisher and
-/// `robots` subscriber processes, started and reaped here.
-pub fn measure(robots: u32, ticks: u64, burn_ns: u64, wake: Wake) -> anyhow::Result<FloorResult> {
+/// `robots` subscriber processes, started and reaped here. `Err(signal)`
+/// when a signal to this process stopped it.
+pub fn measure(
+    robots: u32,
+    ticks: u64,
+    burn_ns: u64,
+    wake: Wake,
+) -> anyhow::Result<Result<FloorResult, i32>> {
     let fleet = FleetName::new(&format!("floor-{}-{robots}", std::process::id()))?;
     let wake_arg = wake.name().to_string();
     let publisher_args = [
@@ -77,20 +83,28 @@ pub fn measure(robots: u32, ticks: u64, burn_ns: u64, wake: Wake) -> anyhow::Res
             Output::Inherit,
         )?);
     }
+    // The result is one short line, printed at the end: it fits in the
+    // pipe, so the publisher never blocks on it and is read once it ended.
+    let (status, signal) = publisher.wait_passing_signals(Duration::from_secs(3))?;
+    if signal.is_some() {
+        for s in &mut subscribers {
+            s.signal(libc::SIGTERM)?;
+        }
+    }
+    children::reap_together(subscribers.iter_mut(), Duration::from_secs(3))?;
     let mut printed = String::new();
     std::io::Read::read_to_string(&mut stdout, &mut printed)
         .context("reading the floor publisher")?;
-    let status = publisher.wait_for(Duration::from_secs(10))?;
-    children::reap_together(subscribers.iter_mut(), Duration::from_secs(3))?;
     drop(publisher);
     drop(subscribers);
     // Publisher and subscribers are reaped: their fleet's files are ours.
     let _ = shared::lifecycle::reset_stale_fleet(&fleet);
-    anyhow::ensure!(
-        status.is_some_and(|s| s.success()),
-        "the floor publisher failed ({status:?})"
-    );
-    serde_json::from_str(&printed).context("the floor publisher printed no result")
+    if let Some(signal) = signal {
+        return Ok(Err(signal));
+    }
+    anyhow::ensure!(status.success(), "the floor publisher failed ({status})");
+    let result = serde_json::from_str(&printed).context("the floor publisher printed no result")?;
+    Ok(Ok(result))
 }
 
 /// `fleet floor-publisher`: the world's stand-in.
@@ -302,7 +316,7 @@ pub fn subscriber(args: FloorSubscriberArgs) -> anyhow::Result<i32> {
             services::world_state(&node, &fleet, Access::Open)
         })?
     else {
-        return Ok(signals::received().map_or(shared::exit::INTERRUPTED, signals::exit_code));
+        return Ok(signals::stop_code());
     };
     let subscriber = state
         .subscriber_builder()

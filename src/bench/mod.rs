@@ -12,6 +12,7 @@ use shared::clock::monotonic_ns;
 use shared::run_dir::{MemorySample, Percentiles, Report, RunDir};
 use shared::FleetName;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 use world::run::Mode;
 
 /// `fleet bench`: run a synthetic fleet at each size and report latency.
@@ -129,6 +130,13 @@ pub const BENCH_KEYS: [&str; 14] = [
     "floor_ratio",
 ];
 
+/// A bench stopped by `signal`: says so, writes no JSON (a partial table
+/// is not the table asked for), returns the signal's exit code.
+fn stopped(signal: i32, rows: &[BenchRow]) -> i32 {
+    eprintln!("interrupted after {} size(s); no JSON written", rows.len());
+    shared::signals::exit_code(signal)
+}
+
 /// A grid of robots 1 m apart driving toward goals 1 km away: every
 /// planner plans every tick for the whole run, with a few neighbours.
 fn synthetic_scenario(robots: u32, ticks: u64) -> String {
@@ -153,7 +161,16 @@ struct FleetResult {
     startup_ms: f64,
 }
 
-fn run_size(args: &BenchArgs, robots: u32, dir: &Path) -> anyhow::Result<FleetResult> {
+/// A size's run, or the signal that stopped it.
+enum SizeRun {
+    Done(Box<FleetResult>),
+    Stopped(i32),
+}
+
+/// How long `fleet run` may take to stop after a signal passed on to it.
+const STOP_GRACE: Duration = Duration::from_secs(10);
+
+fn run_size(args: &BenchArgs, robots: u32, dir: &Path) -> anyhow::Result<SizeRun> {
     let scenario = dir.join("scenario-in.toml");
     std::fs::write(&scenario, synthetic_scenario(robots, args.ticks))?;
     let fleet = FleetName::new(&format!("bench-{}-{robots}", std::process::id()))?;
@@ -172,7 +189,10 @@ fn run_size(args: &BenchArgs, robots: u32, dir: &Path) -> anyhow::Result<FleetRe
     };
     let launched_ns = monotonic_ns();
     let mut child = children::start(Program::Fleet("run"), &run_args.to_args(), Output::Quiet)?;
-    let status = child.wait()?;
+    let (status, signal) = child.wait_passing_signals(STOP_GRACE)?;
+    if let Some(signal) = signal {
+        return Ok(SizeRun::Stopped(signal));
+    }
     // Robots never arrive in the synthetic scenario: exit 1 is expected.
     let report = run.report().with_context(|| {
         format!(
@@ -185,11 +205,11 @@ fn run_size(args: &BenchArgs, robots: u32, dir: &Path) -> anyhow::Result<FleetRe
     let startup_ms = report
         .tick0_publish_ns
         .map_or(f64::NAN, |ns| ns.saturating_sub(launched_ns) as f64 / 1e6);
-    Ok(FleetResult {
+    Ok(SizeRun::Done(Box::new(FleetResult {
         report,
         memory,
         startup_ms,
-    })
+    })))
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
@@ -237,12 +257,18 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
         }
         let dir = temp.path.join(format!("n{n}"));
         std::fs::create_dir_all(&dir)?;
-        let r = run_size(&args, n, &dir)?;
+        let r = match run_size(&args, n, &dir)? {
+            SizeRun::Done(r) => r,
+            SizeRun::Stopped(signal) => return Ok(stopped(signal, &rows)),
+        };
         let lat = r.report.latency_us;
         let planners: Vec<_> = r.memory.of("planner-").collect();
         let floor = if with_floor {
             let burn_ns = (lat.compute.p50 * 1e3) as u64;
-            Some(floor::measure(n, args.ticks, burn_ns, args.floor_wake)?)
+            match floor::measure(n, args.ticks, burn_ns, args.floor_wake)? {
+                Ok(floor) => Some(floor),
+                Err(signal) => return Ok(stopped(signal, &rows)),
+            }
         } else {
             None
         };

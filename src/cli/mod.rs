@@ -84,9 +84,6 @@ pub enum Command {
 }
 
 pub fn main() -> i32 {
-    // Signals first, before anything can be slow: the role is known only
-    // once the arguments are parsed.
-    shared::signals::install();
     let cli = Cli::parse();
     let role = match &cli.command {
         Command::World(_) => "world",
@@ -94,8 +91,27 @@ pub fn main() -> i32 {
         Command::Monitor(_) => "monitor",
         _ => "fleet",
     };
-    shared::process::init(role);
+    // Commands that wait on processes or a fleet stop in order on a
+    // signal; the quick ones that only read files keep the default, so
+    // Ctrl-C ends them at once. A child of the launcher starts with the
+    // signals blocked, so parsing first loses none.
+    if cli.command.stops_in_order() {
+        shared::process::init(role);
+    } else {
+        shared::logging::init(role);
+    }
     shared::exit::code_of(run(cli))
+}
+
+impl Command {
+    /// Whether this command handles SIGINT/SIGTERM itself
+    /// ([`shared::signals`]) to stop what it started in order.
+    fn stops_in_order(&self) -> bool {
+        !matches!(
+            self,
+            Self::Scenarios | Self::Plot(_) | Self::Validate { .. }
+        )
+    }
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<i32> {

@@ -2,13 +2,13 @@
 //! restarts of dead planners, the end of the world, a signal.
 
 use super::restarts::Restarts;
-use super::{Plan, RunArgs};
+use super::{Plan, RunArgs, GRACE};
 use crate::children::{self, ChildGuard, Output, Program};
 use crate::watch::TickWatch;
 use monitor::MonitorArgs;
 use planner::process::PlannerArgs;
 use shared::run_dir::Pids;
-use shared::signals;
+use shared::{signals, Phase};
 use std::process::ExitStatus;
 use std::time::Duration;
 use world::WorldArgs;
@@ -23,6 +23,14 @@ pub struct Fleet {
     pub world: ChildGuard,
     pub monitor: ChildGuard,
     pub planners: Vec<ChildGuard>,
+}
+
+/// On any path out, error paths included, the fleet stops in order, so
+/// the monitor still writes what it saw.
+impl Drop for Fleet {
+    fn drop(&mut self) {
+        let _ = self.stop();
+    }
 }
 
 /// Why supervision ended.
@@ -117,11 +125,13 @@ impl Fleet {
             .chain(self.planners.iter_mut())
     }
 
-    /// Sends `signal` to every child still running.
-    pub fn signal_all(&mut self, signal: i32) -> anyhow::Result<()> {
+    /// Stops every child still running: SIGTERM to all at once, one grace
+    /// period for them together, then SIGKILL to what is left.
+    pub fn stop(&mut self) -> anyhow::Result<()> {
         for child in self.all() {
-            child.signal(signal)?;
+            child.signal(libc::SIGTERM)?;
         }
+        children::reap_together(self.all(), GRACE)?;
         Ok(())
     }
 
@@ -164,10 +174,11 @@ impl Fleet {
             if let Some(status) = self.world.try_wait()? {
                 return Ok(Ended::World(status));
             }
-            let latest = ticks.latest();
+            let seen = ticks.look();
+            let latest = seen.map(|(tick, _)| tick);
             // Once the world has said its last word, planners leave: that
             // is no death to make up for.
-            let world_done = ticks.world_done();
+            let world_done = seen.is_some_and(|(_, phase)| phase != Phase::Running);
             for (robot, done) in done.iter_mut().enumerate() {
                 if *done {
                     continue;

@@ -296,6 +296,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     let dir = plan.run_dir.path();
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create the run directory {}", dir.display()))?;
+    // A reused directory must not pass off an earlier run's files as this
+    // one's (say, a report if the monitor dies before writing its first).
+    plan.run_dir.clear()?;
+    crate::plot::clear(dir)?;
     let scenario_path = plan.run_dir.file(shared::run_dir::SCENARIO);
     std::fs::write(&scenario_path, plan.scenario.to_toml())
         .with_context(|| format!("cannot write {}", scenario_path.display()))?;
@@ -305,41 +309,21 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     // children have made their own nodes.
     let claim = lifecycle::claim_fleet(&plan.fleet)?;
     let started = Instant::now();
-    let mut procs = Fleet::start(&plan, &args)?;
-    plan.run_dir.write_pids(&procs.pids())?;
-    if !args.quiet {
-        procs.announce(&plan);
-    }
-    let mut ticks = TickWatch::new(&plan.fleet, claim);
-    let ended = procs.supervise(&plan, &args, &mut ticks)?;
-    let monitor_status = match ended {
-        Ended::Signal(_) => {
-            // Everyone at once: the world publishes its last state, the
-            // monitor writes what it saw, planners leave, whatever stage
-            // of start-up each was in.
-            procs.signal_all(libc::SIGTERM)?;
-            crate::children::reap_together(procs.all(), GRACE)?;
-            procs.monitor.try_wait()?
-        }
-        Ended::World(_) => {
-            // The monitor writes the report once it sees the last state
-            // (or notices the world is gone), then exits; planners leave
-            // on the last state too.
-            let status = procs.monitor.wait_for(GRACE + Duration::from_secs(1))?;
-            crate::children::reap_together(procs.planners.iter_mut(), GRACE)?;
-            status
-        }
-    };
-    drop(procs);
-    drop(ticks);
-    // Every process of the fleet has been reaped: iceoryx2's management
-    // file in /dev/shm and whatever a killed process left in /tmp/iceoryx2
-    // are ours to remove (refused, harmlessly, if one still lived).
+    // Whatever happens in there, every child has been reaped when it
+    // returns, so the fleet's files are ours to remove (refused,
+    // harmlessly, if a process of the fleet still lived) and the report
+    // can be settled, on the error path too.
+    let outcome = run_fleet(&plan, &args, claim);
     let _ = lifecycle::reset_stale_fleet(&plan.fleet);
-    let elapsed = started.elapsed();
     let monitor_lost = settle_report(&plan)?;
+    let (ended, monitor_status) = outcome?;
+    let elapsed = started.elapsed();
 
-    if let Ended::Signal(signal) = ended {
+    let signal = match ended {
+        Ended::Signal(signal) => Some(signal),
+        Ended::World(_) => signals::received(),
+    };
+    if let Some(signal) = signal {
         if !args.quiet {
             eprintln!(
                 "interrupted; the report holds what happened up to now: {}",
@@ -348,10 +332,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
         }
         return Ok(signals::exit_code(signal));
     }
-    match ended {
-        Ended::World(s) if s.success() => {}
-        Ended::World(s) => bail!("the world process failed ({s}); see its messages above"),
-        Ended::Signal(_) => unreachable!("returned above"),
+    if let Ended::World(s) = ended {
+        if !s.success() {
+            bail!("the world process failed ({s}); see its messages above");
+        }
     }
     if let Some(seen) = monitor_lost {
         eprintln!(
@@ -383,6 +367,37 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
         Some(s) if s.success() => shared::exit::OK,
         _ => shared::exit::FAILED,
     })
+}
+
+/// Starts the fleet under the claim, supervises it to its end and reaps
+/// every child: how it ended and the monitor's exit status (None if it had
+/// to be killed). On an error the fleet is stopped in order on the way out
+/// ([`Fleet`]'s drop).
+fn run_fleet(
+    plan: &Plan,
+    args: &RunArgs,
+    claim: iceoryx2::node::Node<shared::services::Ipc>,
+) -> anyhow::Result<(Ended, Option<std::process::ExitStatus>)> {
+    let mut procs = Fleet::start(plan, args)?;
+    plan.run_dir.write_pids(&procs.pids())?;
+    if !args.quiet {
+        procs.announce(plan);
+    }
+    let mut ticks = TickWatch::new(&plan.fleet, claim);
+    let ended = procs.supervise(plan, args, &mut ticks)?;
+    if let Ended::World(_) = ended {
+        // The monitor writes the report once it sees the last state (or
+        // notices the world is gone), then exits; planners leave on the
+        // last state too. A signal meanwhile cuts the wait short.
+        procs
+            .monitor
+            .wait_unless_signalled(GRACE + Duration::from_secs(1))?;
+    }
+    // What is still running goes now, all at once: after a signal, the
+    // world publishes its last state, the monitor writes what it saw and
+    // planners leave, whatever stage of start-up each was in.
+    procs.stop()?;
+    Ok((ended, procs.monitor.try_wait()?))
 }
 
 /// Makes sure `report.json` says how the run ended. A monitor that died
@@ -443,6 +458,13 @@ mod tests {
             let argv = std::iter::once("run".to_string()).chain(args.to_args());
             assert_eq!(Cli::try_parse_from(argv).unwrap().args, args);
         }
+    }
+
+    /// `new` has the command line's defaults.
+    #[test]
+    fn new_has_the_command_line_defaults() {
+        let parsed = Cli::try_parse_from(["run", "paper-4"]).unwrap().args;
+        assert_eq!(parsed, RunArgs::new("paper-4"));
     }
 
     #[test]

@@ -17,7 +17,6 @@ use shared::scenario::{Algorithm, Scenario};
 use shared::{signals, FleetName};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::process::ExitStatus;
 use std::time::{Duration, Instant};
 
 /// The benchmark scenarios, compiled in so the suite runs from anywhere.
@@ -243,7 +242,6 @@ pub fn with_planner(name: &str, text: &str, planner: Algorithm) -> anyhow::Resul
 /// How long a forwarded signal may take before the run is killed: `fleet
 /// run` stops within a second or two of one at any stage.
 const STOP_GRACE: Duration = Duration::from_secs(10);
-const POLL: Duration = Duration::from_millis(20);
 
 /// What became of one run.
 enum RunEnd {
@@ -292,25 +290,9 @@ fn run_one(
         &args.to_args(),
         Output::Log(log.clone()),
     )?;
-    let mut forwarded: Option<(i32, Instant)> = None;
-    let status: ExitStatus = loop {
-        if let Some(status) = child.try_wait()? {
-            break status;
-        }
-        match (signals::received(), forwarded) {
-            (Some(signal), None) => {
-                child.signal(signal)?;
-                forwarded = Some((signal, Instant::now()));
-            }
-            (_, Some((_, at))) if at.elapsed() > STOP_GRACE => {
-                child.kill()?;
-            }
-            _ => {}
-        }
-        std::thread::sleep(POLL);
-    };
+    let (status, forwarded) = child.wait_passing_signals(STOP_GRACE)?;
     drop(child);
-    if let Some((signal, _)) = forwarded {
+    if let Some(signal) = forwarded {
         // `fleet run` cleans up after itself, unless it had to be killed
         // (its fleet's files stay); this fleet name is never used again,
         // so nothing else would remove them. Refused (and harmless) while

@@ -222,23 +222,53 @@ impl Background {
         }
     }
 
-    /// The first tick with rows in trajectory.csv: the fleet has ticked.
+    /// Waits until trajectory.csv has rows of tick `ticks`.
     pub fn wait_for_ticks(&self, ticks: u64) {
-        let until = Instant::now() + Duration::from_secs(60);
-        while RunDir::new(&self.out)
-            .trajectory()
-            .map_or(true, |rows| rows.last().is_none_or(|r| r.tick < ticks))
-        {
-            assert!(
-                Instant::now() < until,
-                "the fleet did not reach tick {ticks}"
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        wait_for_ticks(&self.out, ticks);
     }
 
     pub fn report(&self) -> Report {
         report_of(&self.out, "")
+    }
+}
+
+/// Waits until the trajectory.csv in `out` has rows of tick `ticks`: the
+/// world has got that far.
+pub fn wait_for_ticks(out: &Path, ticks: u64) {
+    let until = Instant::now() + Duration::from_secs(60);
+    while RunDir::new(out)
+        .trajectory()
+        .map_or(true, |rows| rows.last().is_none_or(|r| r.tick < ticks))
+    {
+        assert!(
+            Instant::now() < until,
+            "the fleet did not reach tick {ticks}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Waits until process `pid` has its handler for SIGINT and SIGTERM in
+/// place (`SigCgt` in /proc): a signal sent before would kill it by the
+/// default action, which is not what a test of its shutdown means.
+pub fn wait_for_signal_handler(pid: u32) {
+    let until = Instant::now() + Duration::from_secs(30);
+    loop {
+        let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+        let caught = status
+            .lines()
+            .find_map(|l| l.strip_prefix("SigCgt:"))
+            .and_then(|m| u64::from_str_radix(m.trim(), 16).ok())
+            .unwrap_or(0);
+        let wanted = (1 << (libc::SIGINT - 1)) | (1 << (libc::SIGTERM - 1));
+        if caught & wanted == wanted {
+            return;
+        }
+        assert!(
+            Instant::now() < until,
+            "process {pid} never took its signals"
+        );
+        std::thread::sleep(Duration::from_millis(5));
     }
 }
 

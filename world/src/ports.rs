@@ -89,12 +89,12 @@ impl Ports {
         waitset: &WaitSet<Ipc>,
         expect_monitor: bool,
         timeout: Duration,
-    ) -> bool {
+    ) -> anyhow::Result<bool> {
         let until = Instant::now() + timeout;
         let n = self.plan_services.len();
         loop {
             if shared::signals::received().is_some() {
-                return false;
+                return Ok(false);
             }
             let planners = (0..n).filter(|&i| self.has_planner(i)).count();
             let monitor = !expect_monitor
@@ -104,7 +104,7 @@ impl Ports {
                     .number_of_subscribers()
                     > 0;
             if planners == n && monitor {
-                return true;
+                return Ok(true);
             }
             let now = Instant::now();
             if now >= until {
@@ -114,11 +114,11 @@ impl Ports {
                     monitor,
                     "start-up timeout: starting without the missing processes"
                 );
-                return true;
+                return Ok(true);
             }
             // Planners announce themselves on the plan listener; the short
             // timeout covers the monitor, which does not. A signal wakes it.
-            if waitset
+            waitset
                 .wait_and_process_once_with_timeout(
                     |_| {
                         let _ = self.ready.try_wait(|_| {});
@@ -126,26 +126,36 @@ impl Ports {
                     },
                     (until - now).min(Duration::from_millis(10)),
                 )
-                .is_err()
-            {
-                return false;
-            }
+                .context("waiting for the fleet to start failed")?;
         }
     }
 
-    /// Publishes the state of `sim` in `phase` to the planners and the
-    /// monitor and wakes them. Returns the planners' sample's publish stamp.
+    /// Publishes the state of `sim` in `phase` to the planners, then the
+    /// monitor, and wakes them. Both samples carry one publish stamp, taken
+    /// just before the planners' is sent, so the round trip and the down
+    /// hop the monitor computes start where the planners' wait ends.
+    /// Returns that stamp.
     pub fn publish(&self, sim: &Sim, phase: Phase) -> anyhow::Result<u64> {
-        let mut publish_ns = 0;
-        for publisher in [&self.state, &self.monitor] {
-            let mut sample = publisher
-                .loan_uninit()
-                .context("cannot loan a world-state sample")?;
-            publish_ns = monotonic_ns();
-            *sample.user_header_mut() = sim.header(phase, publish_ns);
-            let sample = sample.write_payload(*sim.body());
-            sample.send().context("cannot send the world state")?;
-        }
+        let mut planners = self
+            .state
+            .loan_uninit()
+            .context("cannot loan a world-state sample")?;
+        let mut monitor = self
+            .monitor
+            .loan_uninit()
+            .context("cannot loan a world-state sample")?;
+        let publish_ns = monotonic_ns();
+        let header = sim.header(phase, publish_ns);
+        *planners.user_header_mut() = header;
+        *monitor.user_header_mut() = header;
+        planners
+            .write_payload(*sim.body())
+            .send()
+            .context("cannot send the world state")?;
+        monitor
+            .write_payload(*sim.body())
+            .send()
+            .context("cannot send the world state to the monitor")?;
         self.tick.notify().context("cannot notify planners")?;
         Ok(publish_ns)
     }

@@ -228,7 +228,7 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     let mut collector = Collector::new(n);
 
     let startup = Duration::from_millis(args.startup_timeout_ms);
-    let mut stop = !ports.wait_for_fleet(&waitset, args.expect_monitor, startup);
+    let mut stop = !ports.wait_for_fleet(&waitset, args.expect_monitor, startup)?;
     info!(fleet = %fleet, robots = n, realtime, "world starts ticking");
     let mut next_tick_at = Instant::now();
     let mut recorded = None;
@@ -325,6 +325,14 @@ mod tests {
             ..plain
         };
         assert_eq!(parse(&full.to_args()), full);
+    }
+
+    /// `new` gives exactly what the command line gives with nothing but the
+    /// required arguments: the defaults are the same in both.
+    #[test]
+    fn new_has_the_command_line_defaults() {
+        let args = ["--fleet", "f", "--scenario", "paper-4"].map(String::from);
+        assert_eq!(parse(&args), WorldArgs::new("f", "paper-4"));
     }
 
     #[test]

@@ -14,7 +14,8 @@ mod table;
 
 pub use report::*;
 pub use table::{
-    header, parse_table, read_table, Cells, LatencyRow, Row, TableWriter, TrajectoryRow,
+    header, parse_table, read_table, read_whole_rows, Cells, LatencyRow, Row, TableWriter,
+    TrajectoryRow,
 };
 
 use serde::{Deserialize, Serialize};
@@ -60,6 +61,10 @@ pub enum RunDirError {
         #[source]
         source: serde_json::Error,
     },
+    /// The last row has no end of line: a crash cut the write it was in
+    /// short (the kernel can stop a write between two pages).
+    #[error("{}:{line}: the last row is cut short (no end of line): the file was torn", path.display())]
+    Torn { path: PathBuf, line: usize },
     /// A CSV row that cannot be read.
     #[error("{}:{line}: {message}", path.display())]
     Row {
@@ -175,6 +180,21 @@ impl RunDir {
     /// The path of one of its files ([`REPORT`], [`TRAJECTORY`], ...).
     pub fn file(&self, name: &str) -> PathBuf {
         self.0.join(name)
+    }
+
+    /// Removes the files a run writes (not the scenario), so that a
+    /// directory used again holds nothing of an earlier run.
+    pub fn clear(&self) -> Result<(), RunDirError> {
+        for name in [REPORT, TRAJECTORY, LATENCY, PIDS, MEMORY] {
+            let path = self.file(name);
+            match std::fs::remove_file(&path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(RunDirError::Write { path, source: e })
+                }
+                _ => {}
+            }
+        }
+        Ok(())
     }
 
     pub fn report(&self) -> Result<Report, RunDirError> {
@@ -331,6 +351,18 @@ mod tests {
         ] {
             assert_eq!(serde_json::to_value(o).unwrap(), o.name());
         }
+    }
+
+    /// A report written before `ticks_per_s` and `tick0_publish_ns` were
+    /// added still reads.
+    #[test]
+    fn an_older_report_still_reads() {
+        let mut value = serde_json::to_value(sample_report()).unwrap();
+        let object = value.as_object_mut().unwrap();
+        object.remove("ticks_per_s");
+        object.remove("tick0_publish_ns");
+        let old: Report = serde_json::from_value(value).unwrap();
+        assert_eq!((old.ticks_per_s, old.tick0_publish_ns), (0.0, None));
     }
 
     /// A missing key is an error that names it and the file.

@@ -137,10 +137,13 @@ pub struct Report {
     /// World states the monitor never saw (it fell behind); 0 in a sound run.
     pub ticks_unobserved: u64,
     /// Ticks per second of wall time, from the publish stamps of the first
-    /// and last tick observed (0 with fewer than two).
+    /// and last tick observed (0 with fewer than two). Absent from reports
+    /// written before it was added, read as 0.
+    #[serde(default)]
     pub ticks_per_s: f64,
     /// CLOCK_MONOTONIC ns at which tick 0 was published (null if unseen):
     /// a launcher that noted its own start gets the start-up time.
+    #[serde(default)]
     pub tick0_publish_ns: Option<u64>,
     pub latency_us: Latency,
     pub planner_outages: Vec<Outage>,

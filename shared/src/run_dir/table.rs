@@ -237,16 +237,33 @@ impl<R: Row> TableWriter<R> {
     }
 }
 
-/// Reads every row of `R`'s file at `path`. The header may order the
-/// columns differently or add some; a missing column, a cell that does not
-/// parse, or a last row without its end of line (a torn write) is an error
-/// naming the line.
-pub fn read_table<R: Row>(path: &Path) -> Result<Vec<R>, RunDirError> {
-    let text = std::fs::read_to_string(path).map_err(|source| RunDirError::Read {
+fn read_text(path: &Path) -> Result<String, RunDirError> {
+    std::fs::read_to_string(path).map_err(|source| RunDirError::Read {
         path: path.to_path_buf(),
         source,
-    })?;
-    parse_table(&text, path)
+    })
+}
+
+/// Reads every row of `R`'s file at `path`. The header may order the
+/// columns differently or add some; a missing column, a cell that does not
+/// parse, or a last row without its end of line (a torn write,
+/// [`RunDirError::Torn`]) is an error naming the line.
+pub fn read_table<R: Row>(path: &Path) -> Result<Vec<R>, RunDirError> {
+    parse_table(&read_text(path)?, path)
+}
+
+/// [`read_table`], but a torn last row is left out rather than refused:
+/// for drawing what a crashed run left. Returns the rows and the line
+/// number of the torn row, if there was one.
+pub fn read_whole_rows<R: Row>(path: &Path) -> Result<(Vec<R>, Option<usize>), RunDirError> {
+    let text = read_text(path)?;
+    match parse_table(&text, path) {
+        Err(RunDirError::Torn { line, .. }) => {
+            let whole = text.rfind('\n').map_or("", |end| &text[..=end]);
+            Ok((parse_table(whole, path)?, Some(line)))
+        }
+        other => Ok((other?, None)),
+    }
 }
 
 /// [`read_table`] on text already read; `path` names it in errors.
@@ -280,10 +297,10 @@ pub fn parse_table<R: Row>(text: &str, path: &Path) -> Result<Vec<R>, RunDirErro
     for (i, line) in lines {
         let number = i + 1;
         if !line.ends_with('\n') {
-            return Err(at(
-                number,
-                "the last row is cut short (no end of line): the file was torn".into(),
-            ));
+            return Err(RunDirError::Torn {
+                path: path.to_path_buf(),
+                line: number,
+            });
         }
         let line = line.trim_end();
         if line.is_empty() {
@@ -385,6 +402,23 @@ mod tests {
         assert!(half.contains("some terms"), "{half}");
         let nan = e(&format!("{head}0,0,NaN,2,0,,,,\n"));
         assert!(nan.contains("not finite"), "{nan}");
+    }
+
+    /// What a crash left whole reads, and the torn row is named.
+    #[test]
+    fn a_torn_last_row_can_be_left_out() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("trajectory.csv");
+        let head = header::<TrajectoryRow>();
+        std::fs::write(&path, format!("{head}0,0,1,2,0,,,,\n0,1,1,2")).unwrap();
+        assert!(matches!(
+            read_table::<TrajectoryRow>(&path),
+            Err(RunDirError::Torn { line: 3, .. })
+        ));
+        let (rows, torn) = read_whole_rows::<TrajectoryRow>(&path).unwrap();
+        assert_eq!((rows.len(), torn), (1, Some(3)));
+        std::fs::write(&path, format!("{head}0,0,1,2,0,,,,\n")).unwrap();
+        assert_eq!(read_whole_rows::<TrajectoryRow>(&path).unwrap().1, None);
     }
 
     /// Rows reach the file only at a commit, all of them at once.
