@@ -455,8 +455,9 @@ fn stopped_by(signal: i32, code: i32, test: &str, ticks: Option<u64>) {
     assert_eq!(status, Some(code));
     let r = bg.report();
     assert_eq!(r.outcome, Outcome::Aborted, "{r:#?}");
-    let rows = rows_of(&bg.out);
+    let run = shared::run_dir::RunDir::new(&bg.out);
     if let Some(ticks) = ticks {
+        let rows = rows_of(&bg.out);
         assert!(r.ticks >= ticks, "{r:#?}");
         let last = assert_whole_ticks(&rows, 20);
         // The world records the tick it stops in; a signal between a step
@@ -467,8 +468,13 @@ fn stopped_by(signal: i32, code: i32, test: &str, ticks: Option<u64>) {
             "{last} against {}",
             r.ticks
         );
-    } else if !rows.is_empty() {
-        assert_whole_ticks(&rows, 20);
+    } else if run.file(shared::run_dir::TRAJECTORY).exists() {
+        // A world stopped before it got going wrote none; one that got
+        // further wrote whole ticks, if any.
+        let rows = rows_of(&bg.out);
+        if !rows.is_empty() {
+            assert_whole_ticks(&rows, 20);
+        }
     }
     assert_nothing_left(&bg.fleet, &pids);
 }

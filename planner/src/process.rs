@@ -68,6 +68,11 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
     let span = info_span!("planner", robot = args.robot);
     let _enter = span.enter();
     let fleet = FleetName::new(&args.fleet)?;
+    // Stopped before it got going (a launcher stopping a fleet that is
+    // still starting): nothing made, nothing to undo.
+    if signals::received().is_some() {
+        return Ok(signals::stop_code());
+    }
     let node = services::node_with(
         &fleet,
         &node_names::planner(args.robot),

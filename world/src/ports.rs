@@ -27,13 +27,22 @@ pub struct Ports {
 }
 
 impl Ports {
-    /// Creates the fleet's services for `robots` robots.
-    pub fn create(node: &Node<Ipc>, fleet: &FleetName, robots: usize) -> anyhow::Result<Self> {
+    /// Creates the fleet's services for `robots` robots; None if a signal
+    /// came first. Creating a service takes milliseconds, so at a hundred
+    /// robots the signal is looked for between services, not after all.
+    pub fn create(
+        node: &Node<Ipc>,
+        fleet: &FleetName,
+        robots: usize,
+    ) -> anyhow::Result<Option<Self>> {
         // Every other service first: planners and the monitor take the world
         // state service as the sign that the whole fleet's services exist.
         let mut plan_services = Vec::with_capacity(robots);
         let mut plans = Vec::with_capacity(robots);
         for robot in 0..robots as u32 {
+            if shared::signals::received().is_some() {
+                return Ok(None);
+            }
             let service = services::plan(node, fleet, robot, Access::Create).with_context(|| {
                 format!("is a world of fleet {fleet} already running? Use another --fleet name (after a crash, `fleet run` clears a fleet name nothing uses)")
             })?;
@@ -62,7 +71,7 @@ impl Ports {
             .publisher_builder()
             .create()
             .context("cannot create the world's state publisher")?;
-        Ok(Self {
+        Ok(Some(Self {
             state,
             monitor,
             tick,
@@ -70,7 +79,7 @@ impl Ports {
             plan_services,
             plans,
             monitor_service,
-        })
+        }))
     }
 
     /// Whether robot `robot`'s plan service has a publisher: a planner.

@@ -210,9 +210,16 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         Duration::from_millis(args.deadline_ms)
     };
 
+    // Stopped before it got going: nothing made, nothing to undo.
+    if let Some(signal) = signals::received() {
+        return Ok(WorldExit::Signalled(signal));
+    }
     let node = services::node(&fleet, node_names::WORLD)?;
     let n = scenario.robots.len();
-    let ports = Ports::create(&node, &fleet, n)?;
+    let Some(ports) = Ports::create(&node, &fleet, n)? else {
+        let signal = signals::received().expect("creation stops only for a signal");
+        return Ok(WorldExit::Signalled(signal));
+    };
     let waitset = services::waitset().context("cannot create a WaitSet")?;
     let _signal_guard = signals::attach(&waitset).context("cannot watch for signals")?;
     let ready_guard = waitset
