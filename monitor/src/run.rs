@@ -4,10 +4,11 @@
 
 use crate::check::Observer;
 use anyhow::Context;
+
 use iceoryx2::prelude::*;
 use shared::lifecycle::{self, WorldWatch};
 use shared::run_dir::{LatencyRow, Outcome, RunDir, TableWriter};
-use shared::services::{self, node_names, Access, Ipc, WorldStateService};
+use shared::services::{self, node_names, Access, Ipc, WorldStateService, WorldStateSubscriber};
 use shared::{signals, FleetName, Phase};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -119,92 +120,114 @@ fn watch(
     run_dir: Option<&RunDir>,
     observer: &mut Observer,
 ) -> anyhow::Result<Outcome> {
-    let subscriber = service
-        .subscriber_builder()
-        .buffer_size(services::MONITOR_BUFFER)
-        .create()
-        .context("cannot subscribe to the monitor stream (is another monitor running?)")?;
-    let listener = services::world_tick(node, fleet, Access::Open)?
+    let mut stream = Stream::open(service, run_dir)?;
+    let ticks = services::world_tick(node, fleet, Access::Open)?
         .listener_builder()
         .create()
         .context("cannot listen for ticks")?;
     let waitset = services::waitset().context("cannot create a WaitSet")?;
     let _signal_guard = signals::attach(&waitset).context("cannot watch for signals")?;
     let tick_guard = waitset
-        .attach_notification(&listener)
+        .attach_notification(&ticks)
         .context("cannot attach the tick listener")?;
     let check_guard = waitset
         .attach_interval(WORLD_CHECK)
         .context("cannot attach the world check")?;
-    let mut latency: Option<TableWriter<LatencyRow>> =
-        run_dir.map(RunDir::create_latency).transpose()?;
     let mut world = WorldWatch::new(node);
     let mut progress = Progress::new(args.quiet);
-    let mut rejected_states = 0u64;
     let mut checkpoint = Checkpoint::new(run_dir, &args.scenario_name, fleet);
     loop {
         let mut check_due = false;
         waitset
             .wait_and_process_once(|id| {
                 if id.has_event_from(&tick_guard) {
-                    let _ = listener.try_wait(|_| {});
+                    let _ = ticks.try_wait(|_| {});
                 } else if id.has_event_from(&check_guard) {
                     check_due = true;
                 }
                 CallbackProgression::Continue
             })
             .context("waiting for the world failed")?;
-        // Every sample is checked in order: safety is judged on every tick.
-        let mut ended = None;
-        while let Some(sample) = subscriber
-            .receive()
-            .context("cannot receive a world state")?
-        {
-            let header = sample.user_header();
-            match header.check() {
-                Ok(phase) => {
-                    observer.observe(header, sample.payload());
-                    if let (Some(w), Some(row)) = (latency.as_mut(), observer.tick_latency) {
-                        w.push(&row);
-                    }
-                    if phase != Phase::Running {
-                        ended = Some(if phase == Phase::Finished {
-                            Outcome::Finished
-                        } else {
-                            Outcome::Aborted
-                        });
-                        break;
-                    }
-                }
-                Err(e) => {
-                    rejected_states += 1;
-                    warn!(rejected_states, "ignored a world state: {e}");
-                }
-            }
-        }
-        if let Some(w) = latency.as_mut() {
-            w.commit()?;
-        }
+        let ended = stream.check_new_states(observer)?;
         progress.show(observer);
+        let ended = ended.or(signals::received().map(|_| Outcome::Aborted));
+        let ended =
+            ended.or_else(|| (check_due && !world.alive(node)).then_some(Outcome::WorldLost));
         if let Some(outcome) = ended {
             progress.clear();
-            return Ok(outcome);
-        }
-        if signals::received().is_some() {
-            progress.clear();
-            return Ok(Outcome::Aborted);
-        }
-        if check_due {
-            if !world.alive(node) {
-                progress.clear();
+            if outcome == Outcome::WorldLost {
                 warn!("the world process is gone");
                 eprintln!(
                     "monitor: the world of fleet {fleet} is gone; writing the report of what was seen"
                 );
-                return Ok(Outcome::WorldLost);
             }
+            return Ok(outcome);
+        }
+        if check_due {
             checkpoint.maybe_write(observer)?;
         }
+    }
+}
+
+/// The world's stream as the monitor reads it, and `latency.csv`.
+struct Stream {
+    states: WorldStateSubscriber,
+    latency: Option<TableWriter<LatencyRow>>,
+    /// World states not trusted (counts out of range, unknown phase).
+    rejected: u64,
+}
+
+impl Stream {
+    fn open(service: &WorldStateService, run_dir: Option<&RunDir>) -> anyhow::Result<Self> {
+        let states = service
+            .subscriber_builder()
+            .buffer_size(services::MONITOR_BUFFER)
+            .create()
+            .context("cannot subscribe to the monitor stream (is another monitor running?)")?;
+        Ok(Self {
+            states,
+            latency: run_dir.map(RunDir::create_latency).transpose()?,
+            rejected: 0,
+        })
+    }
+
+    /// Checks every state that came since the last look, in order (safety
+    /// is judged on every tick), and ends `latency.csv` on a row boundary.
+    /// Returns how the run ended if a state said it did.
+    fn check_new_states(&mut self, observer: &mut Observer) -> anyhow::Result<Option<Outcome>> {
+        let mut ended = None;
+        while let Some(sample) = self
+            .states
+            .receive()
+            .context("cannot receive a world state")?
+        {
+            let header = sample.user_header();
+            let phase = match header.check() {
+                Ok(phase) => phase,
+                Err(e) => {
+                    self.rejected += 1;
+                    warn!(
+                        rejected_states = self.rejected,
+                        "ignored a world state: {e}"
+                    );
+                    continue;
+                }
+            };
+            observer.observe(header, sample.payload());
+            if let (Some(w), Some(row)) = (self.latency.as_mut(), observer.tick_latency) {
+                w.push(&row);
+            }
+            ended = match phase {
+                Phase::Running => continue,
+                Phase::Finished => Some(Outcome::Finished),
+                Phase::Aborted => Some(Outcome::Aborted),
+            };
+            break;
+        }
+        if let Some(w) = self.latency.as_mut() {
+            w.commit()?;
+        }
+        Ok(ended)
     }
 }
 

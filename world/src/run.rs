@@ -147,6 +147,55 @@ impl WorldArgs {
     fn realtime(&self) -> bool {
         self.rate.is_some() || self.mode == Mode::Realtime
     }
+
+    /// The scenario with the overrides of the command line.
+    fn scenario(&self) -> anyhow::Result<Scenario> {
+        let mut scenario = Scenario::load(&self.scenario)?;
+        if let Some(seed) = self.seed {
+            scenario.seed = seed;
+        }
+        if let Some(max_ticks) = self.max_ticks {
+            scenario.world.max_ticks = max_ticks;
+        }
+        Ok(scenario)
+    }
+
+    /// How long ticks last: real time ticks every period and a plan is due
+    /// within its tick; lockstep waits up to the deadline.
+    fn clock(&self) -> TickClock {
+        let period = Duration::from_secs_f64(1.0 / self.rate.unwrap_or(10.0));
+        TickClock {
+            period: self.realtime().then_some(period),
+            deadline: if self.realtime() {
+                period
+            } else {
+                Duration::from_millis(self.deadline_ms)
+            },
+            next_tick_at: Instant::now(),
+        }
+    }
+}
+
+/// When each tick closes.
+struct TickClock {
+    /// Real time: the fixed tick period.
+    period: Option<Duration>,
+    /// How long a tick waits for its plans (a restarted planner, to join).
+    deadline: Duration,
+    next_tick_at: Instant,
+}
+
+impl TickClock {
+    /// When the tick published now closes.
+    fn close_at(&mut self) -> Instant {
+        match self.period {
+            Some(period) => {
+                self.next_tick_at += period;
+                self.next_tick_at
+            }
+            None => Instant::now() + self.deadline,
+        }
+    }
 }
 
 /// How the world's run ended.
@@ -195,20 +244,8 @@ fn record(
 
 pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     let fleet = FleetName::new(&args.fleet)?;
-    let mut scenario = Scenario::load(&args.scenario)?;
-    if let Some(seed) = args.seed {
-        scenario.seed = seed;
-    }
-    if let Some(max_ticks) = args.max_ticks {
-        scenario.world.max_ticks = max_ticks;
-    }
-    let realtime = args.realtime();
-    let period = Duration::from_secs_f64(1.0 / args.rate.unwrap_or(10.0));
-    let deadline = if realtime {
-        period
-    } else {
-        Duration::from_millis(args.deadline_ms)
-    };
+    let scenario = args.scenario()?;
+    let mut clock = args.clock();
 
     // Stopped before it got going: nothing made, nothing to undo.
     if let Some(signal) = signals::received() {
@@ -236,13 +273,13 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
 
     let startup = Duration::from_millis(args.startup_timeout_ms);
     let mut stop = !ports.wait_for_fleet(&waitset, args.expect_monitor, startup)?;
-    info!(fleet = %fleet, robots = n, realtime, "world starts ticking");
-    let mut next_tick_at = Instant::now();
+    info!(fleet = %fleet, robots = n, realtime = args.realtime(), "world starts ticking");
+    clock.next_tick_at = Instant::now();
     let mut recorded = None;
     loop {
         stop |= signals::received().is_some();
         if !stop {
-            schedule.before_publish(&node, &waitset, &ports, &mut sim, deadline);
+            schedule.before_publish(&node, &waitset, &ports, &mut sim, clock.deadline);
             if let (Some(dir), true) = (&run_dir, args.sample_memory_at == Some(sim.tick)) {
                 // Between ticks: the sample's cost lands in no round trip.
                 dir.write_memory(&MemorySample {
@@ -271,12 +308,8 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
                 _ => WorldExit::Finished,
             });
         }
-        let close_at = if realtime {
-            next_tick_at += period;
-            next_tick_at
-        } else {
-            Instant::now() + deadline
-        };
+        let close_at = clock.close_at();
+        let realtime = clock.period.is_some();
         let closed =
             collector.collect(&waitset, &ready_guard, &ports, &mut sim, close_at, realtime)?;
         stop |= closed == Closed::BySignal;
