@@ -84,18 +84,29 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
     let timeout = Duration::from_millis(args.connect_timeout_ms);
     // A monitor stopped before the world appeared still leaves a report,
     // of nothing, saying why.
-    let outcome = match lifecycle::await_world_service(&fleet, timeout, || {
+    let watched = match lifecycle::await_world_service(&fleet, timeout, || {
         services::monitor_state(&node, &fleet, Access::Open)
-    })? {
-        None => Outcome::Aborted,
-        Some(service) => watch(
+    }) {
+        Ok(None) => Ok(Outcome::Aborted),
+        Ok(Some(service)) => watch(
             &node,
             &fleet,
             &service,
             &args,
             run_dir.as_ref(),
             &mut observer,
-        )?,
+        ),
+        Err(e) => Err(e.into()),
+    };
+    // However watching ended, the report says what was seen. A stopping
+    // world removes its services, which can fail an open the monitor was
+    // making at that moment: with a signal or without a world, that is how
+    // the run ended, not an error of the monitor's.
+    let outcome = match watched {
+        Ok(outcome) => outcome,
+        Err(_) if signals::received().is_some() => Outcome::Aborted,
+        Err(_) if !WorldWatch::new(&node).alive(&node) => Outcome::WorldLost,
+        Err(e) => return Err(e),
     };
     let report = observer.report(&args.scenario_name, fleet.as_str(), outcome);
     match &run_dir {

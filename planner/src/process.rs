@@ -79,8 +79,13 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
         services::DeadNodeCleanup::Explicit,
     )?;
     let timeout = Duration::from_millis(args.connect_timeout_ms);
-    let Some(ports) = Ports::open(&node, &fleet, args.robot, timeout)? else {
-        return Ok(signals::stop_code());
+    let ports = match Ports::open(&node, &fleet, args.robot, timeout) {
+        Ok(Some(ports)) => ports,
+        Ok(None) => return Ok(signals::stop_code()),
+        // A stopping world removes its services, which can fail an open
+        // made at that moment: with a signal that is no error.
+        Err(_) if signals::received().is_some() => return Ok(signals::stop_code()),
+        Err(e) => return Err(e),
     };
     let waitset = services::waitset().context("cannot create a WaitSet")?;
     let _signal_guard = signals::attach(&waitset).context("cannot watch for signals")?;
