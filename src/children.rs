@@ -92,13 +92,15 @@ fn spawn(mut command: Command, name: &str) -> anyhow::Result<ChildGuard> {
     // SAFETY: only async-signal-safe calls between fork and exec.
     unsafe {
         command.pre_exec(move || {
+            // First, so that a signal from here on waits for the child's
+            // own handler.
+            shared::signals::block_in_child();
             libc::setpgid(0, 0);
             libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
             // The parent may have died before the line above took effect.
             if libc::getppid() != parent {
                 libc::_exit(shared::exit::FAILED);
             }
-            shared::signals::block_in_child();
             Ok(())
         });
     }

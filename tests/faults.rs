@@ -270,8 +270,9 @@ fn hand_kill_refusal_and_hand_restart() {
     assert_nothing_left(&bg.fleet, &pids_of(&bg.out));
 }
 
-/// If the world dies, planners and monitor exit within 2 s on their own, and
-/// a fleet of the same name starts again afterwards.
+/// If the world of a `fleet run` dies, the whole fleet ends (exit 1), what
+/// it published is on disk, and a fleet of the same name starts again
+/// afterwards.
 #[test]
 fn world_death_ends_planners_and_monitor() {
     let dir = tmp();
@@ -281,10 +282,9 @@ fn world_death_ends_planners_and_monitor() {
     let mut others: Vec<u32> = pids.planners.values().copied().collect();
     others.push(pids.monitor);
     kill(pids.world, libc::SIGKILL);
-    // The launcher kills stragglers only after its 1.5 s grace, so exits
-    // before that are the processes' own.
-    let took = wait_all_dead(&others, Duration::from_secs(2));
-    assert!(took < Duration::from_millis(1500), "took {took:?}");
+    // They notice by themselves (see the test without a launcher below);
+    // the launcher stops what is left once the monitor has reported.
+    wait_all_dead(&others, Duration::from_secs(5));
     assert_eq!(bg.guard.wait(Duration::from_secs(10)).code(), Some(1));
     assert_world_loss_is_on_disk(&bg);
     let again = tmp();
@@ -606,6 +606,58 @@ fn planners_of_an_aborted_world_exit_interrupted() {
     for p in &mut planners {
         assert_eq!(p.wait(STOP_LIMIT).code(), Some(130));
     }
+    shared::lifecycle::reset_stale_fleet(&shared::FleetName::new(&fleet).unwrap()).unwrap();
+    assert_nothing_left(&fleet, &[]);
+}
+
+/// `kill -9` of a world started by hand, with no launcher to stop the
+/// rest: its planners and monitor notice by themselves (they look about
+/// every 400 ms) and leave, the planners with exit 1, the monitor with a
+/// report of what it saw, outcome world-lost.
+#[test]
+fn planners_and_monitor_notice_a_dead_world_by_themselves() {
+    let dir = tmp();
+    let fleet = fleet_name("orphans");
+    let out = dir.path().to_str().unwrap();
+    let mut world = start_role(
+        env!("CARGO_BIN_EXE_world"),
+        &[
+            "--fleet",
+            &fleet,
+            "--scenario",
+            "paper-4",
+            "--rate",
+            "5",
+            "--out",
+            out,
+            "--expect-monitor",
+        ],
+    );
+    let mut monitor = start_role(
+        env!("CARGO_BIN_EXE_monitor"),
+        &["--fleet", &fleet, "--out", out],
+    );
+    let mut planners: Vec<Guard> = (0..5)
+        .map(|i| {
+            start_role(
+                env!("CARGO_BIN_EXE_planner"),
+                &["--fleet", &fleet, "--robot", &i.to_string()],
+            )
+        })
+        .collect();
+    wait_for_ticks(dir.path(), 1);
+    kill(world.id(), libc::SIGKILL);
+    world.wait(STOP_LIMIT);
+    let started = std::time::Instant::now();
+    for p in &mut planners {
+        assert_eq!(p.wait(STOP_LIMIT).code(), Some(1));
+    }
+    assert_eq!(monitor.wait(STOP_LIMIT).code(), Some(1));
+    eprintln!(
+        "planners and monitor left {} ms after the world died",
+        started.elapsed().as_millis()
+    );
+    assert_eq!(report_of(dir.path(), "").outcome, Outcome::WorldLost);
     shared::lifecycle::reset_stale_fleet(&shared::FleetName::new(&fleet).unwrap()).unwrap();
     assert_nothing_left(&fleet, &[]);
 }

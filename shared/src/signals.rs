@@ -52,15 +52,21 @@ static WAKE_WRITE: AtomicI32 = AtomicI32::new(-1);
 static WAKE: OnceLock<Wake> = OnceLock::new();
 
 extern "C" fn record(signal: libc::c_int) {
-    // Only an atomic and write(2): both async-signal-safe. The first signal
+    // Only atomics and write(2): all async-signal-safe. The first signal
     // decides the exit code; a second Ctrl-C does not turn 130 into 143.
     let _ = RECEIVED.compare_exchange(0, signal, Ordering::SeqCst, Ordering::SeqCst);
     let fd = WAKE_WRITE.load(Ordering::SeqCst);
     if fd >= 0 {
-        let byte = 1u8;
-        // SAFETY: a valid pointer to one byte; a full pipe (EAGAIN) is fine,
-        // it is readable already.
-        unsafe { libc::write(fd, (&byte as *const u8).cast(), 1) };
+        // SAFETY: errno is this thread's; it is put back as it was, so
+        // the code the signal interrupted never sees the write's errno.
+        unsafe {
+            let errno = libc::__errno_location();
+            let saved = *errno;
+            let byte = 1u8;
+            // A full pipe (EAGAIN) is fine: it is readable already.
+            libc::write(fd, (&byte as *const u8).cast(), 1);
+            *errno = saved;
+        }
     }
 }
 
