@@ -105,7 +105,9 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
     let outcome = match watched {
         Ok(outcome) => outcome,
         Err(_) if signals::received().is_some() => Outcome::Aborted,
-        Err(_) if !WorldWatch::new(&node).alive(&node) => Outcome::WorldLost,
+        Err(_) if lifecycle::live_node_pid(&node, node_names::WORLD).is_none() => {
+            Outcome::WorldLost
+        }
         Err(e) => return Err(e),
     };
     let report = observer.report(&args.scenario_name, fleet.as_str(), outcome);
@@ -144,7 +146,7 @@ fn watch(
     let check_guard = waitset
         .attach_interval(WORLD_CHECK)
         .context("cannot attach the world check")?;
-    let mut world = WorldWatch::new(node);
+    let mut world = WorldWatch::of_world_state(service);
     let mut progress = Progress::new(args.quiet);
     let mut checkpoint = Checkpoint::new(run_dir, &args.scenario_name, fleet);
     loop {

@@ -11,7 +11,9 @@ use iceoryx2::prelude::*;
 use shared::clock::monotonic_ns;
 use shared::exit::BadInput;
 use shared::lifecycle::{self, WorldWatch};
-use shared::services::{self, node_names, Access, Ipc, PlanPublisher, WorldStateSubscriber};
+use shared::services::{
+    self, node_names, Access, Ipc, PlanPublisher, WorldStateService, WorldStateSubscriber,
+};
 use shared::{signals, FleetName, Phase, Plan, RobotState, RobotStatus, WorldBody, WorldHeader};
 use std::time::{Duration, Instant};
 use tracing::{info, info_span, warn};
@@ -104,7 +106,7 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
         last_tick: None,
         rejected_states: 0,
     };
-    let mut world = WorldWatch::new(&node);
+    let mut world = WorldWatch::of_world_state(&ports.state_service);
     loop {
         // Look before waiting: a planner that (re)joins finds the current
         // tick in the service's history without any event.
@@ -144,6 +146,7 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
 
 /// The planner's ports in its fleet.
 struct Ports {
+    state_service: WorldStateService,
     states: WorldStateSubscriber,
     ticks: Listener<Ipc>,
     plans: PlanPublisher,
@@ -213,6 +216,7 @@ impl Ports {
         // Say hello, so a world waiting for its fleet looks again at once.
         let _ = ready.notify_with_custom_event_id(ready_id);
         Ok(Some(Self {
+            state_service,
             states,
             ticks,
             plans,

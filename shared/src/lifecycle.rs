@@ -6,7 +6,7 @@
 //! prefix; none of it is on a tick path.
 
 use crate::run_dir::ProcessMemory;
-use crate::services::{self, node_names, FleetName, Ipc, TransportError};
+use crate::services::{self, node_names, FleetName, Ipc, TransportError, WorldStateService};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use std::path::PathBuf;
@@ -93,7 +93,9 @@ fn live_pids(fleet: &FleetName, except: Option<&iceoryx2::identifiers::UniqueNod
     pids
 }
 
-/// Every file of the fleet's prefix in `/dev/shm` and `/tmp/iceoryx2`.
+/// Every file of the fleet's prefix in `/dev/shm` (its shared memory and,
+/// in [`services::ROOT`], its node and service files) and in
+/// `/tmp/iceoryx2`, where versions before that kept them.
 pub fn fleet_files(fleet: &FleetName) -> Vec<PathBuf> {
     let prefix = fleet.prefix();
     let mut found = Vec::new();
@@ -133,11 +135,11 @@ pub fn reset_stale_fleet(fleet: &FleetName) -> Result<usize, FleetInUse> {
         if std::fs::remove_file(&path).is_ok() {
             removed += 1;
             // A node directory left empty by this goes too.
-            if let Some(parent) = path
+            if let Some(node_dir) = path
                 .parent()
-                .filter(|p| p.starts_with("/tmp/iceoryx2/nodes/"))
+                .filter(|d| d.parent().and_then(|n| n.file_name()) == Some("nodes".as_ref()))
             {
-                let _ = std::fs::remove_dir(parent);
+                let _ = std::fs::remove_dir(node_dir);
             }
         }
     }
@@ -240,23 +242,34 @@ pub fn pid_alive(pid: i32) -> bool {
 }
 
 /// Tells whether the world is still alive, cheaply enough for a timer.
-pub struct WorldWatch {
+pub struct WorldWatch<'a> {
+    service: &'a WorldStateService,
     pid: Option<i32>,
 }
 
-impl WorldWatch {
-    pub fn new(node: &Node<Ipc>) -> Self {
-        Self {
-            pid: live_node_pid(node, node_names::WORLD),
-        }
+impl<'a> WorldWatch<'a> {
+    /// Watches the process that publishes `service`, the world state. Its
+    /// pid comes from the publisher's node id, in O(1): a thousand planners
+    /// each listing the fleet's nodes to find the world (reading every
+    /// node's details file) made start-up quadratic.
+    pub fn of_world_state(service: &'a WorldStateService) -> Self {
+        Self { service, pid: None }
     }
 
     /// False once the world process has gone.
     pub fn alive(&mut self, node: &Node<Ipc>) -> bool {
         if self.pid.is_none() {
-            self.pid = live_node_pid(node, node_names::WORLD);
+            self.service.dynamic_config().list_publishers(|d| {
+                self.pid = d.node_id.pid::<Ipc>().ok().map(|p| p.value());
+                CallbackProgression::Stop
+            });
         }
-        self.pid.is_some_and(pid_alive)
+        match self.pid {
+            Some(pid) => pid_alive(pid),
+            // The world makes its publisher right after the service: in
+            // that instant, or if it died in it, ask the node list.
+            None => live_node_pid(node, node_names::WORLD).is_some(),
+        }
     }
 }
 

@@ -31,6 +31,12 @@ pub type PlanPublisher = Publisher<Ipc, Plan, ()>;
 pub type PlanSubscriber = Subscriber<Ipc, Plan, ()>;
 pub type EventService = event::PortFactory<Ipc>;
 
+/// Where iceoryx2 keeps the fleet's node and service files (its default is
+/// /tmp/iceoryx2/). On tmpfs, like the shared memory itself: iceoryx2
+/// writes each service's static config with an fsync, and on a disk the
+/// world's 1024 plan services took 2 s to create instead of 0.4 s.
+pub const ROOT: &str = "/dev/shm/iceoryx2/";
+
 /// Room above the fleet for tools that join (a launcher watching ticks, a
 /// second monitor, a planner started by hand while the old one is cleaned).
 const SLACK: usize = 8;
@@ -84,10 +90,14 @@ impl FleetName {
 
     /// An iceoryx2 config that sees only this fleet. Built from defaults, not
     /// from `config/iceoryx2.toml`, so a stray file cannot change the fleet.
+    /// Its node and service files live in [`ROOT`], on tmpfs.
     pub fn config(&self) -> Config {
         let mut config = Config::default();
         config.global.prefix = FileName::new(self.prefix().as_bytes())
             .expect("a validated fleet name is a valid file name");
+        config
+            .global
+            .set_root_path(&Path::new(ROOT.as_bytes()).expect("a valid absolute path"));
         config
     }
 

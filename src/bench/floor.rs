@@ -168,7 +168,11 @@ fn header(tick: u64, robots: u32, phase: Phase) -> WorldHeader {
 /// distribution (µs) on stdout.
 pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
     let fleet = FleetName::new(&args.fleet)?;
-    let node = services::node(&fleet, shared::services::node_names::WORLD)?;
+    let node = services::node_with(
+        &fleet,
+        shared::services::node_names::WORLD,
+        services::DeadNodeCleanup::Explicit,
+    )?;
     let n = args.robots as usize;
     let mut plans = Vec::with_capacity(n);
     let mut plan_services = Vec::with_capacity(n);
@@ -310,7 +314,11 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
 /// Runs one floor subscriber until the publisher says it is finished.
 pub fn subscriber(args: FloorSubscriberArgs) -> anyhow::Result<i32> {
     let fleet = FleetName::new(&args.fleet)?;
-    let node = services::node(&fleet, &services::node_names::planner(args.robot))?;
+    let node = services::node_with(
+        &fleet,
+        &services::node_names::planner(args.robot),
+        services::DeadNodeCleanup::Explicit,
+    )?;
     let Some(state) =
         shared::lifecycle::await_world_service(&fleet, Duration::from_secs(20), || {
             services::world_state(&node, &fleet, Access::Open)

@@ -251,7 +251,14 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     if let Some(signal) = signals::received() {
         return Ok(WorldExit::Signalled(signal));
     }
-    let node = services::node(&fleet, node_names::WORLD)?;
+    // Scanning for dead nodes on every service it creates would read every
+    // planner's node a thousand times over: once, here, is enough.
+    let node = services::node_with(
+        &fleet,
+        node_names::WORLD,
+        services::DeadNodeCleanup::Explicit,
+    )?;
+    node.try_cleanup_dead_nodes();
     let n = scenario.robots.len();
     let Some(ports) = Ports::create(&node, &fleet, n)? else {
         let signal = signals::received().expect("creation stops only for a signal");
