@@ -37,7 +37,8 @@ impl TickWatch {
         if let Some(sub) = &self.subscriber {
             while let Ok(Some(sample)) = sub.receive() {
                 let header = sample.user_header();
-                if let Ok(phase) = header.check() {
+                // Only the header's tick and phase are read.
+                if let Some(phase) = Phase::from_wire(header.phase) {
                     self.latest = Some((header.tick, phase));
                 }
             }

@@ -5,7 +5,7 @@ use shared::run_dir::{
     ContactEvent, ContactKind, Latency, LatencyRow, Outage, Outcome, Percentiles, Report,
     RobotReport,
 };
-use shared::{RobotStatus, WorldBody, WorldHeader};
+use shared::{RobotStatus, WorldHeader, WorldView};
 use std::collections::HashSet;
 
 /// A robot that moved less than this over [`STALL_TICKS`] ticks, away from
@@ -149,8 +149,10 @@ impl Observer {
     }
 
     /// Takes one world state (already checked with `WorldHeader::check`).
-    pub fn observe(&mut self, header: &WorldHeader, body: &WorldBody) {
-        let robots = body.robots(header);
+    pub fn observe(&mut self, view: &WorldView) {
+        let header = view.header;
+        let robots = view.robots();
+        let obstacles = view.obstacles();
         let tick = header.tick;
         self.tick_latency = None;
         if let Some((last_tick, _)) = self.last {
@@ -271,7 +273,7 @@ impl Observer {
                     intrusions.insert(pair);
                 }
             }
-            for (k, o) in body.obstacles(header).iter().enumerate() {
+            for (k, o) in obstacles.iter().enumerate() {
                 let d = dist(a.position, o.center);
                 let clearance = d - a.radius - o.radius;
                 self.min_obstacle_clearance = Some(
@@ -304,10 +306,7 @@ impl Observer {
                         ContactKind::RobotObstacle,
                         a,
                         k,
-                        dist(
-                            robots[a as usize].position,
-                            body.obstacles[k as usize].center,
-                        ),
+                        dist(robots[a as usize].position, obstacles[k as usize].center),
                     )
                 }
             };
@@ -407,6 +406,7 @@ impl Observer {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use shared::world_state::WorldWriter;
     use shared::{RobotState, NO_TICK};
 
     fn header(tick: u64, robots: u32) -> WorldHeader {
@@ -418,19 +418,29 @@ mod tests {
         }
     }
 
-    fn body(positions: &[[f64; 2]], status: &[RobotStatus]) -> Box<WorldBody> {
-        let mut b = Box::new(WorldBody::EMPTY);
-        for (i, p) in positions.iter().enumerate() {
-            b.robots[i] = RobotState {
+    fn body(positions: &[[f64; 2]], status: &[RobotStatus]) -> Vec<RobotState> {
+        positions
+            .iter()
+            .enumerate()
+            .map(|(i, p)| RobotState {
                 id: i as u32,
                 position: *p,
                 goal: [9.0, 9.0],
                 radius: 0.1,
                 status: status[i] as u32,
                 ..RobotState::EMPTY
-            };
-        }
-        b
+            })
+            .collect()
+    }
+
+    /// Lets `o` see `robots` at the tick of `header`, as a monitor sees a
+    /// sample: laid out and read back.
+    fn see(o: &mut Observer, header: &WorldHeader, robots: &[RobotState]) {
+        let mut header = *header;
+        let words = WorldWriter::default()
+            .write(&mut header, robots, &[], 0.5)
+            .to_vec();
+        o.observe(&WorldView::new(&header, &words).unwrap());
     }
 
     #[test]
@@ -439,11 +449,11 @@ mod tests {
         let m = RobotStatus::Moving;
         let mut h = header(0, 2);
         h.planner.robot_safety = 0.25;
-        o.observe(&h, &body(&[[0.0, 0.0], [1.0, 0.0]], &[m, m]));
+        see(&mut o, &h, &body(&[[0.0, 0.0], [1.0, 0.0]], &[m, m]));
         for t in 1..4 {
             let mut h = header(t, 2);
             h.planner.robot_safety = 0.25;
-            o.observe(&h, &body(&[[0.0, 0.0], [0.15, 0.0]], &[m, m]));
+            see(&mut o, &h, &body(&[[0.0, 0.0], [0.15, 0.0]], &[m, m]));
         }
         assert_eq!(o.robot_collisions, 1);
         assert_eq!(o.safety_intrusions, 1);
@@ -455,15 +465,15 @@ mod tests {
     fn each_tick_yields_its_latency_row() {
         let mut o = Observer::new(0.1);
         let m = [RobotStatus::Moving];
-        o.observe(&header(0, 1), &body(&[[0.0, 0.0]], &m));
+        see(&mut o, &header(0, 1), &body(&[[0.0, 0.0]], &m));
         let mut b = body(&[[0.1, 0.0]], &m);
-        b.robots[0].plan_receive_ns = 300; // tick 0 was published at 0 ns
-        b.robots[0].plan_compute_end_ns = 500;
-        b.robots[0].plan_send_ns = 600;
-        b.robots[0].plan_arrival_ns = 1_000;
+        b[0].plan_receive_ns = 300; // tick 0 was published at 0 ns
+        b[0].plan_compute_end_ns = 500;
+        b[0].plan_send_ns = 600;
+        b[0].plan_arrival_ns = 1_000;
         let mut h = header(1, 1);
         h.previous_round_trip_ns = 1_000;
-        o.observe(&h, &b);
+        see(&mut o, &h, &b);
         let row = o.tick_latency.expect("a row for tick 0");
         assert_eq!((row.tick, row.plans), (0, 1));
         assert_eq!(
@@ -481,21 +491,29 @@ mod tests {
     fn unobserved_ticks_are_counted() {
         let mut o = Observer::new(0.1);
         let m = [RobotStatus::Moving];
-        o.observe(&header(0, 1), &body(&[[0.0, 0.0]], &m));
-        o.observe(&header(4, 1), &body(&[[0.0, 0.0]], &m));
+        see(&mut o, &header(0, 1), &body(&[[0.0, 0.0]], &m));
+        see(&mut o, &header(4, 1), &body(&[[0.0, 0.0]], &m));
         assert_eq!(o.ticks_unobserved, 3);
     }
 
     #[test]
     fn outages_open_and_close_with_the_status() {
         let mut o = Observer::new(0.1);
-        o.observe(&header(0, 1), &body(&[[0.0, 0.0]], &[RobotStatus::Moving]));
+        see(
+            &mut o,
+            &header(0, 1),
+            &body(&[[0.0, 0.0]], &[RobotStatus::Moving]),
+        );
         let mut lost = body(&[[0.0, 0.0]], &[RobotStatus::PlannerLost]);
-        lost.robots[0].killed_tick = 3;
-        lost.robots[0].lost_tick = 3;
-        o.observe(&header(4, 1), &lost);
-        o.observe(&header(5, 1), &lost);
-        o.observe(&header(7, 1), &body(&[[0.0, 0.0]], &[RobotStatus::Holding]));
+        lost[0].killed_tick = 3;
+        lost[0].lost_tick = 3;
+        see(&mut o, &header(4, 1), &lost);
+        see(&mut o, &header(5, 1), &lost);
+        see(
+            &mut o,
+            &header(7, 1),
+            &body(&[[0.0, 0.0]], &[RobotStatus::Holding]),
+        );
         let r = o.report("s", "f", Outcome::Finished);
         assert_eq!(
             r.planner_outages,

@@ -9,7 +9,7 @@ use iceoryx2::prelude::*;
 use shared::lifecycle::{self, WorldWatch};
 use shared::run_dir::{LatencyRow, Outcome, RunDir, TableWriter};
 use shared::services::{self, node_names, Access, Ipc, WorldStateService, WorldStateSubscriber};
-use shared::{signals, FleetName, Phase};
+use shared::{signals, FleetName, Phase, WorldView};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -194,7 +194,8 @@ impl Stream {
     fn open(service: &WorldStateService, run_dir: Option<&RunDir>) -> anyhow::Result<Self> {
         let states = service
             .subscriber_builder()
-            .buffer_size(services::MONITOR_BUFFER)
+            // As deep as the world made it for this fleet's size.
+            .buffer_size(service.static_config().subscriber_max_buffer_size())
             .create()
             .context("cannot subscribe to the monitor stream (is another monitor running?)")?;
         Ok(Self {
@@ -214,9 +215,8 @@ impl Stream {
             .receive()
             .context("cannot receive a world state")?
         {
-            let header = sample.user_header();
-            let phase = match header.check() {
-                Ok(phase) => phase,
+            let view = match WorldView::new(sample.user_header(), sample.payload()) {
+                Ok(view) => view,
                 Err(e) => {
                     self.rejected += 1;
                     warn!(
@@ -226,11 +226,11 @@ impl Stream {
                     continue;
                 }
             };
-            observer.observe(header, sample.payload());
+            observer.observe(&view);
             if let (Some(w), Some(row)) = (self.latency.as_mut(), observer.tick_latency) {
                 w.push(&row);
             }
-            ended = match phase {
+            ended = match view.phase {
                 Phase::Running => continue,
                 Phase::Finished => Some(Outcome::Finished),
                 Phase::Aborted => Some(Outcome::Aborted),

@@ -14,7 +14,7 @@ use shared::lifecycle::{self, WorldWatch};
 use shared::services::{
     self, node_names, Access, Ipc, PlanPublisher, WorldStateService, WorldStateSubscriber,
 };
-use shared::{signals, FleetName, Phase, Plan, RobotState, RobotStatus, WorldBody, WorldHeader};
+use shared::{signals, FleetName, Phase, Plan, RobotState, RobotStatus, WorldView};
 use std::time::{Duration, Instant};
 use tracing::{info, info_span, warn};
 
@@ -264,8 +264,15 @@ impl Planner {
             return Ok(None);
         };
         let receive_ns = monotonic_ns();
-        let (header, body) = (sample.user_header(), sample.payload());
-        let (me, method) = match self.judge(header, body)? {
+        let view = match WorldView::new(sample.user_header(), sample.payload()) {
+            Ok(view) => view,
+            Err(e) => {
+                self.reject(format_args!("{e}"));
+                return Ok(None);
+            }
+        };
+        let header = view.header;
+        let (me, method) = match self.judge(&view)? {
             Verdict::Plan(me, method) => (me, method),
             Verdict::Skip => return Ok(None),
             Verdict::Exit(code) => return Ok(Some(code)),
@@ -284,8 +291,8 @@ impl Planner {
         let snapshot = Snapshot {
             tick: header.tick,
             settings: &header.planner,
-            robots: body.robots(header),
-            obstacles: body.obstacles(header),
+            robots: view.robots(),
+            obstacles: view.obstacles(),
         };
         let started = Instant::now();
         let decision = self.decider.decide(method, &snapshot, me);
@@ -324,16 +331,9 @@ impl Planner {
 
     /// Decides whether and how to plan for a world state from another
     /// process, trusting nothing in it that was not checked.
-    fn judge<'a>(
-        &mut self,
-        header: &'a WorldHeader,
-        body: &'a WorldBody,
-    ) -> anyhow::Result<Verdict<'a>> {
-        let phase = match header.check() {
-            Ok(phase) => phase,
-            Err(e) => return Ok(self.reject(format_args!("{e}"))),
-        };
-        match phase {
+    fn judge<'a>(&mut self, view: &WorldView<'a>) -> anyhow::Result<Verdict<'a>> {
+        let header = view.header;
+        match view.phase {
             Phase::Finished => return Ok(Verdict::Exit(shared::exit::OK)),
             Phase::Aborted => return Ok(Verdict::Exit(shared::exit::INTERRUPTED)),
             Phase::Running => {}
@@ -342,7 +342,7 @@ impl Planner {
             return Ok(Verdict::Skip);
         }
         let robot = self.robot;
-        let Some(me) = body.robots(header).get(robot as usize) else {
+        let Some(me) = view.robots().get(robot as usize) else {
             return Err(BadInput(format!(
                 "the fleet has {} robots, there is no robot {robot}",
                 header.robot_count

@@ -9,6 +9,7 @@ pub mod args;
 pub mod clock;
 pub mod exit;
 pub mod faults;
+pub mod grid;
 pub mod lifecycle;
 pub mod logging;
 pub mod plan;
@@ -24,5 +25,5 @@ pub use plan::Plan;
 pub use services::{FleetName, FleetNameError};
 pub use world_state::{
     ObstacleState, Phase, PlannerAlgorithm, PlannerSettings, RobotState, RobotStatus, SafetyLayer,
-    WorldBody, WorldHeader, MAX_OBSTACLES, MAX_ROBOTS, NO_TICK,
+    WorldHeader, WorldView, MAX_OBSTACLES, MAX_ROBOTS, NO_TICK,
 };

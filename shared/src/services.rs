@@ -7,7 +7,7 @@
 //! crash left, finding and watching its processes) is in [`crate::lifecycle`].
 
 use crate::plan::Plan;
-use crate::world_state::{WorldBody, WorldHeader, MAX_ROBOTS};
+use crate::world_state::{Layout, WorldHeader};
 use iceoryx2::config::Config;
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::port::publisher::Publisher;
@@ -23,9 +23,9 @@ use iceoryx2::waitset::WaitSetCreateError;
 use std::fmt;
 
 pub type Ipc = ipc::Service;
-pub type WorldStateService = publish_subscribe::PortFactory<Ipc, WorldBody, WorldHeader>;
-pub type WorldStatePublisher = Publisher<Ipc, WorldBody, WorldHeader>;
-pub type WorldStateSubscriber = Subscriber<Ipc, WorldBody, WorldHeader>;
+pub type WorldStateService = publish_subscribe::PortFactory<Ipc, [u64], WorldHeader>;
+pub type WorldStatePublisher = Publisher<Ipc, [u64], WorldHeader>;
+pub type WorldStateSubscriber = Subscriber<Ipc, [u64], WorldHeader>;
 pub type PlanService = publish_subscribe::PortFactory<Ipc, Plan, ()>;
 pub type PlanPublisher = Publisher<Ipc, Plan, ()>;
 pub type PlanSubscriber = Subscriber<Ipc, Plan, ()>;
@@ -40,12 +40,49 @@ pub const ROOT: &str = "/dev/shm/iceoryx2/";
 /// Room above the fleet for tools that join (a launcher watching ticks, a
 /// second monitor, a planner started by hand while the old one is cleaned).
 const SLACK: usize = 8;
-/// Nodes that may touch a fleet-wide service: the world, every planner, the
-/// monitor, the launcher, plus slack.
-const FLEET_NODES: usize = MAX_ROBOTS + 2 * SLACK;
-/// Samples the monitor may fall behind by before it loses one. Its stream is
-/// separate so this depth costs nothing on the planners' service.
-pub const MONITOR_BUFFER: usize = 256;
+/// What the monitor's stream may take in shared memory, at most: its deep
+/// buffer holds this many bytes of samples.
+const MONITOR_STREAM_BYTES: usize = 32 << 20;
+
+/// How big a fleet's services are: set once, by the world, from its
+/// scenario. Openers ask for nothing, so they open a fleet of any size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Capacity {
+    pub robots: usize,
+    pub obstacles: usize,
+}
+
+impl Capacity {
+    /// Nodes that may touch a fleet-wide service: the world, every
+    /// planner, the monitor, the launcher, plus slack.
+    pub fn nodes(&self) -> usize {
+        self.robots + 2 * SLACK
+    }
+
+    /// Words of the largest world-state sample.
+    pub fn state_words(&self) -> usize {
+        Layout::capacity(self.robots, self.obstacles).words()
+    }
+
+    /// Samples the monitor may fall behind by before it loses one: deep
+    /// (256) for small fleets, fewer for large ones, so that its stream
+    /// stays within [`MONITOR_STREAM_BYTES`]. Its stream is separate so
+    /// this depth costs nothing on the planners' service.
+    pub fn monitor_buffer(&self) -> usize {
+        let sample = 8 * self.state_words() + std::mem::size_of::<WorldHeader>();
+        (MONITOR_STREAM_BYTES / (2 * sample)).clamp(16, 256)
+    }
+
+    /// Samples of the planners' stream. iceoryx2 reserves one per buffer
+    /// slot of every subscriber (4 per planner). A planner releases each
+    /// state once it has planned, and a full buffer gives back its oldest,
+    /// so what is held at once is the last two ticks, plus one per planner
+    /// stopped while it held one: reserve for 32 of those, and more in a
+    /// large fleet.
+    pub fn state_samples(&self) -> usize {
+        40 + self.robots / 16
+    }
+}
 
 /// A validated fleet name: it becomes part of file names in `/dev/shm`.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -138,10 +175,11 @@ pub mod node_names {
     }
 }
 
-/// Whether to create a service (the world) or open an existing one.
+/// Whether to create a service (the world, for a fleet of this capacity)
+/// or open an existing one.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Access {
-    Create,
+    Create(Capacity),
     Open,
 }
 
@@ -210,14 +248,20 @@ fn service_name(name: &str) -> TransportResult<ServiceName> {
     })
 }
 
-/// Creates or opens a built service, naming it in the error.
+/// Opens `$builder`, or creates it after `$size` (a closure that applies
+/// the creator's sizing to the builder and the capacity), naming the
+/// service in the error.
 macro_rules! finish {
-    ($builder:expr, $access:expr, $name:expr, $create:ident, $open:ident) => {
+    ($builder:expr, $access:expr, $name:expr, $create:ident, $open:ident, $size:expr) => {
         match $access {
-            Access::Create => $builder.create().map_err(|source| TransportError::$create {
-                name: $name,
-                source,
-            }),
+            Access::Create(capacity) => {
+                $size($builder, capacity)
+                    .create()
+                    .map_err(|source| TransportError::$create {
+                        name: $name,
+                        source,
+                    })
+            }
             Access::Open => $builder.open().map_err(|source| TransportError::$open {
                 name: $name,
                 source,
@@ -225,6 +269,8 @@ macro_rules! finish {
         }
     };
 }
+
+type StateBuilder = iceoryx2::service::builder::publish_subscribe::Builder<[u64], WorldHeader, Ipc>;
 
 /// World state for planners: shallow buffer, one sample of history so a
 /// planner that (re)joins mid-run gets the current tick at once.
@@ -236,20 +282,27 @@ pub fn world_state(
     let name = fleet.world_state();
     let builder = node
         .service_builder(&service_name(&name)?)
-        .publish_subscribe::<WorldBody>()
-        .user_header::<WorldHeader>()
-        .max_publishers(1)
-        .max_subscribers(MAX_ROBOTS + SLACK)
-        .max_nodes(FLEET_NODES)
-        .history_size(1)
-        .subscriber_max_buffer_size(2)
-        .subscriber_max_borrowed_samples(2)
-        .enable_safe_overflow(true);
-    finish!(builder, access, name, CreateStream, OpenStream)
+        .publish_subscribe::<[u64]>()
+        .user_header::<WorldHeader>();
+    finish!(
+        builder,
+        access,
+        name,
+        CreateStream,
+        OpenStream,
+        |b: StateBuilder, c: Capacity| b
+            .max_publishers(1)
+            .max_subscribers(c.robots + SLACK)
+            .max_nodes(c.nodes())
+            .history_size(1)
+            .subscriber_max_buffer_size(2)
+            .subscriber_max_borrowed_samples(2)
+            .enable_safe_overflow(true)
+    )
 }
 
 /// World state for the monitor: deep buffer so a descheduled monitor still
-/// checks every tick.
+/// checks every tick ([`Capacity::monitor_buffer`]).
 pub fn monitor_state(
     node: &Node<Ipc>,
     fleet: &FleetName,
@@ -258,20 +311,49 @@ pub fn monitor_state(
     let name = fleet.monitor_state();
     let builder = node
         .service_builder(&service_name(&name)?)
-        .publish_subscribe::<WorldBody>()
-        .user_header::<WorldHeader>()
-        .max_publishers(1)
-        .max_subscribers(2)
-        .max_nodes(4)
-        .history_size(0)
-        .subscriber_max_buffer_size(MONITOR_BUFFER)
-        .subscriber_max_borrowed_samples(2)
-        .enable_safe_overflow(true);
-    finish!(builder, access, name, CreateStream, OpenStream)
+        .publish_subscribe::<[u64]>()
+        .user_header::<WorldHeader>();
+    finish!(
+        builder,
+        access,
+        name,
+        CreateStream,
+        OpenStream,
+        |b: StateBuilder, c: Capacity| b
+            .max_publishers(1)
+            .max_subscribers(2)
+            .max_nodes(4)
+            .history_size(0)
+            .subscriber_max_buffer_size(c.monitor_buffer())
+            .subscriber_max_borrowed_samples(2)
+            .enable_safe_overflow(true)
+    )
+}
+
+/// The world's publisher of `service` (planners' or monitor's) for a fleet
+/// of `capacity`: samples as large as the largest state, and, for the
+/// planners' stream, [`Capacity::state_samples`] of them.
+pub fn state_publisher(
+    service: &WorldStateService,
+    capacity: Capacity,
+    for_planners: bool,
+) -> Result<WorldStatePublisher, iceoryx2::port::publisher::PublisherCreateError> {
+    let builder = service
+        .publisher_builder()
+        .initial_max_slice_len(capacity.state_words());
+    if for_planners {
+        let samples = capacity.state_samples();
+        builder
+            .override_sample_preallocation(move |_| samples)
+            .create()
+    } else {
+        builder.create()
+    }
 }
 
 /// One robot's plans. `max_publishers(1)` is the rule that refuses a second
-/// live planner for the same robot: its publisher cannot be created.
+/// live planner for the same robot: its publisher cannot be created. The
+/// same sizing is asked for on open, so a plan service is known for one.
 pub fn plan(
     node: &Node<Ipc>,
     fleet: &FleetName,
@@ -289,8 +371,10 @@ pub fn plan(
         .subscriber_max_buffer_size(4)
         .subscriber_max_borrowed_samples(2)
         .enable_safe_overflow(true);
-    finish!(builder, access, name, CreateStream, OpenStream)
+    finish!(builder, access, name, CreateStream, OpenStream, |b, _| b)
 }
+
+type EventBuilder = iceoryx2::service::builder::event::Builder<Ipc>;
 
 /// Wakes planners and the monitor when a new world state is out.
 pub fn world_tick(
@@ -299,13 +383,18 @@ pub fn world_tick(
     access: Access,
 ) -> TransportResult<EventService> {
     let name = fleet.world_tick();
-    let builder = node
-        .service_builder(&service_name(&name)?)
-        .event()
-        .max_notifiers(2)
-        .max_listeners(MAX_ROBOTS + SLACK)
-        .max_nodes(FLEET_NODES);
-    finish!(builder, access, name, CreateEvent, OpenEvent)
+    let builder = node.service_builder(&service_name(&name)?).event();
+    finish!(
+        builder,
+        access,
+        name,
+        CreateEvent,
+        OpenEvent,
+        |b: EventBuilder, c: Capacity| b
+            .max_notifiers(2)
+            .max_listeners(c.robots + SLACK)
+            .max_nodes(c.nodes())
+    )
 }
 
 /// A per-robot wake-up event: the alternative to [`world_tick`] that
@@ -324,7 +413,7 @@ pub fn robot_tick(
         .max_notifiers(2)
         .max_listeners(2)
         .max_nodes(4);
-    finish!(builder, access, name, CreateEvent, OpenEvent)
+    finish!(builder, access, name, CreateEvent, OpenEvent, |b, _| b)
 }
 
 /// Wakes the world when a plan is out.
@@ -334,16 +423,21 @@ pub fn plans_ready(
     access: Access,
 ) -> TransportResult<EventService> {
     let name = fleet.plans_ready();
-    let builder = node
-        .service_builder(&service_name(&name)?)
-        .event()
-        .max_notifiers(MAX_ROBOTS + SLACK)
-        .max_listeners(4)
-        // Planners notify with their robot id, so the world drains only the
-        // subscriber that has something.
-        .event_id_max_value(MAX_ROBOTS)
-        .max_nodes(FLEET_NODES);
-    finish!(builder, access, name, CreateEvent, OpenEvent)
+    let builder = node.service_builder(&service_name(&name)?).event();
+    finish!(
+        builder,
+        access,
+        name,
+        CreateEvent,
+        OpenEvent,
+        |b: EventBuilder, c: Capacity| b
+            .max_notifiers(c.robots + SLACK)
+            .max_listeners(4)
+            // Planners notify with their robot id, so the world drains only the
+            // subscriber that has something.
+            .event_id_max_value(c.robots)
+            .max_nodes(c.nodes())
+    )
 }
 
 /// Who removes what dead processes of the fleet left behind.

@@ -10,8 +10,9 @@ use anyhow::Context;
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 use shared::clock::monotonic_ns;
-use shared::services::{self, Access};
-use shared::{signals, FleetName, Phase, Plan, PlannerSettings, WorldBody, WorldHeader};
+use shared::services::{self, Access, Capacity};
+use shared::world_state::WorldWriter;
+use shared::{signals, FleetName, Phase, Plan, PlannerSettings, RobotState, WorldHeader};
 use std::time::{Duration, Instant};
 
 /// What the floor publisher prints: the round trip of the bare transport,
@@ -174,10 +175,24 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
         services::DeadNodeCleanup::Explicit,
     )?;
     let n = args.robots as usize;
+    // The fleet's sizes and payload, with none of its content: the same
+    // bytes cross the same services.
+    let capacity = Capacity {
+        robots: n,
+        obstacles: 0,
+    };
+    let create = Access::Create(capacity);
+    let robots: Vec<RobotState> = (0..args.robots)
+        .map(|id| RobotState {
+            id,
+            ..RobotState::EMPTY
+        })
+        .collect();
+    let mut writer = WorldWriter::default();
     let mut plans = Vec::with_capacity(n);
     let mut plan_services = Vec::with_capacity(n);
     for robot in 0..args.robots {
-        let s = services::plan(&node, &fleet, robot, Access::Create)?;
+        let s = services::plan(&node, &fleet, robot, create)?;
         plans.push(
             s.subscriber_builder()
                 .create()
@@ -185,11 +200,11 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
         );
         plan_services.push(s);
     }
-    let ready = services::plans_ready(&node, &fleet, Access::Create)?
+    let ready = services::plans_ready(&node, &fleet, create)?
         .listener_builder()
         .create()
         .context("floor: the listener")?;
-    let tick = services::world_tick(&node, &fleet, Access::Create)?
+    let tick = services::world_tick(&node, &fleet, create)?
         .notifier_builder()
         .create()
         .context("floor: the notifier")?;
@@ -197,23 +212,21 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
     if args.wake == Wake::PerRobot {
         for robot in 0..args.robots {
             per_robot.push(
-                services::robot_tick(&node, &fleet, robot, Access::Create)?
+                services::robot_tick(&node, &fleet, robot, create)?
                     .notifier_builder()
                     .create()
                     .context("floor: a robot notifier")?,
             );
         }
     }
-    let state = services::world_state(&node, &fleet, Access::Create)?
-        .publisher_builder()
-        .create()
+    let state_service = services::world_state(&node, &fleet, create)?;
+    let state = services::state_publisher(&state_service, capacity, true)
         .context("floor: the publisher")?;
     let waitset = services::waitset().context("floor: a WaitSet")?;
     let _signal_guard = signals::attach(&waitset).context("floor: the signal wake-up")?;
     let guard = waitset
         .attach_notification(&ready)
         .context("floor: the attachment")?;
-    let body = Box::new(WorldBody::EMPTY);
 
     let until = Instant::now() + Duration::from_secs(20);
     while plan_services
@@ -243,13 +256,15 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
         } else {
             Phase::Running
         };
-        let mut sample = state.loan_uninit().context("floor: a sample")?;
-        let publish = header(t, args.robots, phase);
+        let mut publish = header(t, args.robots, phase);
+        let words = writer.write(&mut publish, &robots, &[], 1.0);
+        let mut sample = state
+            .loan_slice_uninit(words.len())
+            .context("floor: a sample")?
+            .write_from_slice(words);
+        publish.publish_ns = monotonic_ns();
         *sample.user_header_mut() = publish;
-        sample
-            .write_payload(*body)
-            .send()
-            .context("floor: a send")?;
+        sample.send().context("floor: a send")?;
         if per_robot.is_empty() || phase == Phase::Finished {
             tick.notify().context("floor: a notify")?;
         }

@@ -8,13 +8,20 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 use shared::clock::monotonic_ns;
-use shared::services::{self, Access, Ipc, PlanService, PlanSubscriber, WorldStatePublisher};
+use shared::scenario::Scenario;
+use shared::services::{
+    self, Access, Capacity, Ipc, PlanService, PlanSubscriber, WorldStatePublisher,
+};
+use shared::world_state::WorldWriter;
 use shared::{FleetName, Phase, RobotStatus};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
 
 /// Everything the world publishes on and listens to.
 pub struct Ports {
+    /// The smallest cell of the published grids: about what a planner's
+    /// step and the bodies around it cover.
+    min_cell: f64,
     state: WorldStatePublisher,
     monitor: WorldStatePublisher,
     tick: Notifier<Ipc>,
@@ -27,14 +34,20 @@ pub struct Ports {
 }
 
 impl Ports {
-    /// Creates the fleet's services for `robots` robots; None if a signal
+    /// Creates the fleet's services, sized for `scenario`; None if a signal
     /// came first. Creating a service takes milliseconds, so at a hundred
     /// robots the signal is looked for between services, not after all.
     pub fn create(
         node: &Node<Ipc>,
         fleet: &FleetName,
-        robots: usize,
+        scenario: &Scenario,
     ) -> anyhow::Result<Option<Self>> {
+        let robots = scenario.robots.len();
+        let capacity = Capacity {
+            robots,
+            obstacles: scenario.obstacles.len(),
+        };
+        let create = Access::Create(capacity);
         // Every other service first: planners and the monitor take the world
         // state service as the sign that the whole fleet's services exist.
         let mut plan_services = Vec::with_capacity(robots);
@@ -43,7 +56,7 @@ impl Ports {
             if shared::signals::received().is_some() {
                 return Ok(None);
             }
-            let service = services::plan(node, fleet, robot, Access::Create).with_context(|| {
+            let service = services::plan(node, fleet, robot, create).with_context(|| {
                 format!("is a world of fleet {fleet} already running? Use another --fleet name (after a crash, `fleet run` clears a fleet name nothing uses)")
             })?;
             plans.push(
@@ -54,24 +67,25 @@ impl Ports {
             );
             plan_services.push(service);
         }
-        let ready = services::plans_ready(node, fleet, Access::Create)?
+        let ready = services::plans_ready(node, fleet, create)?
             .listener_builder()
             .create()
             .context("cannot create the world's plan listener")?;
-        let tick = services::world_tick(node, fleet, Access::Create)?
+        let tick = services::world_tick(node, fleet, create)?
             .notifier_builder()
             .create()
             .context("cannot create the world's tick notifier")?;
-        let monitor_service = services::monitor_state(node, fleet, Access::Create)?;
-        let monitor = monitor_service
-            .publisher_builder()
-            .create()
+        let monitor_service = services::monitor_state(node, fleet, create)?;
+        let monitor = services::state_publisher(&monitor_service, capacity, false)
             .context("cannot create the world's monitor publisher")?;
-        let state = services::world_state(node, fleet, Access::Create)?
-            .publisher_builder()
-            .create()
+        let state_service = services::world_state(node, fleet, create)?;
+        let state = services::state_publisher(&state_service, capacity, true)
             .context("cannot create the world's state publisher")?;
+        let largest = scenario.robots.iter().map(|r| r.radius).fold(0.0, f64::max);
+        let p = &scenario.planner;
+        let min_cell = 2.0 * p.step_radius + 2.0 * largest + p.safety_margin;
         Ok(Some(Self {
+            min_cell,
             state,
             monitor,
             tick,
@@ -140,33 +154,35 @@ impl Ports {
     }
 
     /// Publishes the state of `sim` in `phase` to the planners, then the
-    /// monitor, and wakes them. Both samples carry one publish stamp, taken
+    /// monitor, and wakes them, laid out by `writer` (its buffers are kept
+    /// from tick to tick). Both samples carry one publish stamp, taken
     /// just before the planners' is sent, so the round trip and the down
     /// hop the monitor computes start where the planners' wait ends.
     /// Returns that stamp.
-    pub fn publish(&self, sim: &Sim, phase: Phase) -> anyhow::Result<u64> {
-        let mut planners = self
-            .state
-            .loan_uninit()
-            .context("cannot loan a world-state sample")?;
-        let mut monitor = self
-            .monitor
-            .loan_uninit()
-            .context("cannot loan a world-state sample")?;
-        let publish_ns = monotonic_ns();
-        let header = sim.header(phase, publish_ns);
+    pub fn publish(
+        &self,
+        writer: &mut WorldWriter,
+        sim: &Sim,
+        phase: Phase,
+    ) -> anyhow::Result<u64> {
+        let mut header = sim.header(phase, 0);
+        let words = writer.write(&mut header, sim.robots(), sim.obstacles(), self.min_cell);
+        let loan = |publisher: &WorldStatePublisher| {
+            publisher
+                .loan_slice_uninit(words.len())
+                .context("cannot loan a world-state sample")
+        };
+        let mut planners = loan(&self.state)?.write_from_slice(words);
+        let mut monitor = loan(&self.monitor)?.write_from_slice(words);
+        header.publish_ns = monotonic_ns();
         *planners.user_header_mut() = header;
         *monitor.user_header_mut() = header;
-        planners
-            .write_payload(*sim.body())
-            .send()
-            .context("cannot send the world state")?;
+        planners.send().context("cannot send the world state")?;
         monitor
-            .write_payload(*sim.body())
             .send()
             .context("cannot send the world state to the monitor")?;
         self.tick.notify().context("cannot notify planners")?;
-        Ok(publish_ns)
+        Ok(header.publish_ns)
     }
 
     /// A lost robot whose plan service has a publisher again has a planner.

@@ -12,6 +12,7 @@ use shared::lifecycle;
 use shared::run_dir::{MemorySample, RunDir, TableWriter, TrajectoryRow};
 use shared::scenario::Scenario;
 use shared::services::{self, node_names};
+use shared::world_state::WorldWriter;
 use shared::{signals, FleetName, Phase};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -260,7 +261,7 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     )?;
     node.try_cleanup_dead_nodes();
     let n = scenario.robots.len();
-    let Some(ports) = Ports::create(&node, &fleet, n)? else {
+    let Some(ports) = Ports::create(&node, &fleet, &scenario)? else {
         let signal = signals::received().expect("creation stops only for a signal");
         return Ok(WorldExit::Signalled(signal));
     };
@@ -277,6 +278,7 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     let schedule = FaultSchedule::new(&args.kills, args.restart_after, n);
     let mut sim = Sim::new(scenario);
     let mut collector = Collector::new(n);
+    let mut writer = WorldWriter::default();
 
     let startup = Duration::from_millis(args.startup_timeout_ms);
     let mut stop = !ports.wait_for_fleet(&waitset, args.expect_monitor, startup)?;
@@ -303,7 +305,7 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         } else {
             Phase::Running
         };
-        let publish_ns = ports.publish(&sim, phase)?;
+        let publish_ns = ports.publish(&mut writer, &sim, phase)?;
         if phase != Phase::Running {
             // A run stopped mid-tick has recorded this tick already.
             if let (Some(t), false) = (trajectory.as_mut(), recorded == Some(sim.tick)) {

@@ -6,7 +6,7 @@ use crate::kinematics::{follow, Limits, Pose};
 use shared::scenario::{Algorithm, Kinematics, ObstacleSpec, Safety, Scenario};
 use shared::{
     ObstacleState, Phase, Plan, PlannerAlgorithm, PlannerSettings, RobotState, RobotStatus,
-    SafetyLayer, WorldBody, WorldHeader, NO_TICK,
+    SafetyLayer, WorldHeader, NO_TICK,
 };
 
 /// Why a plan from a planner process was not trusted.
@@ -85,7 +85,8 @@ pub struct Sim {
     pub tick: u64,
     pub counters: Counters,
     pub previous_round_trip_ns: u64,
-    body: Box<WorldBody>,
+    robots: Vec<RobotState>,
+    obstacles: Vec<ObstacleState>,
     limits: Limits,
     /// Per obstacle, the index of the waypoint it is heading for.
     next_waypoint: Vec<usize>,
@@ -93,9 +94,11 @@ pub struct Sim {
 
 impl Sim {
     pub fn new(scenario: Scenario) -> Self {
-        let mut body = Box::new(WorldBody::EMPTY);
-        for (i, spec) in scenario.robots.iter().enumerate() {
-            body.robots[i] = RobotState {
+        let robots = scenario
+            .robots
+            .iter()
+            .enumerate()
+            .map(|(i, spec)| RobotState {
                 id: i as u32,
                 status: RobotStatus::Moving as u32,
                 position: spec.start,
@@ -104,17 +107,19 @@ impl Sim {
                 goal: spec.goal,
                 radius: spec.radius,
                 ..RobotState::EMPTY
-            };
-        }
-        for (i, spec) in scenario.obstacles.iter().enumerate() {
-            body.obstacles[i] = ObstacleState {
+            })
+            .collect();
+        let obstacles = scenario
+            .obstacles
+            .iter()
+            .map(|spec| ObstacleState {
                 center: spec.center,
                 radius: spec.radius,
                 safety: spec.safety,
                 velocity: initial_velocity(spec),
                 course_time: course_time(spec, spec.center, 0),
-            };
-        }
+            })
+            .collect();
         let next_waypoint = vec![0; scenario.obstacles.len()];
         let limits = Limits {
             max_speed: scenario.planner.step_radius / scenario.world.dt,
@@ -125,7 +130,8 @@ impl Sim {
             tick: 0,
             counters: Counters::default(),
             previous_round_trip_ns: 0,
-            body,
+            robots,
+            obstacles,
             limits,
             next_waypoint,
         };
@@ -138,31 +144,30 @@ impl Sim {
     }
 
     pub fn robots(&self) -> &[RobotState] {
-        &self.body.robots[..self.robot_count()]
+        &self.robots
     }
 
     pub fn robot(&self, i: usize) -> &RobotState {
-        &self.body.robots[i]
+        &self.robots[i]
     }
 
     pub fn status(&self, i: usize) -> RobotStatus {
-        RobotStatus::from_wire(self.body.robots[i].status)
-            .expect("the world writes only known statuses")
+        RobotStatus::from_wire(self.robots[i].status).expect("the world writes only known statuses")
     }
 
     pub fn set_status(&mut self, i: usize, status: RobotStatus) {
-        self.body.robots[i].status = status as u32;
+        self.robots[i].status = status as u32;
     }
 
     /// Records that robot `i`'s planner was killed just before this tick.
     pub fn mark_killed(&mut self, i: usize) {
-        self.body.robots[i].killed_tick = self.tick;
+        self.robots[i].killed_tick = self.tick;
     }
 
     /// Declares robot `i`'s planner lost at this tick. An outage the world
     /// did not cause (a crash, a `kill -9` by hand) is dated by this tick.
     pub fn mark_lost(&mut self, i: usize) {
-        let r = &mut self.body.robots[i];
+        let r = &mut self.robots[i];
         // `killed_tick` belongs to this outage only if it is newer than the
         // previous outage's detection.
         let killed_now =
@@ -174,8 +179,8 @@ impl Sim {
         r.status = RobotStatus::PlannerLost as u32;
     }
 
-    pub fn body(&self) -> &WorldBody {
-        &self.body
+    pub fn obstacles(&self) -> &[ObstacleState] {
+        &self.obstacles
     }
 
     /// Whether the world waits for a plan from robot `i` this tick.
@@ -238,6 +243,8 @@ impl Sim {
             plans_rejected: self.counters.plans_rejected,
             plans_late: self.counters.plans_late,
             previous_round_trip_ns: self.previous_round_trip_ns,
+            // The layout fills in the grids and extents.
+            ..WorldHeader::default()
         }
     }
 
@@ -249,7 +256,7 @@ impl Sim {
         let kinematics = self.scenario.world.kinematics;
         for i in 0..self.robot_count() {
             let status = self.status(i);
-            let robot = &mut self.body.robots[i];
+            let robot = &mut self.robots[i];
             let before = robot.position;
             match (status, plans.get(i).copied().flatten()) {
                 (RobotStatus::Arrived, _) => {}
@@ -293,7 +300,7 @@ impl Sim {
             ];
         }
         for (k, spec) in self.scenario.obstacles.iter().enumerate() {
-            let o = &mut self.body.obstacles[k];
+            let o = &mut self.obstacles[k];
             if spec.waypoints.is_empty() {
                 o.center[0] += o.velocity[0] * dt;
                 o.center[1] += o.velocity[1] * dt;
@@ -310,7 +317,7 @@ impl Sim {
 
     fn update_arrivals(&mut self) {
         let tolerance = self.scenario.world.goal_tolerance;
-        for robot in &mut self.body.robots[..self.scenario.robots.len()] {
+        for robot in &mut self.robots {
             let d = (robot.position[0] - robot.goal[0]).hypot(robot.position[1] - robot.goal[1]);
             if d < tolerance {
                 robot.status = RobotStatus::Arrived as u32;
@@ -502,33 +509,33 @@ mod tests {
     #[test]
     fn obstacles_move_in_straight_lines() {
         let mut s = sim(&format!("{ONE}[[obstacles]]\ncenter = [0.0, 2.0]\nradius = 0.1\nsafety = 0.2\nvelocity = [0.1, 0.0]\n"));
-        assert_eq!(s.body().obstacles[0].course_time, f64::INFINITY);
+        assert_eq!(s.obstacles()[0].course_time, f64::INFINITY);
         s.step(&[None]);
         s.step(&[None]);
-        assert!((s.body().obstacles[0].center[0] - 0.2).abs() < 1e-12);
-        assert_eq!(s.body().obstacles[0].course_time, f64::INFINITY);
+        assert!((s.obstacles()[0].center[0] - 0.2).abs() < 1e-12);
+        assert_eq!(s.obstacles()[0].course_time, f64::INFINITY);
     }
 
     #[test]
     fn obstacles_patrol_their_waypoints_at_constant_speed() {
         let patrol = format!("{ONE}[[obstacles]]\ncenter = [0.0, 2.0]\nradius = 0.1\nsafety = 0.2\nwaypoints = [[1.0, 2.0], [1.0, 3.0]]\nspeed = 0.4\n");
         let mut s = sim(&patrol);
-        assert!((s.body().obstacles[0].velocity[0] - 0.4).abs() < 1e-12);
+        assert!((s.obstacles()[0].velocity[0] - 0.4).abs() < 1e-12);
         // The course lasts until the next waypoint: 1 m at 0.4 m/s, then,
         // 3 ticks on, 0.8 m short of (1, 3) on the next leg.
-        let course = |s: &Sim| s.body().obstacles[0].course_time;
+        let course = |s: &Sim| s.obstacles()[0].course_time;
         assert!((course(&s) - 2.5).abs() < 1e-9, "{}", course(&s));
         let mut probe = sim(&patrol);
         for _ in 0..3 {
             probe.step(&[None]);
         }
         assert!((course(&probe) - 2.0).abs() < 1e-9, "{}", course(&probe));
-        assert!(probe.body().obstacles[0].velocity[1] > 0.39);
-        let mut previous = s.body().obstacles[0].center;
+        assert!(probe.obstacles()[0].velocity[1] > 0.39);
+        let mut previous = s.obstacles()[0].center;
         let mut path = 0.0;
         for _ in 0..10 {
             s.step(&[None]);
-            let c = s.body().obstacles[0].center;
+            let c = s.obstacles()[0].center;
             let moved = (c[0] - previous[0]).hypot(c[1] - previous[1]);
             assert!(moved <= 0.4 + 1e-12, "moved {moved}");
             path += 0.4;
@@ -537,7 +544,7 @@ mod tests {
         // 4 m along (0,2) -> (1,2) -> (1,3) -> (1,2) -> (1,3): the loop
         // closes from the last waypoint back to the first, not to the start.
         assert!(path > 3.99);
-        let c = s.body().obstacles[0].center;
+        let c = s.obstacles()[0].center;
         assert!(
             (c[0] - 1.0).abs() < 1e-9 && (c[1] - 3.0).abs() < 1e-9,
             "{c:?}"
