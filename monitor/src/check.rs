@@ -6,7 +6,6 @@ use shared::run_dir::{
     RobotReport,
 };
 use shared::{RobotStatus, WorldHeader, WorldView};
-use std::collections::HashSet;
 
 /// A robot that moved less than this over [`STALL_TICKS`] ticks, away from
 /// its goal, is stalled.
@@ -17,6 +16,14 @@ const EVENTS_KEPT: usize = 100;
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// The largest, or infinite (every pair) where one is not a number.
+fn widest<const N: usize>(reaches: [f64; N]) -> f64 {
+    reaches.into_iter().fold(
+        0.0,
+        |w, r| if r.is_nan() { f64::INFINITY } else { w.max(r) },
+    )
 }
 
 fn histogram() -> Histogram<u64> {
@@ -44,7 +51,9 @@ fn percentiles(h: &Histogram<u64>) -> Percentiles {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// Ordered by robot, then robots before obstacles: the order new contacts
+/// are reported in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 enum Pair {
     Robots(u32, u32),
     Obstacle(u32, u32),
@@ -68,8 +77,12 @@ pub struct Observer {
     path_length: Vec<f64>,
     arrived_tick: Vec<Option<u64>>,
     stall: Vec<StallTrack>,
-    contacts: HashSet<Pair>,
-    intrusions: HashSet<Pair>,
+    /// Last tick's pairs in contact and intruding, sorted.
+    contacts: Vec<Pair>,
+    intrusions: Vec<Pair>,
+    scratch_contacts: Vec<Pair>,
+    scratch_intrusions: Vec<Pair>,
+    near: Vec<u32>,
     pub robot_collisions: u64,
     pub obstacle_collisions: u64,
     pub safety_intrusions: u64,
@@ -108,8 +121,11 @@ impl Observer {
             path_length: Vec::new(),
             arrived_tick: Vec::new(),
             stall: Vec::new(),
-            contacts: HashSet::new(),
-            intrusions: HashSet::new(),
+            contacts: Vec::new(),
+            intrusions: Vec::new(),
+            scratch_contacts: Vec::new(),
+            scratch_intrusions: Vec::new(),
+            near: Vec::new(),
             robot_collisions: 0,
             obstacle_collisions: 0,
             safety_intrusions: 0,
@@ -148,11 +164,10 @@ impl Observer {
         self.last.map(|(t, _)| t)
     }
 
-    /// Takes one world state (already checked with `WorldHeader::check`).
+    /// Takes one world state.
     pub fn observe(&mut self, view: &WorldView) {
         let header = view.header;
         let robots = view.robots();
-        let obstacles = view.obstacles();
         let tick = header.tick;
         self.tick_latency = None;
         if let Some((last_tick, _)) = self.last {
@@ -254,10 +269,54 @@ impl Observer {
             }
         }
 
-        let mut contacts = HashSet::new();
-        let mut intrusions = HashSet::new();
+        self.check_pairs(view);
+    }
+
+    /// Contacts, intrusions and the closest approaches of this tick. Only
+    /// pairs that can count are looked at, found through the world's
+    /// grids: those in contact or intruding (within the largest radii and
+    /// security radius) and those closer than the closest so far (nothing
+    /// farther can lower a minimum). Until there is a closest, every pair.
+    /// The report is the same as from looking at every pair.
+    fn check_pairs(&mut self, view: &WorldView) {
+        let (robots, obstacles) = (view.robots(), view.obstacles());
+        let e = &view.header.extents;
+        let far = |m: Option<f64>| m.unwrap_or(f64::INFINITY);
+        // No term for the closest distance: the pair of the closest
+        // clearance is at most that plus two of the largest radii apart,
+        // and the closest distance is no farther than that pair.
+        let robot_reach = widest([
+            2.0 * e.robot_radius,
+            self.robot_safety,
+            far(self.min_robot_clearance) + 2.0 * e.robot_radius,
+        ]);
+        let obstacle_reach = widest([
+            e.robot_radius + e.obstacle_radius,
+            e.obstacle_safety,
+            far(self.min_obstacle_clearance) + e.robot_radius + e.obstacle_radius,
+        ]);
+        // Rounding in the grid's own arithmetic is covered by a hair more.
+        let slack = |reach: f64| reach * (1.0 + 1e-9) + 1e-9;
+        let mut contacts = std::mem::take(&mut self.scratch_contacts);
+        let mut intrusions = std::mem::take(&mut self.scratch_intrusions);
+        let mut near = std::mem::take(&mut self.near);
+        contacts.clear();
+        intrusions.clear();
         for (i, a) in robots.iter().enumerate() {
-            for b in &robots[i + 1..] {
+            near.clear();
+            // A grid that cannot be read is the world's fault: look at all.
+            if view
+                .robots_near(a.position, slack(robot_reach), &mut near)
+                .is_err()
+            {
+                near.clear();
+                near.extend(0..robots.len() as u32);
+            }
+            for b in near
+                .iter()
+                .filter(|&&j| j as usize > i)
+                .map(|&j| &robots[j as usize])
+            {
                 let d = dist(a.position, b.position);
                 self.min_robot_distance = Some(self.min_robot_distance.map_or(d, |m| m.min(d)));
                 let clearance = d - a.radius - b.radius;
@@ -267,29 +326,45 @@ impl Observer {
                 );
                 let pair = Pair::Robots(a.id, b.id);
                 if d < a.radius + b.radius {
-                    contacts.insert(pair);
+                    contacts.push(pair);
                 }
                 if d < self.robot_safety {
-                    intrusions.insert(pair);
+                    intrusions.push(pair);
                 }
             }
-            for (k, o) in obstacles.iter().enumerate() {
+            near.clear();
+            if view
+                .obstacles_near(a.position, slack(obstacle_reach), &mut near)
+                .is_err()
+            {
+                near.clear();
+                near.extend(0..obstacles.len() as u32);
+            }
+            for &k in &near {
+                let o = &obstacles[k as usize];
                 let d = dist(a.position, o.center);
                 let clearance = d - a.radius - o.radius;
                 self.min_obstacle_clearance = Some(
                     self.min_obstacle_clearance
                         .map_or(clearance, |m| m.min(clearance)),
                 );
-                let pair = Pair::Obstacle(a.id, k as u32);
+                let pair = Pair::Obstacle(a.id, k);
                 if clearance < 0.0 {
-                    contacts.insert(pair);
+                    contacts.push(pair);
                 }
                 if d < o.safety {
-                    intrusions.insert(pair);
+                    intrusions.push(pair);
                 }
             }
         }
-        for pair in contacts.difference(&self.contacts) {
+        // Sorted, so that new contacts are reported in a fixed order.
+        contacts.sort_unstable();
+        intrusions.sort_unstable();
+        let tick = view.header.tick;
+        for pair in contacts
+            .iter()
+            .filter(|p| self.contacts.binary_search(p).is_err())
+        {
             let (kind, a, b, d) = match *pair {
                 Pair::Robots(a, b) => {
                     self.robot_collisions += 1;
@@ -320,9 +395,15 @@ impl Observer {
                 });
             }
         }
-        self.safety_intrusions += intrusions.difference(&self.intrusions).count() as u64;
-        self.contacts = contacts;
-        self.intrusions = intrusions;
+        let new_intrusions = intrusions
+            .iter()
+            .filter(|p| self.intrusions.binary_search(p).is_err())
+            .count();
+        self.safety_intrusions += new_intrusions as u64;
+        // This tick's sets become the last; the last's buffers the scratch.
+        self.scratch_contacts = std::mem::replace(&mut self.contacts, contacts);
+        self.scratch_intrusions = std::mem::replace(&mut self.intrusions, intrusions);
+        self.near = near;
     }
 
     /// Whether the run passed: every robot arrived and nothing collided.
@@ -525,5 +606,118 @@ mod tests {
             }]
         );
         assert_eq!(NO_TICK, u64::MAX);
+    }
+
+    /// Looking only at the pairs the grids give reports exactly what
+    /// looking at every pair does (a grid of one cell gives every pair):
+    /// on a crowd wandering among obstacles, bumping and parting.
+    mod through_the_grids {
+        use super::*;
+        use proptest::prelude::*;
+        use shared::ObstacleState;
+
+        fn obstacle(center: [f64; 2], radius: f64) -> ObstacleState {
+            ObstacleState {
+                center,
+                radius,
+                safety: radius + 0.1,
+                velocity: [0.0; 2],
+                course_time: f64::INFINITY,
+            }
+        }
+
+        /// The closest clearance can shrink between bodies farther apart
+        /// than any contact, intrusion or closest distance: big robots
+        /// 1.5 m apart (clearance 0.5) beyond small ones 1 m apart
+        /// (clearance 0.9); a robot closing in on a far obstacle.
+        #[test]
+        fn a_closing_pair_far_from_every_other_lowers_the_minimum() {
+            let mut o = Observer::new(0.1);
+            for (tick, gap) in [1.6, 1.5].into_iter().enumerate() {
+                let mut robots = body(
+                    &[
+                        [0.0, 0.0],
+                        [1.0, 0.0],
+                        [0.0, 5.0],
+                        [gap, 5.0],
+                        [100.0, 100.0 + 20.0 * gap],
+                    ],
+                    &[RobotStatus::Moving; 5],
+                );
+                for (r, radius) in robots.iter_mut().zip([0.05, 0.05, 0.5, 0.5, 0.1]) {
+                    r.radius = radius;
+                }
+                // The second obstacle spans the grid past the robot.
+                let obstacles = [obstacle([100.0, 100.0], 0.1), obstacle([100.0, 200.0], 0.1)];
+                let mut h = header(tick as u64, 5);
+                h.planner.robot_safety = 0.25;
+                let words = WorldWriter::default()
+                    .write(&mut h, &robots, &obstacles, 0.05)
+                    .to_vec();
+                o.observe(&WorldView::new(&h, &words).unwrap());
+            }
+            assert!((o.min_robot_clearance.unwrap() - 0.5).abs() < 1e-12);
+            assert!((o.min_obstacle_clearance.unwrap() - 29.8).abs() < 1e-12);
+            assert!((o.min_robot_distance.unwrap() - 1.0).abs() < 1e-12);
+        }
+
+        /// One tick's robots and obstacles, from a walk of `steps`.
+        fn crowd(start: &[[f64; 2]], steps: &[Vec<[f64; 2]>], tick: usize) -> Vec<RobotState> {
+            let status = vec![RobotStatus::Moving; start.len()];
+            let mut at = body(start, &status);
+            for step in &steps[..tick] {
+                for (r, s) in at.iter_mut().zip(step) {
+                    r.position = [r.position[0] + s[0], r.position[1] + s[1]];
+                }
+            }
+            for (i, r) in at.iter_mut().enumerate() {
+                r.radius = 0.05 + 0.025 * (i % 19) as f64;
+            }
+            at
+        }
+
+        proptest! {
+                        #![proptest_config(ProptestConfig::with_cases(32))]
+
+            #[test]
+            fn the_report_is_that_of_every_pair(
+                side in prop::sample::select(vec![5.0, 30.0]),
+                start in prop::collection::vec([0.0..1.0f64, 0.0..1.0f64], 2..120),
+                walk in prop::collection::vec(prop::collection::vec([-0.2..0.2f64, -0.2..0.2f64], 120), 30),
+                places in prop::collection::vec(([0.0..5.0f64, 0.0..5.0f64], 0.05..0.6f64, 0.0..0.5f64), 0..30),
+            ) {
+                                // Dense, bumping at once, or sparse, the closest approach
+                // shrinking tick by tick.
+                let start: Vec<[f64; 2]> = start.iter().map(|p| [p[0] * side, p[1] * side]).collect();
+                let obstacles: Vec<ObstacleState> = places
+                    .iter()
+                    .map(|&(center, radius, extra)| ObstacleState {
+                        center: [center[0] * side / 5.0, center[1] * side / 5.0],
+                        radius,
+                        safety: radius + extra,
+                        velocity: [0.0; 2],
+                        course_time: f64::INFINITY,
+                    })
+                    .collect();
+                let (mut culled, mut every) = (Observer::new(0.1), Observer::new(0.1));
+                for tick in 0..walk.len() {
+                    let robots = crowd(&start, &walk, tick);
+                    for (observer, min_cell) in [(&mut culled, 0.05), (&mut every, f64::MAX)] {
+                        let mut h = header(tick as u64, robots.len() as u32);
+                        h.planner.robot_safety = 0.25;
+                        let words = WorldWriter::default()
+                            .write(&mut h, &robots, &obstacles, min_cell)
+                            .to_vec();
+                        observer.observe(&WorldView::new(&h, &words).unwrap());
+                    }
+                }
+                                // A crowd this dense bumps: the contacts were compared too.
+                                if side == 5.0 && start.len() >= 60 {
+                    prop_assert!(every.collisions() > 0 && every.safety_intrusions > 0);
+                }
+                let (a, b) = (culled.report("s", "f", Outcome::Finished), every.report("s", "f", Outcome::Finished));
+                prop_assert_eq!(a, b);
+            }
+        }
     }
 }

@@ -42,6 +42,7 @@
 //! before it detects a stall.
 
 use crate::safety::SafeRegion;
+use crate::sight::{Extents, Sight};
 use nalgebra::{Rotation2, Vector2};
 use std::collections::VecDeque;
 
@@ -115,6 +116,22 @@ pub struct DeadlockInputs<'a> {
     pub bodies: &'a [MovingBody],
     /// This tick's safe region: a detour ends once the way is open.
     pub region: &'a SafeRegion,
+}
+
+/// How far from the robot a centre can lie and still matter to deadlock
+/// breaking. A robot matters as a conflict (contact within the horizon,
+/// both at most at their speeds) or, arrived, as a body beside a detour;
+/// an obstacle where it will be within the horizon, and only within
+/// [`OBSTACLE_RANGE`] of its surface. The arguments are as in
+/// [`DeadlockInputs`].
+pub fn sight(step_radius: f64, dt: f64, radius: f64, margin: f64, e: &Extents) -> Sight {
+    let horizon = CONFLICT_HORIZON_TICKS * dt;
+    let closing = step_radius / dt + e.robot_speed;
+    let conflict = radius + e.robot_radius + margin + closing * horizon;
+    Sight {
+        robots: conflict.max(OBSTACLE_RANGE + e.robot_radius),
+        obstacles: OBSTACLE_RANGE + e.obstacle_radius + e.obstacle_speed * horizon,
+    }
 }
 
 /// One robot's progress history and current detour.
@@ -508,6 +525,84 @@ mod tests {
         };
         assert!(detour(&crossing(-0.1)).y > 0.0, "behind: left");
         assert!(detour(&crossing(0.0)).y < 0.0, "standing: right");
+    }
+
+    /// The sights are sharp. Just inside them, a robot heading straight
+    /// at this one is a conflict, and an arrived robot or an obstacle
+    /// (heading at the robot at its speed) on the right turns a detour
+    /// left; just beyond, each counts for nothing.
+    #[test]
+    fn the_sights_are_where_bodies_start_to_count() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let p = Vector2::zeros();
+        // Far, so that the conflict horizon is never cut short.
+        let goal = Vector2::new(100.0, 0.0);
+        let (open, blocked) = (region(p, &[]), region(p, &[blocker_ahead(p)]));
+        let right = Vector2::new(0.7, -0.7).normalize();
+        let (mut conflicts, mut sides) = (0, 0);
+        for _ in 0..400 {
+            let dt = rng.gen_range(0.05..3.0);
+            // The largest of each, and so the probes'; slow robots too, for
+            // which the conflict reach is the shorter.
+            let e = Extents {
+                robot_radius: rng.gen_range(0.0..0.5),
+                robot_speed: [rng.gen_range(0.0..0.02), rng.gen_range(0.0..0.5)]
+                    [rng.gen_range(0..2)],
+                obstacle_radius: rng.gen_range(0.0..0.5),
+                obstacle_safety: rng.gen_range(0.0..2.0),
+                obstacle_speed: rng.gen_range(0.0..0.5),
+            };
+
+            let keeps_right = |robot: MovingBody| {
+                let robots = [robot];
+                let sub_goal = DeadlockBreaker::new().goal(&DeadlockInputs {
+                    dt,
+                    ..inputs(0, p, goal, &robots, &[], &open)
+                });
+                sub_goal != goal
+            };
+            let detours_left = |body: MovingBody| {
+                let mut b = DeadlockBreaker::new();
+                let mut sub_goal = goal;
+                for t in 0..=WINDOW as u64 {
+                    sub_goal = b.goal(&DeadlockInputs {
+                        dt,
+                        ..inputs(t, p, goal, &[], &[body], &blocked)
+                    });
+                }
+                assert_ne!(sub_goal, goal, "stalled, so detouring");
+                sub_goal.y > 0.0
+            };
+            let range = OBSTACLE_RANGE + e.robot_radius;
+            let reach = sight(R, dt, 0.1, 0.01, &e);
+            for (scale, inside) in [(1.0 - 1e-7, true), (1.0 + 1e-7, false)] {
+                if reach.robots > range {
+                    conflicts += 1;
+                    let head_on = MovingBody {
+                        position: Vector2::new(reach.robots * scale, 0.0),
+                        velocity: Vector2::new(-e.robot_speed, 0.0),
+                        radius: e.robot_radius,
+                    };
+                    assert_eq!(keeps_right(head_on), inside, "{head_on:?}, dt {dt}");
+                } else {
+                    sides += 1;
+                    let arrived = MovingBody {
+                        position: right * reach.robots * scale,
+                        velocity: Vector2::zeros(),
+                        radius: e.robot_radius,
+                    };
+                    assert_eq!(detours_left(arrived), inside, "{arrived:?}, dt {dt}");
+                }
+                let oncoming = MovingBody {
+                    position: right * reach.obstacles * scale,
+                    velocity: -right * e.obstacle_speed,
+                    radius: e.obstacle_radius,
+                };
+                assert_eq!(detours_left(oncoming), inside, "{oncoming:?}, dt {dt}");
+            }
+        }
+        assert!(conflicts > 100 && sides > 100, "{conflicts} {sides}");
     }
 
     #[test]

@@ -7,15 +7,18 @@
 //! one ORCA step. The only state kept between ticks is deadlock breaking's
 //! history and scratch buffers (so the tick path does not allocate).
 
-use crate::deadlock::{DeadlockBreaker, DeadlockInputs, MovingBody};
-use crate::objective::{can_contribute, ObstacleTerm, PlanningObjective, Terms, Weights};
-use crate::orca::{orca_step, OrcaNeighbour, OrcaRequest};
-use crate::safety::{Body, SafeRegion, SafetyInputs};
+use crate::deadlock::{self, DeadlockBreaker, DeadlockInputs, MovingBody};
+use crate::objective::{self, can_contribute, ObstacleTerm, PlanningObjective, Terms, Weights};
+use crate::orca::{self, orca_step, OrcaNeighbour, OrcaRequest};
+use crate::safety::{self, Body, SafeRegion, SafetyInputs};
+use crate::sight::{Extents, Sight};
 use crate::{plan_step, EabcParams, StepRequest};
 use nalgebra::Vector2;
+use shared::grid::GridError;
 use shared::seed::step_seed;
 use shared::{
     ObstacleState, PlannerAlgorithm, PlannerSettings, RobotState, RobotStatus, SafetyLayer,
+    WorldView,
 };
 use tracing::trace;
 
@@ -50,6 +53,74 @@ pub struct Snapshot<'a> {
     /// Every robot, this one included (by id).
     pub robots: &'a [RobotState],
     pub obstacles: &'a [ObstacleState],
+    /// The world's grids of these robots and obstacles: with them only the
+    /// bodies near enough to matter are read; without, all of them.
+    pub index: Option<&'a WorldView<'a>>,
+}
+
+/// The robots and obstacles, by index and in index order, that can matter
+/// to this tick's decision: found through the grids, as far as the
+/// modules that decide can see (each says how far, see [`crate::sight`]).
+/// Every module still filters them exactly as it would filter all, and in
+/// the same order, so the decision is the same to the bit as from a full
+/// scan.
+#[derive(Default)]
+struct Near {
+    robots: Vec<u32>,
+    obstacles: Vec<u32>,
+}
+
+impl Near {
+    fn gather(
+        &mut self,
+        method: Method,
+        snapshot: &Snapshot,
+        me: &RobotState,
+    ) -> Result<(), GridError> {
+        self.robots.clear();
+        self.obstacles.clear();
+        let Some(view) = snapshot.index else {
+            self.robots.extend(0..snapshot.robots.len() as u32);
+            self.obstacles.extend(0..snapshot.obstacles.len() as u32);
+            return Ok(());
+        };
+        // A body that the world could not bound makes its extents, and so
+        // the sight, infinite: then the grids give every body.
+        let sight = Self::sight(method, snapshot.settings, me, &view.header.extents);
+        // Rounding in the grid's own arithmetic is covered by a hair more.
+        let slack = |reach: f64| reach * (1.0 + 1e-9) + 1e-9;
+        view.robots_near(me.position, slack(sight.robots), &mut self.robots)?;
+        view.obstacles_near(me.position, slack(sight.obstacles), &mut self.obstacles)
+    }
+
+    /// How far a robot's and an obstacle's centre can lie from this robot
+    /// and still matter to `method`: as far as any module it runs sees.
+    fn sight(method: Method, s: &PlannerSettings, me: &RobotState, e: &Extents) -> Sight {
+        let (r, radius, margin) = (s.step_radius, me.radius, s.safety_margin);
+        let objective = objective::sight(r, s.robot_safety, e);
+        match method {
+            Method::Eabc { safe: false } => objective,
+            Method::Eabc { safe: true } => objective
+                .or(safety::sight(r, radius, margin, s.dt, s.turn_around, e))
+                .or(deadlock::sight(r, s.dt, radius, margin, e)),
+            Method::Orca => {
+                objective.or(orca::sight(r, s.dt, s.orca_time_horizon, radius, margin, e))
+            }
+        }
+    }
+
+    fn robots<'s>(&'s self, snapshot: &Snapshot<'s>) -> impl Iterator<Item = &'s RobotState> + 's {
+        let all = snapshot.robots;
+        self.robots.iter().map(move |&i| &all[i as usize])
+    }
+
+    fn obstacles<'s>(
+        &'s self,
+        snapshot: &Snapshot<'s>,
+    ) -> impl Iterator<Item = &'s ObstacleState> + 's {
+        let all = snapshot.obstacles;
+        self.obstacles.iter().map(move |&i| &all[i as usize])
+    }
 }
 
 /// The decision: the next reference point, the paper's objective terms at
@@ -81,6 +152,7 @@ pub struct Decider {
     side_bodies: Vec<MovingBody>,
     neighbours: Vec<OrcaNeighbour>,
     deadlock: DeadlockBreaker,
+    near: Near,
 }
 
 fn vector(v: [f64; 2]) -> Vector2<f64> {
@@ -89,31 +161,40 @@ fn vector(v: [f64; 2]) -> Vector2<f64> {
 
 impl Decider {
     /// Decides robot `me`'s next point (`me` is one of `snapshot.robots`).
-    pub fn decide(&mut self, method: Method, snapshot: &Snapshot, me: &RobotState) -> Decision {
-        self.cull_for_objective(snapshot, me);
-        match method {
-            Method::Eabc { safe } => self.eabc(snapshot, me, safe),
-            Method::Orca => self.orca(snapshot, me),
-        }
+    /// Fails only on a snapshot whose grid cannot be read.
+    pub fn decide(
+        &mut self,
+        method: Method,
+        snapshot: &Snapshot,
+        me: &RobotState,
+    ) -> Result<Decision, GridError> {
+        let mut near = std::mem::take(&mut self.near);
+        let decision = near.gather(method, snapshot, me).map(|()| {
+            self.cull_for_objective(snapshot, &near, me);
+            match method {
+                Method::Eabc { safe } => self.eabc(snapshot, &near, me, safe),
+                Method::Orca => self.orca(snapshot, &near, me),
+            }
+        });
+        self.near = near;
+        decision
     }
 
     /// Keeps only what can matter to the paper's objective from this disk.
-    fn cull_for_objective(&mut self, snapshot: &Snapshot, me: &RobotState) {
+    fn cull_for_objective(&mut self, snapshot: &Snapshot, near: &Near, me: &RobotState) {
         let s = snapshot.settings;
         let position = vector(me.position);
         let r = s.step_radius;
         self.others.clear();
         self.others.extend(
-            snapshot
-                .robots
-                .iter()
+            near.robots(snapshot)
                 .filter(|o| o.id != me.id)
                 .map(|o| vector(o.position))
                 .filter(|&p| can_contribute(position, r, p, s.robot_safety)),
         );
         self.obstacles.clear();
         self.obstacles
-            .extend(snapshot.obstacles.iter().filter_map(|o| {
+            .extend(near.obstacles(snapshot).filter_map(|o| {
                 let center = vector(o.center);
                 can_contribute(position, r, center, o.safety).then_some(ObstacleTerm {
                     center,
@@ -130,11 +211,11 @@ impl Decider {
         }
     }
 
-    fn eabc(&mut self, snapshot: &Snapshot, me: &RobotState, safe: bool) -> Decision {
+    fn eabc(&mut self, snapshot: &Snapshot, near: &Near, me: &RobotState, safe: bool) -> Decision {
         let s = snapshot.settings;
         let goal = vector(me.goal);
         let (region, plan_goal) = if safe {
-            let region = self.safe_region(snapshot, me);
+            let region = self.safe_region(snapshot, near, me);
             let plan_goal = self.sub_goal(snapshot, me, &region);
             (Some(region), plan_goal)
         } else {
@@ -170,7 +251,7 @@ impl Decider {
 
     /// The safety layer's region for this tick, filling the layer's and
     /// deadlock breaking's views of the others in one pass over each list.
-    fn safe_region(&mut self, snapshot: &Snapshot, me: &RobotState) -> SafeRegion {
+    fn safe_region(&mut self, snapshot: &Snapshot, near: &Near, me: &RobotState) -> SafeRegion {
         let s = snapshot.settings;
         let position = vector(me.position);
         let r = s.step_radius;
@@ -181,7 +262,7 @@ impl Decider {
         self.obstacle_bodies.clear();
         self.moving_robots.clear();
         self.side_bodies.clear();
-        for o in snapshot.obstacles {
+        for o in near.obstacles(snapshot) {
             self.obstacle_bodies.push(Body {
                 center: vector(o.center),
                 radius: o.radius,
@@ -194,7 +275,7 @@ impl Decider {
                 radius: o.radius,
             });
         }
-        for o in snapshot.robots.iter().filter(|o| o.id != me.id) {
+        for o in near.robots(snapshot).filter(|o| o.id != me.id) {
             let body = MovingBody {
                 position: vector(o.position),
                 velocity: vector(o.velocity),
@@ -257,14 +338,12 @@ impl Decider {
         sub_goal
     }
 
-    fn orca(&mut self, snapshot: &Snapshot, me: &RobotState) -> Decision {
+    fn orca(&mut self, snapshot: &Snapshot, near: &Near, me: &RobotState) -> Decision {
         let s = snapshot.settings;
         // orca_step itself drops what cannot matter within its horizon.
         self.neighbours.clear();
         self.neighbours.extend(
-            snapshot
-                .robots
-                .iter()
+            near.robots(snapshot)
                 .filter(|o| o.id != me.id)
                 .map(|o| OrcaNeighbour {
                     position: vector(o.position),
@@ -272,7 +351,7 @@ impl Decider {
                     radius: o.radius,
                     cooperative: true,
                 })
-                .chain(snapshot.obstacles.iter().map(|o| OrcaNeighbour {
+                .chain(near.obstacles(snapshot).map(|o| OrcaNeighbour {
                     position: vector(o.center),
                     velocity: vector(o.velocity),
                     radius: o.radius,
@@ -373,8 +452,11 @@ mod tests {
             settings: s,
             robots,
             obstacles,
+            index: None,
         };
-        Decider::default().decide(method, &snapshot, &robots[0])
+        Decider::default()
+            .decide(method, &snapshot, &robots[0])
+            .unwrap()
     }
 
     const ALL: [(PlannerAlgorithm, SafetyLayer, Method); 3] = [
@@ -448,15 +530,17 @@ mod tests {
                 settings: &s,
                 robots: &elsewhere,
                 obstacles: &[],
+                index: None,
             };
-            used.decide(method, &other, &elsewhere[0]);
+            used.decide(method, &other, &elsewhere[0]).unwrap();
             let snapshot = Snapshot {
                 tick: 3,
                 settings: &s,
                 robots: &robots,
                 obstacles: &obstacles,
+                index: None,
             };
-            let b = used.decide(method, &snapshot, &robots[0]);
+            let b = used.decide(method, &snapshot, &robots[0]).unwrap();
             assert_eq!(a.target.x.to_bits(), b.target.x.to_bits(), "{method:?}");
             assert_eq!(a.target.y.to_bits(), b.target.y.to_bits(), "{method:?}");
             assert_eq!(a, b);
@@ -479,10 +563,17 @@ mod tests {
             settings: &s,
             robots: &[a, b],
             obstacles: &[],
+            index: None,
         };
         let method = Method::Eabc { safe: true };
-        let ta = Decider::default().decide(method, &snapshot, &a).target;
-        let tb = Decider::default().decide(method, &snapshot, &b).target;
+        let ta = Decider::default()
+            .decide(method, &snapshot, &a)
+            .unwrap()
+            .target;
+        let tb = Decider::default()
+            .decide(method, &snapshot, &b)
+            .unwrap()
+            .target;
         assert!((ta - tb).norm() >= a.radius + b.radius + s.safety_margin - 1e-9);
     }
 

@@ -13,6 +13,8 @@ pub mod optimizer;
 pub mod orca;
 pub mod process;
 pub mod safety;
+pub mod sight;
+
 pub mod step;
 pub mod table2;
 

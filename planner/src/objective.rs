@@ -2,6 +2,7 @@
 //! `g = c1 g1 + c2 g2 + c3 g3`, goal distance plus penalties for entering
 //! an obstacle's or another robot's security radius.
 
+use crate::sight::{Extents, Sight};
 use nalgebra::Vector2;
 
 /// One obstacle as the objective sees it.
@@ -69,6 +70,22 @@ pub struct PlanningObjective {
     robots: Vec<Vector2<f64>>,
 }
 
+/// How far from `position` a centre can lie and [`can_contribute`] still
+/// keep it: its reach, with the allowance for rounding.
+fn reach(radius: f64, safety: f64) -> f64 {
+    (radius.max(0.0) + safety) * (1.0 + 1e-9) + 1e-12
+}
+
+/// How far from the robot a centre can lie and still be kept for the
+/// objective over the disk of this `radius` (see [`can_contribute`]):
+/// robots have security radius `robot_safety`, obstacles their own.
+pub fn sight(radius: f64, robot_safety: f64, e: &Extents) -> Sight {
+    Sight {
+        robots: reach(radius, robot_safety),
+        obstacles: reach(radius, e.obstacle_safety),
+    }
+}
+
 /// Whether an item at `center` with security radius `safety` can penalise
 /// some point of the disk `||X - position|| <= radius`. It cannot when its
 /// centre is farther than `radius + safety`; the tolerance of 1e-9 relative
@@ -81,9 +98,8 @@ pub fn can_contribute(
     center: Vector2<f64>,
     safety: f64,
 ) -> bool {
-    let reach = radius.max(0.0) + safety;
     // NaN distances or reaches are kept: they are not provably harmless.
-    let far = (center - position).norm() > reach * (1.0 + 1e-9) + 1e-12;
+    let far = (center - position).norm() > reach(radius, safety);
     !far
 }
 
@@ -209,6 +225,38 @@ mod tests {
         assert_eq!(penalty(0.0, 0.3), f64::INFINITY);
         assert_eq!(penalty(0.0, 0.0), 0.0);
         assert!((penalty(0.25, 0.5) - 2.0).abs() < 1e-15);
+    }
+
+    /// The sight is where culling starts: a centre just inside is kept,
+    /// one just beyond is not; robots by the robots' security radius,
+    /// obstacles by the largest of theirs.
+    #[test]
+    fn the_sight_is_where_items_stop_counting() {
+        let position = Vector2::new(3.0, -4.0);
+        for (radius, robot_safety, obstacle_safety) in [
+            (0.146, 0.3, 0.7),
+            (0.0, 0.25, 0.05),
+            (1.0, 0.0, 0.4),
+            (0.5, 2.5, 1.0),
+        ] {
+            let extents = Extents {
+                obstacle_safety,
+                obstacle_radius: obstacle_safety / 2.0,
+                ..Extents::default()
+            };
+            let sight = sight(radius, robot_safety, &extents);
+            for angle in [0.0, 1.0, 2.5, 4.0] {
+                let toward = Vector2::new(f64::cos(angle), f64::sin(angle));
+                for (scale, kept) in [(1.0 - 1e-9, true), (1.0 + 1e-9, false)] {
+                    let at = |d: f64| position + toward * d * scale;
+                    let robot = can_contribute(position, radius, at(sight.robots), robot_safety);
+                    assert_eq!(robot, kept);
+                    let obstacle =
+                        can_contribute(position, radius, at(sight.obstacles), obstacle_safety);
+                    assert_eq!(obstacle, kept);
+                }
+            }
+        }
     }
 
     #[test]

@@ -7,6 +7,7 @@
 
 use std::borrow::Cow;
 
+use crate::sight::{Extents, Sight};
 use dodgy_2d::{Agent, AvoidanceOptions, Vec2};
 use nalgebra::Vector2;
 
@@ -105,6 +106,26 @@ const LIMIT: f32 = 1e6;
 /// Horizons are read as one tick at least, since a shorter one ignores
 /// collisions within the step being planned, and as `LIMIT` ticks at most.
 const HORIZON_TICKS: (f64, f64) = (1.0, 1e6);
+
+/// How far from the robot a neighbour's centre can lie and still be kept
+/// by [`orca_step`]: one that could not touch the robot within the
+/// horizon, both at most at their speeds, is dropped there. The arguments
+/// are as in [`OrcaRequest`].
+pub fn sight(
+    step_radius: f64,
+    dt: f64,
+    time_horizon: f64,
+    radius: f64,
+    margin: f64,
+    e: &Extents,
+) -> Sight {
+    let horizon = (time_horizon / dt).clamp(HORIZON_TICKS.0, HORIZON_TICKS.1) * dt;
+    let own = radius + margin + step_radius / dt * horizon;
+    Sight {
+        robots: own + e.robot_radius + e.robot_speed * horizon,
+        obstacles: own + e.obstacle_radius + e.obstacle_speed * horizon,
+    }
+}
 
 fn bounded(a: &Agent) -> bool {
     a.position.length() <= LIMIT && a.velocity.length() <= LIMIT && a.radius <= LIMIT
@@ -283,6 +304,59 @@ mod tests {
     fn free_robot_takes_a_full_step_to_its_goal() {
         let r = orca_step(&request(v2(1.0, 2.0), v2(0.0, 0.0), v2(1.0, 12.0), &[]));
         assert_eq!((r.target, r.velocity), (v2(1.0, 2.5), v2(0.0, S / DT)));
+    }
+
+    /// The sight is sharp: a neighbour heading straight at the robot,
+    /// which heads straight at it at full speed, just inside the sight
+    /// changes the step; just beyond, it is dropped. (Inside by a thousandth:
+    /// dodgy_2d works in f32.)
+    #[test]
+    fn the_sight_is_where_neighbours_start_to_count() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let goal = v2(1000.0, 0.0);
+        let velocity = v2(S / DT, 0.0);
+        for _ in 0..300 {
+            let time_horizon = rng.gen_range(0.01..20.0);
+            // The largest of each, and so the probes'.
+            let e = Extents {
+                robot_radius: rng.gen_range(0.0..1.0),
+                robot_speed: rng.gen_range(0.0..10.0),
+                obstacle_radius: rng.gen_range(0.0..1.0),
+                obstacle_safety: rng.gen_range(0.0..2.0),
+                obstacle_speed: rng.gen_range(0.0..10.0),
+            };
+            let base = request(V::zeros(), velocity, goal, &[]);
+            let free = orca_step(&OrcaRequest {
+                time_horizon,
+                ..base
+            });
+            assert_eq!(free.target, v2(S, 0.0));
+            let reach = sight(S, DT, time_horizon, R, base.margin, &e);
+            for (scale, inside) in [(1.0 - 1e-3, true), (1.0 + 1e-7, false)] {
+                let robot = (reach.robots, e.robot_speed, e.robot_radius, true);
+                let obstacle = (reach.obstacles, e.obstacle_speed, e.obstacle_radius, false);
+                for (d, speed, radius, cooperative) in [robot, obstacle] {
+                    let n = [body(
+                        v2(d * scale, 0.0),
+                        v2(-speed, 0.0),
+                        radius,
+                        cooperative,
+                    )];
+                    let step = orca_step(&OrcaRequest {
+                        time_horizon,
+                        neighbours: &n,
+                        ..base
+                    });
+                    assert_eq!(
+                        step.target != free.target,
+                        inside,
+                        "{:?}, {time_horizon}",
+                        n[0]
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -293,9 +293,16 @@ impl Planner {
             settings: &header.planner,
             robots: view.robots(),
             obstacles: view.obstacles(),
+            index: Some(&view),
         };
         let started = Instant::now();
-        let decision = self.decider.decide(method, &snapshot, me);
+        let decision = match self.decider.decide(method, &snapshot, me) {
+            Ok(decision) => decision,
+            Err(e) => {
+                self.reject(format_args!("{e}"));
+                return Ok(None);
+            }
+        };
         let compute_ns = started.elapsed().as_nanos() as u64;
         let mut plan = Plan {
             robot_id: self.robot,

@@ -43,6 +43,7 @@
 //! the two robots' timings differ.
 
 use crate::optimizer::{Disk, Region};
+use crate::sight::{Extents, Sight};
 use nalgebra::Vector2;
 use rand::Rng;
 
@@ -100,6 +101,27 @@ const ROUNDING_SLACK: f64 = 1e-9;
 /// Ticks of a moving obstacle's travel kept in hand beyond the turn-around
 /// time (see [`SafeRegion::new`]).
 const LEAD_TICKS: f64 = 1.0;
+
+/// How far from the robot a centre can lie and still cut its region: a
+/// robot's cut beyond this misses the step disk, and so does an
+/// obstacle's, whose keep-out reaches `radius + speed * horizon` from its
+/// centre; [`push_cut`] drops them, so leaving them out changes nothing.
+/// The arguments are as in [`SafetyInputs`].
+pub fn sight(
+    step_radius: f64,
+    radius: f64,
+    margin: f64,
+    dt: f64,
+    turn_around: f64,
+    e: &Extents,
+) -> Sight {
+    let own = step_radius + radius + margin;
+    let horizon = (2.0 + LEAD_TICKS) * dt.max(0.0) + turn_around.max(0.0);
+    Sight {
+        robots: own + step_radius + e.robot_radius + 2.0 * ROUNDING_SLACK,
+        obstacles: own + e.obstacle_radius + e.obstacle_speed * horizon + ROUNDING_SLACK,
+    }
+}
 
 /// `normal · (x − centre) <= offset`, with a unit normal.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -452,6 +474,71 @@ mod tests {
             region,
             SafeRegion::disk(Disk::new([1.0, 1.0], 0.146).unwrap())
         );
+    }
+
+    /// The sight is sharp: a body just inside cuts the disk, placed at
+    /// worst (an obstacle heading straight at the robot, whatever it
+    /// announces of its course), and one just beyond never does. A shorter
+    /// sight would lose cuts; a longer one would only read more.
+    #[test]
+    fn the_sight_is_where_cuts_begin() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..500 {
+            let p = Vector2::new(rng.gen_range(-50.0..50.0), rng.gen_range(-50.0..50.0));
+            let angle: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+            let toward = Vector2::new(angle.cos(), angle.sin());
+            // The largest of each, and so the probes': all different, so
+            // that a sight reading the wrong one shows.
+            let extents = Extents {
+                robot_radius: rng.gen_range(0.0..0.8),
+                robot_speed: rng.gen_range(0.0..2.0),
+                obstacle_radius: rng.gen_range(0.0..0.8),
+                obstacle_safety: rng.gen_range(0.0..2.0),
+                obstacle_speed: [0.0, rng.gen_range(0.01..2.0)][rng.gen_range(0..2)],
+            };
+            let course_time =
+                [f64::INFINITY, 0.0, f64::NAN, rng.gen_range(0.0..4.0)][rng.gen_range(0..4)];
+            let inputs = SafetyInputs {
+                position: p,
+                radius: rng.gen_range(0.0..0.4),
+                step_radius: rng.gen_range(0.01..0.6),
+                robots: &[],
+                obstacles: &[],
+                dt: rng.gen_range(0.05..2.0),
+                margin: rng.gen_range(0.0..0.1),
+                turn_around: [0.0, rng.gen_range(0.0..3.0)][rng.gen_range(0..2)],
+            };
+            let cuts = |robots: &[Body], obstacles: &[Body]| {
+                let region = SafeRegion::new(&SafetyInputs {
+                    robots,
+                    obstacles,
+                    ..inputs
+                });
+                region.planes().len()
+            };
+            let i = &inputs;
+            let reach = sight(
+                i.step_radius,
+                i.radius,
+                i.margin,
+                i.dt,
+                i.turn_around,
+                &extents,
+            );
+            // Closer than the rounding slack: it too is part of the sight.
+            for (scale, expected) in [(1.0 - 1e-10, 1), (1.0 + 1e-10, 0)] {
+                let at = |d: f64| p + toward * d * scale;
+                let robot = Body::still(at(reach.robots), extents.robot_radius);
+                assert_eq!(cuts(&[robot], &[]), expected, "{inputs:?} {robot:?}");
+                let obstacle = Body {
+                    center: at(reach.obstacles),
+                    radius: extents.obstacle_radius,
+                    velocity: -toward * extents.obstacle_speed,
+                    course_time,
+                };
+                assert_eq!(cuts(&[], &[obstacle]), expected, "{inputs:?} {obstacle:?}");
+            }
+        }
     }
 
     #[test]

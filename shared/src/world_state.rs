@@ -179,7 +179,12 @@ pub struct WorldHeader {
 
 /// The largest sizes and speeds of this tick's bodies: a query for what
 /// can touch a point adds these to its own reach, so that every body whose
-/// centre is further away is provably out of reach.
+/// centre is further away is provably out of reach. A body with a field
+/// that is not a finite, non-negative number (or a place that is not
+/// finite) cannot be bounded, and makes its kind's extents infinite: a
+/// reader's reach is then infinite too, and it reads every body, which is
+/// the only exact choice (such a body may make a planner hold, wherever
+/// it is).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 pub struct Extents {
@@ -196,17 +201,33 @@ pub struct Extents {
 impl Extents {
     /// The extents of these bodies.
     pub fn of(robots: &[RobotState], obstacles: &[ObstacleState]) -> Self {
-        let speed = |v: [f64; 2]| v[0].hypot(v[1]);
-        let max = |it: &mut dyn Iterator<Item = f64>| it.fold(0.0, f64::max);
+        // A place that is not finite is as if infinitely fast: anywhere.
+        let speed = |v: [f64; 2], at: [f64; 2]| {
+            let placed = at[0].is_finite() && at[1].is_finite();
+            if placed {
+                v[0].hypot(v[1])
+            } else {
+                f64::INFINITY
+            }
+        };
+        let bound = |v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                v
+            } else {
+                f64::INFINITY
+            }
+        };
+        let max = |it: &mut dyn Iterator<Item = f64>| it.map(bound).fold(0.0, f64::max);
         Self {
             robot_radius: max(&mut robots.iter().map(|r| r.radius)),
-            robot_speed: max(&mut robots.iter().map(|r| speed(r.velocity))),
+            robot_speed: max(&mut robots.iter().map(|r| speed(r.velocity, r.position))),
             obstacle_radius: max(&mut obstacles.iter().map(|o| o.radius)),
             obstacle_safety: max(&mut obstacles.iter().map(|o| o.safety)),
-            obstacle_speed: max(&mut obstacles.iter().map(|o| speed(o.velocity))),
+            obstacle_speed: max(&mut obstacles.iter().map(|o| speed(o.velocity, o.center))),
         }
     }
 
+    /// Non-negative numbers (infinity included).
     fn usable(&self) -> bool {
         [
             self.robot_radius,
@@ -216,7 +237,7 @@ impl Extents {
             self.obstacle_speed,
         ]
         .iter()
-        .all(|v| v.is_finite() && *v >= 0.0)
+        .all(|v| *v >= 0.0)
     }
 }
 
@@ -669,5 +690,41 @@ mod tests {
             WorldView::new(&phase, &words).unwrap_err(),
             WorldStateCheckError::UnknownPhase(9)
         );
+    }
+
+    /// A body that cannot be bounded is published, not hidden: its kind's
+    /// extents say "anywhere", and a reader knows to read every body.
+    #[test]
+    fn a_body_without_bounds_makes_its_extents_infinite() {
+        let obstacle = |center: [f64; 2], radius: f64| ObstacleState {
+            center,
+            radius,
+            safety: 1.0,
+            velocity: [0.0; 2],
+            course_time: f64::NAN,
+        };
+        let fine = [robot(0, [0.0, 0.0]), robot(1, [3.0, 4.0])];
+        let e = Extents::of(&fine, &[obstacle([1.0, 1.0], 0.5)]);
+        assert_eq!(
+            (e.robot_radius, e.robot_speed, e.obstacle_radius),
+            (0.1, 0.1, 0.5)
+        );
+        let mut lost = fine;
+        lost[1].position[0] = f64::NAN;
+        assert_eq!(Extents::of(&lost, &[]).robot_speed, f64::INFINITY);
+        let mut sizeless = fine;
+        sizeless[0].radius = -0.1;
+        assert_eq!(Extents::of(&sizeless, &[]).robot_radius, f64::INFINITY);
+        let e = Extents::of(&[], &[obstacle([1.0, f64::INFINITY], f64::NAN)]);
+        assert_eq!(
+            (e.obstacle_radius, e.obstacle_speed),
+            (f64::INFINITY, f64::INFINITY)
+        );
+        let mut header = WorldHeader::default();
+        let words = WorldWriter::default()
+            .write(&mut header, &lost, &[], 0.5)
+            .to_vec();
+        let view = WorldView::new(&header, &words).unwrap();
+        assert_eq!(view.header.extents.robot_speed, f64::INFINITY);
     }
 }
