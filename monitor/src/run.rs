@@ -165,7 +165,7 @@ fn watch(
         progress.show(observer);
         let ended = ended.or(signals::received().map(|_| Outcome::Aborted));
         let ended =
-            ended.or_else(|| (check_due && !world.alive(node)).then_some(Outcome::WorldLost));
+            ended.or_else(|| (check_due && !world.alive()).then_some(Outcome::WorldLost));
         if let Some(outcome) = ended {
             progress.clear();
             if outcome == Outcome::WorldLost {

@@ -37,15 +37,16 @@ pub enum ClaimError {
     },
 }
 
-/// The world did not create its services in time.
+/// The world did not publish in time.
 #[derive(Debug, thiserror::Error)]
 #[error("no world of fleet {fleet} appeared within {} ms", .waited.as_millis())]
 pub struct NoWorld {
     pub fleet: String,
     pub waited: Duration,
-    /// Why the last try to open the service failed.
+    /// Why the last try to open the service failed; `None` if the service
+    /// was there but its publisher never came.
     #[source]
-    pub last: TransportError,
+    pub last: Option<TransportError>,
 }
 
 /// Makes the fleet name ours for a run: clears what a crashed fleet of that
@@ -146,30 +147,45 @@ pub fn reset_stale_fleet(fleet: &FleetName) -> Result<usize, FleetInUse> {
     Ok(removed)
 }
 
-/// Waits for a service the world creates (it may start after us), trying
-/// `open` every 20 ms. `Ok(None)` when a signal ([`crate::signals`]) came
-/// first.
-pub fn await_world_service<T>(
+/// Waits for a stream the world publishes (it may start after us): tries
+/// `open` every 20 ms, then waits for the world's publisher on it.
+/// `Ok(None)` when a signal ([`crate::signals`]) came first.
+///
+/// The service alone is not the world being up: its publisher follows it,
+/// and a thousand planners let through in between, each asking after a
+/// world with no publisher yet, starved the world of the CPU it needed to
+/// make it (start-up went from 2 s to over a minute at 1024 robots).
+pub fn await_world_service(
     fleet: &FleetName,
     timeout: Duration,
-    mut open: impl FnMut() -> Result<T, TransportError>,
-) -> Result<Option<T>, NoWorld> {
+    mut open: impl FnMut() -> Result<WorldStateService, TransportError>,
+) -> Result<Option<WorldStateService>, NoWorld> {
     let until = Instant::now() + timeout;
+    let mut service = None;
     loop {
         if crate::signals::received().is_some() {
             return Ok(None);
         }
-        match open() {
-            Ok(service) => return Ok(Some(service)),
-            Err(last) if Instant::now() >= until => {
-                return Err(NoWorld {
-                    fleet: fleet.to_string(),
-                    waited: timeout,
-                    last,
-                })
+        let mut last = None;
+        if service.is_none() {
+            match open() {
+                Ok(opened) => service = Some(opened),
+                Err(e) => last = Some(e),
             }
-            Err(_) => std::thread::sleep(Duration::from_millis(20)),
         }
+        if let Some(s) = &service {
+            if s.dynamic_config().number_of_publishers() > 0 {
+                return Ok(service);
+            }
+        }
+        if Instant::now() >= until {
+            return Err(NoWorld {
+                fleet: fleet.to_string(),
+                waited: timeout,
+                last,
+            });
+        }
+        std::thread::sleep(Duration::from_millis(20));
     }
 }
 
@@ -248,28 +264,32 @@ pub struct WorldWatch<'a> {
 }
 
 impl<'a> WorldWatch<'a> {
-    /// Watches the process that publishes `service`, the world state. Its
-    /// pid comes from the publisher's node id, in O(1): a thousand planners
-    /// each listing the fleet's nodes to find the world (reading every
-    /// node's details file) made start-up quadratic.
+        /// Watches the process that publishes `service`, the world state, as
+    /// [`await_world_service`] returns it: with the world's publisher on
+    /// it. Its pid comes from the publisher's node id, in O(1); never from
+    /// the node list, which reads every node's details file: a thousand
+    /// planners doing that on a timer took all the CPU there was.
     pub fn of_world_state(service: &'a WorldStateService) -> Self {
-        Self { service, pid: None }
+        let mut watch = Self { service, pid: None };
+        watch.find_pid();
+        watch
     }
 
-    /// False once the world process has gone.
-    pub fn alive(&mut self, node: &Node<Ipc>) -> bool {
+    fn find_pid(&mut self) {
+        self.service.dynamic_config().list_publishers(|d| {
+            self.pid = d.node_id.pid::<Ipc>().ok().map(|p| p.value());
+            CallbackProgression::Stop
+        });
+    }
+
+    /// False once the world process has gone. A dead world's publisher
+    /// stays listed until its node is cleaned up; after that there is no
+    /// publisher at all, which means no world either.
+    pub fn alive(&mut self) -> bool {
         if self.pid.is_none() {
-            self.service.dynamic_config().list_publishers(|d| {
-                self.pid = d.node_id.pid::<Ipc>().ok().map(|p| p.value());
-                CallbackProgression::Stop
-            });
+            self.find_pid();
         }
-        match self.pid {
-            Some(pid) => pid_alive(pid),
-            // The world makes its publisher right after the service: in
-            // that instant, or if it died in it, ask the node list.
-            None => live_node_pid(node, node_names::WORLD).is_some(),
-        }
+        self.pid.is_some_and(pid_alive)
     }
 }
 
