@@ -212,6 +212,19 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("paper-3", include_str!("../../scenarios/paper-3.toml")),
     ("paper-4", include_str!("../../scenarios/paper-4.toml")),
     ("crowd-20", include_str!("../../scenarios/crowd-20.toml")),
+    // Large fleets, generated with the benchmark scenarios.
+    (
+        "circle-256",
+        include_str!("../../scenarios/bench/circle-256.toml"),
+    ),
+    (
+        "circle-512",
+        include_str!("../../scenarios/bench/circle-512.toml"),
+    ),
+    (
+        "warehouse-1024",
+        include_str!("../../scenarios/bench/warehouse-1024.toml"),
+    ),
 ];
 
 /// The text of a built-in scenario.

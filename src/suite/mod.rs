@@ -324,7 +324,10 @@ fn run_one(
 
 fn write_scenarios(dir: &Path) -> anyhow::Result<i32> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let all = scenarios::all();
+    let all: Vec<_> = scenarios::all()
+        .into_iter()
+        .chain(scenarios::built_in())
+        .collect();
     for (name, text) in &all {
         let path = dir.join(format!("{name}.toml"));
         std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
