@@ -164,8 +164,7 @@ fn watch(
         let ended = stream.check_new_states(observer)?;
         progress.show(observer);
         let ended = ended.or(signals::received().map(|_| Outcome::Aborted));
-        let ended =
-            ended.or_else(|| (check_due && !world.alive()).then_some(Outcome::WorldLost));
+        let ended = ended.or_else(|| (check_due && !world.alive()).then_some(Outcome::WorldLost));
         if let Some(outcome) = ended {
             progress.clear();
             if outcome == Outcome::WorldLost {

@@ -12,6 +12,8 @@ pub mod faults;
 pub mod grid;
 pub mod lifecycle;
 pub mod logging;
+pub mod open_files;
+
 pub mod plan;
 pub mod process;
 pub mod run_dir;

@@ -264,7 +264,7 @@ pub struct WorldWatch<'a> {
 }
 
 impl<'a> WorldWatch<'a> {
-        /// Watches the process that publishes `service`, the world state, as
+    /// Watches the process that publishes `service`, the world state, as
     /// [`await_world_service`] returns it: with the world's publisher on
     /// it. Its pid comes from the publisher's node id, in O(1); never from
     /// the node list, which reads every node's details file: a thousand

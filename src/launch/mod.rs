@@ -191,6 +191,9 @@ impl Plan {
             scenario.world.max_ticks = max_ticks;
         }
         let robots = scenario.robots.len();
+        // Before any child starts: a world that runs out of descriptors
+        // half-way through its services would leave planners waiting.
+        shared::open_files::ensure_for(robots)?;
         let mut kills = args.kills.clone();
         if let Some(bad) = kills.iter().find(|k| k.robot as usize >= robots) {
             return Err(BadInput(format!(

@@ -67,9 +67,24 @@ pub fn start_role(program: &str, args: &[&str]) -> Guard {
 
 /// Starts `fleet <args>` with output captured to files in `dir`.
 pub fn start(args: &[&str], dir: &Path) -> Guard {
+    start_with_limits("", args, dir)
+}
+
+/// [`start`] after the shell's `ulimit` flags `limits` (e.g. `-Sn 64`),
+/// when not empty: the way a user's shell would start it.
+pub fn start_with_limits(limits: &str, args: &[&str], dir: &Path) -> Guard {
     let stdout = std::fs::File::create(dir.join("fleet.stdout")).unwrap();
     let stderr = std::fs::File::create(dir.join("fleet.stderr")).unwrap();
-    let child = Command::new(FLEET)
+    let mut command = if limits.is_empty() {
+        Command::new(FLEET)
+    } else {
+        let mut sh = Command::new("sh");
+        sh.arg("-c")
+            .arg(format!("ulimit {limits} && exec \"$0\" \"$@\""))
+            .arg(FLEET);
+        sh
+    };
+    let child = command
         .args(args)
         .stdin(Stdio::null())
         .stdout(stdout)
@@ -131,6 +146,17 @@ pub fn pids_of(out: &Path) -> Vec<u32> {
 /// Runs `fleet run <scenario> --out <tmp>/run --fleet <name> --quiet <extra>`
 /// to the end and checks that it left nothing behind.
 pub fn run_fleet(test: &str, scenario: &str, extra: &[&str], tmp: &Path) -> Run {
+    run_fleet_with_limits(test, "", scenario, extra, tmp)
+}
+
+/// [`run_fleet`] under the shell's `ulimit` flags `limits`.
+pub fn run_fleet_with_limits(
+    test: &str,
+    limits: &str,
+    scenario: &str,
+    extra: &[&str],
+    tmp: &Path,
+) -> Run {
     let fleet = fleet_name(test);
     let out = tmp.join("run");
     let out_s = out.display().to_string();
@@ -138,7 +164,7 @@ pub fn run_fleet(test: &str, scenario: &str, extra: &[&str], tmp: &Path) -> Run 
         "run", scenario, "--out", &out_s, "--fleet", &fleet, "--quiet",
     ];
     args.extend_from_slice(extra);
-    let mut guard = start(&args, tmp);
+    let mut guard = start_with_limits(limits, &args, tmp);
     let status = guard.wait(Duration::from_secs(240));
     let stderr = std::fs::read_to_string(tmp.join("fleet.stderr")).unwrap_or_default();
     let run = Run {

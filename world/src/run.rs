@@ -246,6 +246,8 @@ fn record(
 pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     let fleet = FleetName::new(&args.fleet)?;
     let scenario = args.scenario()?;
+    // Run without the launcher, the world checks its own limit.
+    shared::open_files::ensure_for(scenario.robots.len())?;
     let mut clock = args.clock();
 
     // Stopped before it got going: nothing made, nothing to undo.
