@@ -2,13 +2,17 @@
 //! one objective evaluation, `plan_step` with the paper's parameters on
 //! small and large scenes, `plan_step` by neighbour count (culling on),
 //! `plan_step` with the safety layer (building the region included),
-//! `orca_step` on the same scenes, and 1000-generation EABC runs on f1 and
-//! f8 (D = 10).
+//! `orca_step` on the same scenes, 1000-generation EABC runs on f1 and
+//! f8 (D = 10), and one robot's whole decision (EABC with the safety
+//! layer) in a fleet of 1000 against the same robot with only its 20
+//! nearest neighbours there: culling through the world's grids should make
+//! the fleet's size cost next to nothing.
 //!
 //! Run: `cargo bench -p planner --bench eabc -- --warm-up-time 1 --measurement-time 3`
 
-use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
+use criterion::{black_box, criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 use nalgebra::Vector2;
+use planner::decide::{Decider, Method, Snapshot};
 use planner::functions::{FunctionProblem, TestFunction};
 use planner::objective::{ObstacleTerm, PlanningObjective, Weights};
 use planner::optimizer::{self, PlannerRng};
@@ -16,6 +20,10 @@ use planner::orca::{orca_step, OrcaNeighbour, OrcaRequest};
 use planner::safety::{Body, SafeRegion, SafetyInputs};
 use planner::{plan_step, EabcParams, StepRequest};
 use rand::{Rng, SeedableRng};
+use shared::world_state::WorldWriter;
+use shared::{
+    PlannerAlgorithm, PlannerSettings, RobotState, RobotStatus, SafetyLayer, WorldHeader, WorldView,
+};
 
 const WEIGHTS: Weights = Weights {
     goal: 0.4,
@@ -172,5 +180,120 @@ fn eabc_runs(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, objective, step, safe_step_and_orca, eabc_runs);
+/// 1000 robots in a 60 m square (one per 3.6 m², as crowded as the
+/// warehouse), moving at random; robot 0 in the middle.
+fn fleet_of(robots: usize) -> Vec<RobotState> {
+    let mut rng = PlannerRng::seed_from_u64(11);
+    (0..robots as u32)
+        .map(|id| {
+            let position = if id == 0 {
+                [30.0, 30.0]
+            } else {
+                [rng.gen_range(0.0..60.0), rng.gen_range(0.0..60.0)]
+            };
+            let angle: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+            RobotState {
+                id,
+                status: RobotStatus::Moving as u32,
+                position,
+                heading: angle,
+                velocity: [0.1 * angle.cos(), 0.1 * angle.sin()],
+                goal: [rng.gen_range(0.0..60.0), rng.gen_range(0.0..60.0)],
+                radius: 0.1,
+                ..RobotState::EMPTY
+            }
+        })
+        .collect()
+}
+
+/// Robot 0 and its `n` nearest, renumbered 0..=n.
+fn nearest(fleet: &[RobotState], n: usize) -> Vec<RobotState> {
+    let d = |r: &RobotState| {
+        (r.position[0] - fleet[0].position[0]).hypot(r.position[1] - fleet[0].position[1])
+    };
+    let mut by_distance: Vec<&RobotState> = fleet.iter().collect();
+    by_distance.sort_by(|a, b| d(a).total_cmp(&d(b)));
+    by_distance[..=n]
+        .iter()
+        .enumerate()
+        .map(|(id, r)| RobotState {
+            id: id as u32,
+            ..**r
+        })
+        .collect()
+}
+
+fn culling(c: &mut Criterion) {
+    let settings = PlannerSettings {
+        weights: [0.4, 0.3, 0.3],
+        robot_safety: 0.25,
+        step_radius: 0.146,
+        similarity_threshold: 0.1,
+        similarity_distance: 0.0292,
+        population: 10,
+        min_population: 2,
+        max_population: 20,
+        generations: 20,
+        seed: 5,
+        dt: 1.0,
+        safety_margin: 0.01,
+        orca_time_horizon: 5.0,
+        turn_around: 1.0,
+        algorithm: PlannerAlgorithm::Eabc as u32,
+        safety: SafetyLayer::Bvc as u32,
+    };
+    let fleet = fleet_of(1000);
+    let mut g = c.benchmark_group("decision_in_a_fleet");
+    // The last reads every robot, as before the grids: what culling saves.
+    for (name, robots, grid) in [
+        ("1000_robots", fleet.clone(), true),
+        ("20_nearest", nearest(&fleet, 20), true),
+        ("1000_robots_no_grid", fleet.clone(), false),
+    ] {
+        let mut header = WorldHeader {
+            planner: settings,
+            ..WorldHeader::default()
+        };
+        // The world's cell: two steps and two bodies, plus the margin.
+        let min_cell = 2.0 * 0.146 + 2.0 * 0.1 + 0.01;
+        let words = WorldWriter::default()
+            .write(&mut header, &robots, &[], min_cell)
+            .to_vec();
+        let view = WorldView::new(&header, &words).expect("a valid sample");
+        let snapshot = Snapshot {
+            tick: 1,
+            settings: &settings,
+            robots: &robots,
+            obstacles: &[],
+            index: grid.then_some(&view),
+        };
+        // A fresh decider each time: one that has seen this tick keeps
+        // state (stalls, detours) that would make later calls differ.
+        g.bench_function(name, |b| {
+            b.iter_batched(
+                Decider::default,
+                |mut decider| {
+                    decider
+                        .decide(
+                            Method::Eabc { safe: true },
+                            black_box(&snapshot),
+                            &robots[0],
+                        )
+                        .expect("the grid is whole")
+                },
+                BatchSize::SmallInput,
+            )
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    objective,
+    step,
+    safe_step_and_orca,
+    eabc_runs,
+    culling
+);
 criterion_main!(benches);
