@@ -677,7 +677,7 @@ mod tests {
         }
 
         proptest! {
-                        #![proptest_config(ProptestConfig::with_cases(32))]
+            #![proptest_config(ProptestConfig::with_cases(32))]
 
             #[test]
             fn the_report_is_that_of_every_pair(
@@ -686,7 +686,7 @@ mod tests {
                 walk in prop::collection::vec(prop::collection::vec([-0.2..0.2f64, -0.2..0.2f64], 120), 30),
                 places in prop::collection::vec(([0.0..5.0f64, 0.0..5.0f64], 0.05..0.6f64, 0.0..0.5f64), 0..30),
             ) {
-                                // Dense, bumping at once, or sparse, the closest approach
+                // Dense, bumping at once, or sparse, the closest approach
                 // shrinking tick by tick.
                 let start: Vec<[f64; 2]> = start.iter().map(|p| [p[0] * side, p[1] * side]).collect();
                 let obstacles: Vec<ObstacleState> = places
@@ -711,11 +711,12 @@ mod tests {
                         observer.observe(&WorldView::new(&h, &words).unwrap());
                     }
                 }
-                                // A crowd this dense bumps: the contacts were compared too.
-                                if side == 5.0 && start.len() >= 60 {
+                // A crowd this dense bumps: the contacts were compared too.
+                if side == 5.0 && start.len() >= 60 {
                     prop_assert!(every.collisions() > 0 && every.safety_intrusions > 0);
                 }
-                let (a, b) = (culled.report("s", "f", Outcome::Finished), every.report("s", "f", Outcome::Finished));
+                                let a = culled.report("s", "f", Outcome::Finished);
+                let b = every.report("s", "f", Outcome::Finished);
                 prop_assert_eq!(a, b);
             }
         }

@@ -199,10 +199,10 @@ fn same(a: &Decision, b: &Decision) -> bool {
 }
 
 proptest! {
-        #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig::with_cases(64))]
 
     #[test]
-        fn the_grid_changes_no_decision(
+    fn the_grid_changes_no_decision(
         seed in any::<u64>(),
         dense in any::<bool>(),
         broken in prop::bool::weighted(0.25),
@@ -216,14 +216,14 @@ proptest! {
             let s = settings(&mut rng, algorithm, safety);
             let side = if dense { 8.0 } else { 25.0 };
             let (mut robots, mut obstacles) = snapshot_parts(&mut rng, side, s.dt);
-                        // ORCA's horizon reaches farther than the other modules.
+            // ORCA's horizon reaches farther than the other modules.
             let far = if method == Method::Orca { 7.0 } else { 3.0 };
             add_probes(&mut rng, side, s.dt, far, &mut robots, &mut obstacles);
             if broken {
                 break_one(&mut rng, &mut robots, &mut obstacles);
             }
             let mut header = WorldHeader { planner: s, ..WorldHeader::default() };
-                        // Cells as fine as the lists allow, so that the superset a
+            // Cells as fine as the lists allow, so that the superset a
             // query returns is close to what the reach asks for.
             let min_cell = 0.01;
             let words = WorldWriter::default().write(&mut header, &robots, &obstacles, min_cell).to_vec();

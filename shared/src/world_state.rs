@@ -581,6 +581,10 @@ impl WorldWriter {
             header.obstacle_grid.cells(),
         );
         self.words.clear();
+        // Room for the largest grids there can be, at once: a fleet that
+        // spreads out (more cells) never grows the buffer mid-run.
+        self.words
+            .reserve(Layout::capacity(robots.len(), obstacles.len()).words());
         self.words.resize(layout.words(), 0);
         let (robot_words, rest) = self.words.split_at_mut(layout.robot_words());
         let (obstacle_words, index) = rest.split_at_mut(layout.obstacle_words());

@@ -137,18 +137,30 @@ impl Fleet {
 
     /// Prints the fleet's pids and what is scheduled.
     pub fn announce(&self, plan: &Plan) {
+        // A thousand pids on one line help no one: the first few, and
+        // where the rest are.
+        const SHOWN: usize = 16;
+        let mut planners: Vec<String> = self
+            .planners
+            .iter()
+            .take(SHOWN)
+            .enumerate()
+            .map(|(i, c)| format!("{i}:{}", c.id()))
+            .collect();
+        if self.planners.len() > SHOWN {
+            planners.push(format!(
+                "... ({} more in {})",
+                self.planners.len() - SHOWN,
+                plan.run_dir.file(shared::run_dir::PIDS).display()
+            ));
+        }
         println!(
             "fleet {} ({} robots): world pid {}, monitor pid {}, planner pids {}",
             plan.fleet,
             plan.scenario.robots.len(),
             self.world.id(),
             self.monitor.id(),
-            self.planners
-                .iter()
-                .enumerate()
-                .map(|(i, c)| format!("{i}:{}", c.id()))
-                .collect::<Vec<_>>()
-                .join(" ")
+            planners.join(" ")
         );
         println!("run directory: {}", plan.run_dir.path().display());
         if !plan.kills.is_empty() {
