@@ -20,6 +20,7 @@ use planner::orca::{orca_step, OrcaNeighbour, OrcaRequest};
 use planner::safety::{Body, SafeRegion, SafetyInputs};
 use planner::{plan_step, EabcParams, StepRequest};
 use rand::{Rng, SeedableRng};
+use shared::scenario::PlannerConfig;
 use shared::world_state::WorldWriter;
 use shared::{
     PlannerAlgorithm, PlannerSettings, RobotState, RobotStatus, SafetyLayer, WorldHeader, WorldView,
@@ -226,21 +227,7 @@ fn nearest(fleet: &[RobotState], n: usize) -> Vec<RobotState> {
 fn culling(c: &mut Criterion) {
     let settings = PlannerSettings {
         weights: [0.4, 0.3, 0.3],
-        robot_safety: 0.25,
-        step_radius: 0.146,
-        similarity_threshold: 0.1,
-        similarity_distance: 0.0292,
-        population: 10,
-        min_population: 2,
-        max_population: 20,
-        generations: 20,
-        seed: 5,
-        dt: 1.0,
-        safety_margin: 0.01,
-        orca_time_horizon: 5.0,
-        turn_around: 1.0,
-        algorithm: PlannerAlgorithm::Eabc as u32,
-        safety: SafetyLayer::Bvc as u32,
+        ..PlannerSettings::of(&PlannerConfig::default(), 5, 1.0, 1.0)
     };
     let fleet = fleet_of(1000);
     let mut g = c.benchmark_group("decision_in_a_fleet");

@@ -407,26 +407,14 @@ fn orca_jitter(seed: u64, max_speed: f64) -> Vector2<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use shared::scenario::PlannerConfig;
 
     /// The paper's planning parameters with the given method.
     fn settings(algorithm: PlannerAlgorithm, safety: SafetyLayer) -> PlannerSettings {
         PlannerSettings {
-            weights: [0.5, 0.25, 0.25],
-            robot_safety: 0.25,
-            step_radius: 0.146,
-            similarity_threshold: 0.1,
-            similarity_distance: 0.0292,
-            population: 10,
-            min_population: 2,
-            max_population: 20,
-            generations: 20,
-            seed: 7,
-            dt: 1.0,
-            safety_margin: 0.01,
-            orca_time_horizon: 10.0,
-            turn_around: 0.0,
             algorithm: algorithm as u32,
             safety: safety as u32,
+            ..PlannerSettings::of(&PlannerConfig::default(), 7, 1.0, 0.0)
         }
     }
 

@@ -6,6 +6,7 @@ use planner::decide::{Decider, Decision, Method, Snapshot};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use shared::scenario::PlannerConfig;
 use shared::world_state::WorldWriter;
 use shared::{
     ObstacleState, PlannerAlgorithm, PlannerSettings, RobotState, RobotStatus, SafetyLayer,
@@ -19,24 +20,17 @@ fn settings(
     algorithm: PlannerAlgorithm,
     safety: SafetyLayer,
 ) -> PlannerSettings {
-    PlannerSettings {
-        weights: [0.4, 0.3, 0.3],
-        robot_safety: 0.25,
-        step_radius: 0.146,
-        similarity_threshold: 0.1,
-        similarity_distance: 0.0292,
-        population: 10,
-        min_population: 2,
-        max_population: 20,
-        generations: 20,
-        seed: rng.gen(),
-        dt: [1.0, 0.5][rng.gen_range(0..2)],
-        safety_margin: 0.01,
-        orca_time_horizon: [2.0, 10.0][rng.gen_range(0..2)],
-        turn_around: [0.0, 2.0, 5.0][rng.gen_range(0..3)],
-        algorithm: algorithm as u32,
-        safety: safety as u32,
-    }
+    let mut s = PlannerSettings::of(
+        &PlannerConfig::default(),
+        rng.gen(),
+        [1.0, 0.5][rng.gen_range(0..2)],
+        [0.0, 2.0, 5.0][rng.gen_range(0..3)],
+    );
+    s.weights = [0.4, 0.3, 0.3];
+    s.orca_time_horizon = [2.0, 10.0][rng.gen_range(0..2)];
+    s.algorithm = algorithm as u32;
+    s.safety = safety as u32;
+    s
 }
 
 /// A random fleet in a square of side `side`: mostly moving robots, some

@@ -12,6 +12,7 @@
 //! robot id.
 
 use crate::grid::{GridError, GridRef, GridShape};
+use crate::scenario::{Algorithm, PlannerConfig, Safety};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Largest fleet one world can carry: a scenario with more is refused.
@@ -106,6 +107,38 @@ pub struct PlannerSettings {
     pub algorithm: u32,
     /// A [`SafetyLayer`].
     pub safety: u32,
+}
+
+impl PlannerSettings {
+    /// The settings a scenario's `[planner]` table gives, with the run's
+    /// seed, tick length and the time a robot takes to turn around (0 for
+    /// point robots).
+    pub fn of(p: &PlannerConfig, seed: u64, dt: f64, turn_around: f64) -> Self {
+        Self {
+            weights: p.weights,
+            robot_safety: p.robot_safety,
+            step_radius: p.step_radius,
+            similarity_threshold: p.similarity_threshold,
+            similarity_distance: p.similarity_distance,
+            population: p.population,
+            min_population: p.min_population,
+            max_population: p.max_population,
+            generations: p.generations,
+            seed,
+            dt,
+            safety_margin: p.safety_margin,
+            orca_time_horizon: p.orca_time_horizon,
+            turn_around,
+            algorithm: match p.algorithm {
+                Algorithm::Eabc => PlannerAlgorithm::Eabc,
+                Algorithm::Orca => PlannerAlgorithm::Orca,
+            } as u32,
+            safety: match p.safety {
+                Safety::None => SafetyLayer::None,
+                Safety::Bvc => SafetyLayer::Bvc,
+            } as u32,
+        }
+    }
 }
 
 /// The decision a planner makes, on the wire.

@@ -3,10 +3,9 @@
 //! reproducible whatever the scheduling.
 
 use crate::kinematics::{follow, Limits, Pose};
-use shared::scenario::{Algorithm, Kinematics, ObstacleSpec, Safety, Scenario};
+use shared::scenario::{Kinematics, ObstacleSpec, Scenario};
 use shared::{
-    ObstacleState, Phase, Plan, PlannerAlgorithm, PlannerSettings, RobotState, RobotStatus,
-    SafetyLayer, WorldHeader, NO_TICK,
+    ObstacleState, Phase, Plan, PlannerSettings, RobotState, RobotStatus, WorldHeader, NO_TICK,
 };
 
 /// Why a plan from a planner process was not trusted.
@@ -210,35 +209,17 @@ impl Sim {
             robot_count: self.robot_count() as u32,
             obstacle_count: self.scenario.obstacles.len() as u32,
             _reserved: 0,
-            planner: PlannerSettings {
-                weights: p.weights,
-                robot_safety: p.robot_safety,
-                step_radius: p.step_radius,
-                similarity_threshold: p.similarity_threshold,
-                similarity_distance: p.similarity_distance,
-                population: p.population,
-                min_population: p.min_population,
-                max_population: p.max_population,
-                generations: p.generations,
-                seed: self.scenario.seed,
-                dt: self.scenario.world.dt,
-                safety_margin: p.safety_margin,
-                orca_time_horizon: p.orca_time_horizon,
-                turn_around: match self.scenario.world.kinematics {
+            planner: PlannerSettings::of(
+                p,
+                self.scenario.seed,
+                self.scenario.world.dt,
+                match self.scenario.world.kinematics {
                     Kinematics::Unicycle => {
                         std::f64::consts::PI / self.scenario.world.max_turn_rate
                     }
                     Kinematics::Point => 0.0,
                 },
-                algorithm: match p.algorithm {
-                    Algorithm::Eabc => PlannerAlgorithm::Eabc,
-                    Algorithm::Orca => PlannerAlgorithm::Orca,
-                } as u32,
-                safety: match p.safety {
-                    Safety::None => SafetyLayer::None,
-                    Safety::Bvc => SafetyLayer::Bvc,
-                } as u32,
-            },
+            ),
             plans_missing: self.counters.plans_missing,
             plans_rejected: self.counters.plans_rejected,
             plans_late: self.counters.plans_late,
