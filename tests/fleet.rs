@@ -47,7 +47,7 @@ fn paper_2_avoids_every_obstacle() {
 fn a_run_draws_its_plots() {
     let dir = tmp();
     let run = run_fleet("plots", "paper-2", &[], dir.path());
-    assert!(run.status.success());
+    assert!(run.status.success(), "{:?}: {}", run.status, run.stderr);
     for name in [
         "trajectories.svg",
         "objective.svg",
@@ -66,7 +66,7 @@ fn a_run_draws_its_plots() {
     assert!(latency.len() > 20, "{latency:?}");
     let none = tmp();
     let run = run_fleet("no-plots", "paper-1", &["--no-plot"], none.path());
-    assert!(run.status.success());
+    assert!(run.status.success(), "{:?}: {}", run.status, run.stderr);
     assert!(!run.out.join("trajectories.svg").exists());
 }
 

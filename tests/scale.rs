@@ -15,6 +15,9 @@ fn tmp() -> tempfile::TempDir {
 /// circle's centre, and none touches another.
 #[test]
 fn circle_256_arrives_without_a_collision() {
+    if !hard_limit_allows(256) {
+        return;
+    }
     let dir = tmp();
     let run = run_fleet("circle-256", "circle-256", &["--no-plot"], dir.path());
     let report = run.report();
@@ -26,9 +29,32 @@ fn circle_256_arrives_without_a_collision() {
     assert_whole_ticks(&run.rows(), 256);
 }
 
+/// The hard limit on open files here, to skip (loudly) a test this
+/// machine cannot run rather than fail it.
+fn hard_limit_allows(robots: usize) -> bool {
+    let limits = std::fs::read_to_string("/proc/self/limits").unwrap();
+    let hard = soft_and_hard(&limits).1;
+    let need = shared::open_files::needed(robots);
+    if hard < need {
+        eprintln!("skipped: {robots} robots need {need} open files, the hard limit is {hard}");
+    }
+    hard >= need
+}
+
+/// The soft and hard "Max open files" of a /proc/PID/limits text.
+fn soft_and_hard(limits: &str) -> (u64, u64) {
+    let line = limits
+        .lines()
+        .find(|l| l.starts_with("Max open files"))
+        .expect("a Max open files line");
+    let mut values = line["Max open files".len()..]
+        .split_whitespace()
+        .map(|v| v.parse().unwrap_or(u64::MAX));
+    (values.next().unwrap(), values.next().unwrap())
+}
+
 /// A soft limit of 64 is too few for even five robots' world (it holds
-/// about 85); the launcher raises it to the hard limit its children
-/// inherit, and the run is as without the limit.
+/// about 85); paper-4 runs as without the limit.
 #[test]
 fn a_low_soft_limit_on_open_files_is_raised() {
     let dir = tmp();
@@ -41,6 +67,40 @@ fn a_low_soft_limit_on_open_files_is_raised() {
     );
     assert_eq!(run.status.code(), Some(0), "{}", run.stderr);
     assert!(run.report().all_arrived);
+}
+
+/// The launcher raises the limit before it starts anything: the monitor,
+/// which checks no limit of its own, runs with what the fleet needs.
+#[test]
+fn the_launcher_raises_the_limit_for_its_children() {
+    let dir = tmp();
+    let fleet = fleet_name("raised");
+    let out = dir.path().join("run");
+    let args = [
+        "run",
+        "crowd-20",
+        "--out",
+        out.to_str().unwrap(),
+        "--fleet",
+        &fleet,
+        "--quiet",
+        "--rate",
+        "5",
+    ];
+    let running = Background {
+        guard: start_with_limits("-Sn 64", &args, dir.path()),
+        out,
+        fleet,
+    };
+    let pids = running.wait_for_pids();
+    running.wait_for_ticks(1);
+    let limits = std::fs::read_to_string(format!("/proc/{}/limits", pids.monitor)).unwrap();
+    let (soft, _) = soft_and_hard(&limits);
+    assert!(soft >= shared::open_files::needed(20), "{limits}");
+    kill(running.guard.id(), libc::SIGINT);
+    let mut guard = running.guard;
+    assert_eq!(guard.wait(Duration::from_secs(30)).code(), Some(130));
+    assert_nothing_left(&running.fleet, &pids.all());
 }
 
 /// With a hard limit below what 32 robots need, `fleet run` says which

@@ -22,9 +22,7 @@ use planner::{plan_step, EabcParams, StepRequest};
 use rand::{Rng, SeedableRng};
 use shared::scenario::PlannerConfig;
 use shared::world_state::WorldWriter;
-use shared::{
-    PlannerAlgorithm, PlannerSettings, RobotState, RobotStatus, SafetyLayer, WorldHeader, WorldView,
-};
+use shared::{PlannerSettings, RobotState, RobotStatus, WorldHeader, WorldView};
 
 const WEIGHTS: Weights = Weights {
     goal: 0.4,

@@ -148,7 +148,8 @@ pub fn reset_stale_fleet(fleet: &FleetName) -> Result<usize, FleetInUse> {
 }
 
 /// Waits for a stream the world publishes (it may start after us): tries
-/// `open` every 20 ms, then waits for the world's publisher on it.
+/// `open`, every 20 ms at first and less often the longer it waits, then
+/// waits for the world's publisher on it.
 /// `Ok(None)` when a signal ([`crate::signals`]) came first.
 ///
 /// The service alone is not the world being up: its publisher follows it,
@@ -162,6 +163,10 @@ pub fn await_world_service(
 ) -> Result<Option<WorldStateService>, NoWorld> {
     let until = Instant::now() + timeout;
     let mut service = None;
+    // Backing off: a thousand planners opening every 20 ms took CPU from
+    // the very world making the services (a 1024-robot start-up beside a
+    // compile ran out of its 10 s).
+    let mut pause = Duration::from_millis(20);
     loop {
         if crate::signals::received().is_some() {
             return Ok(None);
@@ -185,8 +190,17 @@ pub fn await_world_service(
                 last,
             });
         }
-        std::thread::sleep(Duration::from_millis(20));
+        crate::signals::sleep(pause);
+        pause = (pause * 3 / 2).min(Duration::from_millis(200));
     }
+}
+
+/// How long the processes of a fleet of `robots` wait for one another at
+/// start-up: the world makes a service per robot and a thousand processes
+/// share the cores, so the wait grows with the fleet (10 s, plus 10 ms a
+/// robot: 20 s at 1024).
+pub fn startup_timeout(robots: usize) -> Duration {
+    Duration::from_millis(10_000 + 10 * robots as u64)
 }
 
 /// The pid of the live node called `name` in this fleet, from iceoryx2's

@@ -19,8 +19,8 @@ pub fn needed(robots: usize) -> u64 {
 }
 
 /// Makes this process's soft limit on open files at least [`needed`] for
-/// `robots`, raising it up to the hard limit if it must (children inherit
-/// it). If even the hard limit is too low, says which limit to raise.
+/// `robots` (children inherit it), raising it as far as the hard limit
+/// allows. If even the hard limit is too low, says which limit to raise.
 pub fn ensure_for(robots: usize) -> Result<(), BadInput> {
     let need = needed(robots);
     let mut limit = libc::rlimit {
@@ -44,17 +44,18 @@ pub fn ensure_for(robots: usize) -> Result<(), BadInput> {
             limit.rlim_max
         )));
     }
+    // To what is needed, not to the hard limit: that may be unlimited,
+    // which a soft limit may not be on every system.
     let raised = libc::rlimit {
-        rlim_cur: limit.rlim_max,
+        rlim_cur: need,
         rlim_max: limit.rlim_max,
     };
     // SAFETY: setrlimit reads the struct it is given, nothing else.
     if unsafe { libc::setrlimit(libc::RLIMIT_NOFILE, &raised) } != 0 {
         return Err(BadInput(format!(
             "a fleet of {robots} robots needs about {need} open files, the soft limit is {} \
-             and raising it to the hard limit {} failed ({}): run `ulimit -n {need}` first",
+             and raising it failed ({}): run `ulimit -n {need}` first",
             limit.rlim_cur,
-            limit.rlim_max,
             std::io::Error::last_os_error()
         )));
     }

@@ -162,6 +162,29 @@ pub fn stop_code() -> i32 {
     received().map_or(crate::exit::INTERRUPTED, exit_code)
 }
 
+/// Sleeps for `pause`, or less if a signal comes (its wake-up ends the
+/// wait): for loops that poll, so that they still stop at once.
+pub fn sleep(pause: std::time::Duration) {
+    let Some(wake) = WAKE.get() else {
+        std::thread::sleep(pause);
+        return;
+    };
+    // SAFETY: only read here, never closed: the descriptor lives as long
+    // as the process (WAKE is never dropped).
+    let mut fd = libc::pollfd {
+        fd: unsafe { wake.0.native_handle() },
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ms = pause.as_millis().min(i32::MAX as u128) as i32;
+    // SAFETY: poll reads and writes the one pollfd it is given. The pipe
+    // is never drained here: once readable it stays so, and every later
+    // sleep returns at once, as it should with a signal pending.
+    unsafe {
+        libc::poll(&mut fd, 1, ms);
+    }
+}
+
 /// Attaches the signal wake-up to `waitset`; keep the guard as long as the
 /// WaitSet waits. Panics if [`install`] was not called: that is a bug.
 pub fn attach(

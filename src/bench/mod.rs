@@ -222,6 +222,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
             .into());
         }
     }
+    // The floor's publisher, started by the bench itself, holds as many
+    // descriptors per robot as a world: the largest size decides.
+    let largest = args.robots.iter().copied().max().unwrap_or(0);
+    shared::open_files::ensure_for(largest as usize)?;
     let temp = WorkDir::new(args.keep.as_deref(), "fleet-bench")?;
     let mode = if args.rate.is_some() || args.mode == Mode::Realtime {
         Mode::Realtime

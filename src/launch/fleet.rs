@@ -50,6 +50,11 @@ fn output(args: &RunArgs) -> Output {
     }
 }
 
+/// How long each process waits for the others at start-up, by fleet size.
+fn startup_ms(plan: &Plan) -> u64 {
+    shared::lifecycle::startup_timeout(plan.scenario.robots.len()).as_millis() as u64
+}
+
 fn start_planner(
     plan: &Plan,
     args: &RunArgs,
@@ -59,6 +64,7 @@ fn start_planner(
     let planner = PlannerArgs {
         // A restarted planner is a healthy one: no fault fixture.
         fault: if healthy { None } else { plan.faults[robot] },
+        connect_timeout_ms: startup_ms(plan),
         ..PlannerArgs::new(plan.fleet.as_str(), robot as u32)
     };
     children::start(Program::Role("planner"), &planner.to_args(), output(args))
@@ -76,6 +82,7 @@ impl Fleet {
             kills: plan.kills.clone(),
             restart_after: args.restart_after,
             sample_memory_at: args.sample_memory_at,
+            startup_timeout_ms: startup_ms(plan),
             // The scenario file already carries --seed and --max-ticks.
             ..WorldArgs::new(
                 plan.fleet.as_str(),
@@ -91,6 +98,7 @@ impl Fleet {
             out: Some(plan.run_dir.path().to_path_buf()),
             scenario_name: plan.scenario.name.clone(),
             quiet: args.quiet,
+            connect_timeout_ms: startup_ms(plan),
             ..MonitorArgs::new(plan.fleet.as_str())
         };
         let monitor = children::start(Program::Role("monitor"), &monitor.to_args(), output(args))?;
