@@ -9,7 +9,7 @@ use crate::work_dir::WorkDir;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use shared::clock::monotonic_ns;
-use shared::run_dir::{MemorySample, Percentiles, Report, RunDir};
+use shared::run_dir::{MemorySample, Outcome, Percentiles, Report, RunDir};
 use shared::FleetName;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -199,6 +199,15 @@ fn run_size(args: &BenchArgs, robots: u32, dir: &Path) -> anyhow::Result<SizeRun
             "the bench fleet of {robots} robots wrote no report (`fleet run` exited with {status})"
         )
     })?;
+    // A row of zeros from a run that did not end normally would pass for
+    // a measurement: say what happened instead.
+    if report.outcome != Outcome::Finished || report.ticks == 0 {
+        anyhow::bail!(
+            "the bench fleet of {robots} robots ended {:?} after {} ticks (`fleet run` exited with {status}; its errors are above)",
+            report.outcome,
+            report.ticks
+        );
+    }
     let memory = run.memory().with_context(|| {
         format!("the bench fleet of {robots} robots took no memory sample (`fleet run` exited with {status})")
     })?;
