@@ -66,7 +66,13 @@ fn a_run_draws_its_plots() {
     assert!(latency.len() > 20, "{latency:?}");
     let none = tmp();
     let run = run_fleet("no-plots", "paper-1", &["--no-plot"], none.path());
-    assert!(run.status.success(), "{:?}: {}", run.status, run.stderr);
+    assert!(
+        run.status.success(),
+        "{:?}: {}\n{:#?}",
+        run.status,
+        run.stderr,
+        run.report()
+    );
     assert!(!run.out.join("trajectories.svg").exists());
 }
 
@@ -147,7 +153,9 @@ fn resetting_a_fleet_spares_the_fleet_whose_name_it_starts() {
         ],
         short_dir.path(),
     );
-    assert!(g.wait(Duration::from_secs(60)).success());
+    let status = g.wait(Duration::from_secs(60));
+    let stderr = std::fs::read_to_string(short_dir.path().join("fleet.stderr")).unwrap_or_default();
+    assert!(status.success(), "{status:?}: {stderr}");
     assert_nothing_left(&short, &pids_of(&out));
     let mut after = leftovers(&long.fleet);
     after.sort();

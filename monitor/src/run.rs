@@ -84,7 +84,7 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
     let timeout = Duration::from_millis(args.connect_timeout_ms);
     // A monitor stopped before the world appeared still leaves a report,
     // of nothing, saying why.
-    let watched = match lifecycle::await_world_service(&fleet, timeout, || {
+    let watched = match lifecycle::await_service(&fleet, timeout, || {
         services::monitor_state(&node, &fleet, Access::Open)
     }) {
         Ok(None) => Ok(Outcome::Aborted),
@@ -164,7 +164,8 @@ fn watch(
         let ended = stream.check_new_states(observer)?;
         progress.show(observer);
         let ended = ended.or(signals::received().map(|_| Outcome::Aborted));
-        let ended = ended.or_else(|| (check_due && !world.alive()).then_some(Outcome::WorldLost));
+        let ended =
+            ended.or_else(|| (check_due && !world.alive(node)).then_some(Outcome::WorldLost));
         if let Some(outcome) = ended {
             progress.clear();
             if outcome == Outcome::WorldLost {

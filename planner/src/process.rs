@@ -128,7 +128,7 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
                 CallbackProgression::Continue
             })
             .context("waiting for the world failed")?;
-        if check_due && !world.alive() {
+        if check_due && !world.alive(&node) {
             // The final sample may have come with the timer: it decides
             // the exit code if it is there.
             if let Some(code) = planner.plan_newest(&ports)? {

@@ -195,6 +195,35 @@ pub fn await_world_service(
     }
 }
 
+/// Waits for a service the world creates, trying `open` as
+/// [`await_world_service`] does, but not for a publisher on it: for the
+/// monitor, whose subscriber must be there before the world's first
+/// sample (the world waits for it), and which is one process, not a
+/// thousand. `Ok(None)` when a signal came first.
+pub fn await_service<T>(
+    fleet: &FleetName,
+    timeout: Duration,
+    mut open: impl FnMut() -> Result<T, TransportError>,
+) -> Result<Option<T>, NoWorld> {
+    let until = Instant::now() + timeout;
+    loop {
+        if crate::signals::received().is_some() {
+            return Ok(None);
+        }
+        match open() {
+            Ok(service) => return Ok(Some(service)),
+            Err(last) if Instant::now() >= until => {
+                return Err(NoWorld {
+                    fleet: fleet.to_string(),
+                    waited: timeout,
+                    last: Some(last),
+                })
+            }
+            Err(_) => crate::signals::sleep(Duration::from_millis(20)),
+        }
+    }
+}
+
 /// How long the processes of a fleet of `robots` wait for one another at
 /// start-up: the world makes a service per robot and a thousand processes
 /// share the cores, so the wait grows with the fleet (10 s, plus 10 ms a
@@ -278,11 +307,10 @@ pub struct WorldWatch<'a> {
 }
 
 impl<'a> WorldWatch<'a> {
-    /// Watches the process that publishes `service`, the world state, as
-    /// [`await_world_service`] returns it: with the world's publisher on
-    /// it. Its pid comes from the publisher's node id, in O(1); never from
-    /// the node list, which reads every node's details file: a thousand
-    /// planners doing that on a timer took all the CPU there was.
+    /// Watches the process that publishes `service`, the world state. Its
+    /// pid comes from the publisher's node id, in O(1): the node list reads
+    /// every node's details file, and a thousand planners doing that on a
+    /// timer took all the CPU there was.
     pub fn of_world_state(service: &'a WorldStateService) -> Self {
         let mut watch = Self { service, pid: None };
         watch.find_pid();
@@ -296,14 +324,18 @@ impl<'a> WorldWatch<'a> {
         });
     }
 
-    /// False once the world process has gone. A dead world's publisher
-    /// stays listed until its node is cleaned up; after that there is no
-    /// publisher at all, which means no world either.
-    pub fn alive(&mut self) -> bool {
+    /// False once the world process has gone. Without a publisher pid
+    /// (a monitor can join before the world has made its publisher) the
+    /// node list decides: one process asking now and then, never the
+    /// planners, which join only once the publisher is there.
+    pub fn alive(&mut self, node: &Node<Ipc>) -> bool {
         if self.pid.is_none() {
             self.find_pid();
         }
-        self.pid.is_some_and(pid_alive)
+        match self.pid {
+            Some(pid) => pid_alive(pid),
+            None => live_node_pid(node, node_names::WORLD).is_some(),
+        }
     }
 }
 

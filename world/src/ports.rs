@@ -96,6 +96,24 @@ impl Ports {
         }))
     }
 
+    /// Keeps the world's publishers (and so their shared memory) until the
+    /// monitor has left, at most `timeout`, or a signal comes. A monitor
+    /// that had not yet mapped the world's samples when a run of a few
+    /// milliseconds ended could map nothing any more, and saw no tick.
+    pub fn await_monitor_leaving(&self, timeout: Duration) {
+        let until = Instant::now() + timeout;
+        while self
+            .monitor_service
+            .dynamic_config()
+            .number_of_subscribers()
+            > 0
+            && Instant::now() < until
+            && shared::signals::received().is_none()
+        {
+            shared::signals::sleep(Duration::from_millis(5));
+        }
+    }
+
     /// Whether robot `robot`'s plan service has a publisher: a planner.
     pub fn has_planner(&self, robot: usize) -> bool {
         self.plan_services[robot]

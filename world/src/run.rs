@@ -313,6 +313,9 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
             if let (Some(t), false) = (trajectory.as_mut(), recorded == Some(sim.tick)) {
                 record(t, &sim, None)?;
             }
+            if phase == Phase::Finished && args.expect_monitor {
+                ports.await_monitor_leaving(Duration::from_secs(2));
+            }
             info!(tick = sim.tick, ?phase, "world done");
             return Ok(match signals::received() {
                 Some(signal) if phase == Phase::Aborted => WorldExit::Signalled(signal),
