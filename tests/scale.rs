@@ -29,30 +29,6 @@ fn circle_256_arrives_without_a_collision() {
     assert_whole_ticks(&run.rows(), 256);
 }
 
-/// The hard limit on open files here, to skip (loudly) a test this
-/// machine cannot run rather than fail it.
-fn hard_limit_allows(robots: usize) -> bool {
-    let limits = std::fs::read_to_string("/proc/self/limits").unwrap();
-    let hard = soft_and_hard(&limits).1;
-    let need = shared::open_files::needed(robots);
-    if hard < need {
-        eprintln!("skipped: {robots} robots need {need} open files, the hard limit is {hard}");
-    }
-    hard >= need
-}
-
-/// The soft and hard "Max open files" of a /proc/PID/limits text.
-fn soft_and_hard(limits: &str) -> (u64, u64) {
-    let line = limits
-        .lines()
-        .find(|l| l.starts_with("Max open files"))
-        .expect("a Max open files line");
-    let mut values = line["Max open files".len()..]
-        .split_whitespace()
-        .map(|v| v.parse().unwrap_or(u64::MAX));
-    (values.next().unwrap(), values.next().unwrap())
-}
-
 /// A soft limit of 64 is too few for even five robots' world (it holds
 /// about 85); paper-4 runs as without the limit.
 #[test]

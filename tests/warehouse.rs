@@ -12,14 +12,7 @@ use common::*;
 fn warehouse_1024_arrives_without_a_collision() {
     // A machine whose hard limit on open files is too low cannot run it:
     // say so rather than fail (`fleet run` would exit 2 and say which).
-    let limits = std::fs::read_to_string("/proc/self/limits").unwrap();
-    let hard = limits
-        .lines()
-        .find(|l| l.starts_with("Max open files"))
-        .and_then(|l| l.split_whitespace().nth(4))
-        .map_or(u64::MAX, |v| v.parse().unwrap_or(u64::MAX));
-    if hard < shared::open_files::needed(1024) {
-        eprintln!("skipped: 1024 robots need more open files than the hard limit {hard}");
+    if !hard_limit_allows(1024) {
         return;
     }
     let dir = tempfile::tempdir().expect("temp dir");

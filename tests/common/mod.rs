@@ -340,3 +340,27 @@ pub fn assert_whole_ticks(rows: &[TrajectoryRow], robots: u32) -> u64 {
     }
     rows.last().unwrap().tick
 }
+
+/// The hard limit on open files here, to skip (loudly) a test this
+/// machine cannot run rather than fail it.
+pub fn hard_limit_allows(robots: usize) -> bool {
+    let limits = std::fs::read_to_string("/proc/self/limits").unwrap();
+    let hard = soft_and_hard(&limits).1;
+    let need = shared::open_files::needed(robots);
+    if hard < need {
+        eprintln!("skipped: {robots} robots need {need} open files, the hard limit is {hard}");
+    }
+    hard >= need
+}
+
+/// The soft and hard "Max open files" of a /proc/PID/limits text.
+pub fn soft_and_hard(limits: &str) -> (u64, u64) {
+    let line = limits
+        .lines()
+        .find(|l| l.starts_with("Max open files"))
+        .expect("a Max open files line");
+    let mut values = line["Max open files".len()..]
+        .split_whitespace()
+        .map(|v| v.parse().unwrap_or(u64::MAX));
+    (values.next().unwrap(), values.next().unwrap())
+}
