@@ -1,6 +1,7 @@
 //! Per-tick checks over a stream of world states, with no I/O.
 
 use hdrhistogram::Histogram;
+use shared::grid::GridError;
 use shared::run_dir::{
     ContactEvent, ContactKind, Latency, LatencyRow, Outage, Outcome, Percentiles, Report,
     RobotReport,
@@ -24,6 +25,15 @@ fn widest<const N: usize>(reaches: [f64; N]) -> f64 {
         0.0,
         |w, r| if r.is_nan() { f64::INFINITY } else { w.max(r) },
     )
+}
+
+/// Keeps what a grid query found, or, if the grid could not be read (the
+/// world's fault), every one of `count` bodies.
+fn or_all(found: Result<(), GridError>, near: &mut Vec<u32>, count: usize) {
+    if found.is_err() {
+        near.clear();
+        near.extend(0..count as u32);
+    }
 }
 
 fn histogram() -> Histogram<u64> {
@@ -304,14 +314,8 @@ impl Observer {
         intrusions.clear();
         for (i, a) in robots.iter().enumerate() {
             near.clear();
-            // A grid that cannot be read is the world's fault: look at all.
-            if view
-                .robots_near(a.position, slack(robot_reach), &mut near)
-                .is_err()
-            {
-                near.clear();
-                near.extend(0..robots.len() as u32);
-            }
+            let found = view.robots_near(a.position, slack(robot_reach), &mut near);
+            or_all(found, &mut near, robots.len());
             for b in near
                 .iter()
                 .filter(|&&j| j as usize > i)
@@ -333,13 +337,8 @@ impl Observer {
                 }
             }
             near.clear();
-            if view
-                .obstacles_near(a.position, slack(obstacle_reach), &mut near)
-                .is_err()
-            {
-                near.clear();
-                near.extend(0..obstacles.len() as u32);
-            }
+            let found = view.obstacles_near(a.position, slack(obstacle_reach), &mut near);
+            or_all(found, &mut near, obstacles.len());
             for &k in &near {
                 let o = &obstacles[k as usize];
                 let d = dist(a.position, o.center);

@@ -161,28 +161,67 @@ pub fn await_world_service(
     timeout: Duration,
     mut open: impl FnMut() -> Result<WorldStateService, TransportError>,
 ) -> Result<Option<WorldStateService>, NoWorld> {
-    let until = Instant::now() + timeout;
     let mut service = None;
     // Backing off: a thousand planners opening every 20 ms took CPU from
     // the very world making the services (a 1024-robot start-up beside a
     // compile ran out of its 10 s).
+    poll_for_world(fleet, timeout, Backoff::Grow, || {
+        if service.is_none() {
+            service = Some(open().map_err(Some)?);
+        }
+        let published = service
+            .as_ref()
+            .is_some_and(|s| s.dynamic_config().number_of_publishers() > 0);
+        match service.take() {
+            Some(s) if published => Ok(s),
+            kept => {
+                service = kept;
+                Err(None)
+            }
+        }
+    })
+}
+
+/// Waits for a service the world creates, trying `open` every 20 ms, but
+/// not for a publisher on it: for the monitor, whose subscriber must be
+/// there before the world's first sample (the world waits for it), and
+/// which is one process, not a thousand. `Ok(None)` when a signal came
+/// first.
+pub fn await_service<T>(
+    fleet: &FleetName,
+    timeout: Duration,
+    mut open: impl FnMut() -> Result<T, TransportError>,
+) -> Result<Option<T>, NoWorld> {
+    poll_for_world(fleet, timeout, Backoff::None, || open().map_err(Some))
+}
+
+/// How often a waiting process tries again.
+enum Backoff {
+    /// Every 20 ms.
+    None,
+    /// From 20 ms, half as long again each time, up to 200 ms.
+    Grow,
+}
+
+/// Tries `attempt` until it succeeds, `timeout` passes (the last error it
+/// gave, if any, says why) or a signal comes (`Ok(None)`); between tries
+/// sleeps, waking at once for a signal.
+fn poll_for_world<T>(
+    fleet: &FleetName,
+    timeout: Duration,
+    backoff: Backoff,
+    mut attempt: impl FnMut() -> Result<T, Option<TransportError>>,
+) -> Result<Option<T>, NoWorld> {
+    let until = Instant::now() + timeout;
     let mut pause = Duration::from_millis(20);
     loop {
         if crate::signals::received().is_some() {
             return Ok(None);
         }
-        let mut last = None;
-        if service.is_none() {
-            match open() {
-                Ok(opened) => service = Some(opened),
-                Err(e) => last = Some(e),
-            }
-        }
-        if let Some(s) = &service {
-            if s.dynamic_config().number_of_publishers() > 0 {
-                return Ok(service);
-            }
-        }
+        let last = match attempt() {
+            Ok(found) => return Ok(Some(found)),
+            Err(last) => last,
+        };
         if Instant::now() >= until {
             return Err(NoWorld {
                 fleet: fleet.to_string(),
@@ -191,35 +230,8 @@ pub fn await_world_service(
             });
         }
         crate::signals::sleep(pause);
-        pause = (pause * 3 / 2).min(Duration::from_millis(200));
-    }
-}
-
-/// Waits for a service the world creates, trying `open` as
-/// [`await_world_service`] does, but not for a publisher on it: for the
-/// monitor, whose subscriber must be there before the world's first
-/// sample (the world waits for it), and which is one process, not a
-/// thousand. `Ok(None)` when a signal came first.
-pub fn await_service<T>(
-    fleet: &FleetName,
-    timeout: Duration,
-    mut open: impl FnMut() -> Result<T, TransportError>,
-) -> Result<Option<T>, NoWorld> {
-    let until = Instant::now() + timeout;
-    loop {
-        if crate::signals::received().is_some() {
-            return Ok(None);
-        }
-        match open() {
-            Ok(service) => return Ok(Some(service)),
-            Err(last) if Instant::now() >= until => {
-                return Err(NoWorld {
-                    fleet: fleet.to_string(),
-                    waited: timeout,
-                    last: Some(last),
-                })
-            }
-            Err(_) => crate::signals::sleep(Duration::from_millis(20)),
+        if let Backoff::Grow = backoff {
+            pause = (pause * 3 / 2).min(Duration::from_millis(200));
         }
     }
 }

@@ -25,3 +25,25 @@ pub struct Plan {
     pub send_ns: u64,
     pub compute_ns: u64,
 }
+
+impl Plan {
+    /// A plan for `robot` at `tick` to `target`, every term and stamp 0:
+    /// the caller fills in what it measures.
+    pub fn to(robot_id: u32, tick: u64, target: [f64; 2]) -> Self {
+        Self {
+            robot_id,
+            _reserved: 0,
+            tick,
+            target,
+            g: 0.0,
+            g1: 0.0,
+            g2: 0.0,
+            g3: 0.0,
+            evaluations: 0,
+            receive_ns: 0,
+            compute_end_ns: 0,
+            send_ns: 0,
+            compute_ns: 0,
+        }
+    }
+}

@@ -401,19 +401,9 @@ pub fn subscriber(args: FloorSubscriberArgs) -> anyhow::Result<i32> {
                 last = Some(h.tick);
                 burn(args.burn_ns);
                 let plan = Plan {
-                    robot_id: args.robot,
-                    _reserved: 0,
-                    tick: h.tick,
-                    target: [0.0; 2],
-                    g: 0.0,
-                    g1: 0.0,
-                    g2: 0.0,
-                    g3: 0.0,
-                    evaluations: 0,
-                    receive_ns: 0,
-                    compute_end_ns: 0,
                     send_ns: monotonic_ns(),
                     compute_ns: args.burn_ns,
+                    ..Plan::to(args.robot, h.tick, [0.0; 2])
                 };
                 publisher
                     .loan_uninit()

@@ -6,7 +6,7 @@
 use crate::collect::{detect_lost_planners, Closed, Collector};
 use crate::ports::Ports;
 use crate::schedule::FaultSchedule;
-use crate::sim::Sim;
+use crate::sim::{AcceptedPlan, Sim};
 use anyhow::Context;
 use shared::lifecycle;
 use shared::run_dir::{MemorySample, RunDir, TableWriter, TrajectoryRow};
@@ -219,16 +219,16 @@ impl WorldExit {
 }
 
 /// Writes tick `sim.tick` to `trajectory.csv`, whole: the positions
-/// published at the tick and, from `collector`, the terms of each plan
-/// accepted for it.
-fn record(
+/// published at the tick and, from `accepted` (robot by robot), the terms
+/// of each plan accepted for it.
+pub fn record(
     trajectory: &mut TableWriter<TrajectoryRow>,
     sim: &Sim,
-    collector: Option<&Collector>,
+    accepted: Option<&[Option<AcceptedPlan>]>,
 ) -> anyhow::Result<()> {
     for (i, r) in sim.robots().iter().enumerate() {
-        let terms = collector
-            .and_then(|c| c.accepted()[i])
+        let terms = accepted
+            .and_then(|a| a[i])
             .map(|a| [a.plan.g, a.plan.g1, a.plan.g2, a.plan.g3]);
         trajectory.push(&TrajectoryRow {
             tick: sim.tick,
@@ -332,7 +332,7 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         }
         sim.previous_round_trip_ns = collector.round_trip_ns(publish_ns);
         if let Some(t) = trajectory.as_mut() {
-            record(t, &sim, Some(&collector))?;
+            record(t, &sim, Some(collector.accepted()))?;
             recorded = Some(sim.tick);
         }
         if !stop {

@@ -64,21 +64,8 @@ fn tick(
     for (slot, r) in plans.iter_mut().zip(sim.robots()) {
         let (dx, dy) = (r.goal[0] - r.position[0], r.goal[1] - r.position[1]);
         let scale = (step * 0.9 / dx.hypot(dy).max(1e-9)).min(1.0);
-        let plan = Plan {
-            robot_id: r.id,
-            tick: sim.tick,
-            _reserved: 0,
-            target: [r.position[0] + dx * scale, r.position[1] + dy * scale],
-            g: 0.0,
-            g1: 0.0,
-            g2: 0.0,
-            g3: 0.0,
-            evaluations: 0,
-            receive_ns: 0,
-            compute_end_ns: 0,
-            send_ns: 0,
-            compute_ns: 0,
-        };
+        let target = [r.position[0] + dx * scale, r.position[1] + dy * scale];
+        let plan = Plan::to(r.id, sim.tick, target);
         *slot = check_plan(&plan, r, sim.tick, step)
             .is_ok()
             .then_some(AcceptedPlan {
@@ -86,17 +73,7 @@ fn tick(
                 arrival_ns: 0,
             });
     }
-    for (r, plan) in sim.robots().iter().zip(plans.iter()) {
-        trajectory.push(&TrajectoryRow {
-            tick: sim.tick,
-            robot: r.id,
-            x: r.position[0],
-            y: r.position[1],
-            theta: r.heading,
-            terms: plan.map(|a| [a.plan.g, a.plan.g1, a.plan.g2, a.plan.g3]),
-        });
-    }
-    trajectory.commit().unwrap();
+    world::run::record(trajectory, sim, Some(plans)).unwrap();
     sim.step(plans);
 }
 
