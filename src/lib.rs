@@ -7,6 +7,8 @@ pub mod children;
 pub mod cli;
 pub mod launch;
 pub mod plot;
+#[cfg(feature = "remote")]
+pub mod remote;
 pub mod suite;
 pub mod summary;
 pub mod watch;

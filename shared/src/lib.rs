@@ -16,6 +16,7 @@ pub mod open_files;
 
 pub mod plan;
 pub mod process;
+pub mod remote;
 pub mod run_dir;
 pub mod scenario;
 pub mod seed;

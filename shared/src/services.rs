@@ -166,6 +166,8 @@ pub mod node_names {
     pub const WORLD: &str = "world";
     pub const MONITOR: &str = "monitor";
     pub const LAUNCHER: &str = "launcher";
+    /// The network endpoint of `fleet run --remote` and `fleet join`.
+    pub const LINK: &str = "link";
     pub fn planner(robot: u32) -> String {
         format!("planner-{robot}")
     }

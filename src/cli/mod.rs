@@ -69,6 +69,24 @@ pub enum Command {
     /// A floor subscriber (started by `fleet bench`).
     #[command(hide = true)]
     FloorSubscriber(crate::bench::floor::FloorSubscriberArgs),
+    /// Plan some robots of a fleet on this host; its world runs on another
+    /// (`fleet run --remote ROBOTS --listen ENDPOINT` there).
+    ///
+    /// Starts this host's network endpoint and one planner per robot,
+    /// restarts dead planners with --restart-after, and exits when the
+    /// fleet ends. Needs a build with `--features remote`.
+    ///
+    /// Example: fleet join tcp/192.168.1.10:7447 --fleet demo --robots 3,4
+    ///
+    /// Exit codes: 0 the fleet ended, 1 the fleet's host was lost or a
+    /// process failed, 2 bad input, 130 Ctrl-C, 143 SIGTERM.
+    #[command(verbatim_doc_comment)]
+    Join(JoinCommand),
+    /// A host's network endpoint (started by `fleet run --remote` and
+    /// `fleet join`).
+    #[cfg(feature = "remote")]
+    #[command(hide = true)]
+    Link(crate::remote::link::LinkArgs),
     /// Run the world process alone (normally started by `fleet run`).
     ///
     /// Example: fleet world --fleet demo --scenario paper-4 --out runs/demo
@@ -81,6 +99,27 @@ pub enum Command {
     ///
     /// Example: fleet monitor --fleet demo --out runs/demo
     Monitor(monitor::MonitorArgs),
+}
+
+#[cfg(feature = "remote")]
+pub type JoinCommand = crate::remote::join::JoinArgs;
+
+/// What `fleet join` takes in a build without remote planners: anything,
+/// so that it can say what is missing.
+#[cfg(not(feature = "remote"))]
+#[derive(clap::Args, Debug)]
+pub struct JoinCommand {
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+    pub args: Vec<String>,
+}
+
+/// The error of a remote command in a build without them.
+pub fn no_remote() -> shared::exit::BadInput {
+    shared::exit::BadInput(
+        "this fleet was built without remote planners; build it with \
+         `cargo build --release --features remote`"
+            .into(),
+    )
 }
 
 pub fn main() -> i32 {
@@ -144,6 +183,12 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Suite(args) => crate::suite::run(args),
         Command::FloorPublisher(args) => crate::bench::floor::publisher(args),
         Command::FloorSubscriber(args) => crate::bench::floor::subscriber(args),
+        #[cfg(feature = "remote")]
+        Command::Join(args) => crate::remote::join::run(args),
+        #[cfg(not(feature = "remote"))]
+        Command::Join(_) => Err(no_remote().into()),
+        #[cfg(feature = "remote")]
+        Command::Link(args) => crate::remote::link::run(args),
         Command::World(args) => world::run(args).map(world::run::WorldExit::code),
         Command::Planner(args) => planner::process::run(args),
         Command::Monitor(args) => monitor::run(args),

@@ -22,7 +22,10 @@ const POLL: Duration = Duration::from_millis(20);
 pub struct Fleet {
     pub world: ChildGuard,
     pub monitor: ChildGuard,
-    pub planners: Vec<ChildGuard>,
+    /// By robot; `None` for a robot planned on a joined host.
+    pub planners: Vec<Option<ChildGuard>>,
+    /// The network endpoint, with `--remote`.
+    pub link: Option<ChildGuard>,
 }
 
 /// On any path out, error paths included, the fleet stops in order, so
@@ -40,6 +43,8 @@ pub enum Ended {
     Signal(i32),
     /// The world exited.
     World(ExitStatus),
+    /// The network endpoint for joined hosts exited before the world.
+    Link(ExitStatus),
 }
 
 fn output(args: &RunArgs) -> Output {
@@ -68,6 +73,40 @@ fn start_planner(
         ..PlannerArgs::new(plan.fleet.as_str(), robot as u32)
     };
     children::start(Program::Role("planner"), &planner.to_args(), output(args))
+}
+
+/// The network endpoint for robots planned on joined hosts, if any.
+#[cfg(feature = "remote")]
+fn start_link(plan: &Plan, args: &RunArgs) -> anyhow::Result<Option<ChildGuard>> {
+    use crate::remote::link::{LinkArgs, Side};
+    let Some(listen) = &plan.listen else {
+        return Ok(None);
+    };
+    let link = LinkArgs {
+        fleet: plan.fleet.to_string(),
+        side: Side::Fleet,
+        endpoint: listen.clone(),
+        robots: shared::args::RobotList(plan.remote.clone()),
+        host: "local".into(),
+        groups: plan.hosts.clone(),
+        capacity: shared::services::Capacity {
+            robots: plan.scenario.robots.len(),
+            obstacles: plan.scenario.obstacles.len(),
+        },
+        startup_timeout_ms: startup_ms(plan),
+        world_timeout_ms: startup_ms(plan),
+    };
+    Ok(Some(children::start(
+        Program::Fleet("link"),
+        &link.to_args(),
+        output(args),
+    )?))
+}
+
+/// Without the feature, [`Plan`] has refused `--remote` already.
+#[cfg(not(feature = "remote"))]
+fn start_link(_: &Plan, _: &RunArgs) -> anyhow::Result<Option<ChildGuard>> {
+    Ok(None)
 }
 
 impl Fleet {
@@ -102,14 +141,20 @@ impl Fleet {
             ..MonitorArgs::new(plan.fleet.as_str())
         };
         let monitor = children::start(Program::Role("monitor"), &monitor.to_args(), output(args))?;
+        let link = start_link(plan, args)?;
         let mut planners = Vec::with_capacity(plan.faults.len());
         for robot in 0..plan.faults.len() {
-            planners.push(start_planner(plan, args, robot, false)?);
+            planners.push(if plan.is_remote(robot) {
+                None
+            } else {
+                Some(start_planner(plan, args, robot, false)?)
+            });
         }
         Ok(Self {
             world,
             monitor,
             planners,
+            link,
         })
     }
 
@@ -121,16 +166,17 @@ impl Fleet {
                 .planners
                 .iter()
                 .enumerate()
-                .map(|(i, c)| (i as u32, c.id()))
+                .filter_map(|(i, c)| Some((i as u32, c.as_ref()?.id())))
                 .collect(),
         }
     }
 
-    /// Every child: world, monitor, planners.
+    /// Every child: world, monitor, link, planners.
     pub fn all(&mut self) -> impl Iterator<Item = &mut ChildGuard> {
         std::iter::once(&mut self.world)
             .chain(std::iter::once(&mut self.monitor))
-            .chain(self.planners.iter_mut())
+            .chain(self.link.iter_mut())
+            .chain(self.planners.iter_mut().flatten())
     }
 
     /// Stops every child still running: SIGTERM to all at once, one grace
@@ -153,7 +199,10 @@ impl Fleet {
             .iter()
             .take(SHOWN)
             .enumerate()
-            .map(|(i, c)| format!("{i}:{}", c.id()))
+            .map(|(i, c)| match c {
+                Some(c) => format!("{i}:{}", c.id()),
+                None => format!("{i}:remote"),
+            })
             .collect();
         if self.planners.len() > SHOWN {
             planners.push(format!(
@@ -171,6 +220,22 @@ impl Fleet {
             planners.join(" ")
         );
         println!("run directory: {}", plan.run_dir.path().display());
+        if let (Some(listen), Some(link)) = (&plan.listen, &self.link) {
+            println!(
+                "link pid {} listens at {listen} for joined hosts; run there:",
+                link.id()
+            );
+            for group in &plan.hosts {
+                let host = group
+                    .name
+                    .as_ref()
+                    .map_or(String::new(), |n| format!(" --host {n}"));
+                println!(
+                    "  fleet join {listen} --fleet {} --robots {}{host}",
+                    plan.fleet, group.robots
+                );
+            }
+        }
         if !plan.kills.is_empty() {
             let list: Vec<String> = plan.kills.iter().map(|k| k.to_string()).collect();
             println!("fault injection: SIGKILL planners at {}", list.join(" "));
@@ -186,13 +251,21 @@ impl Fleet {
         ticks: &mut TickWatch,
     ) -> anyhow::Result<Ended> {
         let mut restarts = Restarts::new(args.restart_after, &plan.kills);
-        let mut done = vec![false; self.planners.len()];
+        // A robot planned elsewhere is restarted there, not here.
+        let mut done: Vec<bool> = self.planners.iter().map(Option::is_none).collect();
         loop {
             if let Some(signal) = signals::received() {
                 return Ok(Ended::Signal(signal));
             }
             if let Some(status) = self.world.try_wait()? {
                 return Ok(Ended::World(status));
+            }
+            // Without its link the joined hosts' robots cannot plan, and
+            // the world could not tell: the run stops here, as a failure.
+            if let Some(link) = self.link.as_mut() {
+                if let Some(status) = link.try_wait()? {
+                    return Ok(Ended::Link(status));
+                }
             }
             let seen = ticks.look();
             let latest = seen.map(|(tick, _)| tick);
@@ -203,7 +276,10 @@ impl Fleet {
                 if *done {
                     continue;
                 }
-                let Some(status) = self.planners[robot].try_wait()? else {
+                let Some(child) = self.planners[robot].as_mut() else {
+                    continue;
+                };
+                let Some(status) = child.try_wait()? else {
                     continue;
                 };
                 *done = true;
@@ -212,23 +288,18 @@ impl Fleet {
                     continue;
                 }
                 if !args.quiet {
-                    println!(
-                        "planner {robot} (pid {}) ended: {status}",
-                        self.planners[robot].id()
-                    );
+                    println!("planner {robot} (pid {}) ended: {status}", child.id());
                 }
                 restarts.planner_died(robot, latest);
             }
             let due = restarts.take_due(latest);
             for &robot in &due {
-                self.planners[robot] = start_planner(plan, args, robot, true)?;
-                done[robot] = false;
+                let child = start_planner(plan, args, robot, true)?;
                 if !args.quiet {
-                    println!(
-                        "planner {robot} restarted (pid {})",
-                        self.planners[robot].id()
-                    );
+                    println!("planner {robot} restarted (pid {})", child.id());
                 }
+                self.planners[robot] = Some(child);
+                done[robot] = false;
             }
             if !due.is_empty() {
                 plan.run_dir.write_pids(&self.pids())?;

@@ -2,7 +2,7 @@
 //! ([`fleet`]), stop it in order, and leave a whole run directory.
 
 mod fleet;
-mod restarts;
+pub(crate) mod restarts;
 
 use crate::summary;
 use crate::watch::TickWatch;
@@ -73,6 +73,16 @@ pub struct RunArgs {
     /// taken by the world just before tick TICK.
     #[arg(long, value_name = "TICK")]
     pub sample_memory_at: Option<u64>,
+    /// Robots planned on another host, [HOST=]ROBOTS (e.g. hostb=3,4; once
+    /// per joined host): no planner starts for them here; `fleet join
+    /// ENDPOINT --fleet NAME --robots 3,4 [--host hostb]` there plans them.
+    /// The world waits for them as for local planners; reports split
+    /// latency by host. Needs --listen and a build with `--features remote`.
+    #[arg(long = "remote", value_name = "[HOST=]ROBOTS", requires = "listen")]
+    pub remote: Vec<shared::args::HostGroup>,
+    /// Where joined hosts reach this fleet, tcp/ADDR:PORT (with --remote).
+    #[arg(long, value_name = "ENDPOINT", requires = "remote")]
+    pub listen: Option<String>,
 }
 
 /// `--planner-fault ROBOT:FAULT`.
@@ -122,6 +132,8 @@ impl RunArgs {
             restart_after: None,
             planner_fault: Vec::new(),
             sample_memory_at: None,
+            remote: Vec::new(),
+            listen: None,
         }
     }
 
@@ -151,6 +163,10 @@ impl RunArgs {
             "--sample-memory-at",
             self.sample_memory_at.map(|t| t.to_string()),
         );
+        opt("--listen", self.listen.clone());
+        for group in &self.remote {
+            a.extend(["--remote".into(), group.to_string()]);
+        }
         for kill in &self.kills {
             a.extend(["--kill".into(), kill.to_string()]);
         }
@@ -179,6 +195,17 @@ struct Plan {
     kills: Vec<Kill>,
     /// Per robot, the fault its first planner is started with.
     faults: Vec<Option<Fault>>,
+    /// Robots planned on joined hosts (all of them, and by host), and
+    /// where those hosts reach us.
+    remote: Vec<u32>,
+    hosts: Vec<shared::args::HostGroup>,
+    listen: Option<String>,
+}
+
+impl Plan {
+    fn is_remote(&self, robot: usize) -> bool {
+        self.remote.contains(&(robot as u32))
+    }
 }
 
 impl Plan {
@@ -219,6 +246,33 @@ impl Plan {
             })?;
             *slot = Some(f.fault);
         }
+        let mut remote: Vec<u32> = Vec::new();
+        for group in &args.remote {
+            if let Some(r) = group.robots.0.iter().find(|r| remote.contains(r)) {
+                return Err(BadInput(format!(
+                    "--remote {group}: robot {r} is in another --remote group already"
+                ))
+                .into());
+            }
+            remote.extend(&group.robots.0);
+        }
+        if !remote.is_empty() && !cfg!(feature = "remote") {
+            return Err(crate::cli::no_remote().into());
+        }
+        if let Some(bad) = remote.iter().find(|&&r| r as usize >= robots) {
+            return Err(BadInput(format!(
+                "--remote {bad}: the scenario has {robots} robots (ids 0..{})",
+                robots - 1
+            ))
+            .into());
+        }
+        if let Some(k) = kills.iter().find(|k| remote.contains(&k.robot)) {
+            return Err(BadInput(format!(
+                "--kill {k}: robot {} is planned on a joined host; kill its planner there",
+                k.robot
+            ))
+            .into());
+        }
         let fleet = FleetName::new(
             &args
                 .fleet
@@ -236,6 +290,9 @@ impl Plan {
             run_dir,
             kills,
             faults,
+            remote,
+            hosts: args.remote.clone(),
+            listen: args.listen.clone(),
         })
     }
 }
@@ -324,7 +381,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
 
     let signal = match ended {
         Ended::Signal(signal) => Some(signal),
-        Ended::World(_) => signals::received(),
+        Ended::World(_) | Ended::Link(_) => signals::received(),
     };
     if let Some(signal) = signal {
         if !args.quiet {
@@ -335,10 +392,15 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
         }
         return Ok(signals::exit_code(signal));
     }
-    if let Ended::World(s) = ended {
-        if !s.success() {
-            bail!("the world process failed ({s}); see its messages above");
+    match ended {
+        Ended::World(s) if !s.success() => {
+            bail!("the world process failed ({s}); see its messages above")
         }
+        Ended::Link(s) => bail!(
+            "the network endpoint for joined hosts ended ({s}) before the world; \
+             the run was stopped (see its messages above)"
+        ),
+        _ => {}
     }
     if let Some(seen) = monitor_lost {
         eprintln!(
@@ -455,6 +517,8 @@ mod tests {
             restart_after: Some(3),
             planner_fault: vec!["1:late-ms=250".parse().unwrap(), "0:hang".parse().unwrap()],
             sample_memory_at: Some(9),
+            remote: vec!["hostb=3,4".parse().unwrap(), "7".parse().unwrap()],
+            listen: Some("tcp/127.0.0.1:7447".into()),
             ..plain.clone()
         };
         for args in [plain, full] {

@@ -1,0 +1,303 @@
+//! Planners on another host (`--features remote`), across a real network
+//! boundary: the joined host is a network namespace of its own, reached over
+//! a veth pair with addresses of the test's own, and a mount namespace of
+//! its own with private tmpfs on /dev/shm and /tmp/iceoryx2, so shared
+//! memory cannot leak across and only the network carries data. Needs root
+//! (CI is); a test that cannot make the namespaces fails and says why.
+#![cfg(feature = "remote")]
+
+mod common;
+
+use common::*;
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+/// A second host: a network namespace joined to this one by a veth pair.
+/// Torn down on drop.
+struct Host {
+    netns: String,
+    /// The veth end on this (the fleet's) side.
+    near: String,
+    /// This side's address and the joined host's.
+    fleet_ip: String,
+    join_ip: String,
+}
+
+fn ip(args: &[&str]) -> Result<(), String> {
+    let out = Command::new("ip")
+        .args(args)
+        .output()
+        .map_err(|e| format!("cannot run ip (iproute2): {e}"))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "ip {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&out.stderr).trim()
+        ))
+    }
+}
+
+impl Host {
+    fn new() -> Self {
+        static NEXT: AtomicU32 = AtomicU32::new(0);
+        let n = NEXT.fetch_add(1, Ordering::SeqCst);
+        let tag = format!("{}{n}", std::process::id() % 100_000);
+        // A /30 of 10.0.0.0/8 per host, from the pid and the counter, so
+        // parallel tests and test processes do not share addresses.
+        let subnet = (std::process::id() * 8 + n) % (1 << 22);
+        let base = subnet * 4;
+        let addr = |k: u32| {
+            let a = base + k;
+            format!("10.{}.{}.{}", (a >> 16) & 255, (a >> 8) & 255, a & 255)
+        };
+        let host = Self {
+            netns: format!("fleet-t{tag}"),
+            near: format!("vf{tag}a"),
+            fleet_ip: addr(1),
+            join_ip: addr(2),
+        };
+        let far = format!("vf{tag}b");
+        let setup = || -> Result<(), String> {
+            ip(&["netns", "add", &host.netns])?;
+            ip(&[
+                "link", "add", &host.near, "type", "veth", "peer", "name", &far,
+            ])?;
+            ip(&["link", "set", &far, "netns", &host.netns])?;
+            ip(&[
+                "addr",
+                "add",
+                &format!("{}/30", host.fleet_ip),
+                "dev",
+                &host.near,
+            ])?;
+            ip(&["link", "set", &host.near, "up"])?;
+            let n = &host.netns;
+            ip(&[
+                "-n",
+                n,
+                "addr",
+                "add",
+                &format!("{}/30", host.join_ip),
+                "dev",
+                &far,
+            ])?;
+            ip(&["-n", n, "link", "set", &far, "up"])?;
+            ip(&["-n", n, "link", "set", "lo", "up"])?;
+            Ok(())
+        };
+        if let Err(e) = setup() {
+            drop(host);
+            panic!(
+                "cannot make the joined host's network namespace (needs root and iproute2): {e}"
+            );
+        }
+        host
+    }
+
+    /// Where the fleet listens.
+    fn endpoint(&self) -> String {
+        format!("tcp/{}:7447", self.fleet_ip)
+    }
+
+    /// Starts `fleet join <endpoint> <args>` on the joined host, in its own
+    /// mount namespace with private /dev/shm and /tmp/iceoryx2. The pid is
+    /// the join's: `ip netns exec`, `unshare` and `sh` each exec the next.
+    fn join(&self, args: &[&str], dir: &std::path::Path, log: &str) -> Guard {
+        let script = "mount -t tmpfs tmpfs /dev/shm && \
+             if [ -d /tmp/iceoryx2 ]; then mount -t tmpfs tmpfs /tmp/iceoryx2; fi && \
+             exec \"$0\" \"$@\"";
+        let child = Command::new("ip")
+            .args(["netns", "exec", &self.netns])
+            .args(["unshare", "--mount", "--propagation", "private"])
+            .args(["sh", "-c", script, FLEET, "join", &self.endpoint()])
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(std::fs::File::create(dir.join(format!("{log}.stdout"))).unwrap())
+            .stderr(std::fs::File::create(dir.join(format!("{log}.stderr"))).unwrap())
+            .env("RUST_LOG", "warn")
+            .spawn()
+            .expect("start fleet join in the joined host's namespaces");
+        Guard(Some(child))
+    }
+
+    /// Takes the link down (both ends lose their carrier) or up again.
+    fn set_link(&self, up: bool) {
+        ip(&["link", "set", &self.near, if up { "up" } else { "down" }]).unwrap();
+    }
+}
+
+impl Drop for Host {
+    fn drop(&mut self) {
+        // Deleting the namespace deletes its veth end, and with it the pair.
+        let _ = ip(&["netns", "del", &self.netns]);
+        let _ = ip(&["link", "del", &self.near]);
+    }
+}
+
+fn log(dir: &std::path::Path, name: &str) -> String {
+    std::fs::read_to_string(dir.join(name)).unwrap_or_default()
+}
+
+/// paper-4 with robots 3 and 4 planned on the joined host: every robot
+/// arrives without collision, and the trajectory is byte for byte the one
+/// of the same run all on one host.
+#[test]
+fn joined_planners_give_the_local_trajectory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let local_dir = tmp.path().join("local");
+    std::fs::create_dir_all(&local_dir).unwrap();
+    let local = run_fleet("remote-ref", "paper-4", &["--seed", "7"], &local_dir);
+    assert!(local.status.success(), "{}", local.stderr);
+
+    let host = Host::new();
+    let fleet = fleet_name("remote-4");
+    let endpoint = host.endpoint();
+    let mut run = start_named_fleet(
+        &fleet,
+        "paper-4",
+        &[
+            "--seed",
+            "7",
+            "--remote",
+            "3,4",
+            "--listen",
+            &endpoint,
+            "--no-plot",
+        ],
+        tmp.path(),
+    );
+    let mut join = host.join(&["--fleet", &fleet, "--robots", "3,4"], tmp.path(), "join");
+    let status = run.guard.wait(Duration::from_secs(120));
+    let join_status = join.wait(Duration::from_secs(30));
+    assert!(
+        status.success(),
+        "run: {}\njoin: {}",
+        log(tmp.path(), "fleet.stderr"),
+        log(tmp.path(), "join.stderr")
+    );
+    assert!(
+        join_status.success(),
+        "join: {}",
+        log(tmp.path(), "join.stderr")
+    );
+    let r = run.report();
+    assert!(r.all_arrived, "{r:#?}");
+    assert_eq!(r.collisions, 0);
+    assert_eq!(r.plans_missing, 0, "{r:#?}");
+    let remote_rows = std::fs::read_to_string(run.out.join("trajectory.csv")).unwrap();
+    assert_eq!(remote_rows, local.trajectory(), "trajectories differ");
+    assert_nothing_left(&fleet, &pids_of(&run.out));
+}
+
+/// The link cut for 3 s in a real-time run: the joined robots' planners are
+/// lost within the session lease, their robots hold, the outages are in the
+/// report with the ticks they were detected and ended, and once the network
+/// is back every robot arrives without collision.
+#[test]
+fn a_cut_link_is_an_outage_that_ends_when_the_network_returns() {
+    let tmp = tempfile::tempdir().unwrap();
+    let host = Host::new();
+    let fleet = fleet_name("remote-cut");
+    let endpoint = host.endpoint();
+    let mut run = start_named_fleet(
+        &fleet,
+        "crowd-20",
+        &[
+            "--rate",
+            "10",
+            "--remote",
+            "3,4",
+            "--listen",
+            &endpoint,
+            "--no-plot",
+        ],
+        tmp.path(),
+    );
+    let mut join = host.join(&["--fleet", &fleet, "--robots", "3,4"], tmp.path(), "join");
+    run.wait_for_ticks(10);
+    host.set_link(false);
+    let cut_at = Instant::now();
+    std::thread::sleep(Duration::from_secs(3));
+    host.set_link(true);
+    eprintln!("link down for {:?}", cut_at.elapsed());
+    let status = run.guard.wait(Duration::from_secs(120));
+    let join_status = join.wait(Duration::from_secs(30));
+    assert!(
+        status.success(),
+        "run: {}\njoin: {}",
+        log(tmp.path(), "fleet.stderr"),
+        log(tmp.path(), "join.stderr")
+    );
+    assert!(
+        join_status.success(),
+        "join: {}",
+        log(tmp.path(), "join.stderr")
+    );
+    let r = run.report();
+    assert!(r.all_arrived, "{r:#?}");
+    assert_eq!(r.collisions, 0);
+    let mut lost: Vec<u32> = r.planner_outages.iter().map(|o| o.robot).collect();
+    lost.sort_unstable();
+    assert_eq!(lost, vec![3, 4], "{:#?}", r.planner_outages);
+    for o in &r.planner_outages {
+        let back = o.restarted_tick.expect("the outage ended");
+        // 3 s at 10 Hz: about 30 ticks held, less the lease it took to notice.
+        assert!(back - o.detected_tick >= 15, "{o:?}");
+        assert!(o.detected_tick >= 10, "{o:?}");
+    }
+    assert_nothing_left(&fleet, &pids_of(&run.out));
+}
+
+/// `fleet join` killed with SIGKILL: its robots are lost at the next
+/// deadline and the rest of the fleet goes on; a new join takes them back.
+#[test]
+fn a_killed_join_loses_its_robots_and_a_new_one_takes_them_back() {
+    let tmp = tempfile::tempdir().unwrap();
+    let host = Host::new();
+    let fleet = fleet_name("remote-kill");
+    let endpoint = host.endpoint();
+    let mut run = start_named_fleet(
+        &fleet,
+        "crowd-20",
+        &[
+            "--rate",
+            "10",
+            "--remote",
+            "5",
+            "--listen",
+            &endpoint,
+            "--no-plot",
+        ],
+        tmp.path(),
+    );
+    let mut first = host.join(&["--fleet", &fleet, "--robots", "5"], tmp.path(), "join1");
+    run.wait_for_ticks(10);
+    kill(first.id(), libc::SIGKILL);
+    first.wait(Duration::from_secs(10));
+    std::thread::sleep(Duration::from_secs(1));
+    let mut second = host.join(&["--fleet", &fleet, "--robots", "5"], tmp.path(), "join2");
+    let status = run.guard.wait(Duration::from_secs(120));
+    let second_status = second.wait(Duration::from_secs(30));
+    assert!(
+        status.success(),
+        "run: {}\njoin: {}",
+        log(tmp.path(), "fleet.stderr"),
+        log(tmp.path(), "join2.stderr")
+    );
+    assert!(
+        second_status.success(),
+        "{}",
+        log(tmp.path(), "join2.stderr")
+    );
+    let r = run.report();
+    assert!(r.all_arrived, "{r:#?}");
+    assert_eq!(r.collisions, 0);
+    assert_eq!(r.planner_outages.len(), 1, "{:#?}", r.planner_outages);
+    let o = &r.planner_outages[0];
+    assert_eq!(o.robot, 5);
+    assert!(o.restarted_tick.is_some(), "{o:?}");
+    assert_nothing_left(&fleet, &pids_of(&run.out));
+}
