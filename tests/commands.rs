@@ -388,14 +388,18 @@ fn every_command_the_readme_names_exists() {
 /// contract defines, and `fleet bench --json`'s keys.
 #[test]
 fn the_readme_documents_every_key_and_column() {
-    use shared::run_dir::{header, LatencyRow, TrajectoryRow, REPORT_KEYS};
+    use shared::run_dir::{header, HostLatencyRow, LatencyRow, TrajectoryRow, REPORT_KEYS};
     let code = readme_code();
     let spans: Vec<&str> = code.split("\n|\n").map(str::trim).collect();
     let documented = |key: &str| spans.contains(&key);
     for key in REPORT_KEYS.iter().chain(&fleet::bench::BENCH_KEYS) {
         assert!(documented(key), "the README does not document `{key}`");
     }
-    for columns in [header::<TrajectoryRow>(), header::<LatencyRow>()] {
+    for columns in [
+        header::<TrajectoryRow>(),
+        header::<LatencyRow>(),
+        header::<HostLatencyRow>(),
+    ] {
         assert!(
             documented(columns.trim_end()),
             "the README does not show {columns}"

@@ -39,6 +39,7 @@ fn killed_and_restarted_planners_rejoin() {
     assert!(run.status.success(), "{r:#?}\n{}", run.stderr);
     let outage = |robot, killed_tick, restarted_tick| Outage {
         robot,
+        host: "local".into(),
         killed_tick,
         detected_tick: killed_tick,
         restarted_tick: Some(restarted_tick),

@@ -1,10 +1,11 @@
 //! Per-tick checks over a stream of world states, with no I/O.
 
 use hdrhistogram::Histogram;
+use shared::args::HostGroup;
 use shared::grid::GridError;
 use shared::run_dir::{
-    ContactEvent, ContactKind, Latency, LatencyRow, Outage, Outcome, Percentiles, Report,
-    RobotReport,
+    ContactEvent, ContactKind, HostLatency, HostLatencyRow, Latency, LatencyRow, Outage, Outcome,
+    Percentiles, Report, RobotReport, LOCAL_HOST,
 };
 use shared::{RobotStatus, WorldHeader, WorldView};
 
@@ -39,6 +40,38 @@ fn or_all(found: Result<(), GridError>, near: &mut Vec<u32>, count: usize) {
 fn histogram() -> Histogram<u64> {
     // 1 ns .. 100 s at 3 significant figures: fixed memory, whatever the run length.
     Histogram::new_with_bounds(1, 100_000_000_000, 3).expect("static bounds are valid")
+}
+
+/// The latency of the robots planned on one host.
+struct HostStats {
+    name: String,
+    robots: Vec<u32>,
+    down: Histogram<u64>,
+    compute: Histogram<u64>,
+    up: Histogram<u64>,
+    round_trip: Histogram<u64>,
+}
+
+impl HostStats {
+    fn new(name: String, robots: Vec<u32>) -> Self {
+        Self {
+            name,
+            robots,
+            down: histogram(),
+            compute: histogram(),
+            up: histogram(),
+            round_trip: histogram(),
+        }
+    }
+
+    fn latency(&self) -> Latency {
+        Latency {
+            down: percentiles(&self.down),
+            compute: percentiles(&self.compute),
+            up: percentiles(&self.up),
+            round_trip: percentiles(&self.round_trip),
+        }
+    }
 }
 
 fn percentiles(h: &Histogram<u64>) -> Percentiles {
@@ -115,6 +148,13 @@ pub struct Observer {
     /// The previous tick's row of `latency.csv`, once this sample carried
     /// its latencies.
     pub tick_latency: Option<LatencyRow>,
+    /// With joined hosts: `local` first, then one per host; empty for a
+    /// fleet on one machine.
+    hosts: Vec<HostStats>,
+    /// Per robot, its index in `hosts`.
+    host_of: Vec<usize>,
+    /// The previous tick's rows of `latency-by-host.csv`, with `tick_latency`.
+    pub tick_host_latency: Vec<HostLatencyRow>,
 }
 
 impl Observer {
@@ -155,6 +195,34 @@ impl Observer {
             round_trip: histogram(),
             last_round_trip_ns: 0,
             tick_latency: None,
+            hosts: Vec::new(),
+            host_of: Vec::new(),
+            tick_host_latency: Vec::new(),
+        }
+    }
+
+    /// Splits latency by host: the robots of `groups` plan on joined hosts
+    /// (named by [`HostGroup::label`]), the others here.
+    pub fn with_hosts(mut self, groups: &[HostGroup]) -> Self {
+        if groups.is_empty() {
+            return self;
+        }
+        self.hosts = std::iter::once(HostStats::new(LOCAL_HOST.into(), Vec::new()))
+            .chain(
+                groups
+                    .iter()
+                    .enumerate()
+                    .map(|(k, g)| HostStats::new(g.label(k), g.robots.0.clone())),
+            )
+            .collect();
+        self
+    }
+
+    /// Where robot `i`'s planner runs.
+    fn host_name(&self, i: usize) -> String {
+        match self.host_of.get(i) {
+            Some(&h) => self.hosts[h].name.clone(),
+            None => LOCAL_HOST.into(),
         }
     }
 
@@ -180,6 +248,7 @@ impl Observer {
         let robots = view.robots();
         let tick = header.tick;
         self.tick_latency = None;
+        self.tick_host_latency.clear();
         if let Some((last_tick, _)) = self.last {
             if tick <= last_tick {
                 return; // a repeat (history) or out of order: already counted
@@ -193,6 +262,21 @@ impl Observer {
             self.path_length = vec![0.0; robots.len()];
             self.arrived_tick = vec![None; robots.len()];
             self.open_outage = vec![None; robots.len()];
+            if !self.hosts.is_empty() {
+                let hosts = &mut self.hosts;
+                self.host_of = robots
+                    .iter()
+                    .map(|r| {
+                        let h = (1..hosts.len())
+                            .find(|&h| hosts[h].robots.contains(&r.id))
+                            .unwrap_or(0);
+                        if h == 0 {
+                            hosts[0].robots.push(r.id);
+                        }
+                        h
+                    })
+                    .collect();
+            }
             self.stall = robots
                 .iter()
                 .map(|r| StallTrack {
@@ -216,7 +300,20 @@ impl Observer {
                     compute_max_us: 0.0,
                     up_max_us: 0.0,
                 };
-                for r in robots.iter().filter(|r| r.plan_arrival_ns != 0) {
+                self.tick_host_latency
+                    .extend(self.hosts.iter().map(|h| HostLatencyRow {
+                        tick: last_tick,
+                        host: h.name.clone(),
+                        plans: 0,
+                        round_trip_us: 0.0,
+                        down_max_us: 0.0,
+                        compute_max_us: 0.0,
+                        up_max_us: 0.0,
+                    }));
+                for (i, r) in robots.iter().enumerate() {
+                    if r.plan_arrival_ns == 0 {
+                        continue;
+                    }
                     let down = r.plan_receive_ns.saturating_sub(last_publish_ns).max(1);
                     let compute = r
                         .plan_compute_end_ns
@@ -230,6 +327,25 @@ impl Observer {
                     row.down_max_us = row.down_max_us.max(down as f64 / 1e3);
                     row.compute_max_us = row.compute_max_us.max(compute as f64 / 1e3);
                     row.up_max_us = row.up_max_us.max(up as f64 / 1e3);
+                    if let Some(&h) = self.host_of.get(i) {
+                        let (stats, host_row) =
+                            (&mut self.hosts[h], &mut self.tick_host_latency[h]);
+                        let _ = stats.down.record(down);
+                        let _ = stats.compute.record(compute);
+                        let _ = stats.up.record(up);
+                        let round_trip = r.plan_arrival_ns.saturating_sub(last_publish_ns);
+                        host_row.plans += 1;
+                        host_row.round_trip_us =
+                            host_row.round_trip_us.max(round_trip as f64 / 1e3);
+                        host_row.down_max_us = host_row.down_max_us.max(down as f64 / 1e3);
+                        host_row.compute_max_us = host_row.compute_max_us.max(compute as f64 / 1e3);
+                        host_row.up_max_us = host_row.up_max_us.max(up as f64 / 1e3);
+                    }
+                }
+                for (stats, row) in self.hosts.iter_mut().zip(&self.tick_host_latency) {
+                    if row.plans > 0 {
+                        let _ = stats.round_trip.record((row.round_trip_us * 1e3) as u64);
+                    }
                 }
                 self.tick_latency = Some(row);
                 if header.previous_round_trip_ns > 0 {
@@ -250,8 +366,10 @@ impl Observer {
                 self.lost_planners += 1;
                 if self.open_outage[i].is_none() {
                     self.open_outage[i] = Some(self.outages.len());
+                    let host = self.host_name(i);
                     self.outages.push(Outage {
                         robot: r.id,
+                        host,
                         killed_tick: r.killed_tick.min(r.lost_tick),
                         detected_tick: r.lost_tick,
                         restarted_tick: None,
@@ -477,6 +595,15 @@ impl Observer {
                 up: percentiles(&self.up),
                 round_trip: percentiles(&self.round_trip),
             },
+            latency_by_host: self
+                .hosts
+                .iter()
+                .map(|h| HostLatency {
+                    host: h.name.clone(),
+                    robots: h.robots.clone(),
+                    latency_us: h.latency(),
+                })
+                .collect(),
             planner_outages: self.outages.clone(),
             collision_events: self.events.clone(),
         }
@@ -567,6 +694,60 @@ mod tests {
         );
     }
 
+    /// With a joined host, each host's row and distribution hold only its
+    /// own robots; an outage names the host.
+    #[test]
+    fn latency_and_outages_are_split_by_host() {
+        let mut o = Observer::new(0.1).with_hosts(&["b=1".parse().unwrap()]);
+        let m = [RobotStatus::Moving; 2];
+        see(&mut o, &header(0, 2), &body(&[[0.0, 0.0], [5.0, 0.0]], &m));
+        let mut b = body(&[[0.1, 0.0], [5.1, 0.0]], &m);
+        for (r, arrival) in b.iter_mut().zip([1_000, 3_000]) {
+            r.plan_receive_ns = 300;
+            r.plan_compute_end_ns = 500;
+            r.plan_send_ns = 600;
+            r.plan_arrival_ns = arrival;
+        }
+        let mut h = header(1, 2);
+        h.previous_round_trip_ns = 3_000;
+        see(&mut o, &h, &b);
+        let rows: Vec<(String, u64, f64, f64)> = o
+            .tick_host_latency
+            .iter()
+            .map(|r| (r.host.clone(), r.plans, r.round_trip_us, r.up_max_us))
+            .collect();
+        assert_eq!(
+            rows,
+            vec![("local".into(), 1, 1.0, 0.4), ("b".into(), 1, 3.0, 2.4)]
+        );
+        let mut lost = body(&[[0.1, 0.0], [5.1, 0.0]], &m);
+        lost[1].status = RobotStatus::PlannerLost as u32;
+        lost[1].lost_tick = 2;
+        lost[1].killed_tick = 2;
+        see(&mut o, &header(2, 2), &lost);
+        let report = o.report("s", "f", Outcome::Finished);
+        let hosts: Vec<(&str, &[u32], f64)> = report
+            .latency_by_host
+            .iter()
+            // The histograms keep three significant figures.
+            .map(|h| {
+                let max = h.latency_us.round_trip.max;
+                (
+                    h.host.as_str(),
+                    &h.robots[..],
+                    (max * 100.0).round() / 100.0,
+                )
+            })
+            .collect();
+        assert_eq!(hosts, vec![("local", &[0][..], 1.0), ("b", &[1][..], 3.0)]);
+        assert_eq!(report.planner_outages[0].host, "b");
+        // One machine: no split.
+        assert!(Observer::new(0.1)
+            .report("s", "f", Outcome::Finished)
+            .latency_by_host
+            .is_empty());
+    }
+
     #[test]
     fn unobserved_ticks_are_counted() {
         let mut o = Observer::new(0.1);
@@ -599,6 +780,7 @@ mod tests {
             r.planner_outages,
             vec![Outage {
                 robot: 0,
+                host: "local".into(),
                 killed_tick: 3,
                 detected_tick: 3,
                 restarted_tick: Some(7)

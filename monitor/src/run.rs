@@ -7,7 +7,7 @@ use anyhow::Context;
 
 use iceoryx2::prelude::*;
 use shared::lifecycle::{self, WorldWatch};
-use shared::run_dir::{LatencyRow, Outcome, RunDir, TableWriter};
+use shared::run_dir::{HostLatencyRow, LatencyRow, Outcome, RunDir, TableWriter};
 use shared::services::{self, node_names, Access, Ipc, WorldStateService, WorldStateSubscriber};
 use shared::{signals, FleetName, Phase, WorldView};
 use std::io::IsTerminal;
@@ -34,6 +34,10 @@ pub struct MonitorArgs {
     /// How long to wait for the world to appear.
     #[arg(long, default_value_t = 10_000)]
     pub connect_timeout_ms: u64,
+    /// Robots planned on a joined host, HOST=ROBOTS (repeatable): latency
+    /// is split by host in report.json and latency-by-host.csv.
+    #[arg(long = "host", value_name = "HOST=ROBOTS")]
+    pub hosts: Vec<shared::args::HostGroup>,
 }
 
 impl MonitorArgs {
@@ -45,6 +49,7 @@ impl MonitorArgs {
             scenario_name: "unknown".into(),
             quiet: false,
             connect_timeout_ms: 10_000,
+            hosts: Vec::new(),
         }
     }
 
@@ -64,6 +69,9 @@ impl MonitorArgs {
         if self.quiet {
             a.push("--quiet".into());
         }
+        for host in &self.hosts {
+            a.extend(["--host".into(), host.to_string()]);
+        }
         a
     }
 }
@@ -80,7 +88,7 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
     let fleet = FleetName::new(&args.fleet)?;
     let run_dir = args.out.as_ref().map(RunDir::new);
     let node = services::node(&fleet, node_names::MONITOR)?;
-    let mut observer = Observer::new(0.0);
+    let mut observer = Observer::new(0.0).with_hosts(&args.hosts);
     let timeout = Duration::from_millis(args.connect_timeout_ms);
     // A monitor stopped before the world appeared still leaves a report,
     // of nothing, saying why.
@@ -133,7 +141,7 @@ fn watch(
     run_dir: Option<&RunDir>,
     observer: &mut Observer,
 ) -> anyhow::Result<Outcome> {
-    let mut stream = Stream::open(service, run_dir)?;
+    let mut stream = Stream::open(service, run_dir, !args.hosts.is_empty())?;
     let ticks = services::world_tick(node, fleet, Access::Open)?
         .listener_builder()
         .create()
@@ -186,12 +194,18 @@ fn watch(
 struct Stream {
     states: WorldStateSubscriber,
     latency: Option<TableWriter<LatencyRow>>,
+    /// With joined hosts.
+    latency_by_host: Option<TableWriter<HostLatencyRow>>,
     /// World states not trusted (counts out of range, unknown phase).
     rejected: u64,
 }
 
 impl Stream {
-    fn open(service: &WorldStateService, run_dir: Option<&RunDir>) -> anyhow::Result<Self> {
+    fn open(
+        service: &WorldStateService,
+        run_dir: Option<&RunDir>,
+        by_host: bool,
+    ) -> anyhow::Result<Self> {
         let states = service
             .subscriber_builder()
             // As deep as the world made it for this fleet's size.
@@ -201,6 +215,10 @@ impl Stream {
         Ok(Self {
             states,
             latency: run_dir.map(RunDir::create_latency).transpose()?,
+            latency_by_host: run_dir
+                .filter(|_| by_host)
+                .map(RunDir::create_latency_by_host)
+                .transpose()?,
             rejected: 0,
         })
     }
@@ -230,6 +248,11 @@ impl Stream {
             if let (Some(w), Some(row)) = (self.latency.as_mut(), observer.tick_latency) {
                 w.push(&row);
             }
+            if let Some(w) = self.latency_by_host.as_mut() {
+                for row in &observer.tick_host_latency {
+                    w.push(row);
+                }
+            }
             ended = match view.phase {
                 Phase::Running => continue,
                 Phase::Finished => Some(Outcome::Finished),
@@ -238,6 +261,9 @@ impl Stream {
             break;
         }
         if let Some(w) = self.latency.as_mut() {
+            w.commit()?;
+        }
+        if let Some(w) = self.latency_by_host.as_mut() {
             w.commit()?;
         }
         Ok(ended)
@@ -359,6 +385,7 @@ mod tests {
             scenario_name: "crowd-20".into(),
             quiet: true,
             connect_timeout_ms: 5,
+            hosts: vec!["b=3,4".parse().unwrap(), "5".parse().unwrap()],
             ..plain.clone()
         };
         for args in [plain, full] {

@@ -89,6 +89,7 @@ fn start_link(plan: &Plan, args: &RunArgs) -> anyhow::Result<Option<ChildGuard>>
         robots: shared::args::RobotList(plan.remote.clone()),
         host: "local".into(),
         groups: plan.hosts.clone(),
+        local_fleet: None,
         capacity: shared::services::Capacity {
             robots: plan.scenario.robots.len(),
             obstacles: plan.scenario.obstacles.len(),
@@ -138,6 +139,7 @@ impl Fleet {
             scenario_name: plan.scenario.name.clone(),
             quiet: args.quiet,
             connect_timeout_ms: startup_ms(plan),
+            hosts: plan.hosts.clone(),
             ..MonitorArgs::new(plan.fleet.as_str())
         };
         let monitor = children::start(Program::Role("monitor"), &monitor.to_args(), output(args))?;

@@ -31,6 +31,11 @@ pub struct JoinArgs {
     /// hostname).
     #[arg(long)]
     pub host: Option<String>,
+    /// The name of this host's own iceoryx2 domain of the fleet (default:
+    /// the fleet's name). Another name lets a "joined host" share the
+    /// fleet's machine, to try it out or to measure the link alone.
+    #[arg(long)]
+    pub local_fleet: Option<String>,
     /// Restart a planner that died this many of the fleet's ticks later.
     /// Without it, a dead planner stays dead and its robot holds.
     #[arg(long, value_name = "TICKS")]
@@ -101,6 +106,10 @@ impl Drop for Joined {
 
 pub fn run(args: JoinArgs) -> anyhow::Result<i32> {
     let fleet = FleetName::new(&args.fleet)?;
+    let local = match &args.local_fleet {
+        Some(name) => FleetName::new(name)?,
+        None => fleet.clone(),
+    };
     let host = args.host.clone().unwrap_or_else(hostname);
     shared::remote::check_host(&host).map_err(BadInput)?;
     if args.robots.0.is_empty() {
@@ -109,7 +118,7 @@ pub fn run(args: JoinArgs) -> anyhow::Result<i32> {
     shared::open_files::ensure_for(args.robots.0.len())?;
     // This host's iceoryx2 domain of the fleet: cleared after any crash,
     // refused if another join of it runs here.
-    let claim = lifecycle::claim_fleet(&fleet)?;
+    let claim = lifecycle::claim_fleet(&local)?;
     let output = if args.quiet {
         Output::Quiet
     } else {
@@ -122,6 +131,7 @@ pub fn run(args: JoinArgs) -> anyhow::Result<i32> {
         robots: args.robots.clone(),
         host: host.clone(),
         groups: Vec::new(),
+        local_fleet: args.local_fleet.clone(),
         capacity: shared::services::Capacity {
             robots: 0,
             obstacles: 0,
@@ -139,7 +149,7 @@ pub fn run(args: JoinArgs) -> anyhow::Result<i32> {
         let planner = PlannerArgs {
             connect_timeout_ms: args.startup_timeout_ms
                 + lifecycle::startup_timeout(args.robots.0.len()).as_millis() as u64,
-            ..PlannerArgs::new(fleet.as_str(), robot)
+            ..PlannerArgs::new(local.as_str(), robot)
         };
         children::start(Program::Role("planner"), &planner.to_args(), output.clone())
     };
@@ -159,10 +169,13 @@ pub fn run(args: JoinArgs) -> anyhow::Result<i32> {
             pids.join(" ")
         );
     }
-    let mut ticks = TickWatch::new(&fleet, claim);
+    let mut ticks = TickWatch::new(&local, claim);
     let ended = supervise(&mut joined, &args, &mut ticks, start);
     joined.stop()?;
-    let _ = lifecycle::reset_stale_fleet(&fleet);
+    // The claim goes last, then nothing of this host's domain is alive and
+    // its files can go.
+    drop(ticks);
+    let _ = lifecycle::reset_stale_fleet(&local);
     let code = match ended? {
         Ended::Signal(signal) => signals::exit_code(signal),
         Ended::FleetDone => shared::exit::OK,

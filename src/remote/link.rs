@@ -55,6 +55,11 @@ pub struct LinkArgs {
     /// (join side), e.g. 3,4.
     #[arg(long)]
     pub robots: RobotList,
+    /// Join side: the name of this host's own iceoryx2 domain of the fleet
+    /// (default: the fleet's name). Another name lets a joined "host" share
+    /// a machine with the fleet.
+    #[arg(long)]
+    pub local_fleet: Option<String>,
     /// Join side: this host's name, in keys and reports.
     #[arg(long, default_value = "local")]
     pub host: String,
@@ -112,6 +117,11 @@ impl LinkArgs {
         ]
         .into_iter()
         .chain(
+            self.local_fleet
+                .iter()
+                .flat_map(|f| ["--local-fleet".to_string(), f.clone()]),
+        )
+        .chain(
             self.groups
                 .iter()
                 .flat_map(|g| ["--group".to_string(), g.to_string()]),
@@ -158,7 +168,13 @@ pub fn run(args: LinkArgs) -> anyhow::Result<i32> {
     }
     match args.side {
         Side::Fleet => serve_fleet(&args, &fleet),
-        Side::Join => serve_join(&args, &fleet),
+        Side::Join => {
+            let local = match &args.local_fleet {
+                Some(name) => FleetName::new(name)?,
+                None => fleet.clone(),
+            };
+            serve_join(&args, &fleet, &local)
+        }
     }
 }
 
@@ -441,7 +457,8 @@ struct LocalRobot {
 /// How often a joined host looks at its planners' presence between events.
 const PRESENCE_CHECK: Duration = Duration::from_millis(50);
 
-fn serve_join(args: &LinkArgs, fleet: &FleetName) -> anyhow::Result<i32> {
+/// `fleet` names the fleet on the network, `local` its services here.
+fn serve_join(args: &LinkArgs, fleet: &FleetName, local: &FleetName) -> anyhow::Result<i32> {
     let keys = Keys::new(fleet);
     let session = super::open_session(&[], std::slice::from_ref(&args.endpoint))?;
     let (inbox, mailbox) = Inbox::new()?;
@@ -477,22 +494,19 @@ fn serve_join(args: &LinkArgs, fleet: &FleetName) -> anyhow::Result<i32> {
 
     // The local stand-in for the world: the fleet's services, as the world
     // makes them.
-    let node = services::node(fleet, node_names::LINK)?;
+    let node = services::node(local, node_names::LINK)?;
     let create = Access::Create(capacity);
-    let state_service = services::world_state(&node, fleet, create)?;
-    let states = services::state_publisher(&state_service, capacity, true)
-        .context("cannot publish world states")?;
-    let ticks = services::world_tick(&node, fleet, create)?
+    let ticks = services::world_tick(&node, local, create)?
         .notifier_builder()
         .create()
         .context("cannot create the tick notifier")?;
-    let ready = services::plans_ready(&node, fleet, create)?
+    let ready = services::plans_ready(&node, local, create)?
         .listener_builder()
         .create()
         .context("cannot listen for plans")?;
     let mut robots = Vec::with_capacity(args.robots.0.len());
     for &id in &args.robots.0 {
-        let service = services::plan(&node, fleet, id, create)?;
+        let service = services::plan(&node, local, id, create)?;
         let plans = service
             .subscriber_builder()
             .create()
@@ -511,6 +525,11 @@ fn serve_join(args: &LinkArgs, fleet: &FleetName) -> anyhow::Result<i32> {
             token: None,
         });
     }
+    // The world state's publisher comes last, as the world's does: planners
+    // take it as "every service is there".
+    let state_service = services::world_state(&node, local, create)?;
+    let states = services::state_publisher(&state_service, capacity, true)
+        .context("cannot publish world states")?;
     let ready_guard = waitset
         .attach_notification(&ready)
         .context("cannot attach the plan listener")?;

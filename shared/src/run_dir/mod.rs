@@ -14,8 +14,8 @@ mod table;
 
 pub use report::*;
 pub use table::{
-    header, parse_table, read_table, read_whole_rows, Cells, LatencyRow, Row, TableWriter,
-    TrajectoryRow,
+    header, parse_table, read_table, read_whole_rows, Cells, HostLatencyRow, LatencyRow, Row,
+    TableWriter, TrajectoryRow,
 };
 
 use serde::{Deserialize, Serialize};
@@ -28,6 +28,9 @@ pub const REPORT: &str = "report.json";
 pub const TRAJECTORY: &str = "trajectory.csv";
 /// One row per tick ([`LatencyRow`]), written by the monitor.
 pub const LATENCY: &str = "latency.csv";
+/// With planners on joined hosts: one row per host per tick
+/// ([`HostLatencyRow`]), written by the monitor.
+pub const LATENCY_BY_HOST: &str = "latency-by-host.csv";
 /// The fleet's process ids ([`Pids`]), written by the launcher.
 pub const PIDS: &str = "pids.json";
 /// The scenario as the world ran it, overrides applied.
@@ -185,7 +188,7 @@ impl RunDir {
     /// Removes the files a run writes (not the scenario), so that a
     /// directory used again holds nothing of an earlier run.
     pub fn clear(&self) -> Result<(), RunDirError> {
-        for name in [REPORT, TRAJECTORY, LATENCY, PIDS, MEMORY] {
+        for name in [REPORT, TRAJECTORY, LATENCY, LATENCY_BY_HOST, PIDS, MEMORY] {
             let path = self.file(name);
             match std::fs::remove_file(&path) {
                 Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
@@ -235,6 +238,14 @@ impl RunDir {
 
     pub fn create_latency(&self) -> Result<TableWriter<LatencyRow>, RunDirError> {
         TableWriter::create(&self.file(LATENCY))
+    }
+
+    pub fn latency_by_host(&self) -> Result<Vec<HostLatencyRow>, RunDirError> {
+        read_table(&self.file(LATENCY_BY_HOST))
+    }
+
+    pub fn create_latency_by_host(&self) -> Result<TableWriter<HostLatencyRow>, RunDirError> {
+        TableWriter::create(&self.file(LATENCY_BY_HOST))
     }
 }
 
@@ -293,8 +304,14 @@ mod tests {
                 up: p(3.0),
                 round_trip: p(4.0),
             },
+            latency_by_host: vec![HostLatency {
+                host: "b".into(),
+                robots: vec![1],
+                latency_us: Latency::default(),
+            }],
             planner_outages: vec![Outage {
                 robot: 1,
+                host: "b".into(),
                 killed_tick: 5,
                 detected_tick: 5,
                 restarted_tick: None,
@@ -336,7 +353,16 @@ mod tests {
                 assert!(value["latency_us"][hop][q].is_f64(), "{hop}.{q}");
             }
         }
-        for key in ["robot", "killed_tick", "detected_tick", "restarted_tick"] {
+        for key in ["host", "robots", "latency_us"] {
+            assert!(value["latency_by_host"][0].get(key).is_some(), "{key}");
+        }
+        for key in [
+            "robot",
+            "host",
+            "killed_tick",
+            "detected_tick",
+            "restarted_tick",
+        ] {
             assert!(value["planner_outages"][0].get(key).is_some(), "{key}");
         }
         for key in ["id", "arrived_tick", "path_length", "straight_line"] {

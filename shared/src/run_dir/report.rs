@@ -97,9 +97,28 @@ pub struct ContactEvent {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Outage {
     pub robot: u32,
+    /// Where the robot's planner ran: `local`, or the joined host's name.
+    #[serde(default = "local_host")]
+    pub host: String,
     pub killed_tick: u64,
     pub detected_tick: u64,
     pub restarted_tick: Option<u64>,
+}
+
+/// The host of every planner of a fleet on one machine.
+pub const LOCAL_HOST: &str = "local";
+
+fn local_host() -> String {
+    LOCAL_HOST.to_string()
+}
+
+/// One entry of `latency_by_host`: the latency of the robots planned on
+/// one host (`round_trip` to the last of their plans each tick).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HostLatency {
+    pub host: String,
+    pub robots: Vec<u32>,
+    pub latency_us: Latency,
 }
 
 /// The whole of `report.json`.
@@ -146,6 +165,10 @@ pub struct Report {
     #[serde(default)]
     pub tick0_publish_ns: Option<u64>,
     pub latency_us: Latency,
+    /// With planners on joined hosts, `latency_us` per host (local first);
+    /// empty for a fleet on one machine.
+    #[serde(default)]
+    pub latency_by_host: Vec<HostLatency>,
     pub planner_outages: Vec<Outage>,
     /// The first contact events, for a person to look at.
     pub collision_events: Vec<ContactEvent>,
@@ -153,7 +176,7 @@ pub struct Report {
 
 /// The top-level keys of `report.json`, in order. The README documents
 /// each; a test checks this list against the struct and the README.
-pub const REPORT_KEYS: [&str; 26] = [
+pub const REPORT_KEYS: [&str; 27] = [
     "scenario",
     "fleet",
     "outcome",
@@ -178,6 +201,7 @@ pub const REPORT_KEYS: [&str; 26] = [
     "ticks_per_s",
     "tick0_publish_ns",
     "latency_us",
+    "latency_by_host",
     "planner_outages",
     "collision_events",
 ];
@@ -210,6 +234,7 @@ impl Report {
             ticks_per_s: 0.0,
             tick0_publish_ns: None,
             latency_us: Latency::default(),
+            latency_by_host: Vec::new(),
             planner_outages: Vec::new(),
             collision_events: Vec::new(),
         }

@@ -182,6 +182,58 @@ impl Row for LatencyRow {
     }
 }
 
+/// One host's share of a tick of `latency.csv`: the same columns over the
+/// robots planned on that host only, `round_trip_us` to the last of their
+/// plans. Hosts are `local` and each joined host (`fleet run --remote`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HostLatencyRow {
+    pub tick: u64,
+    pub host: String,
+    pub plans: u64,
+    pub round_trip_us: f64,
+    pub down_max_us: f64,
+    pub compute_max_us: f64,
+    pub up_max_us: f64,
+}
+
+impl Row for HostLatencyRow {
+    const COLUMNS: &'static [&'static str] = &[
+        "tick",
+        "host",
+        "plans",
+        "round_trip_us",
+        "down_max_us",
+        "compute_max_us",
+        "up_max_us",
+    ];
+
+    fn write_line(&self, out: &mut String) {
+        let _ = writeln!(
+            out,
+            "{},{},{},{:.3},{:.3},{:.3},{:.3}",
+            self.tick,
+            self.host,
+            self.plans,
+            self.round_trip_us,
+            self.down_max_us,
+            self.compute_max_us,
+            self.up_max_us
+        );
+    }
+
+    fn read(cells: &Cells<'_>) -> Result<Self, String> {
+        Ok(Self {
+            tick: cells.number(0)?,
+            host: cells.text(1)?.to_string(),
+            plans: cells.number(2)?,
+            round_trip_us: cells.real(3)?,
+            down_max_us: cells.real(4)?,
+            compute_max_us: cells.real(5)?,
+            up_max_us: cells.real(6)?,
+        })
+    }
+}
+
 /// The header line of `R`'s file, with its end of line.
 pub fn header<R: Row>() -> String {
     R::COLUMNS.join(",") + "\n"
