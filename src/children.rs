@@ -64,7 +64,31 @@ pub fn start(program: Program, args: &[String], output: Output) -> anyhow::Resul
         }
     };
     command.args(args);
-    match &output {
+    direct_output(&mut command, &output)?;
+    spawn(command, name)
+}
+
+/// Starts `fleet <subcommand> <args>` under `wrapper`, a command that execs
+/// its arguments in place (`ip netns exec NS`), so the pid is still the
+/// child's; an empty wrapper is [`start`].
+pub fn start_under(
+    wrapper: &[String],
+    subcommand: &'static str,
+    args: &[String],
+    output: Output,
+) -> anyhow::Result<ChildGuard> {
+    let Some((first, rest)) = wrapper.split_first() else {
+        return start(Program::Fleet(subcommand), args, output);
+    };
+    let exe = std::env::current_exe().context("cannot find the fleet executable")?;
+    let mut command = Command::new(first);
+    command.args(rest).arg(exe).arg(subcommand).args(args);
+    direct_output(&mut command, &output)?;
+    spawn(command, subcommand)
+}
+
+fn direct_output(command: &mut Command, output: &Output) -> anyhow::Result<()> {
+    match output {
         Output::Inherit => {}
         Output::Quiet => {
             command.stdout(Stdio::null());
@@ -81,7 +105,7 @@ pub fn start(program: Program, args: &[String], output: Output) -> anyhow::Resul
             command.stdout(Stdio::piped());
         }
     }
-    spawn(command, name)
+    Ok(())
 }
 
 /// Spawns `command` as a child of the fleet: no stdin, its own process

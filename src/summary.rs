@@ -34,6 +34,30 @@ pub fn print(run: &RunDir, elapsed: Duration) -> anyhow::Result<()> {
         "  round trip        p50 {:.3} us, p99 {:.3} us, max {:.3} us",
         rt.p50, rt.p99, rt.max
     );
+    for host in &r.latency_by_host {
+        let rt = host.latency_us.round_trip;
+        println!(
+            "    on {:<13} p50 {:.3} us, p99 {:.3} us ({} robots)",
+            host.host,
+            rt.p50,
+            rt.p99,
+            host.robots.len()
+        );
+    }
+    for o in r
+        .planner_outages
+        .iter()
+        .filter(|o| o.host != shared::run_dir::LOCAL_HOST)
+    {
+        println!(
+            "  outage            robot {} on {}: lost at tick {}, back {}",
+            o.robot,
+            o.host,
+            o.detected_tick,
+            o.restarted_tick
+                .map_or("never".to_string(), |t| format!("at tick {t}"))
+        );
+    }
     println!(
         "  report            {}",
         run.file(shared::run_dir::REPORT).display()

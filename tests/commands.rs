@@ -189,8 +189,10 @@ fn bench_measures_each_size_beside_its_floor() {
     for (row, robots) in rows.iter().zip([1, 3]) {
         let keys: Vec<&String> = row.as_object().unwrap().keys().collect();
         assert_eq!(keys.len(), fleet::bench::BENCH_KEYS.len(), "{row}");
+        // Without --remote the link's floor is not measured.
         for key in fleet::bench::BENCH_KEYS {
-            assert!(!row[key].is_null(), "{key} is missing or null: {row}");
+            let null_here = key == "link_floor_round_trip_us";
+            assert_eq!(row[key].is_null(), null_here, "{key}: {row}");
         }
         let row: fleet::bench::BenchRow = serde_json::from_value(row.clone()).unwrap();
         assert_eq!(
@@ -455,4 +457,51 @@ fn ctrl_c_stops_a_bench() {
     assert!(!std::env::temp_dir()
         .join(format!("fleet-bench-{pid}"))
         .exists());
+}
+
+/// A build without `--features remote` (the README's) says how to get the
+/// remote commands, with the bad-input code, and has no Zenoh in it.
+#[cfg(not(feature = "remote"))]
+#[test]
+fn remote_commands_need_the_feature_and_the_default_build_has_no_zenoh() {
+    for argv in [
+        &["join", "tcp/127.0.0.1:9", "--fleet", "x", "--robots", "1"][..],
+        &[
+            "run",
+            "paper-4",
+            "--remote",
+            "3",
+            "--listen",
+            "tcp/127.0.0.1:9",
+        ],
+        &["bench", "--robots", "2", "--remote", "1"],
+    ] {
+        let out = Command::new(FLEET).args(argv).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{argv:?}: {stderr}");
+        assert!(stderr.contains("--features remote"), "{argv:?}: {stderr}");
+    }
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let tree = Command::new(cargo)
+        .args([
+            "tree",
+            "-p",
+            "fleet",
+            "-e",
+            "normal,build",
+            "--prefix",
+            "none",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        tree.status.success(),
+        "{}",
+        String::from_utf8_lossy(&tree.stderr)
+    );
+    let tree = String::from_utf8_lossy(&tree.stdout);
+    assert!(tree.lines().count() > 20, "{tree}");
+    let zenoh: Vec<&str> = tree.lines().filter(|l| l.starts_with("zenoh")).collect();
+    assert!(zenoh.is_empty(), "the default build pulls in {zenoh:?}");
 }

@@ -162,14 +162,18 @@ fn joined_planners_give_the_local_trajectory() {
             "--seed",
             "7",
             "--remote",
-            "3,4",
+            "hostb=3,4",
             "--listen",
             &endpoint,
             "--no-plot",
         ],
         tmp.path(),
     );
-    let mut join = host.join(&["--fleet", &fleet, "--robots", "3,4"], tmp.path(), "join");
+    let mut join = host.join(
+        &["--fleet", &fleet, "--robots", "3,4", "--host", "hostb"],
+        tmp.path(),
+        "join",
+    );
     let status = run.guard.wait(Duration::from_secs(120));
     let join_status = join.wait(Duration::from_secs(30));
     assert!(
@@ -189,6 +193,27 @@ fn joined_planners_give_the_local_trajectory() {
     assert_eq!(r.plans_missing, 0, "{r:#?}");
     let remote_rows = std::fs::read_to_string(run.out.join("trajectory.csv")).unwrap();
     assert_eq!(remote_rows, local.trajectory(), "trajectories differ");
+    // Latency by host: each host's own robots, each with plans every tick.
+    let hosts: Vec<(&str, &[u32])> = r
+        .latency_by_host
+        .iter()
+        .map(|h| (h.host.as_str(), &h.robots[..]))
+        .collect();
+    assert_eq!(
+        hosts,
+        vec![("local", &[0, 1, 2][..]), ("hostb", &[3, 4][..])]
+    );
+    for h in &r.latency_by_host {
+        assert!(h.latency_us.round_trip.p50 > 0.0, "{h:?}");
+    }
+    let rows = shared::run_dir::RunDir::new(&run.out)
+        .latency_by_host()
+        .unwrap();
+    assert!(
+        rows.iter().any(|row| row.host == "hostb" && row.plans == 2),
+        "{rows:?}"
+    );
+    assert!(local.report().latency_by_host.is_empty());
     assert_nothing_left(&fleet, &pids_of(&run.out));
 }
 
@@ -239,9 +264,19 @@ fn a_cut_link_is_an_outage_that_ends_when_the_network_returns() {
     let r = run.report();
     assert!(r.all_arrived, "{r:#?}");
     assert_eq!(r.collisions, 0);
-    let mut lost: Vec<u32> = r.planner_outages.iter().map(|o| o.robot).collect();
+    let mut lost: Vec<(u32, &str)> = r
+        .planner_outages
+        .iter()
+        .map(|o| (o.robot, o.host.as_str()))
+        .collect();
     lost.sort_unstable();
-    assert_eq!(lost, vec![3, 4], "{:#?}", r.planner_outages);
+    // An unnamed --remote group is `joined-1` in the reports.
+    assert_eq!(
+        lost,
+        vec![(3, "joined-1"), (4, "joined-1")],
+        "{:#?}",
+        r.planner_outages
+    );
     for o in &r.planner_outages {
         let back = o.restarted_tick.expect("the outage ended");
         // 3 s at 10 Hz: about 30 ticks held, less the lease it took to notice.
@@ -299,5 +334,258 @@ fn a_killed_join_loses_its_robots_and_a_new_one_takes_them_back() {
     let o = &r.planner_outages[0];
     assert_eq!(o.robot, 5);
     assert!(o.restarted_tick.is_some(), "{o:?}");
+    assert_nothing_left(&fleet, &pids_of(&run.out));
+}
+
+/// `fleet bench --remote K --join-netns NS`, as the README measures it: K
+/// robots of each size on a joined host in another network namespace, with
+/// latency by host and the link's floor.
+#[test]
+fn the_bench_measures_joined_planners_and_the_link_floor() {
+    let tmp = tempfile::tempdir().unwrap();
+    let host = Host::new();
+    let json = tmp.path().join("bench.json");
+    let endpoint = host.endpoint();
+    let mut bench = start(
+        &[
+            "bench",
+            "--robots",
+            "3",
+            "--remote",
+            "2",
+            "--ticks",
+            "30",
+            "--listen",
+            &endpoint,
+            "--join-netns",
+            &host.netns,
+            "--json",
+            json.to_str().unwrap(),
+        ],
+        tmp.path(),
+    );
+    let status = bench.wait(Duration::from_secs(120));
+    assert!(status.success(), "{}", log(tmp.path(), "fleet.stderr"));
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let row = &rows[0];
+    assert_eq!(row["remote_robots"], 2);
+    let hosts = row["round_trip_by_host"].as_array().unwrap();
+    let names: Vec<&str> = hosts.iter().map(|h| h["host"].as_str().unwrap()).collect();
+    assert_eq!(names, ["local", "joined"]);
+    assert_eq!(hosts[1]["robots"], 2);
+    assert!(hosts[1]["round_trip_us"]["p50"].as_f64().unwrap() > 0.0);
+    assert!(row["link_floor_round_trip_us"]["p50"].as_f64().unwrap() > 0.0);
+    assert_eq!(row["deadline_misses"], 0);
+}
+
+/// The README's try-it-on-one-machine line: a join on the fleet's machine,
+/// over loopback, in an iceoryx2 domain of its own (`--local-fleet`). An
+/// unnamed `--remote` group takes whatever host joins it.
+#[test]
+fn a_join_can_share_the_fleets_machine() {
+    let tmp = tempfile::tempdir().unwrap();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let fleet = fleet_name("remote-here");
+    let local = format!("{fleet}-b");
+    let mut run = start_named_fleet(
+        &fleet,
+        "paper-4",
+        &["--remote", "3,4", "--listen", &endpoint, "--no-plot"],
+        tmp.path(),
+    );
+    let join_dir = tmp.path().join("join");
+    std::fs::create_dir_all(&join_dir).unwrap();
+    let mut join = start(
+        &[
+            "join",
+            &endpoint,
+            "--fleet",
+            &fleet,
+            "--robots",
+            "3,4",
+            "--local-fleet",
+            &local,
+        ],
+        &join_dir,
+    );
+    let status = run.guard.wait(Duration::from_secs(120));
+    let join_status = join.wait(Duration::from_secs(30));
+    assert!(status.success(), "{}", log(tmp.path(), "fleet.stderr"));
+    assert!(join_status.success(), "{}", log(&join_dir, "fleet.stderr"));
+    let r = run.report();
+    assert!(r.all_arrived && r.collisions == 0, "{r:#?}");
+    let hosts: Vec<&str> = r.latency_by_host.iter().map(|h| h.host.as_str()).collect();
+    assert_eq!(hosts, ["local", "joined-1"]);
+    let said = log(&join_dir, "fleet.stdout");
+    assert!(said.contains(&format!("fleet {fleet} ended")), "{said}");
+    assert_nothing_left(&fleet, &pids_of(&run.out));
+    assert_nothing_left(&local, &[]);
+}
+
+/// The pids `fleet join` printed: its link's and its planners'.
+fn join_pids(stdout: &str) -> Vec<u32> {
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("joined fleet"))
+        .unwrap_or_else(|| panic!("join printed no pids: {stdout}"));
+    let link = line
+        .split("link pid ")
+        .nth(1)
+        .and_then(|rest| rest.split(',').next())
+        .and_then(|pid| pid.trim().parse().ok())
+        .expect("the link's pid");
+    let planners = line.split("planner pids ").nth(1).expect("planner pids");
+    std::iter::once(link)
+        .chain(
+            planners
+                .split_whitespace()
+                .filter_map(|p| p.split(':').nth(1)?.parse().ok()),
+        )
+        .collect()
+}
+
+fn wait_for_join_pids(dir: &std::path::Path, log_name: &str, count: usize) -> Vec<u32> {
+    let until = Instant::now() + Duration::from_secs(30);
+    loop {
+        let text = log(dir, log_name);
+        if text.lines().any(|l| l.starts_with("joined fleet")) {
+            let pids = join_pids(&text);
+            assert_eq!(pids.len(), count, "{text}");
+            return pids;
+        }
+        assert!(Instant::now() < until, "join printed no pids");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// A joined planner killed by hand, with `fleet join --restart-after 2`:
+/// the world records the outage (lost and back, host named) and every robot
+/// arrives.
+#[test]
+fn a_joined_planner_killed_by_hand_is_restarted_by_its_join() {
+    let tmp = tempfile::tempdir().unwrap();
+    let host = Host::new();
+    let fleet = fleet_name("remote-restart");
+    let endpoint = host.endpoint();
+    let mut run = start_named_fleet(
+        &fleet,
+        "crowd-20",
+        &[
+            "--rate",
+            "10",
+            "--remote",
+            "b=6,7",
+            "--listen",
+            &endpoint,
+            "--no-plot",
+        ],
+        tmp.path(),
+    );
+    let mut join = host.join(
+        &[
+            "--fleet",
+            &fleet,
+            "--robots",
+            "6,7",
+            "--host",
+            "b",
+            "--restart-after",
+            "2",
+        ],
+        tmp.path(),
+        "join",
+    );
+    let pids = wait_for_join_pids(tmp.path(), "join.stdout", 3);
+    run.wait_for_ticks(8);
+    kill(pids[1], libc::SIGKILL); // robot 6's planner
+    let status = run.guard.wait(Duration::from_secs(120));
+    let join_status = join.wait(Duration::from_secs(30));
+    assert!(
+        status.success(),
+        "run: {}\njoin: {}",
+        log(tmp.path(), "fleet.stderr"),
+        log(tmp.path(), "join.stderr")
+    );
+    assert!(join_status.success(), "{}", log(tmp.path(), "join.stderr"));
+    assert!(log(tmp.path(), "join.stdout").contains("planner 6 restarted"));
+    let r = run.report();
+    assert!(r.all_arrived && r.collisions == 0, "{r:#?}");
+    assert_eq!(r.planner_outages.len(), 1, "{:#?}", r.planner_outages);
+    let o = &r.planner_outages[0];
+    assert_eq!((o.robot, o.host.as_str()), (6, "b"));
+    assert!(
+        o.restarted_tick.is_some_and(|t| t > o.detected_tick),
+        "{o:?}"
+    );
+    assert_nothing_left(&fleet, &pids_of(&run.out));
+}
+
+/// Ctrl-C to `fleet join`: it stops its link and planners and exits 130;
+/// the fleet goes on without them and is stopped in turn.
+#[test]
+fn ctrl_c_stops_a_join_and_all_it_started() {
+    let tmp = tempfile::tempdir().unwrap();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let fleet = fleet_name("remote-ctrlc");
+    let local = format!("{fleet}-b");
+    let mut run = start_named_fleet(
+        &fleet,
+        "crowd-20",
+        &[
+            "--rate",
+            "10",
+            "--remote",
+            "5",
+            "--listen",
+            &endpoint,
+            "--no-plot",
+        ],
+        tmp.path(),
+    );
+    let join_dir = tmp.path().join("join");
+    std::fs::create_dir_all(&join_dir).unwrap();
+    let mut join = start(
+        &[
+            "join",
+            &endpoint,
+            "--fleet",
+            &fleet,
+            "--robots",
+            "5",
+            "--local-fleet",
+            &local,
+        ],
+        &join_dir,
+    );
+    let pids = wait_for_join_pids(&join_dir, "fleet.stdout", 2);
+    run.wait_for_ticks(5);
+    wait_for_signal_handler(join.id());
+    kill(join.id(), libc::SIGINT);
+    let status = join.wait(Duration::from_secs(10));
+    assert_eq!(
+        status.code(),
+        Some(130),
+        "{}",
+        log(&join_dir, "fleet.stderr")
+    );
+    wait_all_dead(&pids, Duration::from_secs(5));
+    assert_nothing_left(&local, &pids);
+    run.wait_for_ticks(20);
+    kill(run.guard.id(), libc::SIGINT);
+    assert_eq!(run.guard.wait(Duration::from_secs(10)).code(), Some(130));
+    let r = run.report();
+    assert_eq!(r.planner_outages.len(), 1, "{:#?}", r.planner_outages);
+    assert_eq!(r.planner_outages[0].robot, 5);
     assert_nothing_left(&fleet, &pids_of(&run.out));
 }

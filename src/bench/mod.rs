@@ -41,6 +41,29 @@ pub struct BenchArgs {
     /// The floor's wake-up strategy (to compare them; the fleet uses shared).
     #[arg(long, value_enum, default_value_t = floor::Wake::Shared)]
     pub floor_wake: floor::Wake,
+    /// Plan K robots of each size on a joined host: a `fleet join` on this
+    /// machine, in an iceoryx2 domain of its own (and the network namespace
+    /// --join-netns, if given), over the link; measures the link's floor
+    /// too. Needs a build with `--features remote`.
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    pub remote: u32,
+    /// With --remote: where the fleet listens (default: loopback, a free
+    /// port).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Option<String>,
+    /// With --remote: run the join in this network namespace.
+    #[arg(long, value_name = "NETNS")]
+    pub join_netns: Option<String>,
+}
+
+/// One host's round trip in a `--remote` row.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HostTail {
+    pub host: String,
+    pub robots: usize,
+    pub round_trip_us: Tail,
+    pub down_us: Median,
+    pub up_us: Median,
 }
 
 /// The median and the 99th percentile, microseconds.
@@ -110,10 +133,16 @@ pub struct BenchRow {
     pub floor_round_trip_us: Option<Median>,
     /// Round trip p50 over the floor's p50.
     pub floor_ratio: Option<f64>,
+    /// Robots planned on the joined host (`--remote`), 0 without.
+    pub remote_robots: u32,
+    /// With `--remote`: per host (`local`, `joined`).
+    pub round_trip_by_host: Vec<HostTail>,
+    /// With `--remote`: the link alone, a world-state frame there and back.
+    pub link_floor_round_trip_us: Option<Median>,
 }
 
 /// The keys of every `--json` row; the README documents each.
-pub const BENCH_KEYS: [&str; 14] = [
+pub const BENCH_KEYS: [&str; 17] = [
     "robots",
     "mode",
     "ticks",
@@ -128,6 +157,9 @@ pub const BENCH_KEYS: [&str; 14] = [
     "startup_ms",
     "floor_round_trip_us",
     "floor_ratio",
+    "remote_robots",
+    "round_trip_by_host",
+    "link_floor_round_trip_us",
 ];
 
 /// A bench stopped by `signal`: says so, writes no JSON (a partial table
@@ -187,9 +219,31 @@ fn run_size(args: &BenchArgs, robots: u32, dir: &Path) -> anyhow::Result<SizeRun
         sample_memory_at: Some(args.ticks / 2),
         ..RunArgs::new(&scenario.display().to_string())
     };
+    let endpoint = remote_endpoint(args)?;
+    let run_args = match &endpoint {
+        Some(endpoint) => RunArgs {
+            remote: vec![shared::args::HostGroup {
+                name: Some("joined".into()),
+                robots: shared::args::RobotList((0..args.remote).collect()),
+            }],
+            listen: Some(endpoint.clone()),
+            ..run_args
+        },
+        None => run_args,
+    };
     let launched_ns = monotonic_ns();
     let mut child = children::start(Program::Fleet("run"), &run_args.to_args(), Output::Quiet)?;
+    let join = match &endpoint {
+        Some(endpoint) => Some(start_join(args, &fleet, endpoint)?),
+        None => None,
+    };
     let (status, signal) = child.wait_passing_signals(STOP_GRACE)?;
+    if let Some(mut join) = join {
+        // It leaves once it has seen the fleet's last state.
+        if join.wait_for(STOP_GRACE)?.is_none() {
+            join.kill()?;
+        }
+    }
     if let Some(signal) = signal {
         return Ok(SizeRun::Stopped(signal));
     }
@@ -221,7 +275,82 @@ fn run_size(args: &BenchArgs, robots: u32, dir: &Path) -> anyhow::Result<SizeRun
     })))
 }
 
+/// With `--remote`: the endpoint the fleet listens at.
+fn remote_endpoint(args: &BenchArgs) -> anyhow::Result<Option<String>> {
+    if args.remote == 0 {
+        return Ok(None);
+    }
+    #[cfg(feature = "remote")]
+    return Ok(Some(match &args.listen {
+        Some(listen) => listen.clone(),
+        None => crate::remote::bench::free_endpoint()?,
+    }));
+    #[cfg(not(feature = "remote"))]
+    Err(crate::cli::no_remote().into())
+}
+
+#[cfg(feature = "remote")]
+fn start_join(
+    args: &BenchArgs,
+    fleet: &FleetName,
+    endpoint: &str,
+) -> anyhow::Result<children::ChildGuard> {
+    crate::remote::bench::start_join(fleet, args.remote, endpoint, args.join_netns.as_deref())
+}
+
+#[cfg(not(feature = "remote"))]
+fn start_join(_: &BenchArgs, _: &FleetName, _: &str) -> anyhow::Result<children::ChildGuard> {
+    Err(crate::cli::no_remote().into())
+}
+
+/// With `--remote`: the link's floor for a world-state frame of `robots`.
+/// `Err(signal)` when a signal stopped it.
+#[cfg(feature = "remote")]
+fn link_floor(args: &BenchArgs, robots: u32) -> anyhow::Result<Result<Option<Median>, i32>> {
+    if args.remote == 0 {
+        return Ok(Ok(None));
+    }
+    let capacity = shared::services::Capacity {
+        robots: robots as usize,
+        obstacles: 0,
+    };
+    let bytes = std::mem::size_of::<shared::WorldHeader>() + 8 * capacity.state_words();
+    let endpoint = match &args.listen {
+        Some(listen) => listen.clone(),
+        None => crate::remote::bench::free_endpoint()?,
+    };
+    let floor =
+        crate::remote::bench::link_floor(&endpoint, args.join_netns.as_deref(), bytes, args.ticks)?;
+    Ok(floor.map(|f| {
+        Some(Median {
+            p50: f.p50,
+            p99: f.p99,
+        })
+    }))
+}
+
+#[cfg(not(feature = "remote"))]
+fn link_floor(_: &BenchArgs, _: u32) -> anyhow::Result<Result<Option<Median>, i32>> {
+    Ok(Ok(None))
+}
+
 pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
+    if args.robots.iter().any(|&n| n < args.remote) {
+        return Err(shared::exit::BadInput(format!(
+            "--remote {}: every size must have that many robots",
+            args.remote
+        ))
+        .into());
+    }
+    if args.join_netns.is_some() && args.listen.is_none() {
+        return Err(shared::exit::BadInput(
+            "--join-netns: give --listen with an address the namespace reaches \
+             (loopback is the namespace's own)"
+                .into(),
+        )
+        .into());
+    }
+    remote_endpoint(&args)?;
     for &n in &args.robots {
         if n == 0 || n as usize > shared::MAX_ROBOTS {
             return Err(shared::exit::BadInput(format!(
@@ -285,7 +414,25 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
         } else {
             None
         };
+        let link_floor = match link_floor(&args, n)? {
+            Ok(floor) => floor,
+            Err(signal) => return Ok(stopped(signal, &rows)),
+        };
         let row = BenchRow {
+            remote_robots: args.remote,
+            round_trip_by_host: r
+                .report
+                .latency_by_host
+                .iter()
+                .map(|h| HostTail {
+                    host: h.host.clone(),
+                    robots: h.robots.len(),
+                    round_trip_us: h.latency_us.round_trip.into(),
+                    down_us: h.latency_us.down.into(),
+                    up_us: h.latency_us.up.into(),
+                })
+                .collect(),
+            link_floor_round_trip_us: link_floor,
             robots: n,
             mode: mode.name().to_string(),
             ticks: r.report.ticks,
@@ -325,6 +472,28 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
             row.startup_ms,
             floor_text
         );
+        for host in &row.round_trip_by_host {
+            println!(
+                "{:>6} {:>9} {:>9.0} {:>9.0} {:>9.0} {:>9.0} {:>8} {:>8.0} {:>8.0}   ({} robots; up p50 {:.0} us)",
+                "",
+                host.host,
+                host.round_trip_us.p50,
+                host.round_trip_us.p99,
+                host.round_trip_us.p999,
+                host.round_trip_us.max,
+                "",
+                host.down_us.p50,
+                host.down_us.p99,
+                host.robots,
+                host.up_us.p50
+            );
+        }
+        if let Some(f) = row.link_floor_round_trip_us {
+            println!(
+                "{:>6} {:>9} {:>9.0} {:>9.0}   (the link alone: one world-state frame there and back)",
+                "", "link", f.p50, f.p99
+            );
+        }
         rows.push(row);
     }
     if let Some(path) = &args.json {
@@ -362,6 +531,15 @@ mod tests {
             startup_ms: 80.0,
             floor_round_trip_us: Some(median),
             floor_ratio: Some(1.1),
+            remote_robots: 1,
+            round_trip_by_host: vec![HostTail {
+                host: "joined".into(),
+                robots: 1,
+                round_trip_us: tail,
+                down_us: median,
+                up_us: median,
+            }],
+            link_floor_round_trip_us: Some(median),
         };
         let value = serde_json::to_value(&row).unwrap();
         let mut keys: Vec<&str> = value

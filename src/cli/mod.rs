@@ -13,6 +13,8 @@ use clap::{Parser, Subcommand};
 ///   fleet bench --robots 10,100 --ticks 500
 ///   fleet suite --planners eabc,orca --json suite.json
 ///   fleet scenarios
+///   fleet run paper-4 --remote hostb=3,4 --listen tcp/0.0.0.0:7447   # --features remote
+///   fleet join tcp/192.168.1.10:7447 --fleet NAME --robots 3,4       # on hostb
 ///
 /// Exit codes: 0 all robots arrived without collision, 1 collision or a
 /// failed run, 2 bad input, 130 Ctrl-C, 143 SIGTERM.
@@ -87,6 +89,10 @@ pub enum Command {
     #[cfg(feature = "remote")]
     #[command(hide = true)]
     Link(crate::remote::link::LinkArgs),
+    /// One side of the link's floor (started by `fleet bench --remote`).
+    #[cfg(feature = "remote")]
+    #[command(hide = true)]
+    LinkFloor(crate::remote::floor::LinkFloorArgs),
     /// Run the world process alone (normally started by `fleet run`).
     ///
     /// Example: fleet world --fleet demo --scenario paper-4 --out runs/demo
@@ -189,6 +195,8 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Join(_) => Err(no_remote().into()),
         #[cfg(feature = "remote")]
         Command::Link(args) => crate::remote::link::run(args),
+        #[cfg(feature = "remote")]
+        Command::LinkFloor(args) => crate::remote::floor::run(args),
         Command::World(args) => world::run(args).map(world::run::WorldExit::code),
         Command::Planner(args) => planner::process::run(args),
         Command::Monitor(args) => monitor::run(args),

@@ -266,6 +266,14 @@ impl Plan {
             ))
             .into());
         }
+        if args.kill_random.is_some() && !remote.is_empty() {
+            return Err(BadInput(
+                "--kill-random draws from every robot, some of which plan on joined hosts; \
+                 with --remote, give --kill ROBOT@TICK for local robots"
+                    .into(),
+            )
+            .into());
+        }
         if let Some(k) = kills.iter().find(|k| remote.contains(&k.robot)) {
             return Err(BadInput(format!(
                 "--kill {k}: robot {} is planned on a joined host; kill its planner there",

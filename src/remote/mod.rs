@@ -14,6 +14,8 @@
 //! and each side makes its wake-ups itself after the sample is in. What
 //! crosses is defined in [`shared::remote`].
 
+pub mod bench;
+pub mod floor;
 pub mod join;
 pub mod link;
 mod wake;
