@@ -464,9 +464,10 @@ fn wait_for_join_pids(dir: &std::path::Path, log_name: &str, count: usize) -> Ve
     }
 }
 
-/// A joined planner killed by hand, with `fleet join --restart-after 2`:
+/// A joined planner killed by hand, with `fleet join --restart-after 10`:
 /// the world records the outage (lost and back, host named) and every robot
-/// arrives.
+/// arrives. (A restart quicker than the world's next deadline leaves no
+/// missed plan, so no outage, for a local planner too: issue 18.)
 #[test]
 fn a_joined_planner_killed_by_hand_is_restarted_by_its_join() {
     let tmp = tempfile::tempdir().unwrap();
@@ -496,7 +497,7 @@ fn a_joined_planner_killed_by_hand_is_restarted_by_its_join() {
             "--host",
             "b",
             "--restart-after",
-            "2",
+            "10",
         ],
         tmp.path(),
         "join",
