@@ -141,6 +141,34 @@ fn log(dir: &std::path::Path, name: &str) -> String {
     std::fs::read_to_string(dir.join(name)).unwrap_or_default()
 }
 
+/// A loopback endpoint on a port free at this moment.
+fn loopback_endpoint() -> String {
+    let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    format!("tcp/{}", probe.local_addr().unwrap())
+}
+
+/// Waits for the run, then its join (whose output is `<join_log>.stdout`
+/// and `.stderr` in `join_dir`), to end; both must succeed. The run's
+/// report.
+fn both_succeed(
+    run: &mut Background,
+    join: &mut Guard,
+    join_dir: &std::path::Path,
+    join_log: &str,
+) -> shared::run_dir::Report {
+    let status = run.guard.wait(Duration::from_secs(120));
+    let join_status = join.wait(Duration::from_secs(30));
+    let run_dir = run.out.parent().expect("the run's temp dir");
+    let join_err = log(join_dir, &format!("{join_log}.stderr"));
+    assert!(
+        status.success(),
+        "run: {}\njoin: {join_err}",
+        log(run_dir, "fleet.stderr")
+    );
+    assert!(join_status.success(), "join: {join_err}");
+    run.report()
+}
+
 /// paper-4 with robots 3 and 4 planned on the joined host: every robot
 /// arrives without collision, and the trajectory is byte for byte the one
 /// of the same run all on one host.
@@ -174,20 +202,7 @@ fn joined_planners_give_the_local_trajectory() {
         tmp.path(),
         "join",
     );
-    let status = run.guard.wait(Duration::from_secs(120));
-    let join_status = join.wait(Duration::from_secs(30));
-    assert!(
-        status.success(),
-        "run: {}\njoin: {}",
-        log(tmp.path(), "fleet.stderr"),
-        log(tmp.path(), "join.stderr")
-    );
-    assert!(
-        join_status.success(),
-        "join: {}",
-        log(tmp.path(), "join.stderr")
-    );
-    let r = run.report();
+    let r = both_succeed(&mut run, &mut join, tmp.path(), "join");
     assert!(r.all_arrived, "{r:#?}");
     assert_eq!(r.collisions, 0);
     assert_eq!(r.plans_missing, 0, "{r:#?}");
@@ -210,7 +225,8 @@ fn joined_planners_give_the_local_trajectory() {
         .latency_by_host()
         .unwrap();
     assert!(
-        rows.iter().any(|row| row.host == "hostb" && row.plans == 2),
+        rows.iter()
+            .any(|row| row.host == "hostb" && row.latency.plans == 2),
         "{rows:?}"
     );
     assert!(local.report().latency_by_host.is_empty());
@@ -248,20 +264,7 @@ fn a_cut_link_is_an_outage_that_ends_when_the_network_returns() {
     std::thread::sleep(Duration::from_secs(3));
     host.set_link(true);
     eprintln!("link down for {:?}", cut_at.elapsed());
-    let status = run.guard.wait(Duration::from_secs(120));
-    let join_status = join.wait(Duration::from_secs(30));
-    assert!(
-        status.success(),
-        "run: {}\njoin: {}",
-        log(tmp.path(), "fleet.stderr"),
-        log(tmp.path(), "join.stderr")
-    );
-    assert!(
-        join_status.success(),
-        "join: {}",
-        log(tmp.path(), "join.stderr")
-    );
-    let r = run.report();
+    let r = both_succeed(&mut run, &mut join, tmp.path(), "join");
     assert!(r.all_arrived, "{r:#?}");
     assert_eq!(r.collisions, 0);
     let mut lost: Vec<(u32, &str)> = r
@@ -314,20 +317,7 @@ fn a_killed_join_loses_its_robots_and_a_new_one_takes_them_back() {
     first.wait(Duration::from_secs(10));
     std::thread::sleep(Duration::from_secs(1));
     let mut second = host.join(&["--fleet", &fleet, "--robots", "5"], tmp.path(), "join2");
-    let status = run.guard.wait(Duration::from_secs(120));
-    let second_status = second.wait(Duration::from_secs(30));
-    assert!(
-        status.success(),
-        "run: {}\njoin: {}",
-        log(tmp.path(), "fleet.stderr"),
-        log(tmp.path(), "join2.stderr")
-    );
-    assert!(
-        second_status.success(),
-        "{}",
-        log(tmp.path(), "join2.stderr")
-    );
-    let r = run.report();
+    let r = both_succeed(&mut run, &mut second, tmp.path(), "join2");
     assert!(r.all_arrived, "{r:#?}");
     assert_eq!(r.collisions, 0);
     assert_eq!(r.planner_outages.len(), 1, "{:#?}", r.planner_outages);
@@ -385,12 +375,7 @@ fn the_bench_measures_joined_planners_and_the_link_floor() {
 #[test]
 fn a_join_can_share_the_fleets_machine() {
     let tmp = tempfile::tempdir().unwrap();
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let endpoint = loopback_endpoint();
     let fleet = fleet_name("remote-here");
     let local = format!("{fleet}-b");
     let mut run = start_named_fleet(
@@ -414,11 +399,7 @@ fn a_join_can_share_the_fleets_machine() {
         ],
         &join_dir,
     );
-    let status = run.guard.wait(Duration::from_secs(120));
-    let join_status = join.wait(Duration::from_secs(30));
-    assert!(status.success(), "{}", log(tmp.path(), "fleet.stderr"));
-    assert!(join_status.success(), "{}", log(&join_dir, "fleet.stderr"));
-    let r = run.report();
+    let r = both_succeed(&mut run, &mut join, &join_dir, "fleet");
     assert!(r.all_arrived && r.collisions == 0, "{r:#?}");
     let hosts: Vec<&str> = r.latency_by_host.iter().map(|h| h.host.as_str()).collect();
     assert_eq!(hosts, ["local", "joined-1"]);
@@ -505,17 +486,8 @@ fn a_joined_planner_killed_by_hand_is_restarted_by_its_join() {
     let pids = wait_for_join_pids(tmp.path(), "join.stdout", 3);
     run.wait_for_ticks(8);
     kill(pids[1], libc::SIGKILL); // robot 6's planner
-    let status = run.guard.wait(Duration::from_secs(120));
-    let join_status = join.wait(Duration::from_secs(30));
-    assert!(
-        status.success(),
-        "run: {}\njoin: {}",
-        log(tmp.path(), "fleet.stderr"),
-        log(tmp.path(), "join.stderr")
-    );
-    assert!(join_status.success(), "{}", log(tmp.path(), "join.stderr"));
+    let r = both_succeed(&mut run, &mut join, tmp.path(), "join");
     assert!(log(tmp.path(), "join.stdout").contains("planner 6 restarted"));
-    let r = run.report();
     assert!(r.all_arrived && r.collisions == 0, "{r:#?}");
     assert_eq!(r.planner_outages.len(), 1, "{:#?}", r.planner_outages);
     let o = &r.planner_outages[0];
@@ -532,12 +504,7 @@ fn a_joined_planner_killed_by_hand_is_restarted_by_its_join() {
 #[test]
 fn ctrl_c_stops_a_join_and_all_it_started() {
     let tmp = tempfile::tempdir().unwrap();
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let endpoint = loopback_endpoint();
     let fleet = fleet_name("remote-ctrlc");
     let local = format!("{fleet}-b");
     let mut run = start_named_fleet(

@@ -302,13 +302,11 @@ impl Observer {
                 };
                 self.tick_host_latency
                     .extend(self.hosts.iter().map(|h| HostLatencyRow {
-                        tick: last_tick,
                         host: h.name.clone(),
-                        plans: 0,
-                        round_trip_us: 0.0,
-                        down_max_us: 0.0,
-                        compute_max_us: 0.0,
-                        up_max_us: 0.0,
+                        latency: LatencyRow {
+                            round_trip_us: 0.0,
+                            ..row
+                        },
                     }));
                 for (i, r) in robots.iter().enumerate() {
                     if r.plan_arrival_ns == 0 {
@@ -323,28 +321,25 @@ impl Observer {
                     let _ = self.down.record(down);
                     let _ = self.compute.record(compute);
                     let _ = self.up.record(up);
-                    row.plans += 1;
-                    row.down_max_us = row.down_max_us.max(down as f64 / 1e3);
-                    row.compute_max_us = row.compute_max_us.max(compute as f64 / 1e3);
-                    row.up_max_us = row.up_max_us.max(up as f64 / 1e3);
+                    row.count_plan(down, compute, up);
                     if let Some(&h) = self.host_of.get(i) {
-                        let (stats, host_row) =
-                            (&mut self.hosts[h], &mut self.tick_host_latency[h]);
+                        let stats = &mut self.hosts[h];
                         let _ = stats.down.record(down);
                         let _ = stats.compute.record(compute);
                         let _ = stats.up.record(up);
+                        let host_row = &mut self.tick_host_latency[h].latency;
+                        host_row.count_plan(down, compute, up);
+                        // A host's round trip ends with its own last plan.
                         let round_trip = r.plan_arrival_ns.saturating_sub(last_publish_ns);
-                        host_row.plans += 1;
                         host_row.round_trip_us =
                             host_row.round_trip_us.max(round_trip as f64 / 1e3);
-                        host_row.down_max_us = host_row.down_max_us.max(down as f64 / 1e3);
-                        host_row.compute_max_us = host_row.compute_max_us.max(compute as f64 / 1e3);
-                        host_row.up_max_us = host_row.up_max_us.max(up as f64 / 1e3);
                     }
                 }
                 for (stats, row) in self.hosts.iter_mut().zip(&self.tick_host_latency) {
-                    if row.plans > 0 {
-                        let _ = stats.round_trip.record((row.round_trip_us * 1e3) as u64);
+                    if row.latency.plans > 0 {
+                        let _ = stats
+                            .round_trip
+                            .record((row.latency.round_trip_us * 1e3) as u64);
                     }
                 }
                 self.tick_latency = Some(row);
@@ -714,7 +709,10 @@ mod tests {
         let rows: Vec<(String, u64, f64, f64)> = o
             .tick_host_latency
             .iter()
-            .map(|r| (r.host.clone(), r.plans, r.round_trip_us, r.up_max_us))
+            .map(|r| {
+                let l = &r.latency;
+                (r.host.clone(), l.plans, l.round_trip_us, l.up_max_us)
+            })
             .collect();
         assert_eq!(
             rows,

@@ -158,26 +158,43 @@ impl Row for LatencyRow {
     ];
 
     fn write_line(&self, out: &mut String) {
-        let _ = writeln!(
-            out,
-            "{},{},{:.3},{:.3},{:.3},{:.3}",
-            self.tick,
-            self.plans,
-            self.round_trip_us,
-            self.down_max_us,
-            self.compute_max_us,
-            self.up_max_us
-        );
+        let _ = write!(out, "{},", self.tick);
+        self.write_hops(out);
     }
 
     fn read(cells: &Cells<'_>) -> Result<Self, String> {
+        Self::read_from(cells, cells.number(0)?, 1)
+    }
+}
+
+impl LatencyRow {
+    /// One more plan in the tick, its hops in ns: the row keeps the slowest.
+    pub fn count_plan(&mut self, down_ns: u64, compute_ns: u64, up_ns: u64) {
+        let us = |ns: u64| ns as f64 / 1e3;
+        self.plans += 1;
+        self.down_max_us = self.down_max_us.max(us(down_ns));
+        self.compute_max_us = self.compute_max_us.max(us(compute_ns));
+        self.up_max_us = self.up_max_us.max(us(up_ns));
+    }
+
+    /// `plans` and the hops, from `plans` on, with the end of line.
+    fn write_hops(&self, out: &mut String) {
+        let _ = writeln!(
+            out,
+            "{},{:.3},{:.3},{:.3},{:.3}",
+            self.plans, self.round_trip_us, self.down_max_us, self.compute_max_us, self.up_max_us
+        );
+    }
+
+    /// The row of `tick` whose `plans` column is number `first`.
+    fn read_from(cells: &Cells<'_>, tick: u64, first: usize) -> Result<Self, String> {
         Ok(Self {
-            tick: cells.number(0)?,
-            plans: cells.number(1)?,
-            round_trip_us: cells.real(2)?,
-            down_max_us: cells.real(3)?,
-            compute_max_us: cells.real(4)?,
-            up_max_us: cells.real(5)?,
+            tick,
+            plans: cells.number(first)?,
+            round_trip_us: cells.real(first + 1)?,
+            down_max_us: cells.real(first + 2)?,
+            compute_max_us: cells.real(first + 3)?,
+            up_max_us: cells.real(first + 4)?,
         })
     }
 }
@@ -187,13 +204,8 @@ impl Row for LatencyRow {
 /// plans. Hosts are `local` and each joined host (`fleet run --remote`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct HostLatencyRow {
-    pub tick: u64,
     pub host: String,
-    pub plans: u64,
-    pub round_trip_us: f64,
-    pub down_max_us: f64,
-    pub compute_max_us: f64,
-    pub up_max_us: f64,
+    pub latency: LatencyRow,
 }
 
 impl Row for HostLatencyRow {
@@ -208,28 +220,14 @@ impl Row for HostLatencyRow {
     ];
 
     fn write_line(&self, out: &mut String) {
-        let _ = writeln!(
-            out,
-            "{},{},{},{:.3},{:.3},{:.3},{:.3}",
-            self.tick,
-            self.host,
-            self.plans,
-            self.round_trip_us,
-            self.down_max_us,
-            self.compute_max_us,
-            self.up_max_us
-        );
+        let _ = write!(out, "{},{},", self.latency.tick, self.host);
+        self.latency.write_hops(out);
     }
 
     fn read(cells: &Cells<'_>) -> Result<Self, String> {
         Ok(Self {
-            tick: cells.number(0)?,
             host: cells.text(1)?.to_string(),
-            plans: cells.number(2)?,
-            round_trip_us: cells.real(3)?,
-            down_max_us: cells.real(4)?,
-            compute_max_us: cells.real(5)?,
-            up_max_us: cells.real(6)?,
+            latency: LatencyRow::read_from(cells, cells.number(0)?, 2)?,
         })
     }
 }
