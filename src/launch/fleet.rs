@@ -170,6 +170,7 @@ impl Fleet {
                 .enumerate()
                 .filter_map(|(i, c)| Some((i as u32, c.as_ref()?.id())))
                 .collect(),
+            link: self.link.as_ref().map(ChildGuard::id),
         }
     }
 

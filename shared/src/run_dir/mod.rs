@@ -82,15 +82,20 @@ pub enum RunDirError {
 pub struct Pids {
     pub world: u32,
     pub monitor: u32,
-    /// Robot id → pid of its current planner (keys are strings in JSON).
+    /// Robot id → pid of its current planner (keys are strings in JSON);
+    /// robots planned on joined hosts are not here.
     pub planners: BTreeMap<u32, u32>,
+    /// The network endpoint for joined hosts, with `--remote`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<u32>,
 }
 
 impl Pids {
-    /// Every pid: world, monitor, then the planners in robot order.
+    /// Every pid: world, monitor, the link, then the planners in robot order.
     pub fn all(&self) -> Vec<u32> {
         [self.world, self.monitor]
             .into_iter()
+            .chain(self.link)
             .chain(self.planners.values().copied())
             .collect()
     }
@@ -413,14 +418,23 @@ mod tests {
             world: 10,
             monitor: 11,
             planners: [(0, 12), (1, 13), (10, 14)].into_iter().collect(),
+            link: None,
         };
         run.write_pids(&pids).unwrap();
         let value: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(run.file(PIDS)).unwrap()).unwrap();
         assert_eq!(value["planners"]["10"], 14);
+        assert!(value.get("link").is_none(), "only with --remote");
         assert_eq!(value["world"], 10);
         assert_eq!(run.pids().unwrap(), pids);
         assert_eq!(pids.all(), vec![10, 11, 12, 13, 14]);
+        let remote = Pids {
+            link: Some(15),
+            ..pids.clone()
+        };
+        run.write_pids(&remote).unwrap();
+        assert_eq!(run.pids().unwrap(), remote);
+        assert_eq!(remote.all(), vec![10, 11, 15, 12, 13, 14]);
     }
 
     /// The temporary file is gone after the rename; an old file is
