@@ -413,7 +413,7 @@ fn a_join_can_share_the_fleets_machine() {
 fn join_pids(stdout: &str) -> Vec<u32> {
     let line = stdout
         .lines()
-        .find(|l| l.starts_with("joined fleet"))
+        .find(|l| l.starts_with("joining fleet"))
         .unwrap_or_else(|| panic!("join printed no pids: {stdout}"));
     let link = line
         .split("link pid ")
@@ -435,7 +435,7 @@ fn wait_for_join_pids(dir: &std::path::Path, log_name: &str, count: usize) -> Ve
     let until = Instant::now() + Duration::from_secs(30);
     loop {
         let text = log(dir, log_name);
-        if text.lines().any(|l| l.starts_with("joined fleet")) {
+        if text.lines().any(|l| l.starts_with("joining fleet")) {
             let pids = join_pids(&text);
             assert_eq!(pids.len(), count, "{text}");
             return pids;

@@ -163,7 +163,7 @@ pub fn run(args: JoinArgs) -> anyhow::Result<i32> {
             .map(|(r, c)| format!("{r}:{}", c.id()))
             .collect();
         println!(
-            "joined fleet {fleet} at {} as host {host}: link pid {}, planner pids {}",
+            "joining fleet {fleet} at {} as host {host}: link pid {}, planner pids {}",
             args.endpoint,
             joined.link.id(),
             pids.join(" ")
