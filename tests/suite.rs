@@ -112,6 +112,107 @@ fn a_seed_replaces_the_files_seed() {
     assert_nothing_left(&format!("suite-{pid}-0"), &[]);
 }
 
+/// `--seeds 1-2 --jobs 2`: every (seed, scenario, planner) runs, two fleets
+/// at a time under names of their own, each with its seed; the summary
+/// has one entry per (scenario, planner) over both seeds, the CSV a line
+/// per run, and the same seed gives the same makespan whatever ran beside.
+#[test]
+fn seeds_run_in_parallel_and_are_summarised() {
+    let dir = tempfile::tempdir().unwrap();
+    let (json, summary, csv, plot) = (
+        dir.path().join("runs.json"),
+        dir.path().join("summary.json"),
+        dir.path().join("runs.csv"),
+        dir.path().join("makespan.svg"),
+    );
+    let mut suite = start(
+        &[
+            "suite",
+            "--only",
+            "circle-8",
+            "--seeds",
+            "1-2",
+            "--jobs",
+            "2",
+            "--json",
+            json.to_str().unwrap(),
+            "--summary-json",
+            summary.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+            "--plot",
+            plot.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    let pid = suite.id();
+    let status = suite.wait(Duration::from_secs(300));
+    let stderr = std::fs::read_to_string(dir.path().join("fleet.stderr")).unwrap();
+    assert_eq!(status.code(), Some(0), "{stderr}");
+    let rows: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let runs: Vec<(u64, &str)> = rows
+        .iter()
+        .map(|r| (r["seed"].as_u64().unwrap(), r["planner"].as_str().unwrap()))
+        .collect();
+    assert_eq!(runs, [(1, "eabc"), (1, "orca"), (2, "eabc"), (2, "orca")]);
+    let summary: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(summary.len(), 2);
+    let eabc = &summary[0];
+    assert_eq!(
+        (eabc["planner"].as_str(), eabc["runs"].as_u64()),
+        (Some("eabc"), Some(2))
+    );
+    assert_eq!(eabc["collisions"], 0);
+    assert_eq!(eabc["success_rate"], 1.0);
+    assert_eq!(eabc["makespan_ticks"]["n"], 2);
+    assert!(eabc["makespan_vs_orca_worst"].as_f64().is_some(), "{eabc}");
+    assert!(summary[1]["makespan_vs_orca_median"].is_null());
+    let lines: Vec<String> = std::fs::read_to_string(&csv)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    assert_eq!(lines.len(), 5, "{lines:?}");
+    assert!(lines[0].starts_with("scenario,planner,seed,"));
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(
+        svg.contains("circle-8") && svg.contains("orca"),
+        "the plot names them"
+    );
+    assert_eq!(
+        svg.matches("<circle").count(),
+        4 + 2,
+        "a point per run, a legend dot per planner"
+    );
+    for k in 0..4 {
+        assert_nothing_left(&format!("suite-{pid}-{k}"), &[]);
+    }
+    // The file's own seed is 1: the same run as `--seeds 1` gave.
+    let alone = dir.path().join("alone.json");
+    let mut again = start(
+        &[
+            "suite",
+            "--only",
+            "circle-8",
+            "--planners",
+            "eabc",
+            "--seed",
+            "1",
+            "--json",
+            alone.to_str().unwrap(),
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    assert_eq!(again.wait(Duration::from_secs(300)).code(), Some(0));
+    let alone: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(&alone).unwrap()).unwrap();
+    assert_eq!(alone[0]["makespan_ticks"], rows[0]["makespan_ticks"]);
+    assert_eq!(alone[0]["flowtime_ticks"], rows[0]["flowtime_ticks"]);
+}
+
 /// An unknown planner is refused with exit code 2, naming the valid ones.
 #[test]
 fn an_unknown_planner_exits_2_naming_the_valid_ones() {

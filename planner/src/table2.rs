@@ -85,6 +85,26 @@ pub struct RunRecord {
     pub evaluations: u64,
     /// Wall time of the run in milliseconds.
     pub ms: f64,
+    /// The population size PS, averaged over the run (after initialisation
+    /// and after every generation); ABC's colony is fixed.
+    pub population_mean: f64,
+}
+
+/// What one run optimises with: EABC with some parameters, or ABC.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Optimiser {
+    Eabc(EabcParams),
+    Abc,
+}
+
+impl Optimiser {
+    /// `algorithm` with the paper's parameters.
+    pub fn paper(algorithm: Algorithm) -> Self {
+        match algorithm {
+            Algorithm::Eabc => Self::Eabc(EabcParams::default()),
+            Algorithm::Abc => Self::Abc,
+        }
+    }
 }
 
 /// One run of `algorithm` on `function` (in `dim` dimensions, f12 in 2) for
@@ -97,33 +117,55 @@ pub fn run_once(
     algorithm: Algorithm,
     seed: u64,
 ) -> RunRecord {
+    // The paper's parameters (PS 10 in [2, 20], dm 0.1, rm 0.0292); it
+    // gives no other values for the test functions.
+    run_with(
+        function,
+        dim,
+        generations,
+        &Optimiser::paper(algorithm),
+        seed,
+    )
+}
+
+/// [`run_once`] with any [`Optimiser`].
+pub fn run_with(
+    function: TestFunction,
+    dim: usize,
+    generations: usize,
+    optimiser: &Optimiser,
+    seed: u64,
+) -> RunRecord {
     let mut problem = FunctionProblem::new(function, dim, mix(seed ^ 0x6E6F_6973_6521));
     let mut rng = PlannerRng::seed_from_u64(seed);
     let start = Instant::now();
-    let (value, evaluations) = match algorithm {
-        Algorithm::Eabc => {
-            // The paper's parameters (PS 10 in [2, 20], dm 0.1, rm 0.0292);
-            // it gives no other values for the test functions.
+    let (value, evaluations, population_mean) = match optimiser {
+        Optimiser::Eabc(params) => {
             let params = EabcParams {
                 generations,
-                ..EabcParams::default()
+                ..params.clone()
             };
-            let out = optimizer::run(&mut problem, &params, &mut rng);
-            (out.value, out.evaluations)
+            let (mut sum, mut looks) = (0usize, 0usize);
+            let out = optimizer::run_with_observer(&mut problem, &params, &mut rng, |c| {
+                sum += c.len();
+                looks += 1;
+            });
+            (out.value, out.evaluations, sum as f64 / looks.max(1) as f64)
         }
-        Algorithm::Abc => {
+        Optimiser::Abc => {
             let params = AbcParams {
                 cycles: generations,
                 ..AbcParams::default()
             };
             let out = abc::run(&mut problem, &params, &mut rng);
-            (out.value, out.evaluations)
+            (out.value, out.evaluations, params.colony_size as f64)
         }
     };
     RunRecord {
         value,
         evaluations,
         ms: start.elapsed().as_secs_f64() * 1e3,
+        population_mean,
     }
 }
 
@@ -152,6 +194,8 @@ pub struct Row {
     pub evaluations_mean: f64,
     /// Mean wall time per run, milliseconds.
     pub ms_per_run_mean: f64,
+    /// Mean population size over the runs ([`RunRecord::population_mean`]).
+    pub population_mean: f64,
 }
 
 /// What to run.
@@ -227,6 +271,7 @@ pub fn row(cfg: &Table2Config, function: TestFunction, algorithm: Algorithm) -> 
             .fold(f64::NEG_INFINITY, f64::max),
         evaluations_mean: records.iter().map(|r| r.evaluations as f64).sum::<f64>() / n,
         ms_per_run_mean: records.iter().map(|r| r.ms).sum::<f64>() / n,
+        population_mean: records.iter().map(|r| r.population_mean).sum::<f64>() / n,
     }
 }
 
@@ -246,8 +291,8 @@ pub fn table2(cfg: &Table2Config, mut on_row: impl FnMut(&Row)) -> Vec<Row> {
 /// The table's header line.
 pub fn header() -> String {
     format!(
-        "{:<4} {:<5} {:>3} {:>10} {:>10} {:>10} {:>9} {:>8} {:>10} {:>9}",
-        "fn", "alg", "D", "mean", "std", "best", "evals", "ms/run", "paper", "ours/ppr"
+        "{:<4} {:<5} {:>3} {:>10} {:>10} {:>10} {:>9} {:>8} {:>5} {:>10} {:>9}",
+        "fn", "alg", "D", "mean", "std", "best", "evals", "ms/run", "PS", "paper", "ours/ppr"
     )
 }
 
@@ -259,7 +304,7 @@ pub fn format_row(row: &Row) -> String {
         .map(|f| paper_mean(f, row.algorithm))
         .unwrap_or(f64::NAN);
     format!(
-        "{:<4} {:<5} {:>3} {:>10.3e} {:>10.3e} {:>10.3e} {:>9.0} {:>8.3} {:>10.3e} {:>9.2e}",
+        "{:<4} {:<5} {:>3} {:>10.3e} {:>10.3e} {:>10.3e} {:>9.0} {:>8.3} {:>5.1} {:>10.3e} {:>9.2e}",
         row.function,
         row.algorithm.id(),
         row.dim,
@@ -268,6 +313,7 @@ pub fn format_row(row: &Row) -> String {
         row.best,
         row.evaluations_mean,
         row.ms_per_run_mean,
+        row.population_mean,
         paper,
         row.mean / paper
     )
@@ -366,6 +412,146 @@ pub struct Table2Args {
     /// Also write the rows as a JSON array to this file.
     #[arg(long, value_name = "PATH")]
     pub json: Option<PathBuf>,
+    /// The population lever, side by side: the literal EABC, ABC, EABC
+    /// with a fixed population of 10, 14 and 20, EABC with the similarity
+    /// removal off, and EABC with PS_min 14; each function's mean and each
+    /// variant's mean population size. Ignores --algorithms.
+    #[arg(long)]
+    pub ablation: bool,
+}
+
+/// One column of `eabc table2 --ablation`.
+pub struct Variant {
+    pub name: &'static str,
+    pub optimiser: Optimiser,
+}
+
+/// The ablation's variants, the literal reading first.
+pub fn ablation_variants() -> Vec<Variant> {
+    let paper = EabcParams::default();
+    let fixed = |ps: usize| EabcParams {
+        population: ps,
+        min_population: ps,
+        max_population: ps,
+        ..paper.clone()
+    };
+    vec![
+        Variant {
+            name: "literal",
+            optimiser: Optimiser::Eabc(paper.clone()),
+        },
+        Variant {
+            name: "abc",
+            optimiser: Optimiser::Abc,
+        },
+        Variant {
+            name: "ps10",
+            optimiser: Optimiser::Eabc(fixed(10)),
+        },
+        Variant {
+            name: "ps14",
+            optimiser: Optimiser::Eabc(fixed(14)),
+        },
+        Variant {
+            name: "ps20",
+            optimiser: Optimiser::Eabc(fixed(20)),
+        },
+        Variant {
+            name: "no-sim",
+            optimiser: Optimiser::Eabc(EabcParams {
+                similarity_threshold: 0.0,
+                similarity_distance: 0.0,
+                ..paper.clone()
+            }),
+        },
+        Variant {
+            name: "min14",
+            optimiser: Optimiser::Eabc(EabcParams {
+                population: 14,
+                min_population: 14,
+                ..paper
+            }),
+        },
+    ]
+}
+
+/// One cell of the ablation: a function under a variant.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AblationCell {
+    pub function: String,
+    pub variant: &'static str,
+    pub mean: f64,
+    pub population_mean: f64,
+}
+
+/// Runs the ablation: every function under every variant, `cfg.runs` runs
+/// each, EABC variants on the same seeds as the literal EABC.
+pub fn ablation(cfg: &Table2Config) -> Vec<AblationCell> {
+    let mut cells = Vec::new();
+    for &f in &cfg.functions {
+        for v in ablation_variants() {
+            let algorithm = match v.optimiser {
+                Optimiser::Eabc(_) => Algorithm::Eabc,
+                Optimiser::Abc => Algorithm::Abc,
+            };
+            let records: Vec<RunRecord> = (0..cfg.runs.max(1) as u64)
+                .map(|r| {
+                    run_with(
+                        f,
+                        cfg.dim,
+                        cfg.generations,
+                        &v.optimiser,
+                        run_seed(cfg.seed, f, algorithm, r),
+                    )
+                })
+                .collect();
+            let n = records.len() as f64;
+            cells.push(AblationCell {
+                function: f.id().to_string(),
+                variant: v.name,
+                mean: records.iter().map(|r| r.value).sum::<f64>() / n,
+                population_mean: records.iter().map(|r| r.population_mean).sum::<f64>() / n,
+            });
+        }
+    }
+    cells
+}
+
+/// The ablation as a table: a row per function, a column per variant, the
+/// paper's EABC mean last; then each variant's population size.
+pub fn format_ablation(cells: &[AblationCell]) -> String {
+    let variants = ablation_variants();
+    let mut out = format!("{:<4}", "fn");
+    for v in &variants {
+        let _ = write!(out, " {:>10}", v.name);
+    }
+    let _ = writeln!(out, " {:>10}", "paper");
+    for f in TestFunction::ALL {
+        let mine: Vec<&AblationCell> = cells.iter().filter(|c| c.function == f.id()).collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let _ = write!(out, "{:<4}", f.id());
+        for c in &mine {
+            let _ = write!(out, " {:>10.3e}", c.mean);
+        }
+        let _ = writeln!(out, " {:>10.3e}", paper_mean(f, Algorithm::Eabc));
+    }
+    let _ = write!(out, "{:<4}", "PS");
+    for v in &variants {
+        let of_v: Vec<f64> = cells
+            .iter()
+            .filter(|c| c.variant == v.name)
+            .map(|c| c.population_mean)
+            .collect();
+        let _ = write!(
+            out,
+            " {:>10.1}",
+            of_v.iter().sum::<f64>() / of_v.len().max(1) as f64
+        );
+    }
+    let _ = writeln!(out);
+    out
 }
 
 /// Arguments of `eabc run`.
@@ -426,7 +612,44 @@ pub fn run(cli: Cli, out: &mut impl Write) -> Result<(), CliRunError> {
     }
 }
 
+fn run_ablation(args: &Table2Args, out: &mut impl Write) -> Result<(), CliRunError> {
+    let cfg = Table2Config {
+        runs: args.runs,
+        generations: args.generations,
+        dim: args.dim,
+        seed: args.seed,
+        ..Table2Config::default()
+    };
+    writeln!(
+        out,
+        "Table 2 ablation: {} runs, {} generations, D = {} (f12: 2), seed {}; means of the best values",
+        cfg.runs, cfg.generations, cfg.dim, cfg.seed
+    )
+    .map_err(CliRunError::Stdout)?;
+    let cells = ablation(&cfg);
+    write!(out, "{}", format_ablation(&cells)).map_err(CliRunError::Stdout)?;
+    writeln!(
+        out,
+        "literal: PS 10 in [2, 20] as the paper reads; psN: PS fixed at N; no-sim: no similarity \
+         removal; min14: PS 14 in [14, 20]; PS: mean population size over runs and generations"
+    )
+    .map_err(CliRunError::Stdout)?;
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&cells).map_err(std::io::Error::from);
+        text.and_then(|t| std::fs::write(path, t + "\n"))
+            .map_err(|source| CliRunError::Json {
+                path: path.clone(),
+                source,
+            })?;
+        writeln!(out, "wrote {}", path.display()).map_err(CliRunError::Stdout)?;
+    }
+    Ok(())
+}
+
 fn run_table2(args: Table2Args, out: &mut impl Write) -> Result<(), CliRunError> {
+    if args.ablation {
+        return run_ablation(&args, out);
+    }
     let mut algorithms = Vec::new();
     for a in args.algorithms {
         if !algorithms.contains(&a) {
@@ -579,6 +802,7 @@ mod tests {
                 "generations",
                 "mean",
                 "ms_per_run_mean",
+                "population_mean",
                 "runs",
                 "std",
                 "worst"
@@ -588,6 +812,44 @@ mod tests {
         assert_eq!(arr[1]["algorithm"], "abc");
         assert_eq!(arr[2]["dim"], 2); // f12
         assert!(rows.iter().all(|r| r.best <= r.mean && r.mean <= r.worst));
+    }
+
+    /// The ablation's literal and ABC columns are Table 2's own rows (the
+    /// same seeds), and a fixed population stays at its size.
+    #[test]
+    fn the_ablation_reads_the_literal_columns_from_table2() {
+        let cfg = Table2Config {
+            runs: 2,
+            generations: 20,
+            dim: 3,
+            functions: vec![TestFunction::F1, TestFunction::F5],
+            algorithms: vec![Algorithm::Eabc, Algorithm::Abc],
+            seed: 4,
+        };
+        let rows = table2(&cfg, |_| {});
+        let cells = ablation(&cfg);
+        assert_eq!(cells.len(), 2 * ablation_variants().len());
+        let cell = |f: &str, v: &str| {
+            cells
+                .iter()
+                .find(|c| c.function == f && c.variant == v)
+                .unwrap()
+                .clone()
+        };
+        for row in &rows {
+            let v = match row.algorithm {
+                Algorithm::Eabc => "literal",
+                Algorithm::Abc => "abc",
+            };
+            let c = cell(&row.function, v);
+            assert_eq!(c.mean.to_bits(), row.mean.to_bits(), "{v} {}", row.function);
+            assert_eq!(c.population_mean, row.population_mean);
+        }
+        assert_eq!(cell("f1", "ps14").population_mean, 14.0);
+        assert!(
+            format_ablation(&cells).lines().count() == 4,
+            "header, 2 functions, PS"
+        );
     }
 
     #[test]

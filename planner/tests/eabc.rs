@@ -75,3 +75,57 @@ fn table2_writes_its_rows() {
     assert_eq!(rows.len(), 12 * 2, "12 functions, EABC and ABC");
     assert_eq!(eabc(&["table2", "--runs", "0"]).status.code(), Some(2));
 }
+
+/// `eabc table2 --ablation`, as the README quotes it (here with fewer runs
+/// and generations): a row per function with a mean per variant and the
+/// paper's, then each variant's mean population size; fixed populations
+/// keep their size exactly, and the JSON has a cell per function and
+/// variant.
+#[test]
+fn the_ablation_sets_the_population_levers_side_by_side() {
+    let dir = std::env::temp_dir().join(format!("eabc-ablation-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = dir.join("ablation.json");
+    let out = eabc(&[
+        "table2",
+        "--ablation",
+        "--runs",
+        "2",
+        "--generations",
+        "50",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let header = stdout.lines().nth(1).unwrap();
+    for variant in [
+        "literal", "abc", "ps10", "ps14", "ps20", "no-sim", "min14", "paper",
+    ] {
+        assert!(header.contains(variant), "{header}");
+    }
+    assert_eq!(
+        stdout.lines().filter(|l| l.starts_with('f')).count(),
+        13,
+        "{stdout}"
+    );
+    let ps: Vec<f64> = stdout
+        .lines()
+        .find(|l| l.starts_with("PS"))
+        .unwrap()
+        .split_whitespace()
+        .skip(1)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(ps.len(), 7);
+    assert_eq!(
+        (ps[1], ps[2], ps[3], ps[4]),
+        (20.0, 10.0, 14.0, 20.0),
+        "{stdout}"
+    );
+    assert!(ps[6] >= 14.0, "PS_min 14 holds: {stdout}");
+    let cells: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(cells.len(), 12 * 7);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -4,6 +4,7 @@
 //! length and compute time.
 
 pub mod scenarios;
+pub mod stats;
 
 use crate::children::{self, Output, Program};
 use crate::launch::RunArgs;
@@ -58,6 +59,38 @@ pub const SCENARIOS: &[(&str, &str)] = &[
         "moving-crossing",
         include_str!("../../scenarios/bench/moving-crossing.toml"),
     ),
+    (
+        "formation-6",
+        include_str!("../../scenarios/bench/formation-6.toml"),
+    ),
+    (
+        "dense-16",
+        include_str!("../../scenarios/bench/dense-16.toml"),
+    ),
+    (
+        "dense-32",
+        include_str!("../../scenarios/bench/dense-32.toml"),
+    ),
+    (
+        "lanes-20",
+        include_str!("../../scenarios/bench/lanes-20.toml"),
+    ),
+    (
+        "circle-8-point",
+        include_str!("../../scenarios/bench/circle-8-point.toml"),
+    ),
+    (
+        "formation-6-point",
+        include_str!("../../scenarios/bench/formation-6-point.toml"),
+    ),
+    (
+        "dense-16-point",
+        include_str!("../../scenarios/bench/dense-16-point.toml"),
+    ),
+    (
+        "lanes-20-point",
+        include_str!("../../scenarios/bench/lanes-20-point.toml"),
+    ),
 ];
 
 /// Every planner the suite can run, by its scenario name.
@@ -96,14 +129,34 @@ pub struct SuiteArgs {
     /// Run only these scenarios, comma separated (default: all).
     #[arg(long, value_delimiter = ',', value_parser = scenario_parser(), value_name = "NAME,...")]
     pub only: Vec<String>,
-    /// Keep each run's directory here, as DIR/<scenario>-<planner>/
-    /// (default: a temp dir, removed at the end).
+    /// Keep each run's directory here, as DIR/<scenario>-<planner>/ (with
+    /// --seeds, DIR/<scenario>-<planner>-seed<N>/; default: a temp dir,
+    /// removed at the end).
     #[arg(long, value_name = "DIR")]
     pub keep: Option<PathBuf>,
     /// Run every scenario with this seed instead of the one in its file:
     /// the same scenarios with other random draws (robustness).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "seeds")]
     pub seed: Option<u64>,
+    /// Run everything once per seed, e.g. 1-8 or 1,3,5, and summarise per
+    /// scenario and planner: success rate, mean ± 95% CI of makespan and
+    /// flowtime, collisions, clearance, stalls, compute, and the makespan
+    /// against ORCA's on the same seeds.
+    #[arg(long, value_name = "LIST")]
+    pub seeds: Option<shared::args::RobotList>,
+    /// Fleets run at once (default: one per core). Lockstep runs give the
+    /// same results whatever runs beside them.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub jobs: Option<u32>,
+    /// With --seeds: write the per-(scenario, planner) summary here (JSON).
+    #[arg(long, value_name = "PATH")]
+    pub summary_json: Option<PathBuf>,
+    /// Write one CSV row per run here.
+    #[arg(long, value_name = "PATH")]
+    pub csv: Option<PathBuf>,
+    /// Draw every run's makespan per scenario and planner here (SVG).
+    #[arg(long, value_name = "PATH")]
+    pub plot: Option<PathBuf>,
     /// Print nothing but errors (use with --json).
     #[arg(long)]
     pub quiet: bool,
@@ -131,6 +184,8 @@ pub const JSON_KEYS: [&str; 9] = [
 pub struct Row {
     pub scenario: String,
     pub planner: &'static str,
+    /// The seed the run was given (null: the scenario file's own).
+    pub seed: Option<u64>,
     pub robots: u64,
     /// Every robot arrived and the run finished.
     pub success: bool,
@@ -149,11 +204,16 @@ pub struct Row {
     pub obstacle_collisions: u64,
     /// Ticks the run lasted.
     pub ticks: u64,
+    /// Sum of the robots' arrival ticks (null unless all arrived).
+    pub flowtime_ticks: Option<u64>,
+    /// Stall episodes (a robot that did not move for 10 ticks, away from
+    /// its goal).
+    pub stalls: u64,
 }
 
 impl Row {
     /// The row of one run's report.
-    pub fn new(scenario: &str, planner: Algorithm, r: &Report) -> Row {
+    pub fn new(scenario: &str, planner: Algorithm, seed: Option<u64>, r: &Report) -> Row {
         let min_clearance = r.min_clearance();
         // A robot that starts on its goal has no ratio to contribute.
         let ratios: Vec<f64> = r
@@ -164,11 +224,13 @@ impl Row {
             .collect();
         let path_ratio =
             (!ratios.is_empty()).then(|| ratios.iter().sum::<f64>() / ratios.len() as f64);
+        let success = r.outcome == Outcome::Finished && r.all_arrived;
         Row {
             scenario: scenario.to_string(),
             planner: planner_name(planner),
+            seed,
             robots: r.robots as u64,
-            success: r.outcome == Outcome::Finished && r.all_arrived,
+            success,
             collisions: r.collisions,
             min_clearance,
             makespan_ticks: r.makespan_ticks.filter(|_| r.all_arrived),
@@ -177,6 +239,9 @@ impl Row {
             robot_collisions: r.robot_collisions,
             obstacle_collisions: r.obstacle_collisions,
             ticks: r.ticks,
+            flowtime_ticks: success
+                .then(|| r.per_robot.iter().filter_map(|p| p.arrived_tick).sum()),
+            stalls: r.stalls,
         }
     }
 }
@@ -319,7 +384,7 @@ fn run_one(
             log_tail(&log)
         )));
     }
-    Ok(RunEnd::Done(Row::new(name, planner, &report)))
+    Ok(RunEnd::Done(Row::new(name, planner, seed, &report)))
 }
 
 fn write_scenarios(dir: &Path) -> anyhow::Result<i32> {
@@ -365,54 +430,74 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
         .map(|(n, _)| *n)
         .filter(|n| only.is_empty() || only.iter().any(|o| o == n))
         .collect();
+    let seeds: Vec<Option<u64>> = match &args.seeds {
+        Some(list) => list.0.iter().map(|&s| Some(u64::from(s))).collect(),
+        None => vec![args.seed],
+    };
+    let mut jobs_list = Vec::new();
+    for &seed in &seeds {
+        for &name in &selected {
+            for &planner in &planners {
+                jobs_list.push(Job {
+                    seed,
+                    name,
+                    planner,
+                });
+            }
+        }
+    }
     let work = WorkDir::new(args.keep.as_deref(), "fleet-suite")?;
-    let total = selected.len() * planners.len();
+    let total = jobs_list.len();
+    let jobs = args.jobs.map_or_else(
+        || std::thread::available_parallelism().map_or(1, |n| n.get()),
+        |j| j as usize,
+    );
     let progress = !args.quiet && std::io::stderr().is_terminal();
     if !args.quiet {
         println!("{}", table_header());
     }
-    let (mut rows, mut failed) = (Vec::new(), 0usize);
     let started = Instant::now();
-    for name in &selected {
-        for &planner in &planners {
-            let k = rows.len() + failed;
-            let planner_s = planner_name(planner);
-            if progress {
-                eprint!("\r\x1b[K[{}/{total}] {name} with {planner_s} ...", k + 1);
-            }
-            let dir = work.path.join(format!("{name}-{planner_s}"));
-            let fleet = format!("suite-{}-{k}", std::process::id());
-            let outcome = run_one(name, planner, args.seed, &dir, &fleet);
-            if progress {
-                eprint!("\r\x1b[K");
-            }
-            match outcome? {
-                RunEnd::Done(row) => {
-                    if !args.quiet {
-                        println!("{}", table_row(&row));
-                        let _ = std::io::stdout().flush();
-                    }
-                    rows.push(row);
-                }
-                RunEnd::Failed(why) => {
-                    failed += 1;
-                    eprintln!("error: {name} with {planner_s} did not complete: {why}");
-                }
-                RunEnd::Interrupted(signal) => {
-                    eprintln!("interrupted during {name} with {planner_s}; no JSON written");
-                    return Ok(signals::exit_code(signal));
-                }
-            }
+    let outcome = run_jobs(
+        &jobs_list,
+        jobs.min(total.max(1)),
+        &work.path,
+        &args,
+        progress,
+    )?;
+    let (mut rows, failed) = match outcome {
+        JobsEnd::Done { rows, failed } => (rows, failed),
+        JobsEnd::Interrupted(signal) => {
+            eprintln!("interrupted; no JSON written");
+            return Ok(signals::exit_code(signal));
         }
-    }
+    };
+    // In the order asked for, whatever order the fleets finished in.
+    rows.sort_by_key(|(k, _)| *k);
+    let rows: Vec<Row> = rows.into_iter().map(|(_, r)| r).collect();
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&rows)? + "\n";
         shared::run_dir::write_atomically(path, text.as_bytes())?;
     }
+    if let Some(path) = &args.csv {
+        shared::run_dir::write_atomically(path, csv(&rows).as_bytes())?;
+    }
+    if let Some(path) = &args.plot {
+        crate::plot::plot_suite(&rows, path)
+            .with_context(|| format!("cannot draw {}", path.display()))?;
+    }
+    let summaries = stats::summarise(&rows);
+    if let Some(path) = &args.summary_json {
+        let text = serde_json::to_string_pretty(&summaries)? + "\n";
+        shared::run_dir::write_atomically(path, text.as_bytes())?;
+    }
     if !args.quiet {
+        if args.seeds.is_some() {
+            println!();
+            print_summaries(&summaries);
+        }
         let succeeded = rows.iter().filter(|r| r.success).count();
         println!(
-            "{total} runs in {:.0} s: {succeeded} succeeded, {} did not, {failed} could not be completed{}",
+            "{total} runs in {:.0} s ({jobs} at a time): {succeeded} succeeded, {} did not, {failed} could not be completed{}",
             started.elapsed().as_secs_f64(),
             rows.len() - succeeded,
             if args.keep.is_some() {
@@ -427,6 +512,198 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
     } else {
         shared::exit::FAILED
     })
+}
+
+/// One run of the suite.
+#[derive(Debug, Clone, Copy)]
+struct Job<'a> {
+    seed: Option<u64>,
+    name: &'a str,
+    planner: Algorithm,
+}
+
+enum JobsEnd {
+    /// Rows by job index, and how many runs could not be completed.
+    Done {
+        rows: Vec<(usize, Row)>,
+        failed: usize,
+    },
+    Interrupted(i32),
+}
+
+/// What the workers have gathered so far.
+#[derive(Default)]
+struct Collected {
+    rows: Vec<(usize, Row)>,
+    failed: usize,
+    interrupted: Option<i32>,
+    /// Runs ended, by job index (true), so rows print in the order asked
+    /// for: each once every run before it has ended.
+    ended: Vec<bool>,
+    printed: usize,
+}
+
+impl Collected {
+    /// Prints the rows whose turn has come.
+    fn print_in_order(&mut self) {
+        while self.ended.get(self.printed) == Some(&true) {
+            if let Some((_, row)) = self.rows.iter().find(|(k, _)| *k == self.printed) {
+                println!("{}", table_row(row));
+            }
+            self.printed += 1;
+        }
+        let _ = std::io::stdout().flush();
+    }
+}
+
+/// Runs `jobs_list`, `jobs` fleets at a time (each under a fleet name of
+/// its own), printing each row as its run ends.
+fn run_jobs(
+    jobs_list: &[Job],
+    jobs: usize,
+    work: &Path,
+    args: &SuiteArgs,
+    progress: bool,
+) -> anyhow::Result<JobsEnd> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let results = Mutex::new(Collected {
+        ended: vec![false; jobs_list.len()],
+        ..Collected::default()
+    });
+    let total = jobs_list.len();
+    let worker = || -> anyhow::Result<()> {
+        loop {
+            let k = next.fetch_add(1, Ordering::SeqCst);
+            let Some(job) = jobs_list.get(k) else {
+                return Ok(());
+            };
+            if results.lock().expect("no panics").interrupted.is_some() {
+                return Ok(());
+            }
+            let planner_s = planner_name(job.planner);
+            // Per seed only with --seeds: `--keep DIR` keeps
+            // DIR/<scenario>-<planner>/ otherwise.
+            let seed_s = match (job.seed, &args.seeds) {
+                (Some(s), Some(_)) => format!("-seed{s}"),
+                _ => String::new(),
+            };
+            let dir = work.join(format!("{}-{planner_s}{seed_s}", job.name));
+            let fleet = format!("suite-{}-{k}", std::process::id());
+            let end = run_one(job.name, job.planner, job.seed, &dir, &fleet)?;
+            let mut r = results.lock().expect("no panics");
+            let finished = done.fetch_add(1, Ordering::SeqCst) + 1;
+            if progress {
+                eprint!("\r\x1b[K");
+            }
+            match end {
+                RunEnd::Done(row) => r.rows.push((k, row)),
+                RunEnd::Failed(why) => {
+                    r.failed += 1;
+                    eprintln!(
+                        "error: {} with {planner_s}{seed_s} did not complete: {why}",
+                        job.name
+                    );
+                }
+                RunEnd::Interrupted(signal) => {
+                    r.interrupted.get_or_insert(signal);
+                    return Ok(());
+                }
+            }
+            r.ended[k] = true;
+            if !args.quiet {
+                r.print_in_order();
+            }
+            if progress && finished < total {
+                eprint!("\r\x1b[K[{finished}/{total}] done ...");
+            }
+        }
+    };
+    std::thread::scope(|scope| -> anyhow::Result<()> {
+        let handles: Vec<_> = (0..jobs).map(|_| scope.spawn(worker)).collect();
+        for h in handles {
+            h.join().expect("a suite worker panicked")?;
+        }
+        Ok(())
+    })?;
+    if progress {
+        eprint!("\r\x1b[K");
+    }
+    let c = results.into_inner().expect("no panics");
+    Ok(match c.interrupted {
+        Some(signal) => JobsEnd::Interrupted(signal),
+        None => JobsEnd::Done {
+            rows: c.rows,
+            failed: c.failed,
+        },
+    })
+}
+
+/// The CSV of `--csv`: one line per run.
+fn csv(rows: &[Row]) -> String {
+    let opt = |v: Option<String>| v.unwrap_or_default();
+    let mut out = String::from(
+        "scenario,planner,seed,robots,success,collisions,min_clearance,makespan_ticks,flowtime_ticks,path_ratio,stalls,compute_us_p50,ticks\n",
+    );
+    for r in rows {
+        out += &format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{:.3},{}\n",
+            r.scenario,
+            r.planner,
+            opt(r.seed.map(|s| s.to_string())),
+            r.robots,
+            r.success,
+            r.collisions,
+            opt(r.min_clearance.map(|c| format!("{c:.4}"))),
+            opt(r.makespan_ticks.map(|t| t.to_string())),
+            opt(r.flowtime_ticks.map(|t| t.to_string())),
+            opt(r.path_ratio.map(|p| format!("{p:.4}"))),
+            r.stalls,
+            r.compute_us_p50,
+            r.ticks
+        );
+    }
+    out
+}
+
+fn print_summaries(summaries: &[stats::Summary]) {
+    println!(
+        "{:<16} {:<7} {:>4} {:>7} {:>22} {:>24} {:>5} {:>8} {:>6} {:>9}",
+        "scenario",
+        "planner",
+        "runs",
+        "success",
+        "makespan mean±CI (med)",
+        "flowtime mean±CI (med)",
+        "coll",
+        "min clr",
+        "stalls",
+        "vs orca"
+    );
+    for s in summaries {
+        let versus = match (s.makespan_vs_orca_median, s.makespan_vs_orca_worst) {
+            (Some(m), Some(w)) => format!("{m:.2} / {w:.2}"),
+            _ => "-".into(),
+        };
+        println!(
+            "{:<16} {:<7} {:>4} {:>6.0}% {:>22} {:>24} {:>5} {:>8} {:>6} {:>9}",
+            s.scenario,
+            s.planner,
+            s.runs,
+            100.0 * s.success_rate,
+            stats::show(s.makespan_ticks),
+            stats::show(s.flowtime_ticks),
+            s.collisions,
+            s.min_clearance.map_or("-".into(), |c| format!("{c:.3}")),
+            s.stalls,
+            versus
+        );
+    }
+    println!(
+        "(vs orca: median makespan over ORCA's median on the same seeds / the worst seed's ratio)"
+    );
 }
 
 #[cfg(test)]
@@ -472,6 +749,7 @@ mod tests {
         let row = Row::new(
             "s",
             Algorithm::Orca,
+            None,
             &report((Some(0.2), Some(-0.05)), true, Some(38)),
         );
         assert_eq!(row.planner, "orca");
@@ -498,11 +776,17 @@ mod tests {
         let row = Row::new(
             "s",
             Algorithm::Eabc,
+            None,
             &report((None, Some(0.3)), false, None),
         );
         assert_eq!(row.min_clearance, Some(0.3));
         assert!(!row.success);
-        let row = Row::new("s", Algorithm::Eabc, &report((None, None), false, None));
+        let row = Row::new(
+            "s",
+            Algorithm::Eabc,
+            None,
+            &report((None, None), false, None),
+        );
         assert_eq!(row.min_clearance, None);
         let line = table_row(&row);
         assert!(line.contains(" no "), "{line}");
@@ -514,6 +798,7 @@ mod tests {
         let row = Row::new(
             "s",
             Algorithm::Eabc,
+            None,
             &report((Some(0.1), Some(0.2)), true, Some(38)),
         );
         let v = serde_json::to_value(&row).unwrap();
@@ -526,7 +811,7 @@ mod tests {
     fn a_run_that_did_not_finish_is_no_success() {
         let mut r = report((Some(0.1), Some(0.2)), true, Some(38));
         r.outcome = Outcome::Aborted;
-        assert!(!Row::new("s", Algorithm::Eabc, &r).success);
+        assert!(!Row::new("s", Algorithm::Eabc, None, &r).success);
     }
 
     #[test]

@@ -24,7 +24,100 @@ pub fn all() -> Vec<(String, String)> {
     out.push(("crossing-32".into(), crossing(32, 48, 32)));
     out.push(("doorway".into(), doorway()));
     out.push(("moving-crossing".into(), moving_crossing()));
+    out.push(("formation-6".into(), formation(6)));
+    out.push(("dense-16".into(), field("dense", 16, 22, 116)));
+    out.push(("dense-32".into(), field("dense", 32, 64, 132)));
+    out.push(("lanes-20".into(), counterflow(20)));
+    // Point kinematics, as ORCA assumes: the same scenarios, turning free.
+    let point: Vec<(String, String)> = ["circle-8", "formation-6", "dense-16", "lanes-20"]
+        .iter()
+        .map(|name| {
+            let text = &out.iter().find(|(n, _)| n == name).expect("listed above").1;
+            point_kinematics(name, text)
+        })
+        .collect();
+    out.extend(point);
     out
+}
+
+/// `text` (scenario `name`) with point kinematics, as `<name>-point`.
+fn point_kinematics(name: &str, text: &str) -> (String, String) {
+    let renamed = format!("{name}-point");
+    let text = text
+        .replace("kinematics = \"unicycle\"", "kinematics = \"point\"")
+        .replace(
+            &format!("name = \"{name}\""),
+            &format!("name = \"{renamed}\""),
+        );
+    (renamed, text)
+}
+
+/// A tight formation: `n` robots on a circle of radius 2.5 m drive to the
+/// corners of a regular polygon whose sides are 0.3 m, less than two body
+/// widths (0.4 m), with four obstacles on the way in.
+pub fn formation(n: usize) -> String {
+    let side = 0.3;
+    let ring = side / (2.0 * (PI / n as f64).sin());
+    let comment = [
+        format!("A tight formation: {n} robots on a circle of radius 2.5 m each drive to a"),
+        format!(
+            "corner of a regular {n}-gon of side {side} m (ring radius {} m), less",
+            num(ring)
+        ),
+        "than two body widths apart, past four obstacles of radius 0.15 m at".into(),
+        "radius 1.3 m between the robots' paths.".into(),
+        "max_ticks: 3 × the straight path / 0.146 + 100.".into(),
+    ];
+    let mut s = header(
+        &comment,
+        &format!("formation-{n}"),
+        6,
+        generous_ticks(2.5 + ring),
+    );
+    for i in 0..n {
+        let a = 2.0 * PI * i as f64 / n as f64;
+        // The goal opposite the start: every path crosses the formation.
+        let g = a + PI;
+        robot(
+            &mut s,
+            rounded([2.5 * a.cos(), 2.5 * a.sin()]),
+            rounded([ring * g.cos(), ring * g.sin()]),
+        );
+    }
+    for k in 0..4 {
+        let a = PI / 4.0 + k as f64 * PI / 2.0;
+        obstacle(&mut s, rounded([1.3 * a.cos(), 1.3 * a.sin()]), 0.15);
+    }
+    s
+}
+
+/// Opposing lane flows: `n / 2` robots drive east and `n / 2` west in the
+/// same two lanes 0.6 m apart, five per lane and direction 0.6 m apart, so
+/// the flows meet head on in the middle.
+pub fn counterflow(n: usize) -> String {
+    let per_lane = n / 4;
+    let comment = [
+        format!(
+            "Opposing lane flows: {} robots drive east and {} west in the same two",
+            n / 2,
+            n / 2
+        ),
+        format!("lanes (y = ±0.3 m), {per_lane} per lane and direction, 0.6 m apart; each"),
+        "travels 9 m and the flows meet head on around x = 0.".into(),
+        "max_ticks: 3 × the straight path / 0.146 + 100.".into(),
+    ];
+    let mut s = header(&comment, &format!("lanes-{n}"), 20, generous_ticks(9.0));
+    for &y in &lanes(2, 0.6) {
+        for k in 0..per_lane {
+            let x = -3.0 - 0.6 * k as f64;
+            robot(&mut s, rounded([x, y]), rounded([x + 9.0, y]));
+        }
+        for k in 0..per_lane {
+            let x = 3.0 + 0.6 * k as f64;
+            robot(&mut s, rounded([x, y]), rounded([x - 9.0, y]));
+        }
+    }
+    s
 }
 
 /// The large scenarios built into every binary (`fleet run circle-256`),
@@ -220,6 +313,12 @@ fn random_field(seed: u64, count: usize, half: f64) -> Vec<([f64; 2], f64)> {
 /// west to east in lanes 0.5 m apart, as many south to north, and the lanes
 /// cross over a square field of `obstacles` random discs (seeded by `seed`).
 pub fn crossing(robots: usize, obstacles: usize, seed: u64) -> String {
+    field("crossing", robots, obstacles, seed)
+}
+
+/// [`crossing`] under the name `<kind>-<robots>`: `dense-16` is the same
+/// layout with a denser field.
+pub fn field(kind: &str, robots: usize, obstacles: usize, seed: u64) -> String {
     let per_flow = robots / 2;
     let lane = lanes(per_flow, 0.5);
     let span = lane[per_flow - 1];
@@ -248,7 +347,7 @@ pub fn crossing(robots: usize, obstacles: usize, seed: u64) -> String {
     ];
     let mut s = header(
         &comment,
-        &format!("crossing-{robots}"),
+        &format!("{kind}-{robots}"),
         seed,
         generous_ticks(2.0 * reach),
     );
