@@ -141,6 +141,21 @@ fn log(dir: &std::path::Path, name: &str) -> String {
     std::fs::read_to_string(dir.join(name)).unwrap_or_default()
 }
 
+/// `fleet run SCENARIO --remote REMOTE --listen ENDPOINT --no-plot EXTRA`
+/// in the background, as the fleet's host.
+fn start_remote_fleet(
+    fleet: &str,
+    scenario: &str,
+    remote: &str,
+    endpoint: &str,
+    extra: &[&str],
+    dir: &std::path::Path,
+) -> Background {
+    let mut args = vec!["--remote", remote, "--listen", endpoint, "--no-plot"];
+    args.extend_from_slice(extra);
+    start_named_fleet(fleet, scenario, &args, dir)
+}
+
 /// A loopback endpoint on a port free at this moment.
 fn loopback_endpoint() -> String {
     let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
@@ -183,18 +198,12 @@ fn joined_planners_give_the_local_trajectory() {
     let host = Host::new();
     let fleet = fleet_name("remote-4");
     let endpoint = host.endpoint();
-    let mut run = start_named_fleet(
+    let mut run = start_remote_fleet(
         &fleet,
         "paper-4",
-        &[
-            "--seed",
-            "7",
-            "--remote",
-            "hostb=3,4",
-            "--listen",
-            &endpoint,
-            "--no-plot",
-        ],
+        "hostb=3,4",
+        &endpoint,
+        &["--seed", "7"],
         tmp.path(),
     );
     let mut join = host.join(
@@ -243,18 +252,12 @@ fn a_cut_link_is_an_outage_that_ends_when_the_network_returns() {
     let host = Host::new();
     let fleet = fleet_name("remote-cut");
     let endpoint = host.endpoint();
-    let mut run = start_named_fleet(
+    let mut run = start_remote_fleet(
         &fleet,
         "crowd-20",
-        &[
-            "--rate",
-            "10",
-            "--remote",
-            "3,4",
-            "--listen",
-            &endpoint,
-            "--no-plot",
-        ],
+        "3,4",
+        &endpoint,
+        &["--rate", "10"],
         tmp.path(),
     );
     let mut join = host.join(&["--fleet", &fleet, "--robots", "3,4"], tmp.path(), "join");
@@ -297,18 +300,12 @@ fn a_killed_join_loses_its_robots_and_a_new_one_takes_them_back() {
     let host = Host::new();
     let fleet = fleet_name("remote-kill");
     let endpoint = host.endpoint();
-    let mut run = start_named_fleet(
+    let mut run = start_remote_fleet(
         &fleet,
         "crowd-20",
-        &[
-            "--rate",
-            "10",
-            "--remote",
-            "5",
-            "--listen",
-            &endpoint,
-            "--no-plot",
-        ],
+        "5",
+        &endpoint,
+        &["--rate", "10"],
         tmp.path(),
     );
     let mut first = host.join(&["--fleet", &fleet, "--robots", "5"], tmp.path(), "join1");
@@ -378,12 +375,7 @@ fn a_join_can_share_the_fleets_machine() {
     let endpoint = loopback_endpoint();
     let fleet = fleet_name("remote-here");
     let local = format!("{fleet}-b");
-    let mut run = start_named_fleet(
-        &fleet,
-        "paper-4",
-        &["--remote", "3,4", "--listen", &endpoint, "--no-plot"],
-        tmp.path(),
-    );
+    let mut run = start_remote_fleet(&fleet, "paper-4", "3,4", &endpoint, &[], tmp.path());
     let join_dir = tmp.path().join("join");
     std::fs::create_dir_all(&join_dir).unwrap();
     let mut join = start(
@@ -455,18 +447,12 @@ fn a_joined_planner_killed_by_hand_is_restarted_by_its_join() {
     let host = Host::new();
     let fleet = fleet_name("remote-restart");
     let endpoint = host.endpoint();
-    let mut run = start_named_fleet(
+    let mut run = start_remote_fleet(
         &fleet,
         "crowd-20",
-        &[
-            "--rate",
-            "10",
-            "--remote",
-            "b=6,7",
-            "--listen",
-            &endpoint,
-            "--no-plot",
-        ],
+        "b=6,7",
+        &endpoint,
+        &["--rate", "10"],
         tmp.path(),
     );
     let mut join = host.join(
@@ -507,18 +493,12 @@ fn ctrl_c_stops_a_join_and_all_it_started() {
     let endpoint = loopback_endpoint();
     let fleet = fleet_name("remote-ctrlc");
     let local = format!("{fleet}-b");
-    let mut run = start_named_fleet(
+    let mut run = start_remote_fleet(
         &fleet,
         "crowd-20",
-        &[
-            "--rate",
-            "10",
-            "--remote",
-            "5",
-            "--listen",
-            &endpoint,
-            "--no-plot",
-        ],
+        "5",
+        &endpoint,
+        &["--rate", "10"],
         tmp.path(),
     );
     let join_dir = tmp.path().join("join");
