@@ -257,20 +257,6 @@ impl Drop for ChildGuard {
 /// How often waits look at their children.
 pub const POLL: Duration = Duration::from_millis(5);
 
-/// Stops `children`: SIGTERM to all at once, one `grace` for them together,
-/// then SIGKILL to what is left.
-pub fn stop_together<'a>(
-    children: impl IntoIterator<Item = &'a mut ChildGuard>,
-    grace: Duration,
-) -> anyhow::Result<()> {
-    let mut children: Vec<&mut ChildGuard> = children.into_iter().collect();
-    for child in children.iter_mut() {
-        child.signal(libc::SIGTERM)?;
-    }
-    reap_together(children, grace)?;
-    Ok(())
-}
-
 /// Waits for all `children` together, up to `timeout` in all (not each:
 /// a hundred planners must not take minutes to stop), then kills those
 /// still running. Returns how many had to be killed.

@@ -153,9 +153,7 @@ pub struct Observer {
     hosts: Vec<HostStats>,
     /// Per robot, its index in `hosts`.
     host_of: Vec<usize>,
-    /// The previous tick's rows of `latency-by-host.csv`, one per host in
-    /// `hosts` order: current exactly when `tick_latency` is. Made once and
-    /// refilled each tick.
+    /// The previous tick's rows of `latency-by-host.csv`, with `tick_latency`.
     pub tick_host_latency: Vec<HostLatencyRow>,
 }
 
@@ -217,14 +215,6 @@ impl Observer {
                     .map(|(k, g)| HostStats::new(g.label(k), g.robots.0.clone())),
             )
             .collect();
-        self.tick_host_latency = self
-            .hosts
-            .iter()
-            .map(|h| HostLatencyRow {
-                host: h.name.clone(),
-                latency: LatencyRow::default(),
-            })
-            .collect();
         self
     }
 
@@ -258,6 +248,7 @@ impl Observer {
         let robots = view.robots();
         let tick = header.tick;
         self.tick_latency = None;
+        self.tick_host_latency.clear();
         if let Some((last_tick, _)) = self.last {
             if tick <= last_tick {
                 return; // a repeat (history) or out of order: already counted
@@ -309,12 +300,14 @@ impl Observer {
                     compute_max_us: 0.0,
                     up_max_us: 0.0,
                 };
-                for host_row in &mut self.tick_host_latency {
-                    host_row.latency = LatencyRow {
-                        round_trip_us: 0.0,
-                        ..row
-                    };
-                }
+                self.tick_host_latency
+                    .extend(self.hosts.iter().map(|h| HostLatencyRow {
+                        host: h.name.clone(),
+                        latency: LatencyRow {
+                            round_trip_us: 0.0,
+                            ..row
+                        },
+                    }));
                 for (i, r) in robots.iter().enumerate() {
                     if r.plan_arrival_ns == 0 {
                         continue;

@@ -248,7 +248,7 @@ impl Stream {
             if let (Some(w), Some(row)) = (self.latency.as_mut(), observer.tick_latency) {
                 w.push(&row);
             }
-            if let (Some(w), Some(_)) = (self.latency_by_host.as_mut(), observer.tick_latency) {
+            if let Some(w) = self.latency_by_host.as_mut() {
                 for row in &observer.tick_host_latency {
                     w.push(row);
                 }

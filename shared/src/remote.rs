@@ -142,19 +142,16 @@ impl Keys {
 
     /// `(robot, host)` of a planner token.
     pub fn parse_planner(&self, key: &str) -> Option<(u32, String)> {
-        self.robot_and_host("planner", key)
-    }
-
-    /// `(robot, host)` of a key `<root>/<kind>/<robot>/<host>`.
-    fn robot_and_host(&self, kind: &str, key: &str) -> Option<(u32, String)> {
-        let rest = key.strip_prefix(&format!("{}/{kind}/", self.root))?;
+        let rest = key.strip_prefix(&format!("{}/planner/", self.root))?;
         let (robot, host) = rest.split_once('/')?;
         Some((robot.parse().ok()?, host.to_string()))
     }
 
     /// `(robot, host)` of a plan key.
     pub fn parse_plan(&self, key: &str) -> Option<(u32, String)> {
-        self.robot_and_host("plan", key)
+        let rest = key.strip_prefix(&format!("{}/plan/", self.root))?;
+        let (robot, host) = rest.split_once('/')?;
+        Some((robot.parse().ok()?, host.to_string()))
     }
 }
 

@@ -185,7 +185,11 @@ impl Fleet {
     /// Stops every child still running: SIGTERM to all at once, one grace
     /// period for them together, then SIGKILL to what is left.
     pub fn stop(&mut self) -> anyhow::Result<()> {
-        children::stop_together(self.all(), GRACE)
+        for child in self.all() {
+            child.signal(libc::SIGTERM)?;
+        }
+        children::reap_together(self.all(), GRACE)?;
+        Ok(())
     }
 
     /// Prints the fleet's pids and what is scheduled.

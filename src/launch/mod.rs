@@ -184,7 +184,7 @@ impl RunArgs {
 }
 
 /// How long processes get to exit on their own before being killed.
-pub(crate) const GRACE: Duration = Duration::from_millis(1500);
+const GRACE: Duration = Duration::from_millis(1500);
 
 /// Everything a run needs, checked before anything starts: bad input is
 /// refused (exit 2) with no process started.

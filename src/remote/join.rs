@@ -6,7 +6,6 @@
 use super::link::{LinkArgs, Side};
 use crate::children::{self, ChildGuard, Output, Program};
 use crate::launch::restarts::Restarts;
-use crate::launch::GRACE;
 use crate::watch::TickWatch;
 use planner::process::PlannerArgs;
 use shared::args::RobotList;
@@ -54,6 +53,8 @@ pub struct JoinArgs {
 
 /// How often join looks at its processes.
 const POLL: Duration = Duration::from_millis(20);
+/// How long processes get to leave on their own when join stops.
+const GRACE: Duration = Duration::from_millis(1500);
 
 /// The machine's hostname, made fit for keys: anything but letters, digits,
 /// '-' and '_' becomes '-'.
@@ -89,7 +90,11 @@ impl Joined {
     }
 
     fn stop(&mut self) -> anyhow::Result<()> {
-        children::stop_together(self.all(), GRACE)
+        for child in self.all() {
+            child.signal(libc::SIGTERM)?;
+        }
+        children::reap_together(self.all(), GRACE)?;
+        Ok(())
     }
 }
 

@@ -290,6 +290,7 @@ fn serve_fleet(args: &LinkArgs, fleet: &FleetName) -> anyhow::Result<i32> {
         .attach_notification(inbox.waitable())
         .context("cannot attach the network inbox")?;
     let mut counts = Counts::default();
+    let mut frame = Vec::new();
     while signals::received().is_none() {
         waitset
             .wait_and_process_once(|id| {
@@ -300,12 +301,10 @@ fn serve_fleet(args: &LinkArgs, fleet: &FleetName) -> anyhow::Result<i32> {
             })
             .context("waiting failed")?;
         while let Some(sample) = states.receive().context("cannot receive the world state")? {
-            // Zenoh takes the Vec as it is: one buffer per state, no copy.
-            let mut frame = Vec::new();
             remote::encode_state(sample.user_header(), sample.payload(), &mut frame);
             drop(sample);
             state_out
-                .put(frame)
+                .put(frame.clone())
                 .wait()
                 .map_err(|e| anyhow::anyhow!("cannot send a world state: {e}"))?;
             counts.states += 1;
@@ -534,7 +533,7 @@ fn serve_join(args: &LinkArgs, fleet: &FleetName, local: &FleetName) -> anyhow::
     let ready_guard = waitset
         .attach_notification(&ready)
         .context("cannot attach the plan listener")?;
-    let presence_guard = waitset
+    let _presence_guard = waitset
         .attach_interval(PRESENCE_CHECK)
         .context("cannot attach the presence check")?;
     info!(host = args.host, robots = ?args.robots, "joined the fleet's host");
@@ -543,13 +542,10 @@ fn serve_join(args: &LinkArgs, fleet: &FleetName, local: &FleetName) -> anyhow::
     let mut world_gone_since: Option<Instant> = None;
     let mut counts = Counts::default();
     while signals::received().is_none() {
-        let mut presence_due = false;
         waitset
             .wait_and_process_once(|id| {
                 if id.has_event_from(&ready_guard) {
                     let _ = ready.try_wait(|_| {});
-                } else if id.has_event_from(&presence_guard) {
-                    presence_due = true;
                 }
                 CallbackProgression::Continue
             })
@@ -574,16 +570,10 @@ fn serve_join(args: &LinkArgs, fleet: &FleetName, local: &FleetName) -> anyhow::
                 Arrival::Plan { .. } | Arrival::Planner { .. } => {}
             }
         }
-        // Presence reads /proc, so not on every wake: on the timer, which
-        // notices a planner that left, and for a robot without a token
-        // before its plans go, so that a (re)joined planner's token is out
-        // ahead of its first plan.
-        for robot in &mut robots {
-            if presence_due || robot.token.is_none() {
-                update_presence(robot, &session, &keys, &args.host)?;
-            }
-        }
         forward_plans(&mut robots, &mut counts)?;
+        for robot in &mut robots {
+            update_presence(robot, &session, &keys, &args.host)?;
+        }
         if world_gone_since.is_some_and(|since| since.elapsed() >= world_timeout) {
             anyhow::bail!(
                 "the fleet's host at {} was unreachable for {} ms; giving up",

@@ -137,7 +137,7 @@ impl Row for TrajectoryRow {
 
 /// `latency.csv`: one row per tick that had plans, microseconds; the
 /// slowest planner of the tick for each hop.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LatencyRow {
     pub tick: u64,
     pub plans: u64,
