@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod children;
 pub mod cli;
+pub mod gap;
 pub mod launch;
 pub mod plot;
 #[cfg(feature = "remote")]

@@ -716,7 +716,7 @@ fn plot_distance(data: &RunData, path: &Path) -> Result<()> {
 }
 
 /// The `q` quantile of sorted values, nearest rank.
-fn quantile(sorted: &[f64], q: f64) -> f64 {
+pub(crate) fn quantile(sorted: &[f64], q: f64) -> f64 {
     let rank = (q * sorted.len() as f64).ceil() as usize;
     sorted[rank.clamp(1, sorted.len()) - 1]
 }

@@ -161,6 +161,99 @@ fn plot_redraws_a_run() {
     );
 }
 
+/// `fleet gap`, as the README runs it: a safety-layer run replays to the
+/// recorded plans bit for bit, and EABC's steps are measured against the
+/// exact minimum beside ABC and random search. An ORCA run and a directory
+/// that is not a run are refused with the reason.
+#[test]
+fn gap_measures_each_step_of_a_run_against_the_exact_minimum() {
+    let dir = tmp();
+    let scenario = format!(
+        "{}/scenarios/bench/circle-8.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let run = run_fleet("gap", &scenario, &["--no-plot"], dir.path());
+    assert!(run.status.success(), "{}", run.stderr);
+    let planned = run.rows().iter().filter(|r| r.terms.is_some()).count();
+    let json = dir.path().join("gap.json");
+    let csv = dir.path().join("gap.csv");
+    let out = fleet(
+        &[
+            "gap",
+            run.out.to_str().unwrap(),
+            "--generations",
+            "20,80",
+            "--json",
+            json.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let printed = text(&out.stdout);
+    assert!(
+        printed.contains("eabc-g20") && printed.contains("random"),
+        "{printed}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let count = |key: &str| summary[key].as_u64().unwrap() as usize;
+    assert_eq!(
+        count("plans"),
+        planned,
+        "every plan of trajectory.csv is replayed"
+    );
+    assert_eq!(
+        count("reproduced"),
+        planned,
+        "and gives the recorded terms: {printed}"
+    );
+    assert_eq!(count("steps"), planned, "every step has a disk to search");
+    assert_eq!(count("reference_missed"), 0, "{printed}");
+    let method = |name: &str| {
+        summary["methods"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|m| m["method"] == name)
+            .unwrap_or_else(|| panic!("{name} in {summary}"))
+            .clone()
+    };
+    let median = |name: &str| method(name)["gap_median"].as_f64().unwrap();
+    assert!(median("eabc-g20") <= 1e-3, "{printed}");
+    assert!(median("eabc-g80") <= median("eabc-g20"), "{printed}");
+    assert!(median("random") > median("eabc-g20"), "{printed}");
+    assert_eq!(
+        method("abc")["evaluations_median"],
+        method("eabc-g20")["evaluations_median"],
+        "ABC gets EABC's budget"
+    );
+    let rows = std::fs::read_to_string(&csv).unwrap().lines().count();
+    assert_eq!(rows, planned + 1, "a header and a row per step");
+
+    // An ORCA run has no EABC steps.
+    let orca = dir.path().join("orca");
+    std::fs::create_dir(&orca).unwrap();
+    for name in [run_dir::TRAJECTORY, run_dir::SCENARIO] {
+        let text = std::fs::read_to_string(run.out.join(name)).unwrap();
+        let text = text.replace("algorithm = \"eabc\"", "algorithm = \"orca\"");
+        std::fs::write(orca.join(name), text).unwrap();
+    }
+    let out = fleet(&["gap", orca.to_str().unwrap()], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("EABC"), "{}", text(&out.stderr));
+    let out = fleet(
+        &["gap", dir.path().join("nothing").to_str().unwrap()],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text(&out.stderr).contains("scenario.toml"),
+        "names the missing file"
+    );
+}
+
 /// `fleet bench --json`: a row per size with every documented key, a
 /// floor measured beside it, and nothing left behind.
 #[test]

@@ -12,6 +12,7 @@ use crate::objective::{self, can_contribute, ObstacleTerm, PlanningObjective, Te
 use crate::orca::{self, orca_step, OrcaNeighbour, OrcaRequest};
 use crate::safety::{self, Body, SafeRegion, SafetyInputs};
 use crate::sight::{Extents, Sight};
+use crate::step::OwnedStep;
 use crate::{plan_step, EabcParams, StepRequest};
 use nalgebra::Vector2;
 use shared::grid::GridError;
@@ -153,6 +154,8 @@ pub struct Decider {
     neighbours: Vec<OrcaNeighbour>,
     deadlock: DeadlockBreaker,
     near: Near,
+    /// With [`Decider::keep_steps`], the last EABC step's problem.
+    kept: Option<Option<OwnedStep>>,
 }
 
 fn vector(v: [f64; 2]) -> Vector2<f64> {
@@ -160,6 +163,19 @@ fn vector(v: [f64; 2]) -> Vector2<f64> {
 }
 
 impl Decider {
+    /// From now on, keep a copy of each EABC step's problem, to be read
+    /// with [`Decider::last_step`] (for `fleet gap`; a planner process
+    /// keeps none, so its tick path does not allocate).
+    pub fn keep_steps(&mut self) {
+        self.kept.get_or_insert(None);
+    }
+
+    /// The last decision's EABC step, when steps are kept and the decision
+    /// was an EABC step.
+    pub fn last_step(&self) -> Option<&OwnedStep> {
+        self.kept.as_ref().and_then(Option::as_ref)
+    }
+
     /// Decides robot `me`'s next point (`me` is one of `snapshot.robots`).
     /// Fails only on a snapshot whose grid cannot be read.
     pub fn decide(
@@ -168,6 +184,9 @@ impl Decider {
         snapshot: &Snapshot,
         me: &RobotState,
     ) -> Result<Decision, GridError> {
+        if let Some(kept) = &mut self.kept {
+            *kept = None;
+        }
         let mut near = std::mem::take(&mut self.near);
         let decision = near.gather(method, snapshot, me).map(|()| {
             self.cull_for_objective(snapshot, &near, me);
@@ -223,7 +242,7 @@ impl Decider {
             (None, goal)
         };
         let params = EabcParams::from(s);
-        let result = plan_step(&StepRequest {
+        let request = StepRequest {
             position: vector(me.position),
             goal: plan_goal,
             others: &self.others,
@@ -234,7 +253,11 @@ impl Decider {
             params: &params,
             seed: step_seed(s.seed, me.id, snapshot.tick),
             safe_region: region.as_ref(),
-        });
+        };
+        let result = plan_step(&request);
+        if let Some(kept) = &mut self.kept {
+            *kept = Some(OwnedStep::of(&request));
+        }
         // Report the objective towards the real goal, so that plots and the
         // monitor do not see a detour as a jump in g.
         let terms = if plan_goal == goal {

@@ -8,6 +8,7 @@ pub mod deadlock;
 pub mod decide;
 pub mod fault;
 pub mod functions;
+pub mod gap;
 pub mod objective;
 pub mod optimizer;
 pub mod orca;

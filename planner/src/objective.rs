@@ -151,6 +151,21 @@ impl PlanningObjective {
         }
     }
 
+    /// The goal of the distance term g1.
+    pub fn goal(&self) -> Vector2<f64> {
+        self.goal
+    }
+
+    /// The weights c1, c2, c3.
+    pub fn weights(&self) -> Weights {
+        self.weights
+    }
+
+    /// drobot, the security radius around every other robot.
+    pub fn robot_safety(&self) -> f64 {
+        self.robot_safety
+    }
+
     /// Obstacles still considered.
     pub fn obstacles(&self) -> &[ObstacleTerm] {
         &self.obstacles

@@ -292,7 +292,17 @@ impl SafeRegion {
         *self = best;
     }
 
-    /// The half-planes that cut the disk.
+    /// The centre of the step disk (the robot's position).
+    pub fn center(&self) -> Vector2<f64> {
+        self.center
+    }
+
+    /// The radius of the step disk.
+    pub fn radius(&self) -> f64 {
+        self.disk.radius()
+    }
+
+    /// The half-planes that cut the disk, relative to [`Self::center`].
     pub fn planes(&self) -> &[HalfPlane] {
         &self.planes
     }

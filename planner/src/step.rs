@@ -55,9 +55,31 @@ pub enum Culling {
     Off,
 }
 
-struct StepProblem {
+/// A step's problem as `plan_step` minimises it: the culled objective over
+/// the search region (the step disk, or the safety layer's region).
+#[derive(Clone, Debug)]
+pub struct StepProblem {
     objective: PlanningObjective,
     region: SafeRegion,
+}
+
+impl StepProblem {
+    /// The problem of `req`, or `None` for a position that is not finite
+    /// (no region to search: `plan_step` holds the robot still).
+    pub fn of(req: &StepRequest) -> Option<Self> {
+        let (objective, region) = build(req, Culling::On);
+        region.map(|region| Self { objective, region })
+    }
+
+    /// The objective g.
+    pub fn objective(&self) -> &PlanningObjective {
+        &self.objective
+    }
+
+    /// The search region.
+    pub fn search_region(&self) -> &SafeRegion {
+        &self.region
+    }
 }
 
 impl Problem for StepProblem {
@@ -71,24 +93,84 @@ impl Problem for StepProblem {
     }
 }
 
-/// Plans one step. A pure function of `req`: the same request gives the same
-/// result, bit for bit.
-pub fn plan_step(req: &StepRequest) -> StepResult {
-    plan_step_with(req, Culling::On)
+/// A [`StepRequest`] that owns its lists: one step kept for later study
+/// (`fleet gap` replays a run's steps and measures how close each came to
+/// the best point).
+#[derive(Clone, Debug)]
+pub struct OwnedStep {
+    pub position: Vector2<f64>,
+    pub goal: Vector2<f64>,
+    pub others: Vec<Vector2<f64>>,
+    pub obstacles: Vec<ObstacleTerm>,
+    pub weights: Weights,
+    pub robot_safety: f64,
+    pub step_radius: f64,
+    pub params: EabcParams,
+    pub seed: u64,
+    pub safe_region: Option<SafeRegion>,
 }
 
-/// [`plan_step`] with culling chosen explicitly; both choices give the same
-/// result.
-///
-/// Degenerate requests answer without panicking: a radius that is negative
-/// or not finite is read as 0 (the robot stays put), and a position that is
-/// not finite is returned unchanged with no evaluations.
-pub fn plan_step_with(req: &StepRequest, culling: Culling) -> StepResult {
-    let r = if req.step_radius.is_finite() && req.step_radius > 0.0 {
-        req.step_radius
+impl OwnedStep {
+    /// A copy of `req`, keeping only the robots and obstacles that can
+    /// matter to it (so that what is kept is small; the step is the same).
+    pub fn of(req: &StepRequest) -> Self {
+        let r = clean_radius(req.step_radius);
+        let reach =
+            |c: Vector2<f64>, s: f64| crate::objective::can_contribute(req.position, r, c, s);
+        Self {
+            position: req.position,
+            goal: req.goal,
+            others: req
+                .others
+                .iter()
+                .copied()
+                .filter(|&c| reach(c, req.robot_safety))
+                .collect(),
+            obstacles: req
+                .obstacles
+                .iter()
+                .copied()
+                .filter(|o| reach(o.center, o.safety))
+                .collect(),
+            weights: req.weights,
+            robot_safety: req.robot_safety,
+            step_radius: req.step_radius,
+            params: req.params.clone(),
+            seed: req.seed,
+            safe_region: req.safe_region.cloned(),
+        }
+    }
+
+    /// The request this step was.
+    pub fn request(&self) -> StepRequest<'_> {
+        StepRequest {
+            position: self.position,
+            goal: self.goal,
+            others: &self.others,
+            obstacles: &self.obstacles,
+            weights: self.weights,
+            robot_safety: self.robot_safety,
+            step_radius: self.step_radius,
+            params: &self.params,
+            seed: self.seed,
+            safe_region: self.safe_region.as_ref(),
+        }
+    }
+}
+
+/// A radius that is negative or not finite is read as 0 (hold).
+fn clean_radius(r: f64) -> f64 {
+    if r.is_finite() && r > 0.0 {
+        r
     } else {
         0.0
-    };
+    }
+}
+
+/// The objective of `req`, and its region unless the position is not
+/// finite.
+fn build(req: &StepRequest, culling: Culling) -> (PlanningObjective, Option<SafeRegion>) {
+    let r = clean_radius(req.step_radius);
     let objective = match culling {
         Culling::On => PlanningObjective::culled(
             req.position,
@@ -107,16 +189,36 @@ pub fn plan_step_with(req: &StepRequest, culling: Culling) -> StepResult {
             req.obstacles,
         ),
     };
-    let Ok(disk) = Disk::new([req.position.x, req.position.y], r) else {
+    let region = Disk::new([req.position.x, req.position.y], r)
+        .ok()
+        .map(|disk| match req.safe_region {
+            Some(safe) => safe.clone(),
+            None => SafeRegion::disk(disk),
+        });
+    (objective, region)
+}
+
+/// Plans one step. A pure function of `req`: the same request gives the same
+/// result, bit for bit.
+pub fn plan_step(req: &StepRequest) -> StepResult {
+    plan_step_with(req, Culling::On)
+}
+
+/// [`plan_step`] with culling chosen explicitly; both choices give the same
+/// result.
+///
+/// Degenerate requests answer without panicking: a radius that is negative
+/// or not finite is read as 0 (the robot stays put), and a position that is
+/// not finite is returned unchanged with no evaluations.
+pub fn plan_step_with(req: &StepRequest, culling: Culling) -> StepResult {
+    let r = clean_radius(req.step_radius);
+    let (objective, region) = build(req, culling);
+    let Some(region) = region else {
         return StepResult {
             target: req.position,
             terms: objective.terms(req.position),
             evaluations: 0,
         };
-    };
-    let region = match req.safe_region {
-        Some(safe) => safe.clone(),
-        None => SafeRegion::disk(disk),
     };
     let mut problem = StepProblem { objective, region };
     let mut rng = PlannerRng::seed_from_u64(req.seed);

@@ -65,6 +65,22 @@ pub enum Command {
     /// could not be completed, 2 bad arguments, 130 Ctrl-C, 143 SIGTERM.
     #[command(verbatim_doc_comment)]
     Suite(crate::suite::SuiteArgs),
+    /// Measure how close each EABC step of a run came to the best point.
+    ///
+    /// Replays the run's decisions from its run directory, finds the exact
+    /// minimum of each step's objective over its search region (a dense
+    /// grid plus refinement along every boundary and security circle), and
+    /// reports the relative gap of EABC, and of standard ABC and random
+    /// search at EABC's number of evaluations.
+    ///
+    /// Examples:
+    ///   fleet run crossing-16 --out runs/c16 && fleet gap runs/c16
+    ///   fleet gap runs/c16 --generations 20,40,80 --json gap.json
+    ///
+    /// Exit codes: 0 measured, 1 a run directory could not be replayed,
+    /// 2 bad arguments.
+    #[command(verbatim_doc_comment)]
+    Gap(crate::gap::GapArgs),
     /// The floor's publisher (started by `fleet bench`).
     #[command(hide = true)]
     FloorPublisher(crate::bench::floor::FloorPublisherArgs),
@@ -187,6 +203,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Plot(args) => crate::plot::run(args),
         Command::Bench(args) => crate::bench::run(args),
         Command::Suite(args) => crate::suite::run(args),
+        Command::Gap(args) => crate::gap::run(args),
         Command::FloorPublisher(args) => crate::bench::floor::publisher(args),
         Command::FloorSubscriber(args) => crate::bench::floor::subscriber(args),
         #[cfg(feature = "remote")]
