@@ -44,15 +44,15 @@ pub fn print(run: &RunDir, elapsed: Duration) -> anyhow::Result<()> {
             host.robots.len()
         );
     }
-    for o in r
-        .planner_outages
-        .iter()
-        .filter(|o| o.host != shared::run_dir::LOCAL_HOST)
-    {
+    for o in &r.planner_outages {
+        let host = if o.host == shared::run_dir::LOCAL_HOST {
+            String::new()
+        } else {
+            format!(" on {}", o.host)
+        };
         println!(
-            "  outage            robot {} on {}: lost at tick {}, back {}",
+            "  outage            robot {}{host}: lost at tick {}, back {}",
             o.robot,
-            o.host,
             o.detected_tick,
             o.restarted_tick
                 .map_or("never".to_string(), |t| format!("at tick {t}"))

@@ -271,6 +271,54 @@ fn hand_kill_refusal_and_hand_restart() {
     assert_nothing_left(&bg.fleet, &pids_of(&bg.out));
 }
 
+/// `kill -9` of a planner by hand in a real-time run with
+/// `--restart-after TICKS`, the README's walkthrough: the launcher starts
+/// a successor within a tick or two, which cleans up its predecessor's
+/// node before the world's dead-node check can see it, so the world must
+/// tell the death from the change of the plan's publisher. The outage is
+/// in report.json with its ticks, in order, and the run still ends well.
+fn hand_kill_with_restart_is_an_outage(test: &str, after: &str) {
+    let dir = tmp();
+    let extra = ["--rate", "8", "--restart-after", after];
+    let bg = start_fleet(test, "crowd-20", &extra, dir.path());
+    let pids = bg.wait_for_pids();
+    bg.wait_for_ticks(8);
+    kill(pids.planners[&5], libc::SIGKILL);
+    let mut bg = bg;
+    let status = bg.guard.wait(Duration::from_secs(60));
+    let r = bg.report();
+    assert!(status.success(), "{r:#?}");
+    assert_eq!(r.planner_outages.len(), 1, "{:#?}", r.planner_outages);
+    let o = &r.planner_outages[0];
+    assert_eq!(o.robot, 5);
+    let back = o.restarted_tick.expect("restarted");
+    assert!(
+        (8..=back).contains(&o.killed_tick)
+            && o.killed_tick <= o.detected_tick
+            && o.detected_tick < back,
+        "{o:#?}"
+    );
+    let restarted = pids_of(&bg.out);
+    assert!(
+        !restarted.contains(&pids.planners[&5]),
+        "a new planner for robot 5"
+    );
+    assert!(r.all_arrived && r.collisions == 0, "{r:#?}");
+    assert_nothing_left(&bg.fleet, &restarted);
+}
+
+#[test]
+fn hand_kill_restarted_after_two_ticks_is_an_outage() {
+    hand_kill_with_restart_is_an_outage("hand-restart-2", "2");
+}
+
+/// The quickest restart: the successor may plan the very next tick, with
+/// no plan missing at all.
+#[test]
+fn hand_kill_restarted_after_one_tick_is_an_outage() {
+    hand_kill_with_restart_is_an_outage("hand-restart-1", "1");
+}
+
 /// If the world of a `fleet run` dies, the whole fleet ends (exit 1), what
 /// it published is on disk, and a fleet of the same name starts again
 /// afterwards.

@@ -7,7 +7,7 @@ use shared::run_dir::{
     ContactEvent, ContactKind, HostLatency, HostLatencyRow, Latency, LatencyRow, Outage, Outcome,
     Percentiles, Report, RobotReport, LOCAL_HOST,
 };
-use shared::{RobotStatus, WorldHeader, WorldView};
+use shared::{RobotStatus, WorldHeader, WorldView, NO_TICK};
 
 /// A robot that moved less than this over [`STALL_TICKS`] ticks, away from
 /// its goal, is stalled.
@@ -139,6 +139,11 @@ pub struct Observer {
     outages: Vec<Outage>,
     /// Per robot: the index in `outages` of its open outage.
     open_outage: Vec<Option<usize>>,
+    /// Per robot: the `lost_tick` of its last outage ([`NO_TICK`] before
+    /// any). A new one is an outage even when the robot is no longer lost
+    /// in the state that shows it: a planner replaced within a tick is
+    /// declared lost and taken back before the next state goes out.
+    lost_seen: Vec<u64>,
     events: Vec<ContactEvent>,
     down: Histogram<u64>,
     compute: Histogram<u64>,
@@ -188,6 +193,7 @@ impl Observer {
             header: WorldHeader::default(),
             outages: Vec::new(),
             open_outage: Vec::new(),
+            lost_seen: Vec::new(),
             events: Vec::new(),
             down: histogram(),
             compute: histogram(),
@@ -262,6 +268,7 @@ impl Observer {
             self.path_length = vec![0.0; robots.len()];
             self.arrived_tick = vec![None; robots.len()];
             self.open_outage = vec![None; robots.len()];
+            self.lost_seen = vec![NO_TICK; robots.len()];
             if !self.hosts.is_empty() {
                 let hosts = &mut self.hosts;
                 self.host_of = robots
@@ -357,21 +364,34 @@ impl Observer {
             self.path_length[i] += dist(self.position[i], r.position);
             self.position[i] = r.position;
             let status = RobotStatus::from_wire(r.status);
+            let new_loss = r.lost_tick != NO_TICK && r.lost_tick != self.lost_seen[i];
+            if new_loss {
+                if let Some(k) = self.open_outage[i].take() {
+                    // Taken back and lost again between two states seen.
+                    self.outages[k].restarted_tick = Some(r.lost_tick);
+                }
+                self.lost_seen[i] = r.lost_tick;
+            }
             if status == Some(RobotStatus::PlannerLost) {
                 self.lost_planners += 1;
-                if self.open_outage[i].is_none() {
-                    self.open_outage[i] = Some(self.outages.len());
-                    let host = self.host_name(i);
-                    self.outages.push(Outage {
-                        robot: r.id,
-                        host,
-                        killed_tick: r.killed_tick.min(r.lost_tick),
-                        detected_tick: r.lost_tick,
-                        restarted_tick: None,
-                    });
+            }
+            if (status == Some(RobotStatus::PlannerLost) || new_loss)
+                && self.open_outage[i].is_none()
+            {
+                self.open_outage[i] = Some(self.outages.len());
+                let host = self.host_name(i);
+                self.outages.push(Outage {
+                    robot: r.id,
+                    host,
+                    killed_tick: r.killed_tick.min(r.lost_tick),
+                    detected_tick: r.lost_tick,
+                    restarted_tick: None,
+                });
+            }
+            if status != Some(RobotStatus::PlannerLost) {
+                if let Some(k) = self.open_outage[i].take() {
+                    self.outages[k].restarted_tick = Some(tick);
                 }
-            } else if let Some(k) = self.open_outage[i].take() {
-                self.outages[k].restarted_tick = Some(tick);
             }
             if status == Some(RobotStatus::Arrived) && self.arrived_tick[i].is_none() {
                 self.arrived_tick[i] = Some(tick);
@@ -785,6 +805,34 @@ mod tests {
             }]
         );
         assert_eq!(NO_TICK, u64::MAX);
+    }
+
+    /// A planner replaced within a tick is lost and back before the next
+    /// state goes out: the state shows only the new `lost_tick`. That is
+    /// an outage too, over when it is seen; the next state keeps the same
+    /// `lost_tick` and opens nothing, and a later loss is another outage.
+    #[test]
+    fn a_loss_seen_only_in_its_lost_tick_is_an_outage() {
+        let mut o = Observer::new(0.1);
+        let moving = |killed: u64, lost: u64| {
+            let mut b = body(&[[0.0, 0.0]], &[RobotStatus::Holding]);
+            b[0].killed_tick = killed;
+            b[0].lost_tick = lost;
+            b
+        };
+        see(&mut o, &header(0, 1), &moving(NO_TICK, NO_TICK));
+        see(&mut o, &header(5, 1), &moving(4, 4));
+        see(&mut o, &header(6, 1), &moving(4, 4));
+        see(&mut o, &header(9, 1), &moving(8, 9));
+        let r = o.report("s", "f", Outcome::Finished);
+        let outage = |killed_tick, detected_tick, restarted| Outage {
+            robot: 0,
+            host: "local".into(),
+            killed_tick,
+            detected_tick,
+            restarted_tick: Some(restarted),
+        };
+        assert_eq!(r.planner_outages, vec![outage(4, 4, 5), outage(8, 9, 9)]);
     }
 
     /// Looking only at the pairs the grids give reports exactly what

@@ -5,6 +5,7 @@
 use crate::ports::Ports;
 use crate::sim::{check_plan, AcceptedPlan, PlanRejection, Sim};
 use anyhow::Context;
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use shared::clock::monotonic_ns;
@@ -21,6 +22,13 @@ pub struct Collector {
     accepted: Vec<Option<AcceptedPlan>>,
     expected: Vec<bool>,
     missing: Vec<usize>,
+    /// Per robot, the publisher of its last plan: the planner process it
+    /// had. A plan from another one, or a missing plan while that one has
+    /// left the service, means the planner was replaced (see
+    /// [`Collector::replaced_planners`]).
+    publishers: Vec<Option<UniquePublisherId>>,
+    /// Robots whose plan this tick came from a new publisher.
+    replaced: Vec<usize>,
 }
 
 /// How a tick's collection ended.
@@ -39,6 +47,8 @@ impl Collector {
             accepted: vec![None; robots],
             expected: vec![false; robots],
             missing: Vec::with_capacity(robots),
+            publishers: vec![None; robots],
+            replaced: Vec::new(),
         }
     }
 
@@ -56,6 +66,7 @@ impl Collector {
     ) -> anyhow::Result<Closed> {
         let n = sim.robot_count();
         self.accepted.iter_mut().for_each(|a| *a = None);
+        self.replaced.clear();
         for (i, e) in self.expected.iter_mut().enumerate() {
             *e = sim.expects_plan(i);
         }
@@ -123,6 +134,15 @@ impl Collector {
             .with_context(|| format!("cannot receive robot {i}'s plan"))?
         {
             let arrival_ns = monotonic_ns();
+            let publisher = sample.header().publisher_id();
+            match self.publishers[i] {
+                Some(p) if p == publisher => {}
+                Some(_) => {
+                    self.replaced.push(i);
+                    self.publishers[i] = Some(publisher);
+                }
+                None => self.publishers[i] = Some(publisher),
+            }
             let plan = *sample.payload();
             match check_plan(&plan, sim.robot(i), sim.tick, step_radius) {
                 Ok(()) if self.expected[i] && self.accepted[i].is_none() => {
@@ -147,6 +167,43 @@ impl Collector {
             }
         }
         Ok(newly)
+    }
+
+    /// Robots whose planner process was replaced since its last plan and
+    /// that the world has not declared lost: a plan came from a new
+    /// publisher, or the plan is missing and the publisher of the last one
+    /// has left the service. A planner restarted quickly (`--restart-after`
+    /// after a kill by hand) removes its predecessor's stale node when it
+    /// starts, so the dead-node check cannot see that death; this can.
+    pub fn replaced_planners(&self, ports: &Ports, sim: &Sim) -> Vec<usize> {
+        let mut replaced: Vec<usize> = self.replaced.clone();
+        for &i in &self.missing {
+            let Some(last) = self.publishers[i] else {
+                continue;
+            };
+            let mut present = false;
+            ports.plan_service(i).dynamic_config().list_publishers(|p| {
+                present |= p.publisher_id == last;
+                CallbackProgression::Continue
+            });
+            if !present {
+                replaced.push(i);
+            }
+        }
+        replaced.retain(|&i| sim.status(i) != RobotStatus::PlannerLost);
+        replaced.sort_unstable();
+        replaced.dedup();
+        replaced
+    }
+
+    /// Forgets the planner of every robot the world holds lost: the next
+    /// plan is its successor's, and that is a rejoin, not a replacement.
+    pub fn forget_lost(&mut self, sim: &Sim) {
+        for (i, p) in self.publishers.iter_mut().enumerate() {
+            if sim.status(i) == RobotStatus::PlannerLost {
+                *p = None;
+            }
+        }
     }
 
     /// The accepted plans of the tick, by robot.

@@ -114,6 +114,11 @@ impl Ports {
         }
     }
 
+    /// Robot `robot`'s plan service.
+    pub fn plan_service(&self, robot: usize) -> &PlanService {
+        &self.plan_services[robot]
+    }
+
     /// Whether robot `robot`'s plan service has a publisher: a planner.
     pub fn has_planner(&self, robot: usize) -> bool {
         self.plan_services[robot]

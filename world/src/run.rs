@@ -16,7 +16,7 @@ use shared::world_state::WorldWriter;
 use shared::{signals, FleetName, Phase};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
-use tracing::info;
+use tracing::{info, warn};
 
 /// How ticks advance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -327,8 +327,19 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         let closed =
             collector.collect(&waitset, &ready_guard, &ports, &mut sim, close_at, realtime)?;
         stop |= closed == Closed::BySignal;
-        if !collector.missing().is_empty() && !stop {
-            detect_lost_planners(&node, &mut sim, &ports, collector.missing());
+        if !stop {
+            if !collector.missing().is_empty() {
+                detect_lost_planners(&node, &mut sim, &ports, collector.missing());
+            }
+            for i in collector.replaced_planners(&ports, &sim) {
+                warn!(
+                    robot = i,
+                    tick = sim.tick,
+                    "planner process was replaced (restarted before its death was seen): an outage"
+                );
+                sim.mark_lost(i);
+            }
+            collector.forget_lost(&sim);
         }
         sim.previous_round_trip_ns = collector.round_trip_ns(publish_ns);
         if let Some(t) = trajectory.as_mut() {
