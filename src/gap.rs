@@ -231,20 +231,9 @@ fn replay(dir: &Path, run: usize) -> Result<Replay> {
     let mut sim = Sim::new(scenario.clone());
     let mut deciders: Vec<Decider> = (0..n).map(|_| Decider::default()).collect();
     deciders.iter_mut().for_each(Decider::keep_steps);
-    let mut robots: Vec<RobotState> = scenario
-        .robots
-        .iter()
-        .enumerate()
-        .map(|(i, spec)| RobotState {
-            id: i as u32,
-            status: RobotStatus::Moving as u32,
-            position: spec.start,
-            heading: spec.heading,
-            goal: spec.goal,
-            radius: spec.radius,
-            ..RobotState::EMPTY
-        })
-        .collect();
+    // The world's own tick-0 states; each tick's rows then overwrite what
+    // moves.
+    let mut robots: Vec<RobotState> = sim.robots().to_vec();
     let mut planned_before = vec![true; n];
     let mut out = Replay {
         steps: Vec::new(),
