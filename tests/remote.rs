@@ -437,10 +437,11 @@ fn wait_for_join_pids(dir: &std::path::Path, log_name: &str, count: usize) -> Ve
     }
 }
 
-/// A joined planner killed by hand, with `fleet join --restart-after 10`:
+/// A joined planner killed by hand, with `fleet join --restart-after 2`:
 /// the world records the outage (lost and back, host named) and every robot
-/// arrives. (A restart quicker than the world's next deadline leaves no
-/// missed plan, so no outage, for a local planner too: issue 18.)
+/// arrives. The restart is quick enough that the robot's presence on the
+/// link may never lapse; the world still sees the new publisher of the
+/// robot's plans (it failed with `planner_outages: []` before it did).
 #[test]
 fn a_joined_planner_killed_by_hand_is_restarted_by_its_join() {
     let tmp = tempfile::tempdir().unwrap();
@@ -464,7 +465,7 @@ fn a_joined_planner_killed_by_hand_is_restarted_by_its_join() {
             "--host",
             "b",
             "--restart-after",
-            "10",
+            "2",
         ],
         tmp.path(),
         "join",
