@@ -17,8 +17,8 @@ use planner::decide::{Decider, Method, Snapshot};
 use planner::gap::{self, Comparison, Resolution};
 use planner::step::OwnedStep;
 use serde::Serialize;
-use shared::run_dir::{self, RunDir, TrajectoryRow};
-use shared::scenario::{Algorithm, Scenario};
+use shared::run_dir::{self, RunDir};
+use shared::scenario::Algorithm;
 use shared::{Phase, RobotState, RobotStatus};
 use std::fmt::Write as _;
 use std::io::IsTerminal;
@@ -119,7 +119,7 @@ pub fn run(args: GapArgs) -> Result<i32> {
         grid: args.grid as usize,
         curve: args.curve as usize,
     };
-    let mut steps = Vec::new();
+    let mut steps: Vec<Step> = Vec::new();
     let (mut plans, mut reproduced) = (0, 0);
     let mut own_generations = None;
     for (k, dir) in args.runs.iter().enumerate() {
@@ -142,10 +142,6 @@ pub fn run(args: GapArgs) -> Result<i32> {
     } else {
         args.generations.iter().map(|&g| g as usize).collect()
     };
-    steps.retain(|s| gap::measurable(&s.step));
-    if steps.is_empty() {
-        bail!("no EABC step with a region to measure in the given runs");
-    }
     eprintln!(
         "fleet gap: {} steps from {} run(s); reference grid {g}x{g} + {} per curve...",
         steps.len(),
@@ -153,7 +149,16 @@ pub fn run(args: GapArgs) -> Result<i32> {
         resolution.curve,
         g = resolution.grid
     );
-    let comparisons = compare_all(&steps, &generations, resolution);
+    let measured = compare_all(&steps, &generations, resolution);
+    // A step whose region is one point has nothing to measure.
+    let (steps, comparisons): (Vec<Step>, Vec<Comparison>) = steps
+        .into_iter()
+        .zip(measured)
+        .filter_map(|(s, c)| Some((s, c?)))
+        .unzip();
+    if steps.is_empty() {
+        bail!("no EABC step with a region to measure in the given runs");
+    }
     let summary = GapSummary {
         runs: args.runs.iter().map(|p| p.display().to_string()).collect(),
         plans,
@@ -161,7 +166,7 @@ pub fn run(args: GapArgs) -> Result<i32> {
         steps: steps.len(),
         reference_grid: resolution.grid,
         reference_curve_samples: resolution.curve,
-        reference_missed: comparisons.iter().filter(|c| c.reference_missed).count(),
+        reference_missed: comparisons.iter().filter(|c| c.reference_missed()).count(),
         methods: summarise(comparisons.iter(), &generations),
         scenarios: by_scenario(&steps, &comparisons, &generations),
         seconds: started.elapsed().as_secs_f64(),
@@ -191,15 +196,7 @@ fn replay(dir: &Path, run: usize) -> Result<Replay> {
             dir
         };
     let run_dir = RunDir::new(dir);
-    let scenario_path = run_dir.file(run_dir::SCENARIO);
-    let text = std::fs::read_to_string(&scenario_path).with_context(|| {
-        format!(
-            "cannot read {} (is it a run directory?)",
-            scenario_path.display()
-        )
-    })?;
-    let scenario = Scenario::parse(&text, &scenario_path.display().to_string())
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let scenario = crate::recorded::scenario(&run_dir)?;
     if scenario.planner.algorithm != Algorithm::Eabc {
         bail!(
             "{}: the run planned with {:?}; fleet gap measures EABC's steps",
@@ -208,21 +205,8 @@ fn replay(dir: &Path, run: usize) -> Result<Replay> {
         );
     }
     let trajectory = run_dir.file(run_dir::TRAJECTORY);
-    let (mut rows, torn) = run_dir::read_whole_rows::<TrajectoryRow>(&trajectory)?;
-    if let Some(line) = torn {
-        eprintln!(
-            "warning: {}:{line}: the last row is cut short (a crash); left out",
-            trajectory.display()
-        );
-    }
     let n = scenario.robots.len();
-    if let Some(r) = rows.iter().find(|r| r.robot as usize >= n) {
-        bail!(
-            "{}: robot {} is not in the scenario, which has {n} robot(s)",
-            trajectory.display(),
-            r.robot
-        );
-    }
+    let mut rows = crate::recorded::trajectory(&run_dir, n)?;
     rows.sort_by_key(|r| (r.tick, r.robot));
     let generations = u64::from(scenario.planner.generations);
     let name: std::sync::Arc<str> = scenario.name.as_str().into();
@@ -241,6 +225,7 @@ fn replay(dir: &Path, run: usize) -> Result<Replay> {
         reproduced: 0,
         generations,
     };
+    let no_plans = vec![None; n];
     let mut rows = rows.as_slice();
     let mut tick = 0;
     while !rows.is_empty() {
@@ -301,18 +286,18 @@ fn replay(dir: &Path, run: usize) -> Result<Replay> {
             if [t.g, t.g1, t.g2, t.g3] == recorded {
                 out.reproduced += 1;
             }
-            if let Some(step) = deciders[i].last_step() {
+            if let Some(step) = deciders[i].take_step() {
                 out.steps.push(Step {
                     run,
                     scenario: name.clone(),
                     tick: at,
                     robot: row.robot,
-                    step: step.clone(),
+                    step,
                 });
             }
         }
         // Only the obstacles of the simulation are used: advance them.
-        sim.step(&vec![None; n]);
+        sim.step(&no_plans);
         tick += 1;
     }
     Ok(out)
@@ -320,7 +305,11 @@ fn replay(dir: &Path, run: usize) -> Result<Replay> {
 
 /// Every step compared, on every core; on a terminal, progress every few
 /// seconds (a pooled suite is minutes of work).
-fn compare_all(steps: &[Step], generations: &[usize], resolution: Resolution) -> Vec<Comparison> {
+fn compare_all(
+    steps: &[Step],
+    generations: &[usize],
+    resolution: Resolution,
+) -> Vec<Option<Comparison>> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
     let chunk = steps.len().div_ceil(workers).max(1);

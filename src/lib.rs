@@ -8,6 +8,7 @@ pub mod cli;
 pub mod gap;
 pub mod launch;
 pub mod plot;
+pub mod recorded;
 #[cfg(feature = "remote")]
 pub mod remote;
 pub mod suite;

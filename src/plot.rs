@@ -13,7 +13,7 @@ use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use shared::run_dir::{self, LatencyRow, Report, RunDir, TrajectoryRow};
+use shared::run_dir::{self, LatencyRow, Report, RunDir};
 use shared::scenario::{ObstacleSpec, Scenario};
 use std::path::{Path, PathBuf};
 
@@ -99,24 +99,8 @@ impl RunData {
     fn load(dir: &Path) -> Result<Self> {
         let run = RunDir::new(dir);
         let scenario_path = run.file(run_dir::SCENARIO);
-        let text = std::fs::read_to_string(&scenario_path)
-            .with_context(|| format!("cannot read {}", scenario_path.display()))?;
-        let scenario = Scenario::parse(&text, &scenario_path.display().to_string())
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
-
-        // A crash can tear the last row of a file; draw what is whole.
-        let torn = |name: &str, line: Option<usize>| {
-            if let Some(line) = line {
-                eprintln!(
-                    "warning: {}:{line}: the last row is cut short (a crash); left out",
-                    run.file(name).display()
-                );
-            }
-        };
-        let (rows, torn_at) =
-            run_dir::read_whole_rows::<TrajectoryRow>(&run.file(run_dir::TRAJECTORY))?;
-        torn(run_dir::TRAJECTORY, torn_at);
-        let mut samples: Vec<Sample> = rows
+        let scenario = crate::recorded::scenario(&run)?;
+        let mut samples: Vec<Sample> = crate::recorded::trajectory(&run, scenario.robots.len())?
             .into_iter()
             .map(|r| Sample {
                 tick: r.tick,
@@ -126,14 +110,6 @@ impl RunData {
                 g: r.terms.map(|t| t[0]),
             })
             .collect();
-        if let Some(s) = samples.iter().find(|s| s.robot >= scenario.robots.len()) {
-            bail!(
-                "{}: robot {} is not in the scenario, which has {} robot(s)",
-                run.file(run_dir::TRAJECTORY).display(),
-                s.robot,
-                scenario.robots.len()
-            );
-        }
         samples.sort_by_key(|s| (s.tick, s.robot));
         let last_tick = samples.last().map_or(0, |s| s.tick);
 
@@ -149,7 +125,7 @@ impl RunData {
             );
         }
         let (rows, torn_at) = run_dir::read_whole_rows::<LatencyRow>(&run.file(run_dir::LATENCY))?;
-        torn(run_dir::LATENCY, torn_at);
+        crate::recorded::warn_torn(&run, run_dir::LATENCY, torn_at);
         let round_trips = rows.iter().map(|r| r.round_trip_us).collect();
         Ok(Self {
             scenario,

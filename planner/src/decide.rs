@@ -154,7 +154,9 @@ pub struct Decider {
     neighbours: Vec<OrcaNeighbour>,
     deadlock: DeadlockBreaker,
     near: Near,
-    /// With [`Decider::keep_steps`], the last EABC step's problem.
+    /// `None`: steps are not kept. `Some(step)`: they are (see
+    /// [`Decider::keep_steps`]), with the last EABC step's problem if the
+    /// last decision was one and it has not been taken.
     kept: Option<Option<OwnedStep>>,
 }
 
@@ -163,17 +165,17 @@ fn vector(v: [f64; 2]) -> Vector2<f64> {
 }
 
 impl Decider {
-    /// From now on, keep a copy of each EABC step's problem, to be read
-    /// with [`Decider::last_step`] (for `fleet gap`; a planner process
+    /// From now on, keep a copy of each EABC step's problem, to be taken
+    /// with [`Decider::take_step`] (for `fleet gap`; a planner process
     /// keeps none, so its tick path does not allocate).
     pub fn keep_steps(&mut self) {
         self.kept.get_or_insert(None);
     }
 
     /// The last decision's EABC step, when steps are kept and the decision
-    /// was an EABC step.
-    pub fn last_step(&self) -> Option<&OwnedStep> {
-        self.kept.as_ref().and_then(Option::as_ref)
+    /// was an EABC step not taken yet.
+    pub fn take_step(&mut self) -> Option<OwnedStep> {
+        self.kept.as_mut().and_then(Option::take)
     }
 
     /// Decides robot `me`'s next point (`me` is one of `snapshot.robots`).

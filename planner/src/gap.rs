@@ -74,46 +74,41 @@ pub struct Comparison {
     pub abc: Attempt,
     /// Uniform random points of the region, as many.
     pub random: Attempt,
-    /// Whether an optimiser found a point lower than the reference by more
-    /// than rounding (1e-9 relative): the reference missed the minimum.
-    /// The gaps are then measured from the lowest value found.
-    pub reference_missed: bool,
+    /// The lowest g seen by anyone: the reference, or an optimiser's
+    /// point below it. Gaps are measured from here.
+    pub best: f64,
 }
 
 impl Comparison {
-    /// The lowest g seen by anyone: the reference, or below it.
-    pub fn best(&self) -> f64 {
-        self.eabc
-            .iter()
-            .chain([&self.abc, &self.random])
-            .fold(self.reference, |m, a| m.min(a.value))
-    }
-
     /// `(g − g*) / max(|g*|, c1 r)`, never negative.
     pub fn relative_gap(&self, value: f64) -> f64 {
-        let best = self.best();
-        (value - best).max(0.0) / best.abs().max(self.scale)
+        (value - self.best).max(0.0) / self.best.abs().max(self.scale)
     }
-}
 
-/// Whether the step has a region worth measuring: a step radius of 0 (or
-/// a position that is not finite) leaves one point, where every optimiser
-/// is exact by construction.
-pub fn measurable(step: &OwnedStep) -> bool {
-    StepProblem::of(&step.request()).is_some_and(|p| p.search_region().radius() > 0.0)
+    /// Whether an optimiser found a point lower than the reference by more
+    /// than rounding (1e-9 relative): the reference missed the minimum.
+    pub fn reference_missed(&self) -> bool {
+        (self.reference - self.best) / self.best.abs().max(self.scale) > 1e-9
+    }
 }
 
 /// Compares EABC (at each of `generations`, the step's own parameters
 /// otherwise), ABC and random search with the reference on one step.
 /// `generations` must not be empty. Deterministic: the seeds come from the
-/// step's.
-pub fn compare(step: &OwnedStep, generations: &[usize], resolution: Resolution) -> Comparison {
+/// step's. `None` for a step with nothing to measure: a step radius of 0
+/// (or a position that is not finite) leaves one point, where every
+/// optimiser is exact by construction.
+pub fn compare(
+    step: &OwnedStep,
+    generations: &[usize],
+    resolution: Resolution,
+) -> Option<Comparison> {
     assert!(
         !generations.is_empty(),
         "at least one number of generations"
     );
     let request = step.request();
-    let problem = StepProblem::of(&request).expect("a measurable step (see `measurable`)");
+    let problem = StepProblem::of(&request).filter(|p| p.search_region().radius() > 0.0)?;
     let reference = reference_minimum(&problem, resolution);
     let eabc: Vec<Attempt> = generations
         .iter()
@@ -138,17 +133,18 @@ pub fn compare(step: &OwnedStep, generations: &[usize], resolution: Resolution) 
     let random = random_at(&problem, budget, step.seed ^ 0x5eed_5eed_5eed_5eed);
     let scale =
         (problem.objective().weights().goal.abs() * problem.search_region().radius()).max(1e-12);
-    let mut comparison = Comparison {
+    let best = eabc
+        .iter()
+        .chain([&abc, &random])
+        .fold(reference.value, |m, a| m.min(a.value));
+    Some(Comparison {
         reference: reference.value,
         scale,
         eabc,
         abc,
         random,
-        reference_missed: false,
-    };
-    let best = comparison.best();
-    comparison.reference_missed = (reference.value - best) / best.abs().max(scale) > 1e-9;
-    comparison
+        best,
+    })
 }
 
 /// A problem that remembers the lowest value among its first `budget`
@@ -387,12 +383,10 @@ impl Search<'_> {
     /// Compass search in 16 directions from `start`, halving the step from
     /// `step` down to a billionth of a micrometre.
     fn pattern(&mut self, start: Vector2<f64>, step: f64) {
-        let directions: Vec<Vector2<f64>> = (0..16)
-            .map(|k| {
-                let a = TAU * k as f64 / 16.0;
-                Vector2::new(a.cos(), a.sin())
-            })
-            .collect();
+        let directions: [Vector2<f64>; 16] = std::array::from_fn(|k| {
+            let a = TAU * k as f64 / 16.0;
+            Vector2::new(a.cos(), a.sin())
+        });
         let (mut x, mut v) = (start, self.value(start));
         if !v.is_finite() {
             return;
@@ -621,8 +615,8 @@ mod tests {
             let goal = Vector2::new(rng.gen_range(-3.0..3.0), rng.gen_range(-3.0..3.0));
             let mut s = step(goal, obstacles, others);
             s.seed = case;
-            let c = compare(&s, &[20, 2000], Resolution::default());
-            assert!(!c.reference_missed, "case {case}: {c:?}");
+            let c = compare(&s, &[20, 2000], Resolution::default()).unwrap();
+            assert!(!c.reference_missed(), "case {case}: {c:?}");
             // With a hundred times the generations EABC gets there too.
             assert!(c.relative_gap(c.eabc[1].value) < 1e-3, "case {case}: {c:?}");
             assert!(c.abc.evaluations == c.eabc[0].evaluations);
@@ -641,6 +635,7 @@ mod tests {
             vec![Vector2::new(-0.1, 0.2)],
         );
         let a = compare(&s, &[20], Resolution::default());
+        assert!(a.is_some());
         assert_eq!(a, compare(&s, &[20], Resolution::default()));
     }
 }

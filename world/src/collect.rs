@@ -196,12 +196,15 @@ impl Collector {
         replaced
     }
 
-    /// Forgets the planner of every robot the world holds lost: the next
-    /// plan is its successor's, and that is a rejoin, not a replacement.
+    /// Forgets the planner of every robot declared lost after this tick's
+    /// collection: the next plan is its successor's, and that is a rejoin,
+    /// not a replacement. Only a robot whose plan was missing or came from
+    /// a new publisher can just have been declared lost, so only those are
+    /// looked at (none, on a tick with every plan in).
     pub fn forget_lost(&mut self, sim: &Sim) {
-        for (i, p) in self.publishers.iter_mut().enumerate() {
+        for &i in self.missing.iter().chain(&self.replaced) {
             if sim.status(i) == RobotStatus::PlannerLost {
-                *p = None;
+                self.publishers[i] = None;
             }
         }
     }
