@@ -26,8 +26,8 @@ pub fn print(run: &RunDir, elapsed: Duration) -> anyhow::Result<()> {
     println!("  min robot dist    {} m", num(r.min_robot_distance));
     println!("  min obstacle clr  {} m", num(r.min_obstacle_clearance));
     println!(
-        "  plans missing     {} (rejected {})",
-        r.plans_missing, r.plans_rejected
+        "  plans missing     {} (rejected {}, late {})",
+        r.plans_missing, r.plans_rejected, r.plans_late
     );
     let rt = r.latency_us.round_trip;
     println!(
@@ -56,6 +56,42 @@ pub fn print(run: &RunDir, elapsed: Duration) -> anyhow::Result<()> {
             o.detected_tick,
             o.restarted_tick
                 .map_or("never".to_string(), |t| format!("at tick {t}"))
+        );
+    }
+    for stop in &r.planner_stops {
+        let tick = |t: Option<u64>| t.map_or("never".to_string(), |t| format!("at tick {t}"));
+        println!(
+            "  stopped           robot {}: at tick {}, continued {}, answered {}",
+            stop.robot,
+            stop.stopped_tick,
+            tick(stop.continued_tick),
+            tick(stop.answered_tick)
+        );
+    }
+    // The robots whose planner misbehaved, by their own counts; a few
+    // missing plans in a loaded real-time run are worth a line too, but a
+    // thousand lines help no one.
+    const SHOWN: usize = 16;
+    let faulty: Vec<_> = r
+        .per_robot
+        .iter()
+        .filter(|p| p.plans_missing + p.plans_rejected > 0)
+        .collect();
+    for robot in faulty.iter().take(SHOWN) {
+        println!(
+            "  robot {:<11} plans missing {}, rejected {} (late {}), round trip mean {:.0} us, max {:.0} us",
+            robot.id,
+            robot.plans_missing,
+            robot.plans_rejected,
+            robot.plans_late,
+            robot.round_trip_mean_us,
+            robot.round_trip_max_us
+        );
+    }
+    if faulty.len() > SHOWN {
+        println!(
+            "  ... and {} more robots with missing or refused plans (per_robot in the report)",
+            faulty.len() - SHOWN
         );
     }
     println!(

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use shared::run_dir::{Outage, Outcome, Report};
+use shared::run_dir::{Outage, Outcome, PlannerStop, Report};
 use std::process::Command;
 use std::time::Duration;
 
@@ -317,6 +317,115 @@ fn hand_kill_restarted_after_two_ticks_is_an_outage() {
 #[test]
 fn hand_kill_restarted_after_one_tick_is_an_outage() {
     hand_kill_with_restart_is_an_outage("hand-restart-1", "1");
+}
+
+/// `--stop 3@10:5` and `--slow 2:300` on crowd-20 in lockstep, the issue's
+/// case: robot 3's planner is SIGSTOPped for ticks 10 to 14, so its robot
+/// holds (not lost: the process lives), and is taken back when it answers
+/// at tick 15; its first answer, to tick 14, is late. Robot 2's planner
+/// answers 300 ms late, inside lockstep's deadline: the fleet waits for it.
+/// Every robot arrives, nothing collides, and both faults are in the
+/// report per robot.
+#[test]
+fn a_stopped_and_a_slow_planner_in_lockstep() {
+    let dir = tmp();
+    let extra = ["--stop", "3@10:5", "--slow", "2:300"];
+    let run = run_fleet("stop-slow", "crowd-20", &extra, dir.path());
+    let r = run.report();
+    assert!(run.status.success(), "{r:#?}\n{}", run.stderr);
+    assert!(r.all_arrived && r.collisions == 0, "{r:#?}");
+    assert_eq!(
+        r.planner_stops,
+        vec![PlannerStop {
+            robot: 3,
+            stopped_tick: 10,
+            continued_tick: Some(15),
+            answered_tick: Some(15),
+        }]
+    );
+    assert!(
+        r.planner_outages.is_empty(),
+        "a stopped planner is not lost"
+    );
+    let (slow, stopped) = (&r.per_robot[2], &r.per_robot[3]);
+    assert_eq!(
+        (
+            stopped.plans_missing,
+            stopped.plans_late,
+            stopped.stopped_ticks
+        ),
+        (5, 1, 5),
+        "{stopped:#?}"
+    );
+    assert!(slow.round_trip_mean_us >= 300_000.0, "{slow:#?}");
+    assert_eq!((slow.plans_missing, slow.plans_rejected), (0, 0));
+    for other in r.per_robot.iter().filter(|p| p.id != 2 && p.id != 3) {
+        assert_eq!((other.plans_missing, other.plans_rejected), (0, 0));
+        assert!(other.round_trip_mean_us < 300_000.0, "{other:#?}");
+    }
+    let held: Vec<_> = positions_of(&run, 3)
+        .into_iter()
+        .filter(|p| (10..=15).contains(&p.0))
+        .map(|p| (p.1, p.2))
+        .collect();
+    assert!(held.windows(2).all(|w| w[0] == w[1]), "{held:?}");
+}
+
+/// The same faults in real time at 10 Hz: robot 3 holds while stopped and
+/// is taken back; robot 2's plans, 300 ms late, are all after their 100 ms
+/// tick and are refused and counted, so it never moves; the others go
+/// round it and arrive, and nothing collides.
+#[test]
+fn a_stopped_and_a_slow_planner_in_real_time() {
+    let dir = tmp();
+    let extra = [
+        "--rate",
+        "10",
+        "--stop",
+        "3@10:5",
+        "--slow",
+        "2:300",
+        "--max-ticks",
+        "80",
+    ];
+    let run = run_fleet("stop-slow-rt", "crowd-20", &extra, dir.path());
+    let r = run.report();
+    assert_eq!(run.status.code(), Some(1), "robot 2 cannot arrive");
+    assert_eq!(r.collisions, 0, "{r:#?}");
+    let stop = &r.planner_stops[..];
+    assert!(
+        matches!(stop, [PlannerStop { robot: 3, stopped_tick: 10, continued_tick: Some(15), answered_tick: Some(a) }] if *a >= 15),
+        "{stop:#?}"
+    );
+    let (slow, stopped) = (&r.per_robot[2], &r.per_robot[3]);
+    assert!(
+        stopped.plans_missing >= 5 && stopped.stopped_ticks == 5,
+        "{stopped:#?}"
+    );
+    assert!(stopped.arrived_tick.is_some());
+    assert_eq!(slow.path_length, 0.0, "no plan of robot 2 was accepted");
+    assert_eq!(slow.plans_missing, r.ticks);
+    // One plan per 300 ms, each late: about one every third tick.
+    assert!(slow.plans_late >= r.ticks / 4, "{slow:#?}");
+    assert_eq!(slow.plans_late, slow.plans_rejected);
+    assert_eq!(r.arrived, 19, "{r:#?}");
+}
+
+/// A stop in lockstep is reproducible: the world waits for the continued
+/// planner's late answer before it publishes the next tick, so the
+/// planner's history is the same in every run.
+#[test]
+fn stop_schedules_are_reproducible() {
+    let (dir_a, dir_b) = (tmp(), tmp());
+    let extra = ["--stop", "2@3:3", "--stop", "4@1:2", "--deadline-ms", "200"];
+    let a = run_fleet("stop-repro-a", "paper-4", &extra, dir_a.path());
+    let b = run_fleet("stop-repro-b", "paper-4", &extra, dir_b.path());
+    assert!(a.status.success(), "{}", a.stderr);
+    assert_eq!(a.trajectory(), b.trajectory());
+    let r = a.report();
+    assert_eq!(r.planner_stops.len(), 2, "{:#?}", r.planner_stops);
+    assert_eq!(r.per_robot[2].stopped_ticks, 3);
+    assert_eq!(r.per_robot[4].stopped_ticks, 2);
 }
 
 /// If the world of a `fleet run` dies, the whole fleet ends (exit 1), what

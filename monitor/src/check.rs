@@ -5,9 +5,9 @@ use shared::args::HostGroup;
 use shared::grid::GridError;
 use shared::run_dir::{
     ContactEvent, ContactKind, HostLatency, HostLatencyRow, Latency, LatencyRow, Outage, Outcome,
-    Percentiles, Report, RobotReport, LOCAL_HOST,
+    Percentiles, PlannerStop, Report, RobotReport, LOCAL_HOST,
 };
-use shared::{RobotStatus, WorldHeader, WorldView, NO_TICK};
+use shared::{RobotState, RobotStatus, WorldHeader, WorldView, NO_TICK};
 
 /// A robot that moved less than this over [`STALL_TICKS`] ticks, away from
 /// its goal, is stalled.
@@ -102,6 +102,21 @@ enum Pair {
     Obstacle(u32, u32),
 }
 
+/// What one robot's planner did, for its entry in `per_robot`.
+#[derive(Debug, Clone, Copy, Default)]
+struct PlannerTrack {
+    /// The world's counts, as of the last state seen.
+    plans_missing: u32,
+    plans_rejected: u32,
+    plans_late: u32,
+    stopped_ticks: u64,
+    round_trip_sum_ns: u64,
+    round_trip_count: u64,
+    round_trip_max_ns: u64,
+    /// The index in `stops` of its stop not yet answered.
+    open_stop: Option<usize>,
+}
+
 struct StallTrack {
     anchor: [f64; 2],
     since: u64,
@@ -136,6 +151,8 @@ pub struct Observer {
     pub ticks_unobserved: u64,
     pub lost_planners: usize,
     header: WorldHeader,
+    planners: Vec<PlannerTrack>,
+    stops: Vec<PlannerStop>,
     outages: Vec<Outage>,
     /// Per robot: the index in `outages` of its open outage.
     open_outage: Vec<Option<usize>>,
@@ -191,6 +208,8 @@ impl Observer {
             ticks_unobserved: 0,
             lost_planners: 0,
             header: WorldHeader::default(),
+            planners: Vec::new(),
+            stops: Vec::new(),
             outages: Vec::new(),
             open_outage: Vec::new(),
             lost_seen: Vec::new(),
@@ -268,6 +287,7 @@ impl Observer {
             self.path_length = vec![0.0; robots.len()];
             self.arrived_tick = vec![None; robots.len()];
             self.open_outage = vec![None; robots.len()];
+            self.planners = vec![PlannerTrack::default(); robots.len()];
             self.lost_seen = vec![NO_TICK; robots.len()];
             if !self.hosts.is_empty() {
                 let hosts = &mut self.hosts;
@@ -325,6 +345,12 @@ impl Observer {
                         .saturating_sub(r.plan_receive_ns)
                         .max(1);
                     let up = r.plan_arrival_ns.saturating_sub(r.plan_send_ns).max(1);
+                    if let Some(track) = self.planners.get_mut(i) {
+                        let round_trip = r.plan_arrival_ns.saturating_sub(last_publish_ns);
+                        track.round_trip_sum_ns += round_trip;
+                        track.round_trip_count += 1;
+                        track.round_trip_max_ns = track.round_trip_max_ns.max(round_trip);
+                    }
                     let _ = self.down.record(down);
                     let _ = self.compute.record(compute);
                     let _ = self.up.record(up);
@@ -393,6 +419,7 @@ impl Observer {
                     self.outages[k].restarted_tick = Some(tick);
                 }
             }
+            self.track_planner(i, r, tick);
             if status == Some(RobotStatus::Arrived) && self.arrived_tick[i].is_none() {
                 self.arrived_tick[i] = Some(tick);
             }
@@ -413,6 +440,34 @@ impl Observer {
         }
 
         self.check_pairs(view);
+    }
+
+    /// Robot `i`'s fault counts and stops, from its state at `tick`.
+    fn track_planner(&mut self, i: usize, r: &RobotState, tick: u64) {
+        let track = &mut self.planners[i];
+        track.plans_missing = r.plans_missing;
+        track.plans_rejected = r.plans_rejected;
+        track.plans_late = r.plans_late;
+        if r.stopped != 0 {
+            track.stopped_ticks += 1;
+            if track.open_stop.is_none() {
+                track.open_stop = Some(self.stops.len());
+                self.stops.push(PlannerStop {
+                    robot: r.id,
+                    stopped_tick: tick,
+                    continued_tick: None,
+                    answered_tick: None,
+                });
+            }
+        } else if let Some(k) = track.open_stop {
+            let stop = &mut self.stops[k];
+            let continued = *stop.continued_tick.get_or_insert(tick);
+            // This state carries the plan accepted for the tick before.
+            if r.plan_arrival_ns != 0 && tick > continued {
+                stop.answered_tick = Some(tick - 1);
+                track.open_stop = None;
+            }
+        }
     }
 
     /// Contacts, intrusions and the closest approaches of this tick. Only
@@ -590,11 +645,25 @@ impl Observer {
                 None
             },
             per_robot: (0..self.robots())
-                .map(|i| RobotReport {
-                    id: i as u32,
-                    arrived_tick: self.arrived_tick[i],
-                    path_length: self.path_length[i],
-                    straight_line: dist(self.start[i], self.goals[i]),
+                .map(|i| {
+                    let track = &self.planners[i];
+                    RobotReport {
+                        plans_missing: track.plans_missing.into(),
+                        plans_rejected: track.plans_rejected.into(),
+                        plans_late: track.plans_late.into(),
+                        stopped_ticks: track.stopped_ticks,
+                        round_trip_mean_us: match track.round_trip_count {
+                            0 => 0.0,
+                            n => track.round_trip_sum_ns as f64 / n as f64 / 1e3,
+                        },
+                        round_trip_max_us: track.round_trip_max_ns as f64 / 1e3,
+                        ..RobotReport::new(
+                            i as u32,
+                            self.arrived_tick[i],
+                            self.path_length[i],
+                            dist(self.start[i], self.goals[i]),
+                        )
+                    }
                 })
                 .collect(),
             plans_missing: self.header.plans_missing,
@@ -620,6 +689,7 @@ impl Observer {
                 })
                 .collect(),
             planner_outages: self.outages.clone(),
+            planner_stops: self.stops.clone(),
             collision_events: self.events.clone(),
         }
     }
@@ -833,6 +903,62 @@ mod tests {
             restarted_tick: Some(restarted),
         };
         assert_eq!(r.planner_outages, vec![outage(4, 4, 5), outage(8, 9, 9)]);
+    }
+
+    /// A stopped planner (`--stop 0@2:2`): stopped in the states of ticks 2
+    /// and 3, continued at 4, whose plan is late; the plan for tick 4 is
+    /// the first one accepted, seen in the state of tick 5. Its counts and
+    /// round trips are the robot's own.
+    #[test]
+    fn a_stop_is_dated_and_each_robot_has_its_own_counts() {
+        let mut o = Observer::new(0.1);
+        for tick in 0..7u64 {
+            let mut b = body(&[[0.0, 0.0], [1.0, 1.0]], &[RobotStatus::Moving; 2]);
+            let stopped = (2..4).contains(&tick);
+            b[0].stopped = u32::from(stopped);
+            // The plan of the tick before came unless it was stopped then
+            // (ticks 2, 3) or answered late (4); robot 1's always came,
+            // 200 ns after its publish.
+            let answered = tick > 0 && !(3..=5).contains(&tick);
+            let before = 1_000 * tick.saturating_sub(1);
+            b[0].plan_arrival_ns = if answered { before + 500 } else { 0 };
+            b[1].plan_arrival_ns = if tick > 0 { before + 200 } else { 0 };
+            b[0].plans_missing = tick.clamp(2, 4) as u32 - 2;
+            b[0].plans_rejected = u32::from(tick >= 5);
+            b[0].plans_late = u32::from(tick >= 5);
+            see(&mut o, &header(tick, 2), &b);
+        }
+        let r = o.report("s", "f", Outcome::Finished);
+        assert_eq!(
+            r.planner_stops,
+            vec![PlannerStop {
+                robot: 0,
+                stopped_tick: 2,
+                continued_tick: Some(4),
+                answered_tick: Some(5),
+            }]
+        );
+        let (a, b) = (&r.per_robot[0], &r.per_robot[1]);
+        assert_eq!(
+            (
+                a.plans_missing,
+                a.plans_rejected,
+                a.plans_late,
+                a.stopped_ticks
+            ),
+            (2, 1, 1, 2)
+        );
+        assert_eq!(
+            (
+                b.plans_missing,
+                b.plans_rejected,
+                b.plans_late,
+                b.stopped_ticks
+            ),
+            (0, 0, 0, 0)
+        );
+        assert_eq!((a.round_trip_mean_us, a.round_trip_max_us), (0.5, 0.5));
+        assert_eq!((b.round_trip_mean_us, b.round_trip_max_us), (0.2, 0.2));
     }
 
     /// Looking only at the pairs the grids give reports exactly what

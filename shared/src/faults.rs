@@ -1,6 +1,8 @@
 //! Fault-injection schedules, as given on the command line and handed from
 //! the launcher to the world: `ROBOT@TICK` means "SIGKILL robot ROBOT's
-//! planner just before tick TICK is published".
+//! planner just before tick TICK is published", `ROBOT@TICK:TICKS` "SIGSTOP
+//! it just before tick TICK and SIGCONT it just before tick TICK + TICKS",
+//! and `ROBOT:MS` "its planner answers MS milliseconds late every tick".
 
 use std::fmt;
 use std::str::FromStr;
@@ -35,6 +37,79 @@ impl fmt::Display for Kill {
     }
 }
 
+/// `--stop ROBOT@TICK:TICKS`: robot ROBOT's planner is stopped (SIGSTOP)
+/// for the ticks `TICK..TICK + TICKS`, a planner that hangs and comes back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Stop {
+    pub robot: u32,
+    pub tick: u64,
+    pub ticks: u64,
+}
+
+impl Stop {
+    /// The tick before which the planner is continued (SIGCONT).
+    pub fn until(&self) -> u64 {
+        self.tick + self.ticks
+    }
+}
+
+impl FromStr for Stop {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let shape = || format!("{s:?} is not ROBOT@TICK:TICKS, e.g. 3@10:5");
+        let (at, ticks) = s.rsplit_once(':').ok_or_else(shape)?;
+        let Kill { robot, tick } = at.parse().map_err(|_| shape())?;
+        let ticks = match ticks.trim().parse() {
+            Ok(t) if t > 0 => t,
+            _ => {
+                return Err(format!(
+                    "{ticks:?} in {s:?} is not a number of ticks (1 or more)"
+                ))
+            }
+        };
+        Ok(Stop { robot, tick, ticks })
+    }
+}
+
+impl fmt::Display for Stop {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}@{}:{}", self.robot, self.tick, self.ticks)
+    }
+}
+
+/// `--slow ROBOT:MS`: robot ROBOT's planner answers MS milliseconds late
+/// every tick, a planner on a loaded machine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Slow {
+    pub robot: u32,
+    pub ms: u64,
+}
+
+impl FromStr for Slow {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (robot, ms) = s
+            .split_once(':')
+            .ok_or_else(|| format!("{s:?} is not ROBOT:MS, e.g. 2:300"))?;
+        Ok(Slow {
+            robot: robot
+                .trim()
+                .parse()
+                .map_err(|_| format!("{robot:?} in {s:?} is not a robot id"))?,
+            ms: ms
+                .trim()
+                .parse()
+                .map_err(|_| format!("{ms:?} in {s:?} is not a number of milliseconds"))?,
+        })
+    }
+}
+
+impl fmt::Display for Slow {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}", self.robot, self.ms)
+    }
+}
+
 /// `count` kills of distinct robots at ticks in `1..=last_tick`, drawn from
 /// `seed`: the same seed gives the same schedule.
 pub fn random_kills(seed: u64, robots: u32, count: u32, last_tick: u64) -> Vec<Kill> {
@@ -64,6 +139,29 @@ mod tests {
         assert!("2".parse::<Kill>().is_err());
         assert!("x@3".parse::<Kill>().is_err());
         assert_eq!(Kill { robot: 4, tick: 5 }.to_string(), "4@5");
+    }
+
+    #[test]
+    fn parses_stops_and_slow_planners() {
+        let stop: Stop = "3@10:5".parse().unwrap();
+        assert_eq!(
+            stop,
+            Stop {
+                robot: 3,
+                tick: 10,
+                ticks: 5
+            }
+        );
+        assert_eq!(stop.until(), 15);
+        assert_eq!(stop.to_string(), "3@10:5");
+        for bad in ["3@10", "3:5", "3@10:0", "3@10:x", "x@10:5"] {
+            assert!(bad.parse::<Stop>().is_err(), "{bad}");
+        }
+        assert_eq!("2:300".parse(), Ok(Slow { robot: 2, ms: 300 }));
+        assert_eq!(Slow { robot: 2, ms: 300 }.to_string(), "2:300");
+        for bad in ["2", "2:x", "x:300"] {
+            assert!(bad.parse::<Slow>().is_err(), "{bad}");
+        }
     }
 
     #[test]

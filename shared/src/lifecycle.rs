@@ -303,13 +303,21 @@ pub fn fleet_memory(node: &Node<Ipc>) -> Vec<ProcessMemory> {
 
 /// Whether a process runs. A zombie does not: it is dead, only not reaped.
 pub fn pid_alive(pid: i32) -> bool {
-    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        Ok(stat) => !stat
-            .rsplit(')')
-            .next()
-            .is_some_and(|rest| rest.trim_start().starts_with('Z')),
-        Err(_) => false,
-    }
+    process_state(pid).is_some_and(|state| state != 'Z')
+}
+
+/// Whether process `pid` is stopped by a signal (SIGSTOP): state `T`.
+pub fn pid_stopped(pid: i32) -> bool {
+    process_state(pid) == Some('T')
+}
+
+/// The state letter of `/proc/PID/stat` (R, S, D, T, Z, ...); None when
+/// there is no such process.
+fn process_state(pid: i32) -> Option<char> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The command name is in parentheses and may hold anything: the state
+    // follows the last ')'.
+    stat.rsplit(')').next()?.trim_start().chars().next()
 }
 
 /// Tells whether the world is still alive, cheaply enough for a timer.

@@ -300,6 +300,15 @@ pub struct RobotState {
     /// when there was none.
     pub killed_tick: u64,
     pub lost_tick: u64,
+    /// Cumulative counts for this robot since tick 0 (the header has the
+    /// fleet's totals): plans missing at their deadline, plans refused,
+    /// and of those the ones answering an already closed tick.
+    pub plans_missing: u32,
+    pub plans_rejected: u32,
+    pub plans_late: u32,
+    /// 1 while the world holds this robot's planner stopped (SIGSTOP,
+    /// `--stop`), else 0.
+    pub stopped: u32,
 }
 
 /// "No tick" in tick fields.
@@ -337,7 +346,22 @@ impl RobotState {
         plan_terms: [f64::NAN; 4],
         killed_tick: NO_TICK,
         lost_tick: NO_TICK,
+        plans_missing: 0,
+        plans_rejected: 0,
+        plans_late: 0,
+        stopped: 0,
     };
+}
+
+impl RobotState {
+    /// Says that no plan was accepted for the previous tick.
+    pub fn clear_plan(&mut self) {
+        self.plan_receive_ns = 0;
+        self.plan_compute_end_ns = 0;
+        self.plan_send_ns = 0;
+        self.plan_arrival_ns = 0;
+        self.plan_terms = [f64::NAN; 4];
+    }
 }
 
 impl ObstacleState {
@@ -393,7 +417,7 @@ const _: () = {
 };
 
 /// Words one robot takes.
-const ROBOT_WORDS: usize = 19;
+const ROBOT_WORDS: usize = 21;
 /// Words one obstacle takes.
 const OBSTACLE_WORDS: usize = 7;
 

@@ -6,6 +6,7 @@ use super::{Plan, RunArgs, GRACE};
 use crate::children::{self, ChildGuard, Output, Program};
 use crate::watch::TickWatch;
 use monitor::MonitorArgs;
+use planner::fault::Fault;
 use planner::process::PlannerArgs;
 use shared::run_dir::Pids;
 use shared::{signals, Phase};
@@ -66,9 +67,15 @@ fn start_planner(
     robot: usize,
     healthy: bool,
 ) -> anyhow::Result<ChildGuard> {
+    // A slow planner stays slow when restarted: it is its machine that is
+    // slow. A restarted planner is otherwise healthy: no fault fixture.
+    let slow = plan.slow[robot].map(Fault::LateMs);
     let planner = PlannerArgs {
-        // A restarted planner is a healthy one: no fault fixture.
-        fault: if healthy { None } else { plan.faults[robot] },
+        fault: if healthy {
+            slow
+        } else {
+            plan.faults[robot].or(slow)
+        },
         connect_timeout_ms: startup_ms(plan),
         ..PlannerArgs::new(plan.fleet.as_str(), robot as u32)
     };
@@ -120,6 +127,7 @@ impl Fleet {
             deadline_ms: args.deadline_ms,
             expect_monitor: true,
             kills: plan.kills.clone(),
+            stops: plan.stops.clone(),
             restart_after: args.restart_after,
             sample_memory_at: args.sample_memory_at,
             startup_timeout_ms: startup_ms(plan),
@@ -187,6 +195,10 @@ impl Fleet {
     pub fn stop(&mut self) -> anyhow::Result<()> {
         for child in self.all() {
             child.signal(libc::SIGTERM)?;
+            // A planner the world stopped (`--stop`) and could not continue
+            // (it died) would keep its SIGTERM pending for the whole grace
+            // period: wake it to take it.
+            child.signal(libc::SIGCONT)?;
         }
         children::reap_together(self.all(), GRACE)?;
         Ok(())
@@ -242,6 +254,18 @@ impl Fleet {
         if !plan.kills.is_empty() {
             let list: Vec<String> = plan.kills.iter().map(|k| k.to_string()).collect();
             println!("fault injection: SIGKILL planners at {}", list.join(" "));
+        }
+        if !plan.stops.is_empty() {
+            let list: Vec<String> = plan.stops.iter().map(|s| s.to_string()).collect();
+            println!(
+                "fault injection: SIGSTOP planners at ROBOT@TICK:TICKS {}",
+                list.join(" ")
+            );
+        }
+        for (robot, ms) in plan.slow.iter().enumerate() {
+            if let Some(ms) = ms {
+                println!("fault injection: planner {robot} answers {ms} ms late every tick");
+            }
         }
     }
 

@@ -61,6 +61,17 @@ pub struct RunArgs {
     /// from the scenario seed.
     #[arg(long, value_name = "K")]
     pub kill_random: Option<u32>,
+    /// Fault injection: SIGSTOP robot ROBOT's planner just before tick TICK
+    /// and SIGCONT it TICKS ticks later (repeatable), e.g. --stop 3@10:5: a
+    /// hung planner. Its robot holds; it is not lost, and is taken back when
+    /// it answers again.
+    #[arg(long = "stop", value_name = "ROBOT@TICK:TICKS")]
+    pub stops: Vec<shared::faults::Stop>,
+    /// Fault injection: robot ROBOT's planner answers MS milliseconds late
+    /// every tick (repeatable), e.g. --slow 2:300, also after a restart. A
+    /// plan later than its tick's deadline is refused and counted.
+    #[arg(long = "slow", value_name = "ROBOT:MS")]
+    pub slow: Vec<shared::faults::Slow>,
     /// Restart each killed planner this many ticks later (also one killed
     /// by hand). Without it, killed planners stay dead and their robots hold.
     #[arg(long, value_name = "TICKS")]
@@ -129,6 +140,8 @@ impl RunArgs {
             deadline_ms: 1000,
             kills: Vec::new(),
             kill_random: None,
+            stops: Vec::new(),
+            slow: Vec::new(),
             restart_after: None,
             planner_fault: Vec::new(),
             sample_memory_at: None,
@@ -170,6 +183,12 @@ impl RunArgs {
         for kill in &self.kills {
             a.extend(["--kill".into(), kill.to_string()]);
         }
+        for stop in &self.stops {
+            a.extend(["--stop".into(), stop.to_string()]);
+        }
+        for slow in &self.slow {
+            a.extend(["--slow".into(), slow.to_string()]);
+        }
         for fault in &self.planner_fault {
             a.extend(["--planner-fault".into(), fault.to_string()]);
         }
@@ -193,8 +212,11 @@ struct Plan {
     fleet: FleetName,
     run_dir: RunDir,
     kills: Vec<Kill>,
+    stops: Vec<shared::faults::Stop>,
     /// Per robot, the fault its first planner is started with.
     faults: Vec<Option<Fault>>,
+    /// Per robot, how many milliseconds late each of its planners answers.
+    slow: Vec<Option<u64>>,
     /// Robots planned on joined hosts (all of them, and by host), and
     /// where those hosts reach us.
     remote: Vec<u32>,
@@ -246,6 +268,29 @@ impl Plan {
             })?;
             *slot = Some(f.fault);
         }
+        let last_id = robots - 1;
+        if let Some(bad) = args.stops.iter().find(|s| s.robot as usize >= robots) {
+            return Err(BadInput(format!(
+                "--stop {bad}: the scenario has {robots} robots (ids 0..{last_id})"
+            ))
+            .into());
+        }
+        let mut slow = vec![None; robots];
+        for s in &args.slow {
+            let slot = slow.get_mut(s.robot as usize).ok_or_else(|| {
+                BadInput(format!(
+                    "--slow {s}: the scenario has {robots} robots (ids 0..{last_id})"
+                ))
+            })?;
+            if slot.is_some() || faults[s.robot as usize].is_some() {
+                return Err(BadInput(format!(
+                    "--slow {s}: robot {} has another --slow or fault already",
+                    s.robot
+                ))
+                .into());
+            }
+            *slot = Some(s.ms);
+        }
         let mut remote: Vec<u32> = Vec::new();
         for group in &args.remote {
             if let Some(r) = group.robots.0.iter().find(|r| remote.contains(r)) {
@@ -281,6 +326,20 @@ impl Plan {
             ))
             .into());
         }
+        if let Some(s) = args.stops.iter().find(|s| remote.contains(&s.robot)) {
+            return Err(BadInput(format!(
+                "--stop {s}: robot {} is planned on a joined host; stop its planner there",
+                s.robot
+            ))
+            .into());
+        }
+        if let Some(s) = args.slow.iter().find(|s| remote.contains(&s.robot)) {
+            return Err(BadInput(format!(
+                "--slow {s}: robot {} is planned on a joined host",
+                s.robot
+            ))
+            .into());
+        }
         let fleet = FleetName::new(
             &args
                 .fleet
@@ -297,7 +356,9 @@ impl Plan {
             fleet,
             run_dir,
             kills,
+            stops: args.stops.clone(),
             faults,
+            slow,
             remote,
             hosts: args.remote.clone(),
             listen: args.listen.clone(),
@@ -522,6 +583,8 @@ mod tests {
             deadline_ms: 300,
             kills: vec!["2@3".parse().unwrap()],
             kill_random: Some(2),
+            stops: vec!["3@10:5".parse().unwrap()],
+            slow: vec!["2:300".parse().unwrap()],
             restart_after: Some(3),
             planner_fault: vec!["1:late-ms=250".parse().unwrap(), "0:hang".parse().unwrap()],
             sample_memory_at: Some(9),

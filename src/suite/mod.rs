@@ -722,12 +722,7 @@ mod tests {
         all_arrived: bool,
         makespan: Option<u64>,
     ) -> Report {
-        let robot = |id, arrived_tick, path_length, straight_line| shared::run_dir::RobotReport {
-            id,
-            arrived_tick,
-            path_length,
-            straight_line,
-        };
+        let robot = shared::run_dir::RobotReport::new;
         let mut r = Report::nothing_seen("s", "f", Outcome::Finished);
         r.robots = 2;
         r.ticks = 40;

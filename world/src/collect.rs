@@ -12,7 +12,7 @@ use shared::clock::monotonic_ns;
 use shared::services::{node_names, Ipc, PlanSubscriber};
 use shared::RobotStatus;
 use std::time::Instant;
-use tracing::warn;
+use tracing::{debug, warn};
 
 /// One tick's plans, in buffers reused from tick to tick so the tick loop
 /// does not allocate.
@@ -115,7 +115,9 @@ impl Collector {
         let (expected, accepted) = (&self.expected, &self.accepted);
         self.missing
             .extend((0..n).filter(|&i| expected[i] && accepted[i].is_none()));
-        sim.counters.plans_missing += self.missing.len() as u64;
+        for &i in &self.missing {
+            sim.count_missing(i);
+        }
         Ok(closed)
     }
 
@@ -150,7 +152,7 @@ impl Collector {
                     newly = 1;
                 }
                 Ok(()) => {
-                    sim.counters.plans_rejected += 1;
+                    sim.count_rejected(i, false);
                     warn!(
                         robot = i,
                         tick = sim.tick,
@@ -158,11 +160,16 @@ impl Collector {
                     );
                 }
                 Err(reason) => {
-                    sim.counters.plans_rejected += 1;
-                    if matches!(reason, PlanRejection::WrongTick { got, open } if got < open) {
-                        sim.counters.plans_late += 1;
+                    let late =
+                        matches!(reason, PlanRejection::WrongTick { got, open } if got < open);
+                    sim.count_rejected(i, late);
+                    // A slow planner is late every tick: say so once, the
+                    // report counts the rest.
+                    if !late || sim.robot(i).plans_late == 1 {
+                        warn!(robot = i, tick = sim.tick, "rejected plan: {reason}");
+                    } else {
+                        debug!(robot = i, tick = sim.tick, "rejected plan: {reason}");
                     }
-                    warn!(robot = i, tick = sim.tick, "rejected plan: {reason}");
                 }
             }
         }

@@ -73,6 +73,10 @@ pub struct WorldArgs {
     /// SIGKILL robot ROBOT's planner just before tick TICK (repeatable).
     #[arg(long = "kill", value_name = "ROBOT@TICK")]
     pub kills: Vec<shared::faults::Kill>,
+    /// SIGSTOP robot ROBOT's planner just before tick TICK and SIGCONT it
+    /// just before tick TICK + TICKS (repeatable): a hung planner.
+    #[arg(long = "stop", value_name = "ROBOT@TICK:TICKS")]
+    pub stops: Vec<shared::faults::Stop>,
     /// A killed planner is restarted (by the launcher) this many ticks
     /// later; the world holds that tick until it has joined, at most one
     /// deadline long, so seeded runs stay reproducible.
@@ -99,6 +103,7 @@ impl WorldArgs {
             seed: None,
             max_ticks: None,
             kills: Vec::new(),
+            stops: Vec::new(),
             restart_after: None,
             sample_memory_at: None,
         }
@@ -135,6 +140,9 @@ impl WorldArgs {
         }
         for kill in &self.kills {
             a.extend(["--kill".into(), kill.to_string()]);
+        }
+        for stop in &self.stops {
+            a.extend(["--stop".into(), stop.to_string()]);
         }
         if let Some(after) = self.restart_after {
             a.extend(["--restart-after".into(), after.to_string()]);
@@ -277,7 +285,7 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         .as_ref()
         .map(RunDir::create_trajectory)
         .transpose()?;
-    let schedule = FaultSchedule::new(&args.kills, args.restart_after, n);
+    let mut schedule = FaultSchedule::new(&args.kills, &args.stops, args.restart_after, n);
     let mut sim = Sim::new(scenario);
     let mut collector = Collector::new(n);
     let mut writer = WorldWriter::default();
@@ -290,7 +298,8 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     loop {
         stop |= signals::received().is_some();
         if !stop {
-            schedule.before_publish(&node, &waitset, &ports, &mut sim, clock.deadline);
+            let lockstep = clock.period.is_none();
+            schedule.before_publish(&node, &waitset, &ports, &mut sim, clock.deadline, lockstep);
             if let (Some(dir), true) = (&run_dir, args.sample_memory_at == Some(sim.tick)) {
                 // Between ticks: the sample's cost lands in no round trip.
                 dir.write_memory(&MemorySample {
@@ -385,6 +394,7 @@ mod tests {
             seed: Some(u64::MAX),
             max_ticks: Some(7),
             kills: vec!["2@3".parse().unwrap(), "0@1".parse().unwrap()],
+            stops: vec!["3@10:5".parse().unwrap()],
             restart_after: Some(4),
             sample_memory_at: Some(15),
             ..plain

@@ -1,29 +1,36 @@
 //! Fault injection on a schedule: the world SIGKILLs planners just before
 //! the ticks the user named (`--kill ROBOT@TICK`), and with
 //! `--restart-after T` holds tick `TICK + T` until the restarted planner
-//! has joined. The world does both itself, so a seeded run with a kill
-//! schedule is reproducible whatever the scheduling.
+//! has joined. It stops planners (`--stop ROBOT@TICK:TICKS`, SIGSTOP) and
+//! continues them (SIGCONT) the same way. The world does all of it itself,
+//! so a seeded lockstep run with a fault schedule is reproducible whatever
+//! the scheduling.
 
 use crate::ports::Ports;
 use crate::sim::Sim;
 use iceoryx2::prelude::*;
-use shared::faults::Kill;
+use shared::faults::{Kill, Stop};
 use shared::lifecycle;
 use shared::services::{node_names, Ipc};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
 
-/// The kills and restarts of a run.
-#[derive(Debug, Clone, PartialEq)]
+/// The kills, restarts and stops of a run.
+#[derive(Debug, PartialEq)]
 pub struct FaultSchedule {
     kills: Vec<Kill>,
     restart_after: Option<u64>,
+    stops: Vec<Stop>,
+    /// (robot, pid) of the planners stopped now: they are continued on
+    /// schedule, and on the way out whatever happens ([`Drop`]), so no
+    /// process of the fleet is left stopped.
+    stopped: Vec<(usize, i32)>,
 }
 
 impl FaultSchedule {
-    /// The schedule for a fleet of `robots`: kills of robots it does not
+    /// The schedule for a fleet of `robots`: faults of robots it does not
     /// have are dropped.
-    pub fn new(kills: &[Kill], restart_after: Option<u64>, robots: usize) -> Self {
+    pub fn new(kills: &[Kill], stops: &[Stop], restart_after: Option<u64>, robots: usize) -> Self {
         Self {
             kills: kills
                 .iter()
@@ -31,6 +38,12 @@ impl FaultSchedule {
                 .filter(|k| (k.robot as usize) < robots)
                 .collect(),
             restart_after,
+            stops: stops
+                .iter()
+                .copied()
+                .filter(|s| (s.robot as usize) < robots)
+                .collect(),
+            stopped: Vec::new(),
         }
     }
 
@@ -53,23 +66,133 @@ impl FaultSchedule {
             .map(|k| k.robot as usize)
     }
 
+    /// Robots whose planner is stopped just before `tick` is published.
+    pub fn stops_at(&self, tick: u64) -> impl Iterator<Item = usize> + '_ {
+        self.stops
+            .iter()
+            .filter(move |s| s.tick == tick)
+            .map(|s| s.robot as usize)
+    }
+
+    /// Robots whose stopped planner is continued just before `tick`.
+    pub fn continues_at(&self, tick: u64) -> impl Iterator<Item = usize> + '_ {
+        self.stops
+            .iter()
+            .filter(move |s| s.until() == tick)
+            .map(|s| s.robot as usize)
+    }
+
     /// Does what is due before the open tick of `sim` is published: kills,
-    /// then waits (at most `deadline` each) for the planners due back.
+    /// continues and stops, then waits (at most `deadline` each) for the
+    /// planners due back. `lockstep` also waits for a continued planner's
+    /// answer to the tick it woke up to (see [`await_stale_answer`]).
     pub fn before_publish(
-        &self,
+        &mut self,
         node: &Node<Ipc>,
         waitset: &WaitSet<Ipc>,
         ports: &Ports,
         sim: &mut Sim,
         deadline: Duration,
+        lockstep: bool,
     ) {
         let tick = sim.tick;
         for robot in self.kills_at(tick) {
             kill_planner(node, sim, robot);
         }
+        let continues: Vec<usize> = self.continues_at(tick).collect();
+        for robot in continues {
+            self.continue_planner(sim, robot);
+            if lockstep {
+                await_stale_answer(waitset, ports, robot, deadline);
+            }
+        }
+        let stops: Vec<usize> = self.stops_at(tick).collect();
+        for robot in stops {
+            self.stop_planner(node, sim, robot);
+        }
         for robot in self.rejoins_at(tick) {
             await_rejoin(waitset, ports, robot, deadline);
         }
+    }
+
+    /// SIGSTOPs robot `robot`'s planner and makes sure it has stopped, so
+    /// it cannot answer the tick about to be published.
+    fn stop_planner(&mut self, node: &Node<Ipc>, sim: &mut Sim, robot: usize) {
+        let Some(pid) = lifecycle::live_node_pid(node, &node_names::planner(robot as u32)) else {
+            warn!(
+                robot,
+                tick = sim.tick,
+                "scheduled stop: robot has no live planner"
+            );
+            return;
+        };
+        info!(
+            robot,
+            pid,
+            tick = sim.tick,
+            "fault injection: SIGSTOP to the planner"
+        );
+        // SAFETY: kill(2) with a pid iceoryx2 reported for this fleet's node.
+        unsafe { libc::kill(pid, libc::SIGSTOP) };
+        self.stopped.push((robot, pid));
+        sim.set_stopped(robot, true);
+        let until = Instant::now() + Duration::from_secs(2);
+        while !lifecycle::pid_stopped(pid) && lifecycle::pid_alive(pid) && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    /// SIGCONTs robot `robot`'s stopped planner.
+    fn continue_planner(&mut self, sim: &mut Sim, robot: usize) {
+        let Some(k) = self.stopped.iter().position(|&(r, _)| r == robot) else {
+            return;
+        };
+        let (_, pid) = self.stopped.swap_remove(k);
+        info!(
+            robot,
+            pid,
+            tick = sim.tick,
+            "fault injection: SIGCONT to the planner"
+        );
+        // SAFETY: kill(2) with the pid this schedule stopped.
+        unsafe { libc::kill(pid, libc::SIGCONT) };
+        sim.set_stopped(robot, false);
+    }
+}
+
+impl Drop for FaultSchedule {
+    fn drop(&mut self) {
+        for &(_, pid) in &self.stopped {
+            // SAFETY: kill(2) with a pid this schedule stopped.
+            unsafe { libc::kill(pid, libc::SIGCONT) };
+        }
+    }
+}
+
+/// A planner continued before tick T was stopped since T - TICKS: its
+/// newest state is tick T - 1, and it answers that (late) before it sees
+/// T. Lockstep waits for that answer before publishing T, at most
+/// `deadline`, so the planner's own history (its deadlock breaker) is the
+/// same in every run of the seed.
+fn await_stale_answer(waitset: &WaitSet<Ipc>, ports: &Ports, robot: usize, deadline: Duration) {
+    let until = Instant::now() + deadline;
+    while !ports.plans[robot].has_samples().unwrap_or(true) && shared::signals::received().is_none()
+    {
+        let now = Instant::now();
+        if now >= until {
+            warn!(
+                robot,
+                "the continued planner did not answer within the deadline"
+            );
+            return;
+        }
+        let _ = waitset.wait_and_process_once_with_timeout(
+            |_| {
+                let _ = ports.ready.try_wait(|_| {});
+                CallbackProgression::Continue
+            },
+            (until - now).min(Duration::from_millis(5)),
+        );
     }
 }
 
@@ -135,7 +258,7 @@ mod tests {
             Kill { robot: 4, tick: 5 },
             Kill { robot: 9, tick: 3 },
         ];
-        let s = FaultSchedule::new(&kills, Some(3), 5);
+        let s = FaultSchedule::new(&kills, &[], Some(3), 5);
         assert_eq!(
             s.kills_at(3).collect::<Vec<_>>(),
             vec![2],
@@ -144,7 +267,21 @@ mod tests {
         assert_eq!(s.kills_at(4).count(), 0);
         assert_eq!(s.rejoins_at(6).collect::<Vec<_>>(), vec![2]);
         assert_eq!(s.rejoins_at(8).collect::<Vec<_>>(), vec![4]);
-        let no_restarts = FaultSchedule::new(&kills, None, 5);
+        let no_restarts = FaultSchedule::new(&kills, &[], None, 5);
         assert!((0..20).all(|t| no_restarts.rejoins_at(t).count() == 0));
+    }
+
+    #[test]
+    fn stops_and_continues_fall_on_their_ticks() {
+        let stops: Vec<Stop> = ["3@10:5", "1@2:1", "7@1:1"]
+            .iter()
+            .map(|s| s.parse().unwrap())
+            .collect();
+        let s = FaultSchedule::new(&[], &stops, None, 5);
+        assert_eq!(s.stops_at(10).collect::<Vec<_>>(), vec![3]);
+        assert_eq!(s.continues_at(15).collect::<Vec<_>>(), vec![3]);
+        assert_eq!(s.stops_at(2).collect::<Vec<_>>(), vec![1]);
+        assert_eq!(s.continues_at(3).collect::<Vec<_>>(), vec![1]);
+        assert_eq!(s.stops_at(1).count(), 0, "robot 7 is not in the fleet");
     }
 }

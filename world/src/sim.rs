@@ -178,6 +178,30 @@ impl Sim {
         r.status = RobotStatus::PlannerLost as u32;
     }
 
+    /// Counts robot `i`'s plan for this tick as missing.
+    pub fn count_missing(&mut self, i: usize) {
+        self.counters.plans_missing += 1;
+        let r = &mut self.robots[i];
+        r.plans_missing = r.plans_missing.saturating_add(1);
+    }
+
+    /// Counts a plan refused on robot `i`'s service; `late` when it
+    /// answered an already closed tick.
+    pub fn count_rejected(&mut self, i: usize, late: bool) {
+        self.counters.plans_rejected += 1;
+        let r = &mut self.robots[i];
+        r.plans_rejected = r.plans_rejected.saturating_add(1);
+        if late {
+            self.counters.plans_late += 1;
+            r.plans_late = r.plans_late.saturating_add(1);
+        }
+    }
+
+    /// Records whether the world holds robot `i`'s planner stopped.
+    pub fn set_stopped(&mut self, i: usize, stopped: bool) {
+        self.robots[i].stopped = u32::from(stopped);
+    }
+
     pub fn obstacles(&self) -> &[ObstacleState] {
         &self.obstacles
     }
@@ -240,7 +264,9 @@ impl Sim {
             let robot = &mut self.robots[i];
             let before = robot.position;
             match (status, plans.get(i).copied().flatten()) {
-                (RobotStatus::Arrived, _) => {}
+                // Stopped for good: no plan, so none of its stamps may be
+                // read as the next tick's (the monitor would count them).
+                (RobotStatus::Arrived, _) => robot.clear_plan(),
                 (_, Some(accepted)) => {
                     let pose = follow(
                         Pose {
@@ -265,11 +291,7 @@ impl Sim {
                     }
                 }
                 (lost_or_moving, None) => {
-                    robot.plan_receive_ns = 0;
-                    robot.plan_compute_end_ns = 0;
-                    robot.plan_send_ns = 0;
-                    robot.plan_arrival_ns = 0;
-                    robot.plan_terms = [f64::NAN; 4];
+                    robot.clear_plan();
                     if lost_or_moving == RobotStatus::Moving {
                         robot.status = RobotStatus::Holding as u32;
                     }
@@ -440,13 +462,14 @@ mod tests {
             let x = (0.146 * (t + 1) as f64).min(1.0);
             s.step(&[Some(AcceptedPlan {
                 plan: plan(0, t, [x, 0.0]),
-                arrival_ns: 0,
+                arrival_ns: 7,
             })]);
             if s.all_arrived() {
                 break;
             }
         }
         assert!(s.all_arrived());
+        assert_eq!(s.robot(0).plan_arrival_ns, 7, "the plan it arrived by");
         assert!(s.finished());
         let at = s.robot(0).position;
         s.step(&[Some(AcceptedPlan {
@@ -457,6 +480,11 @@ mod tests {
             s.robot(0).position,
             at,
             "an arrived robot never moves again"
+        );
+        assert_eq!(
+            (s.robot(0).plan_arrival_ns, s.robot(0).plan_send_ns),
+            (0, 0),
+            "and has no plan its state could be read as"
         );
     }
 

@@ -283,17 +283,15 @@ mod tests {
             min_obstacle_clearance: None,
             makespan_ticks: None,
             per_robot: vec![
+                RobotReport::new(0, Some(12), 1.5, 1.4),
                 RobotReport {
-                    id: 0,
-                    arrived_tick: Some(12),
-                    path_length: 1.5,
-                    straight_line: 1.4,
-                },
-                RobotReport {
-                    id: 1,
-                    arrived_tick: None,
-                    path_length: 0.3,
-                    straight_line: 2.0,
+                    plans_missing: 5,
+                    plans_late: 1,
+                    plans_rejected: 1,
+                    stopped_ticks: 5,
+                    round_trip_mean_us: 300_000.0,
+                    round_trip_max_us: 301_000.5,
+                    ..RobotReport::new(1, None, 0.3, 2.0)
                 },
             ],
             plans_missing: 3,
@@ -320,6 +318,12 @@ mod tests {
                 killed_tick: 5,
                 detected_tick: 5,
                 restarted_tick: None,
+            }],
+            planner_stops: vec![PlannerStop {
+                robot: 1,
+                stopped_tick: 10,
+                continued_tick: Some(15),
+                answered_tick: None,
             }],
             collision_events: vec![ContactEvent {
                 tick: 9,

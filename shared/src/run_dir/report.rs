@@ -70,6 +70,42 @@ pub struct RobotReport {
     pub arrived_tick: Option<u64>,
     pub path_length: f64,
     pub straight_line: f64,
+    /// This robot's share of the report's `plans_missing`,
+    /// `plans_rejected` and `plans_late` (absent from older reports: 0).
+    #[serde(default)]
+    pub plans_missing: u64,
+    #[serde(default)]
+    pub plans_rejected: u64,
+    #[serde(default)]
+    pub plans_late: u64,
+    /// Ticks published while the world held its planner stopped (`--stop`).
+    #[serde(default)]
+    pub stopped_ticks: u64,
+    /// World publish to this robot's accepted plan, µs, over the ticks it
+    /// had one: the mean and the largest (0 when it had none). A slow
+    /// planner shows here.
+    #[serde(default)]
+    pub round_trip_mean_us: f64,
+    #[serde(default)]
+    pub round_trip_max_us: f64,
+}
+
+impl RobotReport {
+    /// A robot's entry with no faults and no latency recorded.
+    pub fn new(id: u32, arrived_tick: Option<u64>, path_length: f64, straight_line: f64) -> Self {
+        Self {
+            id,
+            arrived_tick,
+            path_length,
+            straight_line,
+            plans_missing: 0,
+            plans_rejected: 0,
+            plans_late: 0,
+            stopped_ticks: 0,
+            round_trip_mean_us: 0.0,
+            round_trip_max_us: 0.0,
+        }
+    }
 }
 
 /// What two bodies were when they touched.
@@ -103,6 +139,17 @@ pub struct Outage {
     pub killed_tick: u64,
     pub detected_tick: u64,
     pub restarted_tick: Option<u64>,
+}
+
+/// One hung planner (`--stop`): stopped by the world before
+/// `stopped_tick`, continued before `continued_tick`, and taken back at
+/// `answered_tick`, the first tick after that whose plan was accepted.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannerStop {
+    pub robot: u32,
+    pub stopped_tick: u64,
+    pub continued_tick: Option<u64>,
+    pub answered_tick: Option<u64>,
 }
 
 /// The host of every planner of a fleet on one machine.
@@ -170,13 +217,16 @@ pub struct Report {
     #[serde(default)]
     pub latency_by_host: Vec<HostLatency>,
     pub planner_outages: Vec<Outage>,
+    /// Planners the world held stopped (`--stop`), in order.
+    #[serde(default)]
+    pub planner_stops: Vec<PlannerStop>,
     /// The first contact events, for a person to look at.
     pub collision_events: Vec<ContactEvent>,
 }
 
 /// The top-level keys of `report.json`, in order. The README documents
 /// each; a test checks this list against the struct and the README.
-pub const REPORT_KEYS: [&str; 27] = [
+pub const REPORT_KEYS: [&str; 28] = [
     "scenario",
     "fleet",
     "outcome",
@@ -203,6 +253,7 @@ pub const REPORT_KEYS: [&str; 27] = [
     "latency_us",
     "latency_by_host",
     "planner_outages",
+    "planner_stops",
     "collision_events",
 ];
 
@@ -236,6 +287,7 @@ impl Report {
             latency_us: Latency::default(),
             latency_by_host: Vec::new(),
             planner_outages: Vec::new(),
+            planner_stops: Vec::new(),
             collision_events: Vec::new(),
         }
     }
