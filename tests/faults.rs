@@ -428,6 +428,54 @@ fn stop_schedules_are_reproducible() {
     assert_eq!(r.per_robot[4].stopped_ticks, 2);
 }
 
+/// `--chaos RATE --restart-after 2` on crowd-20: the kills fall where the
+/// seeded schedule says, each on a robot still on its way is an outage
+/// dated exactly (killed and detected at its tick, back two ticks later),
+/// a kill of an arrived robot's planner changes nothing, every robot
+/// arrives and nothing collides. Returns trajectory.csv.
+fn chaos_on_crowd_20(test: &str, extra: &[&str]) -> String {
+    let dir = tmp();
+    let mut args = vec!["--chaos", "20", "--restart-after", "2"];
+    args.extend_from_slice(extra);
+    let run = run_fleet(test, "crowd-20", &args, dir.path());
+    let r = run.report();
+    assert!(run.status.success(), "{r:#?}\n{}", run.stderr);
+    assert!(r.all_arrived && r.collisions == 0, "{r:#?}");
+    let scenario = shared::scenario::Scenario::load("crowd-20").unwrap();
+    let kills = shared::faults::chaos_kills(scenario.seed, 20, 20.0, scenario.world.max_ticks, 3);
+    let expected: Vec<Outage> = kills
+        .iter()
+        .filter(|k| k.tick <= r.ticks)
+        .filter(|k| {
+            r.per_robot[k.robot as usize]
+                .arrived_tick
+                .is_none_or(|t| t > k.tick)
+        })
+        .map(|k| Outage {
+            robot: k.robot,
+            host: "local".into(),
+            killed_tick: k.tick,
+            detected_tick: k.tick,
+            restarted_tick: Some(k.tick + 2),
+        })
+        .collect();
+    assert!(expected.len() >= 3, "the schedule kills a few: {kills:?}");
+    assert_eq!(r.planner_outages, expected);
+    run.trajectory()
+}
+
+#[test]
+fn chaos_in_lockstep_is_reproducible() {
+    let a = chaos_on_crowd_20("chaos-a", &[]);
+    let b = chaos_on_crowd_20("chaos-b", &[]);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn chaos_in_real_time() {
+    chaos_on_crowd_20("chaos-rt", &["--rate", "10"]);
+}
+
 /// If the world of a `fleet run` dies, the whole fleet ends (exit 1), what
 /// it published is on disk, and a fleet of the same name starts again
 /// afterwards.

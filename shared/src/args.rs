@@ -6,6 +6,16 @@
 pub const RATE_RANGE: std::ops::RangeInclusive<f64> = 0.001..=100_000.0;
 
 /// A tick rate in Hz, within [`RATE_RANGE`].
+/// `--chaos RATE`: kills per 100 ticks, a finite number from 0 up.
+pub fn chaos_rate(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(rate) if rate.is_finite() && rate >= 0.0 => Ok(rate),
+        _ => Err(format!(
+            "{text:?} is not a rate of kills per 100 ticks (a number from 0 up, e.g. 2)"
+        )),
+    }
+}
+
 pub fn tick_rate(text: &str) -> Result<f64, String> {
     let hz: f64 = text
         .trim()

@@ -129,6 +129,38 @@ pub fn random_kills(seed: u64, robots: u32, count: u32, last_tick: u64) -> Vec<K
     kills
 }
 
+/// `--chaos RATE`: kills at RATE per 100 ticks on average over ticks
+/// `1..=last_tick`, drawn from `seed` (the same seed gives the same
+/// schedule). Each tick has RATE/100 kills on average, its whole part for
+/// sure and one more with the probability of its fraction. A robot is
+/// never killed again within `spacing` ticks of its last kill, so its
+/// restarted planner is back first; a tick with no such robot left kills
+/// fewer.
+pub fn chaos_kills(seed: u64, robots: u32, rate: f64, last_tick: u64, spacing: u64) -> Vec<Kill> {
+    let per_tick = rate.max(0.0) / 100.0;
+    let (whole, fraction) = (per_tick.floor() as u64, per_tick.fract());
+    let mut last_killed = vec![None::<u64>; robots as usize];
+    let mut kills = Vec::new();
+    for tick in 1..=last_tick {
+        let draw = |k: u32| crate::seed::step_seed(seed ^ 0x6368_616f_732d_6b6c, k, tick); // "chaos-kl"
+                                                                                           // 53 random bits as a number in [0, 1).
+        let unit = |bits: u64| (bits >> 11) as f64 / (1u64 << 53) as f64;
+        let count = whole + u64::from(unit(draw(u32::MAX)) < fraction);
+        for k in 0..count {
+            let ready: Vec<u32> = (0..robots)
+                .filter(|&r| last_killed[r as usize].is_none_or(|t| tick >= t + spacing))
+                .collect();
+            if ready.is_empty() {
+                break;
+            }
+            let robot = ready[(draw(k as u32) % ready.len() as u64) as usize];
+            last_killed[robot as usize] = Some(tick);
+            kills.push(Kill { robot, tick });
+        }
+    }
+    kills
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -139,6 +171,36 @@ mod tests {
         assert!("2".parse::<Kill>().is_err());
         assert!("x@3".parse::<Kill>().is_err());
         assert_eq!(Kill { robot: 4, tick: 5 }.to_string(), "4@5");
+    }
+
+    #[test]
+    fn chaos_kills_come_at_their_rate_seeded_and_spaced() {
+        let a = chaos_kills(7, 100, 2.0, 18_000, 3);
+        assert_eq!(a, chaos_kills(7, 100, 2.0, 18_000, 3));
+        assert_ne!(a, chaos_kills(8, 100, 2.0, 18_000, 3));
+        // 360 expected; the binomial's standard deviation is about 19.
+        assert!((300..=420).contains(&a.len()), "{}", a.len());
+        assert!(a.windows(2).all(|w| w[0].tick <= w[1].tick));
+        assert!(a
+            .iter()
+            .all(|k| k.robot < 100 && (1..=18_000).contains(&k.tick)));
+        for robot in 0..100 {
+            let ticks: Vec<u64> = a
+                .iter()
+                .filter(|k| k.robot == robot)
+                .map(|k| k.tick)
+                .collect();
+            assert!(
+                ticks.windows(2).all(|w| w[1] >= w[0] + 3),
+                "{robot}: {ticks:?}"
+            );
+        }
+        // More than one a tick: the whole part for sure.
+        let dense = chaos_kills(1, 50, 250.0, 10, 1);
+        assert!(dense.len() >= 20, "{}", dense.len());
+        // Spacing wins over the rate when there are too few robots.
+        assert_eq!(chaos_kills(1, 2, 300.0, 1, 5).len(), 2);
+        assert!(chaos_kills(1, 10, 0.0, 1000, 1).is_empty());
     }
 
     #[test]

@@ -252,8 +252,20 @@ impl Fleet {
             }
         }
         if !plan.kills.is_empty() {
-            let list: Vec<String> = plan.kills.iter().map(|k| k.to_string()).collect();
-            println!("fault injection: SIGKILL planners at {}", list.join(" "));
+            let list: Vec<String> = plan
+                .kills
+                .iter()
+                .take(SHOWN)
+                .map(|k| k.to_string())
+                .collect();
+            let more = match plan.kills.len().saturating_sub(SHOWN) {
+                0 => String::new(),
+                more => format!(" and {more} more"),
+            };
+            println!(
+                "fault injection: SIGKILL planners at {}{more}",
+                list.join(" ")
+            );
         }
         if !plan.stops.is_empty() {
             let list: Vec<String> = plan.stops.iter().map(|s| s.to_string()).collect();

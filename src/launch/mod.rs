@@ -61,6 +61,12 @@ pub struct RunArgs {
     /// from the scenario seed.
     #[arg(long, value_name = "K")]
     pub kill_random: Option<u32>,
+    /// Fault injection: SIGKILL random planners throughout the run, RATE
+    /// kills per 100 ticks on average (e.g. 2), drawn from the scenario
+    /// seed, so a lockstep run is reproducible. Needs --restart-after; a
+    /// robot is not killed again before its planner is back.
+    #[arg(long, value_name = "RATE", value_parser = shared::args::chaos_rate, requires = "restart_after")]
+    pub chaos: Option<f64>,
     /// Fault injection: SIGSTOP robot ROBOT's planner just before tick TICK
     /// and SIGCONT it TICKS ticks later (repeatable), e.g. --stop 3@10:5: a
     /// hung planner. Its robot holds; it is not lost, and is taken back when
@@ -140,6 +146,7 @@ impl RunArgs {
             deadline_ms: 1000,
             kills: Vec::new(),
             kill_random: None,
+            chaos: None,
             stops: Vec::new(),
             slow: Vec::new(),
             restart_after: None,
@@ -171,6 +178,7 @@ impl RunArgs {
         opt("--max-ticks", self.max_ticks.map(|t| t.to_string()));
         opt("--fleet", self.fleet.clone());
         opt("--kill-random", self.kill_random.map(|k| k.to_string()));
+        opt("--chaos", self.chaos.map(|r| r.to_string()));
         opt("--restart-after", self.restart_after.map(|t| t.to_string()));
         opt(
             "--sample-memory-at",
@@ -259,6 +267,16 @@ impl Plan {
                 longest_straight_run(&scenario),
             ));
         }
+        if let (Some(rate), Some(after)) = (args.chaos, args.restart_after) {
+            kills.extend(shared::faults::chaos_kills(
+                scenario.seed,
+                robots as u32,
+                rate,
+                scenario.world.max_ticks,
+                after + 1,
+            ));
+            kills.sort_by_key(|k| (k.tick, k.robot));
+        }
         let mut faults = vec![None; robots];
         for f in &args.planner_fault {
             let slot = faults.get_mut(f.robot as usize).ok_or_else(|| {
@@ -311,10 +329,10 @@ impl Plan {
             ))
             .into());
         }
-        if args.kill_random.is_some() && !remote.is_empty() {
+        if (args.kill_random.is_some() || args.chaos.is_some()) && !remote.is_empty() {
             return Err(BadInput(
-                "--kill-random draws from every robot, some of which plan on joined hosts; \
-                 with --remote, give --kill ROBOT@TICK for local robots"
+                "--kill-random and --chaos draw from every robot, some of which plan on \
+                 joined hosts; with --remote, give --kill ROBOT@TICK for local robots"
                     .into(),
             )
             .into());
@@ -583,6 +601,7 @@ mod tests {
             deadline_ms: 300,
             kills: vec!["2@3".parse().unwrap()],
             kill_random: Some(2),
+            chaos: Some(2.5),
             stops: vec!["3@10:5".parse().unwrap()],
             slow: vec!["2:300".parse().unwrap()],
             restart_after: Some(3),
