@@ -113,6 +113,10 @@ struct PlannerTrack {
     round_trip_sum_ns: u64,
     round_trip_count: u64,
     round_trip_max_ns: u64,
+    /// The goal it heads for; a new one (`world.shuttle`) means it got
+    /// there and turned round: one more leg.
+    goal: [f64; 2],
+    legs: u64,
     /// The index in `stops` of its stop not yet answered.
     open_stop: Option<usize>,
 }
@@ -287,7 +291,13 @@ impl Observer {
             self.path_length = vec![0.0; robots.len()];
             self.arrived_tick = vec![None; robots.len()];
             self.open_outage = vec![None; robots.len()];
-            self.planners = vec![PlannerTrack::default(); robots.len()];
+            self.planners = robots
+                .iter()
+                .map(|r| PlannerTrack {
+                    goal: r.goal,
+                    ..PlannerTrack::default()
+                })
+                .collect();
             self.lost_seen = vec![NO_TICK; robots.len()];
             if !self.hosts.is_empty() {
                 let hosts = &mut self.hosts;
@@ -420,7 +430,12 @@ impl Observer {
                 }
             }
             self.track_planner(i, r, tick);
-            if status == Some(RobotStatus::Arrived) && self.arrived_tick[i].is_none() {
+            let turned = r.goal != self.planners[i].goal;
+            if turned {
+                self.planners[i].goal = r.goal;
+                self.planners[i].legs += 1;
+            }
+            if (status == Some(RobotStatus::Arrived) || turned) && self.arrived_tick[i].is_none() {
                 self.arrived_tick[i] = Some(tick);
             }
             let s = &mut self.stall[i];
@@ -657,6 +672,7 @@ impl Observer {
                             n => track.round_trip_sum_ns as f64 / n as f64 / 1e3,
                         },
                         round_trip_max_us: track.round_trip_max_ns as f64 / 1e3,
+                        legs: track.legs,
                         ..RobotReport::new(
                             i as u32,
                             self.arrived_tick[i],

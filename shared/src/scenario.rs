@@ -46,6 +46,10 @@ pub struct WorldConfig {
     pub kinematics: Kinematics,
     /// rad/s, for `unicycle`.
     pub max_turn_rate: f64,
+    /// Robots go back and forth: one that reaches its goal turns round for
+    /// its start, and so on until `max_ticks`. Its first arrival is its
+    /// arrival. For long runs (`fleet soak`).
+    pub shuttle: bool,
 }
 
 impl Default for WorldConfig {
@@ -56,6 +60,7 @@ impl Default for WorldConfig {
             goal_tolerance: 0.1,
             kinematics: Kinematics::Unicycle,
             max_turn_rate: std::f64::consts::PI,
+            shuttle: false,
         }
     }
 }

@@ -40,6 +40,12 @@ pub struct RunArgs {
     /// Override the scenario's world.max_ticks.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_ticks: Option<u64>,
+    /// Robots go back and forth between start and goal until max_ticks
+    /// (sets the scenario's world.shuttle): a long run that keeps moving.
+    /// A robot's first arrival counts as its arrival; `legs` in per_robot
+    /// counts the rest.
+    #[arg(long)]
+    pub shuttle: bool,
     /// Fleet name (default <scenario>-<launcher pid>); two fleets with
     /// different names run side by side.
     #[arg(long)]
@@ -83,7 +89,8 @@ pub struct RunArgs {
     #[arg(long, value_name = "TICKS")]
     pub restart_after: Option<u64>,
     /// Test fixture: start robot ROBOT's planner misbehaving (ROBOT:FAULT,
-    /// FAULT one of crash-at=N, hang, nan, far, wrong-id, late-ms=N).
+    /// FAULT one of crash-at=N, exit-at=N, hang, nan, far, wrong-id,
+    /// late-ms=N).
     #[arg(long, value_name = "ROBOT:FAULT", hide = true)]
     pub planner_fault: Vec<PlannerFault>,
     /// Write memory.json: the RSS and PSS of every process of the fleet,
@@ -140,6 +147,7 @@ impl RunArgs {
             rate: None,
             seed: None,
             max_ticks: None,
+            shuttle: false,
             fleet: None,
             quiet: false,
             no_plot: false,
@@ -200,6 +208,9 @@ impl RunArgs {
         for fault in &self.planner_fault {
             a.extend(["--planner-fault".into(), fault.to_string()]);
         }
+        if self.shuttle {
+            a.push("--shuttle".into());
+        }
         if self.quiet {
             a.push("--quiet".into());
         }
@@ -247,6 +258,7 @@ impl Plan {
         if let Some(max_ticks) = args.max_ticks {
             scenario.world.max_ticks = max_ticks;
         }
+        scenario.world.shuttle |= args.shuttle;
         let robots = scenario.robots.len();
         // Before any child starts: a world that runs out of descriptors
         // half-way through its services would leave planners waiting.
@@ -400,7 +412,7 @@ fn longest_straight_run(scenario: &Scenario) -> u64 {
         .max(1)
 }
 
-fn default_out_dir(name: &str) -> PathBuf {
+pub(crate) fn default_out_dir(name: &str) -> PathBuf {
     let secs = SystemTime::now()
         .duration_since(SystemTime::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
@@ -596,6 +608,7 @@ mod tests {
             seed: Some(3),
             max_ticks: Some(40),
             fleet: Some("f-1".into()),
+            shuttle: true,
             quiet: true,
             no_plot: true,
             deadline_ms: 300,

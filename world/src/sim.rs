@@ -320,9 +320,21 @@ impl Sim {
 
     fn update_arrivals(&mut self) {
         let tolerance = self.scenario.world.goal_tolerance;
-        for robot in &mut self.robots {
+        let shuttle = self.scenario.world.shuttle;
+        for (robot, spec) in self.robots.iter_mut().zip(&self.scenario.robots) {
             let d = (robot.position[0] - robot.goal[0]).hypot(robot.position[1] - robot.goal[1]);
-            if d < tolerance {
+            if d >= tolerance {
+                continue;
+            }
+            if shuttle {
+                // Turn round: the state's new goal is how readers (the
+                // monitor, the planner) learn of the arrival.
+                robot.goal = if robot.goal == spec.goal {
+                    spec.start
+                } else {
+                    spec.goal
+                };
+            } else {
                 robot.status = RobotStatus::Arrived as u32;
                 robot.velocity = [0.0; 2];
             }
@@ -485,6 +497,38 @@ mod tests {
             (s.robot(0).plan_arrival_ns, s.robot(0).plan_send_ns),
             (0, 0),
             "and has no plan its state could be read as"
+        );
+    }
+
+    #[test]
+    fn a_shuttle_turns_round_at_each_end_until_max_ticks() {
+        let mut s = sim(&ONE.replace("max_ticks = 5", "max_ticks = 40\nshuttle = true"));
+        let mut turns = Vec::new();
+        for t in 0..40 {
+            let r = *s.robot(0);
+            let (dx, dy) = (r.goal[0] - r.position[0], r.goal[1] - r.position[1]);
+            let step = 0.146_f64.min(dx.hypot(dy));
+            let k = step / dx.hypot(dy).max(1e-12);
+            s.step(&[Some(AcceptedPlan {
+                plan: plan(0, t, [r.position[0] + k * dx, r.position[1] + k * dy]),
+                arrival_ns: 0,
+            })]);
+            if s.robot(0).goal != r.goal {
+                turns.push((s.tick, s.robot(0).goal));
+            }
+            assert!(s.expects_plan(0) && !s.all_arrived());
+        }
+        assert!(s.finished(), "only max_ticks ends a shuttle run");
+        // 1 m at 0.146 m a tick, within 0.1 m: 7 ticks a leg.
+        assert_eq!(
+            turns,
+            vec![
+                (7, [0.0, 0.0]),
+                (14, [1.0, 0.0]),
+                (21, [0.0, 0.0]),
+                (28, [1.0, 0.0]),
+                (35, [0.0, 0.0])
+            ]
         );
     }
 

@@ -88,6 +88,10 @@ pub struct RobotReport {
     pub round_trip_mean_us: f64,
     #[serde(default)]
     pub round_trip_max_us: f64,
+    /// With `world.shuttle`: how many times it reached the end it was
+    /// heading for (its first is `arrived_tick`); 0 otherwise.
+    #[serde(default)]
+    pub legs: u64,
 }
 
 impl RobotReport {
@@ -104,6 +108,7 @@ impl RobotReport {
             stopped_ticks: 0,
             round_trip_mean_us: 0.0,
             round_trip_max_us: 0.0,
+            legs: 0,
         }
     }
 }
