@@ -11,6 +11,9 @@ use std::time::Duration;
 pub enum Fault {
     /// Abort the process (no cleanup) when asked for a plan at this tick.
     CrashAt(u64),
+    /// Exit in order, with exit code 1, when asked for a plan at this
+    /// tick: a planner that gives up on an error of its own.
+    ExitAt(u64),
     /// Never answer, but stay alive.
     Hang,
     /// Answer with NaN targets.
@@ -35,6 +38,7 @@ impl std::str::FromStr for Fault {
         };
         Ok(match kind {
             "crash-at" => Self::CrashAt(number()?),
+            "exit-at" => Self::ExitAt(number()?),
             "hang" => Self::Hang,
             "nan" => Self::Nan,
             "far" => Self::Far,
@@ -49,6 +53,7 @@ impl fmt::Display for Fault {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::CrashAt(t) => write!(f, "crash-at={t}"),
+            Self::ExitAt(t) => write!(f, "exit-at={t}"),
             Self::Hang => f.write_str("hang"),
             Self::Nan => f.write_str("nan"),
             Self::Far => f.write_str("far"),
@@ -66,12 +71,15 @@ pub enum OnTick {
     Skip,
     /// Die now, leaving everything as it is.
     Crash,
+    /// Leave now, in order, as failed.
+    Exit,
 }
 
 /// What `fault` makes of the request to plan tick `tick`.
 pub fn on_tick(fault: Option<Fault>, tick: u64) -> OnTick {
     match fault {
         Some(Fault::CrashAt(t)) if tick >= t => OnTick::Crash,
+        Some(Fault::ExitAt(t)) if tick >= t => OnTick::Exit,
         Some(Fault::Hang) => OnTick::Skip,
         _ => OnTick::Plan,
     }
@@ -97,6 +105,7 @@ mod tests {
     fn faults_parse_and_print_back() {
         for (text, fault) in [
             ("crash-at=3", Fault::CrashAt(3)),
+            ("exit-at=4", Fault::ExitAt(4)),
             ("late-ms=250", Fault::LateMs(250)),
             ("hang", Fault::Hang),
             ("nan", Fault::Nan),
@@ -114,6 +123,8 @@ mod tests {
     fn a_crash_waits_for_its_tick() {
         assert_eq!(on_tick(Some(Fault::CrashAt(3)), 2), OnTick::Plan);
         assert_eq!(on_tick(Some(Fault::CrashAt(3)), 3), OnTick::Crash);
+        assert_eq!(on_tick(Some(Fault::ExitAt(3)), 2), OnTick::Plan);
+        assert_eq!(on_tick(Some(Fault::ExitAt(3)), 4), OnTick::Exit);
         assert_eq!(on_tick(Some(Fault::Hang), 0), OnTick::Skip);
         assert_eq!(on_tick(None, 0), OnTick::Plan);
     }

@@ -287,6 +287,13 @@ impl Planner {
                 );
                 std::process::abort();
             }
+            OnTick::Exit => {
+                eprintln!(
+                    "planner {}: exiting on purpose at tick {}",
+                    self.robot, header.tick
+                );
+                return Ok(Some(shared::exit::FAILED));
+            }
         }
         let snapshot = Snapshot {
             tick: header.tick,
