@@ -11,6 +11,7 @@ pub mod plot;
 pub mod recorded;
 #[cfg(feature = "remote")]
 pub mod remote;
+pub mod soak;
 pub mod suite;
 pub mod summary;
 pub mod watch;

@@ -256,6 +256,72 @@ fn gap_measures_each_step_of_a_run_against_the_exact_minimum() {
 
 /// `fleet bench --json`: a row per size with every documented key, a
 /// floor measured beside it, and nothing left behind.
+/// `fleet soak`, briefly: robots shuttling in real time with planners
+/// killed throughout. Every sample is a whole row of soak.csv, soak.json
+/// judges each quantity, the run kept moving (every robot did several
+/// legs) and every kill was an outage that ended; nothing is left behind.
+#[test]
+fn soak_watches_a_fleet_with_chaos_for_growth() {
+    let dir = tmp();
+    let fleet_name = common::fleet_name("soak");
+    let out = dir.path().join("soak");
+    let args = [
+        "soak",
+        "crowd-20",
+        "--minutes",
+        "0.3",
+        "--every-s",
+        "2",
+        "--chaos",
+        "20",
+        "--fleet",
+        &fleet_name,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let run = fleet(&args, dir.path());
+    let printed = text(&run.stdout);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{printed}\n{}",
+        text(&run.stderr)
+    );
+    assert!(printed.contains("PASS  soak of crowd-20"), "{printed}");
+    let soak: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("soak.json")).unwrap()).unwrap();
+    assert_eq!(soak["passed"], true, "{soak:#}");
+    assert_eq!(soak["collisions"], 0);
+    assert!(soak["outages"].as_u64().unwrap() >= 3, "{soak:#}");
+    assert_eq!(soak["outages_not_back"], 0, "{soak:#}");
+    let trends = soak["trends"].as_array().unwrap();
+    assert!(trends
+        .iter()
+        .any(|t| t["name"] == "world_rss_kib" && t["early"].as_f64().unwrap() > 0.0));
+    let csv = std::fs::read_to_string(out.join("soak.csv")).unwrap();
+    let mut lines = csv.lines();
+    let columns = lines.next().unwrap().split(',').count();
+    let rows: Vec<&str> = lines.collect();
+    assert!(rows.len() >= 6, "{csv}");
+    assert_eq!(soak["samples"], rows.len());
+    assert!(
+        rows.iter().all(|r| r.split(',').count() == columns),
+        "{csv}"
+    );
+    assert!(out.join("soak.svg").is_file());
+    let report = common::report_of(&out.join("run"), &printed);
+    assert!(report.ticks >= 170, "{report:#?}");
+    assert!(
+        report.per_robot.iter().all(|r| r.legs >= 2),
+        "{:#?}",
+        report.per_robot
+    );
+    common::assert_nothing_left(&fleet_name, &common::pids_of(&out.join("run")));
+
+    let bad = fleet(&["soak", "--minutes", "0"], dir.path());
+    assert_eq!(bad.status.code(), Some(2), "{}", text(&bad.stderr));
+}
+
 #[test]
 fn bench_measures_each_size_beside_its_floor() {
     let dir = tmp();

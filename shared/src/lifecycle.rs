@@ -267,7 +267,7 @@ pub fn live_node_pid(node: &Node<Ipc>, name: &str) -> Option<i32> {
 
 /// A `/proc/PID/<file>` field in kB (`VmRSS:` of `status`, `Pss:` of
 /// `smaps_rollup`).
-fn proc_kib(pid: u32, file: &str, field: &str) -> Option<u64> {
+pub fn proc_kib(pid: u32, file: &str, field: &str) -> Option<u64> {
     let text = std::fs::read_to_string(format!("/proc/{pid}/{file}")).ok()?;
     let line = text.lines().find(|l| l.starts_with(field))?;
     line.split_whitespace().nth(1)?.parse().ok()

@@ -13,6 +13,7 @@ use clap::{Parser, Subcommand};
 ///   fleet bench --robots 10,100 --ticks 500
 ///   fleet suite --planners eabc,orca --json suite.json
 ///   fleet scenarios
+///   fleet soak --minutes 30           # a long run with chaos, watched for growth
 ///   fleet run paper-4 --remote hostb=3,4 --listen tcp/0.0.0.0:7447   # --features remote
 ///   fleet join tcp/192.168.1.10:7447 --fleet NAME --robots 3,4       # on hostb
 ///
@@ -81,6 +82,24 @@ pub enum Command {
     /// 2 bad arguments.
     #[command(verbatim_doc_comment)]
     Gap(crate::gap::GapArgs),
+    /// A long real-time run with planners killed throughout, watched for
+    /// growth: memory, open files, shared-memory files, ticks/s, round
+    /// trip and outages, sampled every few seconds.
+    ///
+    /// The robots shuttle between start and goal until the time is up;
+    /// `--chaos` kills planners and `--restart-after` brings them back.
+    /// Writes soak.csv (one row per sample), soak.json (early against late
+    /// for each quantity, and the run's collisions and outages) and
+    /// soak.svg, and keeps the run's directory under run/.
+    ///
+    /// Examples:
+    ///   fleet soak --minutes 30                     # 100 robots, 10 Hz, chaos 2
+    ///   fleet soak crowd-20 --minutes 2 --every-s 5
+    ///
+    /// Exit codes: 0 nothing grew and nothing collided, 1 something grew,
+    /// collided or the run failed, 2 bad input, 130 Ctrl-C, 143 SIGTERM.
+    #[command(verbatim_doc_comment)]
+    Soak(crate::soak::SoakArgs),
     /// The floor's publisher (started by `fleet bench`).
     #[command(hide = true)]
     FloorPublisher(crate::bench::floor::FloorPublisherArgs),
@@ -204,6 +223,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Bench(args) => crate::bench::run(args),
         Command::Suite(args) => crate::suite::run(args),
         Command::Gap(args) => crate::gap::run(args),
+        Command::Soak(args) => crate::soak::run(args),
         Command::FloorPublisher(args) => crate::bench::floor::publisher(args),
         Command::FloorSubscriber(args) => crate::bench::floor::subscriber(args),
         #[cfg(feature = "remote")]

@@ -118,22 +118,9 @@ impl FaultSchedule {
     /// SIGSTOPs robot `robot`'s planner and makes sure it has stopped, so
     /// it cannot answer the tick about to be published.
     fn stop_planner(&mut self, node: &Node<Ipc>, sim: &mut Sim, robot: usize) {
-        let Some(pid) = lifecycle::live_node_pid(node, &node_names::planner(robot as u32)) else {
-            warn!(
-                robot,
-                tick = sim.tick,
-                "scheduled stop: robot has no live planner"
-            );
+        let Some(pid) = signal_planner(node, sim, robot, libc::SIGSTOP, "stop") else {
             return;
         };
-        info!(
-            robot,
-            pid,
-            tick = sim.tick,
-            "fault injection: SIGSTOP to the planner"
-        );
-        // SAFETY: kill(2) with a pid iceoryx2 reported for this fleet's node.
-        unsafe { libc::kill(pid, libc::SIGSTOP) };
         self.stopped.push((robot, pid));
         sim.set_stopped(robot, true);
         let until = Instant::now() + Duration::from_secs(2);
@@ -175,23 +162,11 @@ impl Drop for FaultSchedule {
 /// `deadline`, so the planner's own history (its deadlock breaker) is the
 /// same in every run of the seed.
 fn await_stale_answer(waitset: &WaitSet<Ipc>, ports: &Ports, robot: usize, deadline: Duration) {
-    let until = Instant::now() + deadline;
-    while !ports.plans[robot].has_samples().unwrap_or(true) && shared::signals::received().is_none()
-    {
-        let now = Instant::now();
-        if now >= until {
-            warn!(
-                robot,
-                "the continued planner did not answer within the deadline"
-            );
-            return;
-        }
-        let _ = waitset.wait_and_process_once_with_timeout(
-            |_| {
-                let _ = ports.ready.try_wait(|_| {});
-                CallbackProgression::Continue
-            },
-            (until - now).min(Duration::from_millis(5)),
+    let answered = || ports.plans[robot].has_samples().unwrap_or(true);
+    if !await_planner(waitset, ports, deadline, answered) {
+        warn!(
+            robot,
+            "the continued planner did not answer within the deadline"
         );
     }
 }
@@ -200,22 +175,9 @@ fn await_stale_answer(waitset: &WaitSet<Ipc>, ports: &Ports, robot: usize, deadl
 /// sure it is dead, so it cannot answer this tick: the outcome does not
 /// depend on how fast the kill lands.
 fn kill_planner(node: &Node<Ipc>, sim: &mut Sim, robot: usize) {
-    let Some(pid) = lifecycle::live_node_pid(node, &node_names::planner(robot as u32)) else {
-        warn!(
-            robot,
-            tick = sim.tick,
-            "scheduled kill: robot has no live planner"
-        );
+    let Some(pid) = signal_planner(node, sim, robot, libc::SIGKILL, "kill") else {
         return;
     };
-    info!(
-        robot,
-        pid,
-        tick = sim.tick,
-        "fault injection: SIGKILL to the planner"
-    );
-    // SAFETY: kill(2) with a pid iceoryx2 reported for this fleet's node.
-    unsafe { libc::kill(pid, libc::SIGKILL) };
     sim.mark_killed(robot);
     let until = Instant::now() + Duration::from_secs(2);
     while lifecycle::pid_alive(pid) && Instant::now() < until {
@@ -223,20 +185,62 @@ fn kill_planner(node: &Node<Ipc>, sim: &mut Sim, robot: usize) {
     }
 }
 
+/// Sends `signal` to robot `robot`'s live planner for a scheduled `fault`
+/// (`kill`, `stop`); its pid, or None (said in a warning) if the robot
+/// has no live planner.
+fn signal_planner(
+    node: &Node<Ipc>,
+    sim: &Sim,
+    robot: usize,
+    signal: i32,
+    fault: &str,
+) -> Option<i32> {
+    let Some(pid) = lifecycle::live_node_pid(node, &node_names::planner(robot as u32)) else {
+        warn!(
+            robot,
+            tick = sim.tick,
+            "scheduled {fault}: robot has no live planner"
+        );
+        return None;
+    };
+    info!(
+        robot,
+        pid,
+        tick = sim.tick,
+        signal,
+        "fault injection: {fault} the planner"
+    );
+    // SAFETY: kill(2) with a pid iceoryx2 reported for this fleet's node.
+    unsafe { libc::kill(pid, signal) };
+    Some(pid)
+}
+
 /// Holds the tick until robot `robot`'s restarted planner has a publisher,
 /// at most `deadline` (or until a signal).
 fn await_rejoin(waitset: &WaitSet<Ipc>, ports: &Ports, robot: usize, deadline: Duration) {
+    if !await_planner(waitset, ports, deadline, || ports.has_planner(robot)) {
+        warn!(
+            robot,
+            "the restarted planner did not join within the deadline"
+        );
+    }
+}
+
+/// Waits until `done`, at most `deadline`; false if it was not. A planner
+/// that joins or answers rings the plan event, which wakes the wait; a
+/// signal ends it at once (as done: the run is stopping).
+fn await_planner(
+    waitset: &WaitSet<Ipc>,
+    ports: &Ports,
+    deadline: Duration,
+    done: impl Fn() -> bool,
+) -> bool {
     let until = Instant::now() + deadline;
-    while !ports.has_planner(robot) && shared::signals::received().is_none() {
+    while !done() && shared::signals::received().is_none() {
         let now = Instant::now();
         if now >= until {
-            warn!(
-                robot,
-                "the restarted planner did not join within the deadline"
-            );
-            return;
+            return false;
         }
-        // The new planner says hello on the plan event.
         let _ = waitset.wait_and_process_once_with_timeout(
             |_| {
                 let _ = ports.ready.try_wait(|_| {});
@@ -245,6 +249,7 @@ fn await_rejoin(waitset: &WaitSet<Ipc>, ports: &Ports, robot: usize, deadline: D
             (until - now).min(Duration::from_millis(5)),
         );
     }
+    true
 }
 
 #[cfg(test)]

@@ -1,0 +1,286 @@
+//! One look at a running fleet from outside: its processes through
+//! `/proc`, its files in `/dev/shm` and `/tmp/iceoryx2`, its ticks and
+//! round trips through the run directory the monitor keeps up to date.
+
+use shared::lifecycle::proc_kib;
+use shared::run_dir::RunDir;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// One row of `soak.csv`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Sample {
+    /// Seconds since the run was started.
+    pub t_s: f64,
+    pub tick: u64,
+    /// Over the time since the previous sample.
+    pub ticks_per_s: f64,
+    /// Over the ticks since the previous sample, µs.
+    pub round_trip_p50_us: f64,
+    pub round_trip_p99_us: f64,
+    pub processes: u64,
+    pub world_rss_kib: u64,
+    pub monitor_rss_kib: u64,
+    /// `fleet run` itself.
+    pub launcher_rss_kib: u64,
+    pub planner_rss_median_kib: u64,
+    pub planner_rss_max_kib: u64,
+    /// Every process of the fleet together, shared pages divided.
+    pub total_pss_kib: u64,
+    /// Descriptors open in all of them, and in each role (planners: the
+    /// most any one has).
+    pub open_files: u64,
+    pub world_files: u64,
+    pub monitor_files: u64,
+    pub launcher_files: u64,
+    pub planner_files_max: u64,
+    /// Every file there, not only this fleet's: a leak by anything shows.
+    pub dev_shm_files: u64,
+    pub iceoryx2_files: u64,
+    /// Outages so far and collisions so far (report.json's checkpoint).
+    pub outages: u64,
+    pub collisions: u64,
+}
+
+/// The columns of `soak.csv`, in order.
+const COLUMNS: [&str; 21] = [
+    "t_s",
+    "tick",
+    "ticks_per_s",
+    "round_trip_p50_us",
+    "round_trip_p99_us",
+    "processes",
+    "world_rss_kib",
+    "monitor_rss_kib",
+    "launcher_rss_kib",
+    "planner_rss_median_kib",
+    "planner_rss_max_kib",
+    "total_pss_kib",
+    "open_files",
+    "world_files",
+    "monitor_files",
+    "launcher_files",
+    "planner_files_max",
+    "dev_shm_files",
+    "iceoryx2_files",
+    "outages",
+    "collisions",
+];
+
+impl Sample {
+    pub fn csv_header() -> String {
+        COLUMNS.join(",") + "\n"
+    }
+
+    /// The value of column `name`.
+    pub fn get(&self, name: &str) -> f64 {
+        match name {
+            "t_s" => self.t_s,
+            "tick" => self.tick as f64,
+            "ticks_per_s" => self.ticks_per_s,
+            "round_trip_p50_us" => self.round_trip_p50_us,
+            "round_trip_p99_us" => self.round_trip_p99_us,
+            "processes" => self.processes as f64,
+            "world_rss_kib" => self.world_rss_kib as f64,
+            "monitor_rss_kib" => self.monitor_rss_kib as f64,
+            "launcher_rss_kib" => self.launcher_rss_kib as f64,
+            "planner_rss_median_kib" => self.planner_rss_median_kib as f64,
+            "planner_rss_max_kib" => self.planner_rss_max_kib as f64,
+            "total_pss_kib" => self.total_pss_kib as f64,
+            "open_files" => self.open_files as f64,
+            "world_files" => self.world_files as f64,
+            "monitor_files" => self.monitor_files as f64,
+            "launcher_files" => self.launcher_files as f64,
+            "planner_files_max" => self.planner_files_max as f64,
+            "dev_shm_files" => self.dev_shm_files as f64,
+            "iceoryx2_files" => self.iceoryx2_files as f64,
+            "outages" => self.outages as f64,
+            "collisions" => self.collisions as f64,
+            _ => panic!("no soak column {name}"),
+        }
+    }
+
+    pub fn csv_row(&self) -> String {
+        COLUMNS
+            .iter()
+            .map(|c| {
+                let v = self.get(c);
+                if v.fract() == 0.0 {
+                    format!("{v:.0}")
+                } else {
+                    format!("{v:.3}")
+                }
+            })
+            .collect::<Vec<_>>()
+            .join(",")
+            + "\n"
+    }
+}
+
+/// Takes samples of the fleet under the `fleet run` process `launcher`.
+pub struct Sampler {
+    launcher: u32,
+    run: RunDir,
+    last: Option<(f64, u64)>,
+}
+
+impl Sampler {
+    pub fn new(launcher: u32, run: RunDir) -> Self {
+        Self {
+            launcher,
+            run,
+            last: None,
+        }
+    }
+
+    pub fn take(&mut self, t_s: f64) -> Sample {
+        let mut s = Sample {
+            t_s,
+            ..Sample::default()
+        };
+        let mut planners = Vec::new();
+        for pid in descendants(self.launcher) {
+            let Some(rss) = proc_kib(pid, "status", "VmRSS:") else {
+                continue; // gone meanwhile
+            };
+            s.processes += 1;
+            s.total_pss_kib += proc_kib(pid, "smaps_rollup", "Pss:").unwrap_or(0);
+            let files =
+                std::fs::read_dir(format!("/proc/{pid}/fd")).map_or(0, |d| d.count() as u64);
+            s.open_files += files;
+            let name = std::fs::read_to_string(format!("/proc/{pid}/comm")).unwrap_or_default();
+            match name.trim() {
+                "world" => (s.world_rss_kib, s.world_files) = (rss, files),
+                "monitor" => (s.monitor_rss_kib, s.monitor_files) = (rss, files),
+                "planner" => {
+                    planners.push(rss);
+                    s.planner_files_max = s.planner_files_max.max(files);
+                }
+                _ if pid == self.launcher => (s.launcher_rss_kib, s.launcher_files) = (rss, files),
+                _ => {}
+            }
+        }
+        planners.sort_unstable();
+        s.planner_rss_median_kib = planners.get(planners.len() / 2).copied().unwrap_or(0);
+        s.planner_rss_max_kib = planners.last().copied().unwrap_or(0);
+        s.dev_shm_files = count_files(Path::new("/dev/shm"));
+        s.iceoryx2_files = count_files(Path::new("/tmp/iceoryx2"));
+        if let Ok(report) = self.run.report() {
+            s.outages = report.planner_outages.len() as u64;
+            s.collisions = report.collisions;
+        }
+        // The ticks since the last sample, from the monitor's latency.csv.
+        let since = self.last.map_or(0, |(_, tick)| tick);
+        let mut round_trips: Vec<f64> = Vec::new();
+        let mut tick = since;
+        if let Ok(rows) = self.run.latency() {
+            for row in rows.iter().filter(|r| r.tick >= since) {
+                round_trips.push(row.round_trip_us);
+                tick = tick.max(row.tick);
+            }
+        }
+        round_trips.sort_by(f64::total_cmp);
+        let at = |q: f64| {
+            round_trips
+                .get(
+                    ((round_trips.len() as f64 * q) as usize)
+                        .min(round_trips.len().saturating_sub(1)),
+                )
+                .copied()
+                .unwrap_or(0.0)
+        };
+        s.round_trip_p50_us = at(0.5);
+        s.round_trip_p99_us = at(0.99);
+        s.tick = tick;
+        s.ticks_per_s = match self.last {
+            Some((t0, tick0)) if t_s > t0 => (tick - tick0) as f64 / (t_s - t0),
+            _ => tick as f64 / t_s.max(1e-9),
+        };
+        self.last = Some((t_s, tick));
+        s
+    }
+}
+
+/// `root` and every process descended from it, from `/proc/*/stat`.
+fn descendants(root: u32) -> Vec<u32> {
+    let mut children: HashMap<u32, Vec<u32>> = HashMap::new();
+    if let Ok(entries) = std::fs::read_dir("/proc") {
+        for entry in entries.flatten() {
+            let Some(pid) = entry
+                .file_name()
+                .to_str()
+                .and_then(|n| n.parse::<u32>().ok())
+            else {
+                continue;
+            };
+            let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+                continue;
+            };
+            // After the command name in parentheses: state, then ppid.
+            let ppid = stat
+                .rsplit(')')
+                .next()
+                .and_then(|rest| rest.split_whitespace().nth(1))
+                .and_then(|p| p.parse::<u32>().ok());
+            if let Some(ppid) = ppid {
+                children.entry(ppid).or_default().push(pid);
+            }
+        }
+    }
+    let mut all = vec![root];
+    let mut k = 0;
+    while k < all.len() {
+        if let Some(c) = children.get(&all[k]) {
+            all.extend(c);
+        }
+        k += 1;
+    }
+    all
+}
+
+/// Regular files under `dir`, however deep (0 if it does not exist).
+fn count_files(dir: &Path) -> u64 {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    entries
+        .flatten()
+        .map(|e| match e.file_type() {
+            Ok(t) if t.is_dir() => count_files(&e.path()),
+            Ok(_) => 1,
+            Err(_) => 0,
+        })
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_row_has_every_column_in_order() {
+        let s = Sample {
+            t_s: 10.5,
+            tick: 100,
+            world_rss_kib: 7,
+            ..Sample::default()
+        };
+        let header = Sample::csv_header();
+        let row = s.csv_row();
+        assert_eq!(header.split(',').count(), row.split(',').count());
+        assert!(row.starts_with("10.500,100,"), "{row}");
+        assert_eq!(s.get("world_rss_kib"), 7.0);
+    }
+
+    #[test]
+    fn this_process_is_its_own_descendant_and_counts_files() {
+        let me = std::process::id();
+        assert_eq!(descendants(me)[0], me);
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("a")).unwrap();
+        std::fs::write(dir.path().join("a/x"), "").unwrap();
+        std::fs::write(dir.path().join("y"), "").unwrap();
+        assert_eq!(count_files(dir.path()), 2);
+        assert_eq!(count_files(&dir.path().join("none")), 0);
+    }
+}
