@@ -7,6 +7,13 @@
 use std::fmt;
 use std::str::FromStr;
 
+/// The robot id `text` at the head of the argument `whole`.
+pub fn robot_id(text: &str, whole: &str) -> Result<u32, String> {
+    text.trim()
+        .parse()
+        .map_err(|_| format!("{text:?} in {whole:?} is not a robot id"))
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Kill {
     pub robot: u32,
@@ -19,10 +26,7 @@ impl FromStr for Kill {
         let (robot, tick) = s
             .split_once('@')
             .ok_or_else(|| format!("{s:?} is not ROBOT@TICK, e.g. 2@3"))?;
-        let robot = robot
-            .trim()
-            .parse()
-            .map_err(|_| format!("{robot:?} in {s:?} is not a robot id"))?;
+        let robot = robot_id(robot, s)?;
         let tick = tick
             .trim()
             .parse()
@@ -92,10 +96,7 @@ impl FromStr for Slow {
             .split_once(':')
             .ok_or_else(|| format!("{s:?} is not ROBOT:MS, e.g. 2:300"))?;
         Ok(Slow {
-            robot: robot
-                .trim()
-                .parse()
-                .map_err(|_| format!("{robot:?} in {s:?} is not a robot id"))?,
+            robot: robot_id(robot, s)?,
             ms: ms
                 .trim()
                 .parse()

@@ -123,9 +123,7 @@ impl FromStr for PlannerFault {
             .split_once(':')
             .ok_or_else(|| format!("{s:?} is not ROBOT:FAULT"))?;
         Ok(Self {
-            robot: robot
-                .parse()
-                .map_err(|_| format!("{robot:?} in {s:?} is not a robot id"))?,
+            robot: shared::faults::robot_id(robot, s)?,
             fault: fault.parse()?,
         })
     }
@@ -263,14 +261,11 @@ impl Plan {
         // Before any child starts: a world that runs out of descriptors
         // half-way through its services would leave planners waiting.
         shared::open_files::ensure_for(robots)?;
+        in_fleet("--kill", &args.kills, |k| k.robot, robots)?;
+        in_fleet("--planner-fault", &args.planner_fault, |f| f.robot, robots)?;
+        in_fleet("--stop", &args.stops, |s| s.robot, robots)?;
+        in_fleet("--slow", &args.slow, |s| s.robot, robots)?;
         let mut kills = args.kills.clone();
-        if let Some(bad) = kills.iter().find(|k| k.robot as usize >= robots) {
-            return Err(BadInput(format!(
-                "--kill {bad}: the scenario has {robots} robots (ids 0..{})",
-                robots - 1
-            ))
-            .into());
-        }
         if let Some(k) = args.kill_random {
             kills.extend(shared::faults::random_kills(
                 scenario.seed,
@@ -291,27 +286,11 @@ impl Plan {
         }
         let mut faults = vec![None; robots];
         for f in &args.planner_fault {
-            let slot = faults.get_mut(f.robot as usize).ok_or_else(|| {
-                BadInput(format!(
-                    "--planner-fault {f}: the scenario has {robots} robots"
-                ))
-            })?;
-            *slot = Some(f.fault);
-        }
-        let last_id = robots - 1;
-        if let Some(bad) = args.stops.iter().find(|s| s.robot as usize >= robots) {
-            return Err(BadInput(format!(
-                "--stop {bad}: the scenario has {robots} robots (ids 0..{last_id})"
-            ))
-            .into());
+            faults[f.robot as usize] = Some(f.fault);
         }
         let mut slow = vec![None; robots];
         for s in &args.slow {
-            let slot = slow.get_mut(s.robot as usize).ok_or_else(|| {
-                BadInput(format!(
-                    "--slow {s}: the scenario has {robots} robots (ids 0..{last_id})"
-                ))
-            })?;
+            let slot = &mut slow[s.robot as usize];
             if slot.is_some() || faults[s.robot as usize].is_some() {
                 return Err(BadInput(format!(
                     "--slow {s}: robot {} has another --slow or fault already",
@@ -334,13 +313,7 @@ impl Plan {
         if !remote.is_empty() && !cfg!(feature = "remote") {
             return Err(crate::cli::no_remote().into());
         }
-        if let Some(bad) = remote.iter().find(|&&r| r as usize >= robots) {
-            return Err(BadInput(format!(
-                "--remote {bad}: the scenario has {robots} robots (ids 0..{})",
-                robots - 1
-            ))
-            .into());
-        }
+        in_fleet("--remote", &remote, |&r| r, robots)?;
         if (args.kill_random.is_some() || args.chaos.is_some()) && !remote.is_empty() {
             return Err(BadInput(
                 "--kill-random and --chaos draw from every robot, some of which plan on \
@@ -349,27 +322,21 @@ impl Plan {
             )
             .into());
         }
-        if let Some(k) = kills.iter().find(|k| remote.contains(&k.robot)) {
-            return Err(BadInput(format!(
-                "--kill {k}: robot {} is planned on a joined host; kill its planner there",
-                k.robot
-            ))
-            .into());
-        }
-        if let Some(s) = args.stops.iter().find(|s| remote.contains(&s.robot)) {
-            return Err(BadInput(format!(
-                "--stop {s}: robot {} is planned on a joined host; stop its planner there",
-                s.robot
-            ))
-            .into());
-        }
-        if let Some(s) = args.slow.iter().find(|s| remote.contains(&s.robot)) {
-            return Err(BadInput(format!(
-                "--slow {s}: robot {} is planned on a joined host",
-                s.robot
-            ))
-            .into());
-        }
+        planned_here(
+            "--kill",
+            &kills,
+            |k| k.robot,
+            &remote,
+            "; kill its planner there",
+        )?;
+        planned_here(
+            "--stop",
+            &args.stops,
+            |s| s.robot,
+            &remote,
+            "; stop its planner there",
+        )?;
+        planned_here("--slow", &args.slow, |s| s.robot, &remote, "")?;
         let fleet = FleetName::new(
             &args
                 .fleet
@@ -393,6 +360,41 @@ impl Plan {
             hosts: args.remote.clone(),
             listen: args.listen.clone(),
         })
+    }
+}
+
+/// Refuses the first of `items` (given with `flag`) aimed at a robot a
+/// fleet of `robots` does not have.
+fn in_fleet<T: std::fmt::Display>(
+    flag: &str,
+    items: &[T],
+    robot: impl Fn(&T) -> u32,
+    robots: usize,
+) -> Result<(), BadInput> {
+    match items.iter().find(|item| robot(item) as usize >= robots) {
+        Some(bad) => Err(BadInput(format!(
+            "{flag} {bad}: the scenario has {robots} robots (ids 0..{})",
+            robots - 1
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// Refuses the first of `items` aimed at a robot planned on a joined host
+/// (`remote`), where this launcher has no planner to act on.
+fn planned_here<T: std::fmt::Display>(
+    flag: &str,
+    items: &[T],
+    robot: impl Fn(&T) -> u32,
+    remote: &[u32],
+    hint: &str,
+) -> Result<(), BadInput> {
+    match items.iter().find(|item| remote.contains(&robot(item))) {
+        Some(bad) => Err(BadInput(format!(
+            "{flag} {bad}: robot {} is planned on a joined host{hint}",
+            robot(bad)
+        ))),
+        None => Ok(()),
     }
 }
 
