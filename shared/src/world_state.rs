@@ -66,6 +66,18 @@ impl RobotStatus {
         }
     }
 
+    /// The status [`Self::name`] names.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [
+            Self::Moving,
+            Self::Arrived,
+            Self::Holding,
+            Self::PlannerLost,
+        ]
+        .into_iter()
+        .find(|s| s.name() == name)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Self::Moving => "moving",

@@ -3,6 +3,7 @@
 //! the file, line and column of anything it cannot read.
 
 use super::RunDirError;
+use crate::RobotStatus;
 use std::fmt::Write as _;
 use std::fs::File;
 use std::io::Write as _;
@@ -14,6 +15,9 @@ use std::str::FromStr;
 pub trait Row: Sized {
     /// The header's column names, in the order rows are written.
     const COLUMNS: &'static [&'static str];
+    /// The columns from this index on were added later: a file written
+    /// before them still reads, their cells empty.
+    const REQUIRED: usize = Self::COLUMNS.len();
     /// Appends this row as one line, with its end of line.
     fn write_line(&self, out: &mut String);
     /// Reads one row from its cells; the error names the column.
@@ -28,8 +32,14 @@ pub struct Cells<'a> {
     cells: Vec<&'a str>,
 }
 
+/// The position of a later column that a file does not have.
+const ABSENT: usize = usize::MAX;
+
 impl Cells<'_> {
     fn text(&self, column: usize) -> Result<&str, String> {
+        if self.positions[column] == ABSENT {
+            return Ok("");
+        }
         self.cells
             .get(self.positions[column])
             .copied()
@@ -93,11 +103,30 @@ pub struct TrajectoryRow {
     /// g, g1, g2, g3 of the plan for this tick; none when the robot had no
     /// plan (arrived, lost, or the final tick).
     pub terms: Option<[f64; 4]>,
+    /// What the robot was doing at the tick, as the world saw it once the
+    /// tick's plans were in (a planner found dead at the tick is lost);
+    /// none in files written before the column.
+    pub status: Option<RobotStatus>,
+    /// Publish of the tick to the arrival of this robot's plan, µs; none
+    /// without a plan.
+    pub round_trip_us: Option<f64>,
 }
 
 impl Row for TrajectoryRow {
-    const COLUMNS: &'static [&'static str] =
-        &["tick", "robot", "x", "y", "theta", "g", "g1", "g2", "g3"];
+    const COLUMNS: &'static [&'static str] = &[
+        "tick",
+        "robot",
+        "x",
+        "y",
+        "theta",
+        "g",
+        "g1",
+        "g2",
+        "g3",
+        "status",
+        "round_trip_us",
+    ];
+    const REQUIRED: usize = 9;
 
     fn write_line(&self, out: &mut String) {
         let _ = write!(out, "{},{},", self.tick, self.robot);
@@ -106,10 +135,14 @@ impl Row for TrajectoryRow {
             out.push(',');
         }
         let terms = self.terms.unwrap_or([f64::NAN; 4]);
-        for (k, v) in terms.into_iter().enumerate() {
+        for v in terms {
             real_cell(out, v);
-            out.push(if k == 3 { '\n' } else { ',' });
+            out.push(',');
         }
+        out.push_str(self.status.map_or("", RobotStatus::name));
+        out.push(',');
+        real_cell(out, self.round_trip_us.unwrap_or(f64::NAN));
+        out.push('\n');
     }
 
     fn read(cells: &Cells<'_>) -> Result<Self, String> {
@@ -124,6 +157,12 @@ impl Row for TrajectoryRow {
             [None, None, None, None] => None,
             _ => return Err("`g`..`g3`: some terms are given and some are not".into()),
         };
+        let status = match cells.text(9)? {
+            "" => None,
+            name => Some(RobotStatus::from_name(name).ok_or_else(|| {
+                format!("`status`: {name:?} is not one of moving, arrived, holding, planner-lost")
+            })?),
+        };
         Ok(Self {
             tick: cells.number(0)?,
             robot: cells.number(1)?,
@@ -131,6 +170,8 @@ impl Row for TrajectoryRow {
             y: cells.real(3)?,
             theta: cells.real(4)?,
             terms,
+            status,
+            round_trip_us: cells.optional_real(10)?,
         })
     }
 }
@@ -329,9 +370,10 @@ pub fn parse_table<R: Row>(text: &str, path: &Path) -> Result<Vec<R>, RunDirErro
     };
     let names: Vec<&str> = first.trim_end().split(',').map(str::trim).collect();
     let mut positions = Vec::with_capacity(R::COLUMNS.len());
-    for want in R::COLUMNS {
+    for (k, want) in R::COLUMNS.iter().enumerate() {
         match names.iter().position(|n| n == want) {
             Some(p) => positions.push(p),
+            None if k >= R::REQUIRED => positions.push(ABSENT),
             None => {
                 return Err(at(
                     1,
@@ -384,6 +426,8 @@ mod tests {
                 y: -1.0e-17,
                 theta: std::f64::consts::PI,
                 terms: Some([1.5, 2.0 / 3.0, 0.0, 1e300]),
+                status: Some(RobotStatus::Holding),
+                round_trip_us: Some(812.345),
             },
             TrajectoryRow {
                 tick: 4,
@@ -392,17 +436,33 @@ mod tests {
                 y: 2.0,
                 theta: 0.0,
                 terms: None,
+                status: Some(RobotStatus::PlannerLost),
+                round_trip_us: None,
             },
         ];
         let mut text = header::<TrajectoryRow>();
         rows.iter().for_each(|r| r.write_line(&mut text));
         assert!(
-            text.starts_with("tick,robot,x,y,theta,g,g1,g2,g3\n"),
+            text.starts_with("tick,robot,x,y,theta,g,g1,g2,g3,status,round_trip_us\n"),
             "{text}"
         );
-        assert!(text.ends_with("4,0,2,2,0,,,,\n"), "{text}");
+        assert!(text.ends_with("4,0,2,2,0,,,,,planner-lost,\n"), "{text}");
         let back: Vec<TrajectoryRow> = parse_table(&text, path()).unwrap();
         assert_eq!(back, rows);
+    }
+
+    /// A file written before `status` and `round_trip_us` still reads; a
+    /// status nobody writes is refused by name.
+    #[test]
+    fn trajectories_without_the_later_columns_read() {
+        let old = "tick,robot,x,y,theta,g,g1,g2,g3\n0,0,1,2,0,,,,\n";
+        let rows: Vec<TrajectoryRow> = parse_table(old, path()).unwrap();
+        assert_eq!((rows[0].status, rows[0].round_trip_us), (None, None));
+        let head = header::<TrajectoryRow>();
+        let bad = parse_table::<TrajectoryRow>(&format!("{head}0,0,1,2,0,,,,,flying,\n"), path())
+            .unwrap_err()
+            .to_string();
+        assert!(bad.contains(":2") && bad.contains("flying"), "{bad}");
     }
 
     #[test]
@@ -439,18 +499,18 @@ mod tests {
         assert!(e("").contains("trajectory.csv:1"), "{}", e(""));
         let no_y = e("tick,robot,x\n");
         assert!(no_y.contains(":1") && no_y.contains("`y`"), "{no_y}");
-        let bad = e(&format!("{head}0,0,1,2,0,,,,\n0,1,zero.25,2,0,,,,\n"));
+        let bad = e(&format!("{head}0,0,1,2,0,,,,,,\n0,1,zero.25,2,0,,,,,,\n"));
         assert!(
             bad.contains("trajectory.csv:3") && bad.contains("zero.25"),
             "{bad}"
         );
-        let torn = e(&format!("{head}0,0,1,2,0,,,,\n0,1,1,2"));
+        let torn = e(&format!("{head}0,0,1,2,0,,,,,,\n0,1,1,2"));
         assert!(torn.contains(":3") && torn.contains("torn"), "{torn}");
         let short = e(&format!("{head}0,0,1\n"));
         assert!(short.contains(":2") && short.contains("cells"), "{short}");
-        let half = e(&format!("{head}0,0,1,2,0,1,,,\n"));
+        let half = e(&format!("{head}0,0,1,2,0,1,,,,,\n"));
         assert!(half.contains("some terms"), "{half}");
-        let nan = e(&format!("{head}0,0,NaN,2,0,,,,\n"));
+        let nan = e(&format!("{head}0,0,NaN,2,0,,,,,,\n"));
         assert!(nan.contains("not finite"), "{nan}");
     }
 
@@ -460,14 +520,14 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("trajectory.csv");
         let head = header::<TrajectoryRow>();
-        std::fs::write(&path, format!("{head}0,0,1,2,0,,,,\n0,1,1,2")).unwrap();
+        std::fs::write(&path, format!("{head}0,0,1,2,0,,,,,,\n0,1,1,2")).unwrap();
         assert!(matches!(
             read_table::<TrajectoryRow>(&path),
             Err(RunDirError::Torn { line: 3, .. })
         ));
         let (rows, torn) = read_whole_rows::<TrajectoryRow>(&path).unwrap();
         assert_eq!((rows.len(), torn), (1, Some(3)));
-        std::fs::write(&path, format!("{head}0,0,1,2,0,,,,\n")).unwrap();
+        std::fs::write(&path, format!("{head}0,0,1,2,0,,,,,,\n")).unwrap();
         assert_eq!(read_whole_rows::<TrajectoryRow>(&path).unwrap().1, None);
     }
 
