@@ -11,8 +11,10 @@ pub mod plot;
 pub mod recorded;
 #[cfg(feature = "remote")]
 pub mod remote;
+pub mod replay;
 pub mod soak;
 pub mod suite;
 pub mod summary;
+pub mod top;
 pub mod watch;
 pub mod work_dir;

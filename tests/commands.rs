@@ -549,7 +549,9 @@ fn every_command_the_readme_names_exists() {
 /// contract defines, and `fleet bench --json`'s keys.
 #[test]
 fn the_readme_documents_every_key_and_column() {
-    use shared::run_dir::{header, HostLatencyRow, LatencyRow, TrajectoryRow, REPORT_KEYS};
+    use shared::run_dir::{
+        header, HostLatencyRow, LatencyRow, RobotLatencyRow, TrajectoryRow, REPORT_KEYS,
+    };
     let code = readme_code();
     let spans: Vec<&str> = code.split("\n|\n").map(str::trim).collect();
     let documented = |key: &str| spans.contains(&key);
@@ -560,6 +562,7 @@ fn the_readme_documents_every_key_and_column() {
         header::<TrajectoryRow>(),
         header::<LatencyRow>(),
         header::<HostLatencyRow>(),
+        header::<RobotLatencyRow>(),
     ] {
         assert!(
             documented(columns.trim_end()),

@@ -5,7 +5,7 @@ use shared::args::HostGroup;
 use shared::grid::GridError;
 use shared::run_dir::{
     ContactEvent, ContactKind, HostLatency, HostLatencyRow, Latency, LatencyRow, Outage, Outcome,
-    Percentiles, PlannerStop, Report, RobotReport, LOCAL_HOST,
+    Percentiles, PlannerStop, Report, RobotLatencyRow, RobotReport, LOCAL_HOST,
 };
 use shared::{RobotState, RobotStatus, WorldHeader, WorldView, NO_TICK};
 
@@ -174,6 +174,9 @@ pub struct Observer {
     /// The previous tick's row of `latency.csv`, once this sample carried
     /// its latencies.
     pub tick_latency: Option<LatencyRow>,
+    /// The publish time of the tick whose plans the last state carried
+    /// (the tick before it, if that was the state seen before).
+    carried_publish_ns: Option<u64>,
     /// With joined hosts: `local` first, then one per host; empty for a
     /// fleet on one machine.
     hosts: Vec<HostStats>,
@@ -181,6 +184,8 @@ pub struct Observer {
     host_of: Vec<usize>,
     /// The previous tick's rows of `latency-by-host.csv`, with `tick_latency`.
     pub tick_host_latency: Vec<HostLatencyRow>,
+    /// The previous tick's rows of `latency-by-robot.csv`: one per plan.
+    pub tick_robot_latency: Vec<RobotLatencyRow>,
 }
 
 impl Observer {
@@ -224,9 +229,11 @@ impl Observer {
             round_trip: histogram(),
             last_round_trip_ns: 0,
             tick_latency: None,
+            carried_publish_ns: None,
             hosts: Vec::new(),
             host_of: Vec::new(),
             tick_host_latency: Vec::new(),
+            tick_robot_latency: Vec::new(),
         }
     }
 
@@ -271,13 +278,21 @@ impl Observer {
         self.last.map(|(t, _)| t)
     }
 
+    /// When the tick was published whose plans the last state observed
+    /// carries; none if that tick was not seen.
+    pub fn carried_publish_ns(&self) -> Option<u64> {
+        self.carried_publish_ns
+    }
+
     /// Takes one world state.
     pub fn observe(&mut self, view: &WorldView) {
         let header = view.header;
         let robots = view.robots();
         let tick = header.tick;
         self.tick_latency = None;
+        self.carried_publish_ns = None;
         self.tick_host_latency.clear();
+        self.tick_robot_latency.clear();
         if let Some((last_tick, _)) = self.last {
             if tick <= last_tick {
                 return; // a repeat (history) or out of order: already counted
@@ -329,6 +344,7 @@ impl Observer {
         // Latency of the previous tick, carried in this sample.
         if let Some((last_tick, last_publish_ns)) = self.last {
             if last_tick + 1 == tick {
+                self.carried_publish_ns = Some(last_publish_ns);
                 let mut row = LatencyRow {
                     tick: last_tick,
                     plans: 0,
@@ -355,8 +371,17 @@ impl Observer {
                         .saturating_sub(r.plan_receive_ns)
                         .max(1);
                     let up = r.plan_arrival_ns.saturating_sub(r.plan_send_ns).max(1);
+                    let round_trip = r.plan_arrival_ns.saturating_sub(last_publish_ns);
+                    let us = |ns: u64| ns as f64 / 1e3;
+                    self.tick_robot_latency.push(RobotLatencyRow {
+                        tick: last_tick,
+                        robot: r.id,
+                        down_us: us(down),
+                        compute_us: us(compute),
+                        up_us: us(up),
+                        round_trip_us: us(round_trip),
+                    });
                     if let Some(track) = self.planners.get_mut(i) {
-                        let round_trip = r.plan_arrival_ns.saturating_sub(last_publish_ns);
                         track.round_trip_sum_ns += round_trip;
                         track.round_trip_count += 1;
                         track.round_trip_max_ns = track.round_trip_max_ns.max(round_trip);

@@ -6,6 +6,7 @@
 //! [`check`] holds the per-tick logic with no I/O; [`run`] the iceoryx2 loop.
 
 pub mod check;
+pub mod recording;
 pub mod run;
 
 pub use run::{run, MonitorArgs};

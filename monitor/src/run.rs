@@ -3,11 +3,12 @@
 //! current now and then, and write the final report however the run ends.
 
 use crate::check::Observer;
+use crate::recording::{Recorder, RunInfo};
 use anyhow::Context;
 
 use iceoryx2::prelude::*;
 use shared::lifecycle::{self, WorldWatch};
-use shared::run_dir::{HostLatencyRow, LatencyRow, Outcome, RunDir, TableWriter};
+use shared::run_dir::{HostLatencyRow, LatencyRow, Outcome, RobotLatencyRow, RunDir, TableWriter};
 use shared::services::{self, node_names, Access, Ipc, WorldStateService, WorldStateSubscriber};
 use shared::{signals, FleetName, Phase, WorldView};
 use std::io::IsTerminal;
@@ -38,6 +39,11 @@ pub struct MonitorArgs {
     /// is split by host in report.json and latency-by-host.csv.
     #[arg(long = "host", value_name = "HOST=ROBOTS")]
     pub hosts: Vec<shared::args::HostGroup>,
+    /// Record every world state checked, the plans and the findings to
+    /// this MCAP file (written as PATH.part, renamed when whole); `fleet
+    /// replay PATH` checks it again.
+    #[arg(long, value_name = "PATH")]
+    pub record: Option<PathBuf>,
 }
 
 impl MonitorArgs {
@@ -50,6 +56,7 @@ impl MonitorArgs {
             quiet: false,
             connect_timeout_ms: 10_000,
             hosts: Vec::new(),
+            record: None,
         }
     }
 
@@ -72,6 +79,9 @@ impl MonitorArgs {
         for host in &self.hosts {
             a.extend(["--host".into(), host.to_string()]);
         }
+        if let Some(path) = &self.record {
+            a.extend(["--record".into(), path.display().to_string()]);
+        }
         a
     }
 }
@@ -89,6 +99,18 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
     let run_dir = args.out.as_ref().map(RunDir::new);
     let node = services::node(&fleet, node_names::MONITOR)?;
     let mut observer = Observer::new(0.0).with_hosts(&args.hosts);
+    let mut recorder = match &args.record {
+        Some(path) => Some(Recorder::create(
+            path,
+            &RunInfo {
+                format: 1,
+                scenario: args.scenario_name.clone(),
+                fleet: fleet.as_str().to_string(),
+                hosts: args.hosts.iter().map(ToString::to_string).collect(),
+            },
+        )?),
+        None => None,
+    };
     let timeout = Duration::from_millis(args.connect_timeout_ms);
     // A monitor stopped before the world appeared still leaves a report,
     // of nothing, saying why.
@@ -103,6 +125,7 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
             &args,
             run_dir.as_ref(),
             &mut observer,
+            &mut recorder,
         ),
         Err(e) => Err(e.into()),
     };
@@ -123,6 +146,10 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
         Some(dir) => dir.write_report(&report)?,
         None => println!("{}", serde_json::to_string_pretty(&report)?),
     }
+    if let Some(recorder) = recorder {
+        let path = recorder.finish(outcome)?;
+        info!(recording = %path.display(), "recording written");
+    }
     info!(%outcome, passed = observer.passed(), "monitor done");
     Ok(match (outcome, signals::received()) {
         (_, Some(signal)) => signals::exit_code(signal),
@@ -140,6 +167,7 @@ fn watch(
     args: &MonitorArgs,
     run_dir: Option<&RunDir>,
     observer: &mut Observer,
+    recorder: &mut Option<Recorder>,
 ) -> anyhow::Result<Outcome> {
     let mut stream = Stream::open(service, run_dir, !args.hosts.is_empty())?;
     let ticks = services::world_tick(node, fleet, Access::Open)?
@@ -169,7 +197,7 @@ fn watch(
                 CallbackProgression::Continue
             })
             .context("waiting for the world failed")?;
-        let ended = stream.check_new_states(observer)?;
+        let ended = stream.check_new_states(observer, recorder)?;
         progress.show(observer);
         let ended = ended.or(signals::received().map(|_| Outcome::Aborted));
         let ended =
@@ -196,6 +224,7 @@ struct Stream {
     latency: Option<TableWriter<LatencyRow>>,
     /// With joined hosts.
     latency_by_host: Option<TableWriter<HostLatencyRow>>,
+    latency_by_robot: Option<TableWriter<RobotLatencyRow>>,
     /// World states not trusted (counts out of range, unknown phase).
     rejected: u64,
 }
@@ -219,6 +248,7 @@ impl Stream {
                 .filter(|_| by_host)
                 .map(RunDir::create_latency_by_host)
                 .transpose()?,
+            latency_by_robot: run_dir.map(RunDir::create_latency_by_robot).transpose()?,
             rejected: 0,
         })
     }
@@ -226,7 +256,11 @@ impl Stream {
     /// Checks every state that came since the last look, in order (safety
     /// is judged on every tick), and ends `latency.csv` on a row boundary.
     /// Returns how the run ended if a state said it did.
-    fn check_new_states(&mut self, observer: &mut Observer) -> anyhow::Result<Option<Outcome>> {
+    fn check_new_states(
+        &mut self,
+        observer: &mut Observer,
+        recorder: &mut Option<Recorder>,
+    ) -> anyhow::Result<Option<Outcome>> {
         let mut ended = None;
         while let Some(sample) = self
             .states
@@ -245,11 +279,25 @@ impl Stream {
                 }
             };
             observer.observe(&view);
+            if let Some(r) = recorder.as_mut() {
+                // A recording that cannot be written is given up, loudly;
+                // the checks and the report go on without it.
+                if let Err(e) = r.record(&view, observer) {
+                    warn!("recording stopped: {e:#}");
+                    eprintln!("monitor: recording stopped: {e:#}");
+                    *recorder = None;
+                }
+            }
             if let (Some(w), Some(row)) = (self.latency.as_mut(), observer.tick_latency) {
                 w.push(&row);
             }
             if let Some(w) = self.latency_by_host.as_mut() {
                 for row in &observer.tick_host_latency {
+                    w.push(row);
+                }
+            }
+            if let Some(w) = self.latency_by_robot.as_mut() {
+                for row in &observer.tick_robot_latency {
                     w.push(row);
                 }
             }
@@ -264,6 +312,9 @@ impl Stream {
             w.commit()?;
         }
         if let Some(w) = self.latency_by_host.as_mut() {
+            w.commit()?;
+        }
+        if let Some(w) = self.latency_by_robot.as_mut() {
             w.commit()?;
         }
         Ok(ended)
@@ -386,6 +437,7 @@ mod tests {
             quiet: true,
             connect_timeout_ms: 5,
             hosts: vec!["b=3,4".parse().unwrap(), "5".parse().unwrap()],
+            record: Some(PathBuf::from("runs/x y/run.mcap")),
             ..plain.clone()
         };
         for args in [plain, full] {

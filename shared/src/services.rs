@@ -168,6 +168,10 @@ pub mod node_names {
     pub const LAUNCHER: &str = "launcher";
     /// The network endpoint of `fleet run --remote` and `fleet join`.
     pub const LINK: &str = "link";
+    /// `fleet top`, a viewer: it plans nothing, so its name must never
+    /// parse as a planner's ([`planner_robot`]), or the world would take
+    /// a killed `top` for a lost robot.
+    pub const TOP: &str = "top";
     pub fn planner(robot: u32) -> String {
         format!("planner-{robot}")
     }
@@ -531,6 +535,7 @@ mod tests {
             Some(12)
         );
         assert_eq!(node_names::planner_robot("world"), None);
+        assert_eq!(node_names::planner_robot(node_names::TOP), None);
     }
 
     /// No fleet's prefix starts another's, whatever the two names.

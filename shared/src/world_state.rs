@@ -40,6 +40,21 @@ impl Phase {
             _ => None,
         }
     }
+
+    /// The phase [`Self::name`] names.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Self::Running, Self::Finished, Self::Aborted]
+            .into_iter()
+            .find(|p| p.name() == name)
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Running => "running",
+            Self::Finished => "finished",
+            Self::Aborted => "aborted",
+        }
+    }
 }
 
 /// What a robot is doing, as decided by the world.

@@ -100,6 +100,36 @@ pub enum Command {
     /// collided or the run failed, 2 bad input, 130 Ctrl-C, 143 SIGTERM.
     #[command(verbatim_doc_comment)]
     Soak(crate::soak::SoakArgs),
+    /// Write a run's replay page: replay.html, one self-contained file to
+    /// open in any browser (no network, no server).
+    ///
+    /// The page plays the run tick by tick on a canvas: robots with their
+    /// heading, security circles, trails and goals, coloured by status
+    /// (moving, holding, planner lost, arrived); obstacles as they moved;
+    /// markers where robots touched or intruded and where planners were
+    /// killed, lost, taken back, stopped or continued. Click a robot for
+    /// its g, g1, g2, g3 and round trip over the run. `fleet run` writes
+    /// it at the end unless --no-plot.
+    ///
+    /// Examples:
+    ///   fleet replay runs/paper-4-20261217-101500
+    ///   fleet replay runs/demo --out /tmp/demo.html
+    #[command(verbatim_doc_comment)]
+    Replay(crate::replay::ReplayArgs),
+    /// A live view of a running fleet: tick, ticks/s and, per robot,
+    /// status, distance to goal, g, round trip and missed plans; lost
+    /// planners in red, holding robots in yellow. Without a terminal it
+    /// prints a plain table at each refresh; --json prints a line per tick.
+    ///
+    /// Examples:
+    ///   fleet top --fleet demo
+    ///   fleet top --fleet demo --json | head
+    ///
+    /// Exit codes: 0 the run ended (or the reader of --json left), 1 no
+    /// fleet appeared or its world died, 2 bad arguments, 130 Ctrl-C,
+    /// 143 SIGTERM.
+    #[command(verbatim_doc_comment)]
+    Top(crate::top::TopArgs),
     /// The floor's publisher (started by `fleet bench`).
     #[command(hide = true)]
     FloorPublisher(crate::bench::floor::FloorPublisherArgs),
@@ -189,7 +219,7 @@ impl Command {
     fn stops_in_order(&self) -> bool {
         !matches!(
             self,
-            Self::Scenarios | Self::Plot(_) | Self::Validate { .. }
+            Self::Scenarios | Self::Plot(_) | Self::Validate { .. } | Self::Replay(_)
         )
     }
 }
@@ -224,6 +254,8 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Suite(args) => crate::suite::run(args),
         Command::Gap(args) => crate::gap::run(args),
         Command::Soak(args) => crate::soak::run(args),
+        Command::Replay(args) => crate::replay::run(args),
+        Command::Top(args) => crate::top::run(args),
         Command::FloorPublisher(args) => crate::bench::floor::publisher(args),
         Command::FloorSubscriber(args) => crate::bench::floor::subscriber(args),
         #[cfg(feature = "remote")]

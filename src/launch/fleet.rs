@@ -148,6 +148,9 @@ impl Fleet {
             quiet: args.quiet,
             connect_timeout_ms: startup_ms(plan),
             hosts: plan.hosts.clone(),
+            record: args
+                .record
+                .then(|| plan.run_dir.file(shared::run_dir::RECORDING)),
             ..MonitorArgs::new(plan.fleet.as_str())
         };
         let monitor = children::start(Program::Role("monitor"), &monitor.to_args(), output(args))?;

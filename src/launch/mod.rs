@@ -26,7 +26,8 @@ pub struct RunArgs {
     /// Scenario: a .toml path or a built-in name (`fleet scenarios` lists them).
     pub scenario: String,
     /// Run directory (default runs/<scenario>-<time>): report.json,
-    /// trajectory.csv, latency.csv, pids.json, scenario.toml, plots.
+    /// trajectory.csv, latency.csv, pids.json, scenario.toml, plots and
+    /// replay.html.
     #[arg(long)]
     pub out: Option<PathBuf>,
     #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
@@ -53,9 +54,15 @@ pub struct RunArgs {
     /// Print nothing but errors.
     #[arg(long)]
     pub quiet: bool,
-    /// Do not draw the plots at the end (see `fleet plot`).
+    /// Do not draw the plots or write the replay page at the end (see
+    /// `fleet plot`, `fleet replay`).
     #[arg(long)]
     pub no_plot: bool,
+    /// Record the run to run.mcap in the run directory: every world state,
+    /// the plans and the monitor's findings, as JSON messages Foxglove
+    /// opens. `fleet replay RUN_DIR/run.mcap` checks it again.
+    #[arg(long)]
+    pub record: bool,
     /// Lockstep: how long the world waits for a tick's plans.
     #[arg(long, default_value_t = 1000)]
     pub deadline_ms: u64,
@@ -149,6 +156,7 @@ impl RunArgs {
             fleet: None,
             quiet: false,
             no_plot: false,
+            record: false,
             deadline_ms: 1000,
             kills: Vec::new(),
             kill_random: None,
@@ -214,6 +222,9 @@ impl RunArgs {
         }
         if self.no_plot {
             a.push("--no-plot".into());
+        }
+        if self.record {
+            a.push("--record".into());
         }
         a
     }
@@ -461,6 +472,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     // one's (say, a report if the monitor dies before writing its first).
     plan.run_dir.clear()?;
     crate::plot::clear(dir)?;
+    crate::replay::page::clear(dir)?;
+
     let scenario_path = plan.run_dir.file(shared::run_dir::SCENARIO);
     std::fs::write(&scenario_path, plan.scenario.to_toml())
         .with_context(|| format!("cannot write {}", scenario_path.display()))?;
@@ -527,6 +540,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
             Ok(_) => {}
             // A run's verdict does not depend on its pictures.
             Err(e) => eprintln!("warning: no plots: {e:#}"),
+        }
+        match crate::replay::page::write(plan.run_dir.path(), None) {
+            Ok(path) if !args.quiet => println!("  replay            {}", path.display()),
+            Ok(_) => {}
+            Err(e) => eprintln!("warning: no replay page: {e:#}"),
         }
     }
     Ok(match monitor_status {
@@ -613,6 +631,7 @@ mod tests {
             shuttle: true,
             quiet: true,
             no_plot: true,
+            record: true,
             deadline_ms: 300,
             kills: vec!["2@3".parse().unwrap()],
             kill_random: Some(2),

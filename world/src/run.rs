@@ -228,13 +228,11 @@ impl WorldExit {
 
 /// Writes tick `sim.tick` to `trajectory.csv`, whole: the positions
 /// published at the tick, each robot's status, and, from `accepted` (robot
-/// by robot), the terms of each plan accepted for it and its round trip
-/// from `publish_ns`.
+/// by robot), the terms of each plan accepted for it.
 pub fn record(
     trajectory: &mut TableWriter<TrajectoryRow>,
     sim: &Sim,
     accepted: Option<&[Option<AcceptedPlan>]>,
-    publish_ns: u64,
 ) -> anyhow::Result<()> {
     for (i, r) in sim.robots().iter().enumerate() {
         let plan = accepted.and_then(|a| a[i]);
@@ -246,7 +244,6 @@ pub fn record(
             theta: r.heading,
             terms: plan.map(|a| [a.plan.g, a.plan.g1, a.plan.g2, a.plan.g3]),
             status: RobotStatus::from_wire(r.status),
-            round_trip_us: plan.map(|a| a.arrival_ns.saturating_sub(publish_ns) as f64 / 1e3),
         });
     }
     trajectory.commit()?;
@@ -322,7 +319,7 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         if phase != Phase::Running {
             // A run stopped mid-tick has recorded this tick already.
             if let (Some(t), false) = (trajectory.as_mut(), recorded == Some(sim.tick)) {
-                record(t, &sim, None, publish_ns)?;
+                record(t, &sim, None)?;
             }
             if phase == Phase::Finished && args.expect_monitor {
                 ports.await_monitor_leaving(Duration::from_secs(2));
@@ -354,7 +351,7 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         }
         sim.previous_round_trip_ns = collector.round_trip_ns(publish_ns);
         if let Some(t) = trajectory.as_mut() {
-            record(t, &sim, Some(collector.accepted()), publish_ns)?;
+            record(t, &sim, Some(collector.accepted()))?;
             recorded = Some(sim.tick);
         }
         if !stop {

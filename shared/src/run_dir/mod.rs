@@ -14,8 +14,8 @@ mod table;
 
 pub use report::*;
 pub use table::{
-    header, parse_table, read_table, read_whole_rows, Cells, HostLatencyRow, LatencyRow, Row,
-    TableWriter, TrajectoryRow,
+    header, parse_table, read_table, read_whole_rows, Cells, HostLatencyRow, LatencyRow,
+    RobotLatencyRow, Row, TableWriter, TrajectoryRow,
 };
 
 use serde::{Deserialize, Serialize};
@@ -38,6 +38,13 @@ pub const SCENARIO: &str = "scenario.toml";
 /// Every process's memory at one tick ([`MemorySample`]), written by the
 /// world when asked (`--sample-memory-at`).
 pub const MEMORY: &str = "memory.json";
+/// One row per plan accepted ([`RobotLatencyRow`]), written by the
+/// monitor.
+pub const LATENCY_BY_ROBOT: &str = "latency-by-robot.csv";
+/// The run as an MCAP recording (`fleet run --record`), written by the
+/// monitor as [`RECORDING_PART`] and renamed when whole.
+pub const RECORDING: &str = "run.mcap";
+pub const RECORDING_PART: &str = "run.mcap.part";
 
 /// Why a file of the run directory could not be read or written.
 #[derive(Debug, thiserror::Error)]
@@ -193,7 +200,17 @@ impl RunDir {
     /// Removes the files a run writes (not the scenario), so that a
     /// directory used again holds nothing of an earlier run.
     pub fn clear(&self) -> Result<(), RunDirError> {
-        for name in [REPORT, TRAJECTORY, LATENCY, LATENCY_BY_HOST, PIDS, MEMORY] {
+        for name in [
+            REPORT,
+            TRAJECTORY,
+            LATENCY,
+            LATENCY_BY_HOST,
+            LATENCY_BY_ROBOT,
+            PIDS,
+            MEMORY,
+            RECORDING,
+            RECORDING_PART,
+        ] {
             let path = self.file(name);
             match std::fs::remove_file(&path) {
                 Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
@@ -247,6 +264,14 @@ impl RunDir {
 
     pub fn latency_by_host(&self) -> Result<Vec<HostLatencyRow>, RunDirError> {
         read_table(&self.file(LATENCY_BY_HOST))
+    }
+
+    pub fn latency_by_robot(&self) -> Result<Vec<RobotLatencyRow>, RunDirError> {
+        read_table(&self.file(LATENCY_BY_ROBOT))
+    }
+
+    pub fn create_latency_by_robot(&self) -> Result<TableWriter<RobotLatencyRow>, RunDirError> {
+        TableWriter::create(&self.file(LATENCY_BY_ROBOT))
     }
 
     pub fn create_latency_by_host(&self) -> Result<TableWriter<HostLatencyRow>, RunDirError> {

@@ -105,26 +105,15 @@ pub struct TrajectoryRow {
     pub terms: Option<[f64; 4]>,
     /// What the robot was doing at the tick, as the world saw it once the
     /// tick's plans were in (a planner found dead at the tick is lost);
-    /// none in files written before the column.
+    /// none in files written before the column. (Timings are not in this
+    /// file, so a seeded lockstep run's is the same byte for byte; each
+    /// plan's are in [`RobotLatencyRow`].)
     pub status: Option<RobotStatus>,
-    /// Publish of the tick to the arrival of this robot's plan, µs; none
-    /// without a plan.
-    pub round_trip_us: Option<f64>,
 }
 
 impl Row for TrajectoryRow {
     const COLUMNS: &'static [&'static str] = &[
-        "tick",
-        "robot",
-        "x",
-        "y",
-        "theta",
-        "g",
-        "g1",
-        "g2",
-        "g3",
-        "status",
-        "round_trip_us",
+        "tick", "robot", "x", "y", "theta", "g", "g1", "g2", "g3", "status",
     ];
     const REQUIRED: usize = 9;
 
@@ -140,8 +129,6 @@ impl Row for TrajectoryRow {
             out.push(',');
         }
         out.push_str(self.status.map_or("", RobotStatus::name));
-        out.push(',');
-        real_cell(out, self.round_trip_us.unwrap_or(f64::NAN));
         out.push('\n');
     }
 
@@ -171,7 +158,6 @@ impl Row for TrajectoryRow {
             theta: cells.real(4)?,
             terms,
             status,
-            round_trip_us: cells.optional_real(10)?,
         })
     }
 }
@@ -269,6 +255,49 @@ impl Row for HostLatencyRow {
         Ok(Self {
             host: cells.text(1)?.to_string(),
             latency: LatencyRow::read_from(cells, cells.number(0)?, 2)?,
+        })
+    }
+}
+
+/// `latency-by-robot.csv`: one row per plan accepted, µs: each robot's
+/// hops for the tick it answered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotLatencyRow {
+    pub tick: u64,
+    pub robot: u32,
+    pub down_us: f64,
+    pub compute_us: f64,
+    pub up_us: f64,
+    /// The tick's publish to this plan's arrival at the world.
+    pub round_trip_us: f64,
+}
+
+impl Row for RobotLatencyRow {
+    const COLUMNS: &'static [&'static str] = &[
+        "tick",
+        "robot",
+        "down_us",
+        "compute_us",
+        "up_us",
+        "round_trip_us",
+    ];
+
+    fn write_line(&self, out: &mut String) {
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{}",
+            self.tick, self.robot, self.down_us, self.compute_us, self.up_us, self.round_trip_us
+        );
+    }
+
+    fn read(cells: &Cells<'_>) -> Result<Self, String> {
+        Ok(Self {
+            tick: cells.number(0)?,
+            robot: cells.number(1)?,
+            down_us: cells.real(2)?,
+            compute_us: cells.real(3)?,
+            up_us: cells.real(4)?,
+            round_trip_us: cells.real(5)?,
         })
     }
 }
@@ -427,7 +456,6 @@ mod tests {
                 theta: std::f64::consts::PI,
                 terms: Some([1.5, 2.0 / 3.0, 0.0, 1e300]),
                 status: Some(RobotStatus::Holding),
-                round_trip_us: Some(812.345),
             },
             TrajectoryRow {
                 tick: 4,
@@ -437,29 +465,28 @@ mod tests {
                 theta: 0.0,
                 terms: None,
                 status: Some(RobotStatus::PlannerLost),
-                round_trip_us: None,
             },
         ];
         let mut text = header::<TrajectoryRow>();
         rows.iter().for_each(|r| r.write_line(&mut text));
         assert!(
-            text.starts_with("tick,robot,x,y,theta,g,g1,g2,g3,status,round_trip_us\n"),
+            text.starts_with("tick,robot,x,y,theta,g,g1,g2,g3,status\n"),
             "{text}"
         );
-        assert!(text.ends_with("4,0,2,2,0,,,,,planner-lost,\n"), "{text}");
+        assert!(text.ends_with("4,0,2,2,0,,,,,planner-lost\n"), "{text}");
         let back: Vec<TrajectoryRow> = parse_table(&text, path()).unwrap();
         assert_eq!(back, rows);
     }
 
-    /// A file written before `status` and `round_trip_us` still reads; a
-    /// status nobody writes is refused by name.
+    /// A file written before `status` still reads; a status nobody writes
+    /// is refused by name.
     #[test]
     fn trajectories_without_the_later_columns_read() {
         let old = "tick,robot,x,y,theta,g,g1,g2,g3\n0,0,1,2,0,,,,\n";
         let rows: Vec<TrajectoryRow> = parse_table(old, path()).unwrap();
-        assert_eq!((rows[0].status, rows[0].round_trip_us), (None, None));
+        assert_eq!(rows[0].status, None);
         let head = header::<TrajectoryRow>();
-        let bad = parse_table::<TrajectoryRow>(&format!("{head}0,0,1,2,0,,,,,flying,\n"), path())
+        let bad = parse_table::<TrajectoryRow>(&format!("{head}0,0,1,2,0,,,,,flying\n"), path())
             .unwrap_err()
             .to_string();
         assert!(bad.contains(":2") && bad.contains("flying"), "{bad}");
@@ -499,18 +526,18 @@ mod tests {
         assert!(e("").contains("trajectory.csv:1"), "{}", e(""));
         let no_y = e("tick,robot,x\n");
         assert!(no_y.contains(":1") && no_y.contains("`y`"), "{no_y}");
-        let bad = e(&format!("{head}0,0,1,2,0,,,,,,\n0,1,zero.25,2,0,,,,,,\n"));
+        let bad = e(&format!("{head}0,0,1,2,0,,,,,\n0,1,zero.25,2,0,,,,,\n"));
         assert!(
             bad.contains("trajectory.csv:3") && bad.contains("zero.25"),
             "{bad}"
         );
-        let torn = e(&format!("{head}0,0,1,2,0,,,,,,\n0,1,1,2"));
+        let torn = e(&format!("{head}0,0,1,2,0,,,,,\n0,1,1,2"));
         assert!(torn.contains(":3") && torn.contains("torn"), "{torn}");
         let short = e(&format!("{head}0,0,1\n"));
         assert!(short.contains(":2") && short.contains("cells"), "{short}");
-        let half = e(&format!("{head}0,0,1,2,0,1,,,,,\n"));
+        let half = e(&format!("{head}0,0,1,2,0,1,,,,\n"));
         assert!(half.contains("some terms"), "{half}");
-        let nan = e(&format!("{head}0,0,NaN,2,0,,,,,,\n"));
+        let nan = e(&format!("{head}0,0,NaN,2,0,,,,,\n"));
         assert!(nan.contains("not finite"), "{nan}");
     }
 
@@ -520,14 +547,14 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("trajectory.csv");
         let head = header::<TrajectoryRow>();
-        std::fs::write(&path, format!("{head}0,0,1,2,0,,,,,,\n0,1,1,2")).unwrap();
+        std::fs::write(&path, format!("{head}0,0,1,2,0,,,,,\n0,1,1,2")).unwrap();
         assert!(matches!(
             read_table::<TrajectoryRow>(&path),
             Err(RunDirError::Torn { line: 3, .. })
         ));
         let (rows, torn) = read_whole_rows::<TrajectoryRow>(&path).unwrap();
         assert_eq!((rows.len(), torn), (1, Some(3)));
-        std::fs::write(&path, format!("{head}0,0,1,2,0,,,,,,\n")).unwrap();
+        std::fs::write(&path, format!("{head}0,0,1,2,0,,,,,\n")).unwrap();
         assert_eq!(read_whole_rows::<TrajectoryRow>(&path).unwrap().1, None);
     }
 
