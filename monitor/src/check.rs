@@ -94,10 +94,11 @@ fn percentiles(h: &Histogram<u64>) -> Percentiles {
     }
 }
 
-/// Ordered by robot, then robots before obstacles: the order new contacts
-/// are reported in.
+/// Two bodies in contact or intruding: two robots (by id, the smaller
+/// first), or a robot and an obstacle (by index). Ordered by robot, then
+/// robots before obstacles: the order new contacts are reported in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-enum Pair {
+pub enum Pair {
     Robots(u32, u32),
     Obstacle(u32, u32),
 }
@@ -174,9 +175,6 @@ pub struct Observer {
     /// The previous tick's row of `latency.csv`, once this sample carried
     /// its latencies.
     pub tick_latency: Option<LatencyRow>,
-    /// The publish time of the tick whose plans the last state carried
-    /// (the tick before it, if that was the state seen before).
-    carried_publish_ns: Option<u64>,
     /// With joined hosts: `local` first, then one per host; empty for a
     /// fleet on one machine.
     hosts: Vec<HostStats>,
@@ -186,6 +184,10 @@ pub struct Observer {
     pub tick_host_latency: Vec<HostLatencyRow>,
     /// The previous tick's rows of `latency-by-robot.csv`: one per plan.
     pub tick_robot_latency: Vec<RobotLatencyRow>,
+    /// The contacts and the safety intrusions that began at the tick last
+    /// observed, in order (the replay page marks each).
+    pub tick_new_contacts: Vec<Pair>,
+    pub tick_new_intrusions: Vec<Pair>,
 }
 
 impl Observer {
@@ -229,11 +231,12 @@ impl Observer {
             round_trip: histogram(),
             last_round_trip_ns: 0,
             tick_latency: None,
-            carried_publish_ns: None,
             hosts: Vec::new(),
             host_of: Vec::new(),
             tick_host_latency: Vec::new(),
             tick_robot_latency: Vec::new(),
+            tick_new_contacts: Vec::new(),
+            tick_new_intrusions: Vec::new(),
         }
     }
 
@@ -278,21 +281,16 @@ impl Observer {
         self.last.map(|(t, _)| t)
     }
 
-    /// When the tick was published whose plans the last state observed
-    /// carries; none if that tick was not seen.
-    pub fn carried_publish_ns(&self) -> Option<u64> {
-        self.carried_publish_ns
-    }
-
     /// Takes one world state.
     pub fn observe(&mut self, view: &WorldView) {
         let header = view.header;
         let robots = view.robots();
         let tick = header.tick;
         self.tick_latency = None;
-        self.carried_publish_ns = None;
         self.tick_host_latency.clear();
         self.tick_robot_latency.clear();
+        self.tick_new_contacts.clear();
+        self.tick_new_intrusions.clear();
         if let Some((last_tick, _)) = self.last {
             if tick <= last_tick {
                 return; // a repeat (history) or out of order: already counted
@@ -344,7 +342,6 @@ impl Observer {
         // Latency of the previous tick, carried in this sample.
         if let Some((last_tick, last_publish_ns)) = self.last {
             if last_tick + 1 == tick {
-                self.carried_publish_ns = Some(last_publish_ns);
                 let mut row = LatencyRow {
                     tick: last_tick,
                     plans: 0,
@@ -592,6 +589,7 @@ impl Observer {
             .iter()
             .filter(|p| self.contacts.binary_search(p).is_err())
         {
+            self.tick_new_contacts.push(*pair);
             let (kind, a, b, d) = match *pair {
                 Pair::Robots(a, b) => {
                     self.robot_collisions += 1;
@@ -622,11 +620,12 @@ impl Observer {
                 });
             }
         }
-        let new_intrusions = intrusions
-            .iter()
-            .filter(|p| self.intrusions.binary_search(p).is_err())
-            .count();
-        self.safety_intrusions += new_intrusions as u64;
+        self.tick_new_intrusions.extend(
+            intrusions
+                .iter()
+                .filter(|p| self.intrusions.binary_search(p).is_err()),
+        );
+        self.safety_intrusions += self.tick_new_intrusions.len() as u64;
         // This tick's sets become the last; the last's buffers the scratch.
         self.scratch_contacts = std::mem::replace(&mut self.contacts, contacts);
         self.scratch_intrusions = std::mem::replace(&mut self.intrusions, intrusions);

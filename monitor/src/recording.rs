@@ -271,7 +271,8 @@ struct PlanRecord {
     g2: Option<f64>,
     g3: Option<f64>,
     /// Hops in µs: world publish → planner receive, planning, planner send
-    /// → world receive, and publish → world receive. Null without a plan.
+    /// → world receive, and publish → world receive. Null without a plan
+    /// (or when the monitor did not see the tick it answered).
     down_us: Option<f64>,
     compute_us: Option<f64>,
     up_us: Option<f64>,
@@ -565,29 +566,28 @@ fn sim_ns(seconds: f64) -> u64 {
 }
 
 /// The plans accepted for the previous tick, from the state that carries
-/// them.
+/// them; their hops are the monitor's own for the tick (the rows of
+/// latency-by-robot.csv), in robot order like the robots.
 fn plans(view: &WorldView, observer: &Observer) -> PlansRecord {
-    let previous_publish = observer.carried_publish_ns();
-    let us = |from: u64, to: u64| (to.saturating_sub(from)) as f64 / 1e3;
+    let mut hops = observer.tick_robot_latency.iter().peekable();
     PlansRecord {
         tick: view.header.tick,
         plans: view
             .robots()
             .iter()
             .map(|r| {
-                let accepted = r.plan_arrival_ns != 0;
-                let hop = |v: f64| accepted.then_some(v);
+                let hop = hops.next_if(|h| h.robot == r.id);
                 PlanRecord {
                     id: r.id,
-                    accepted,
+                    accepted: r.plan_arrival_ns != 0,
                     g: finite(r.plan_terms[0]),
                     g1: finite(r.plan_terms[1]),
                     g2: finite(r.plan_terms[2]),
                     g3: finite(r.plan_terms[3]),
-                    down_us: previous_publish.and_then(|p| hop(us(p, r.plan_receive_ns))),
-                    compute_us: hop(us(r.plan_receive_ns, r.plan_compute_end_ns)),
-                    up_us: hop(us(r.plan_send_ns, r.plan_arrival_ns)),
-                    round_trip_us: previous_publish.and_then(|p| hop(us(p, r.plan_arrival_ns))),
+                    down_us: hop.map(|h| h.down_us),
+                    compute_us: hop.map(|h| h.compute_us),
+                    up_us: hop.map(|h| h.up_us),
+                    round_trip_us: hop.map(|h| h.round_trip_us),
                 }
             })
             .collect(),

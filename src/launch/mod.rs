@@ -44,7 +44,7 @@ pub struct RunArgs {
     /// Robots go back and forth between start and goal until max_ticks
     /// (sets the scenario's world.shuttle): a long run that keeps moving.
     /// A robot's first arrival counts as its arrival; `legs` in per_robot
-    /// counts the rest.
+    /// counts every arrival, the first included.
     #[arg(long)]
     pub shuttle: bool,
     /// Fleet name (default <scenario>-<launcher pid>); two fleets with
@@ -472,7 +472,6 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
     // one's (say, a report if the monitor dies before writing its first).
     plan.run_dir.clear()?;
     crate::plot::clear(dir)?;
-    crate::replay::page::clear(dir)?;
 
     let scenario_path = plan.run_dir.file(shared::run_dir::SCENARIO);
     std::fs::write(&scenario_path, plan.scenario.to_toml())

@@ -3,7 +3,7 @@
 
 pub mod page;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use shared::run_dir::{self, Report, RunDir};
 use std::path::{Path, PathBuf};
 
@@ -51,9 +51,7 @@ fn recording(path: &Path, out: Option<&Path>) -> Result<i32> {
     let report = &replayed.report;
     match out {
         Some(out) => {
-            let text = serde_json::to_string_pretty(report)? + "\n";
-            run_dir::write_atomically(out, text.as_bytes())
-                .with_context(|| format!("cannot write {}", out.display()))?;
+            run_dir::write_json(out, report)?;
             eprintln!(
                 "{} states checked; report: {}",
                 replayed.states,

@@ -7,13 +7,14 @@
 
 use crate::recorded;
 use anyhow::{Context, Result};
+use monitor::check::{Observer, Pair};
 use serde::Serialize;
 use shared::run_dir::{self, Report, RobotLatencyRow, RunDir, TrajectoryRow};
 use shared::scenario::Scenario;
+use shared::world_state::WorldWriter;
+use shared::{ObstacleState, PlannerSettings, RobotState, WorldHeader, WorldView};
 use std::path::{Path, PathBuf};
 
-/// The page's file name in a run directory.
-pub const PAGE: &str = "replay.html";
 const TEMPLATE: &str = include_str!("page.html");
 
 /// Values per robot per frame in the robots block: x, y, theta, status,
@@ -117,21 +118,10 @@ pub fn write(dir: &Path, out: Option<&Path>) -> Result<PathBuf> {
     // A crashed run has no report: the page still shows what moved.
     let report = run.report().ok();
     let html = render(&scenario, &rows, &latency, report.as_ref());
-    let path = out.map_or_else(|| run.file(PAGE), Path::to_path_buf);
+    let path = out.map_or_else(|| run.file(run_dir::REPLAY_PAGE), Path::to_path_buf);
     run_dir::write_atomically(&path, html.as_bytes())
         .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(path)
-}
-
-/// Removes the page of an earlier run from `dir`.
-pub fn clear(dir: &Path) -> Result<()> {
-    let path = dir.join(PAGE);
-    match std::fs::remove_file(&path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-            Err(e).with_context(|| format!("cannot remove {}", path.display()))
-        }
-        _ => Ok(()),
-    }
 }
 
 /// The page of a run.
@@ -342,119 +332,93 @@ fn bounds(scenario: &Scenario, frames: &Frames) -> [f64; 4] {
     [b[0] - margin, b[1] - margin, b[2] + margin, b[3] + margin]
 }
 
-/// The onsets of contacts and safety intrusions, frame by frame, by the
-/// monitor's rules: robots closer than the sum of their radii touch, and
-/// intrude closer than `robot_safety`; a robot touches an obstacle inside
-/// its radius and intrudes inside its security radius. The report keeps
-/// only the first contacts; the page marks all of them.
+/// The onsets of contacts and safety intrusions, frame by frame, found by
+/// the monitor itself ([`Observer`]) over the states the run published:
+/// the report keeps only the first contacts; the page marks all of them.
 fn contacts(scenario: &Scenario, frames: &Frames) -> Vec<Event> {
-    let n = frames.robots;
-    let robot_safety = scenario.planner.robot_safety;
-    let max_radius = scenario.robots.iter().map(|r| r.radius).fold(0.0, f64::max);
-    let robot_reach = robot_safety.max(2.0 * max_radius);
-    let obstacle_reach = scenario
+    let mut observer = Observer::new(0.0);
+    let mut writer = WorldWriter::default();
+    let mut robots: Vec<RobotState> = scenario
+        .robots
+        .iter()
+        .enumerate()
+        .map(|(i, r)| RobotState {
+            id: i as u32,
+            goal: r.goal,
+            radius: r.radius,
+            ..RobotState::EMPTY
+        })
+        .collect();
+    let m = scenario.obstacles.len();
+    let obstacles: Vec<ObstacleState> = scenario
         .obstacles
         .iter()
-        .map(|o| o.safety.max(o.radius + max_radius))
-        .fold(0.0, f64::max);
-    let m = scenario.obstacles.len();
+        .map(|o| ObstacleState {
+            radius: o.radius,
+            safety: o.safety,
+            ..ObstacleState::EMPTY
+        })
+        .collect();
+    let mut obstacles = obstacles;
+    let robot_safety = scenario.planner.robot_safety;
+    // Any cell size finds the same pairs; this one keeps the grid small.
+    let cell = robot_safety
+        .max(2.0 * scenario.planner.step_radius)
+        .max(1e-3);
     let mut events = Vec::new();
-    let (mut touching, mut intruding) = (Vec::new(), Vec::new());
-    let (mut was_touching, mut was_intruding) = (Vec::new(), Vec::new());
-    let mut by_x: Vec<usize> = (0..n).collect();
-    let mut obstacles_by_x: Vec<usize> = (0..m).collect();
     for f in 0..frames.count {
         let tick = frames.first_tick + f as u64;
-        let at = |i: usize| frames.position(f, i);
-        let centre = |k: usize| {
-            let base = if frames.obstacles.len() > m { f * m } else { 0 };
-            frames.obstacles[base + k]
+        for (i, r) in robots.iter_mut().enumerate() {
+            r.position = frames.position(f, i);
+        }
+        let base = if frames.obstacles.len() > m { f * m } else { 0 };
+        for (k, o) in obstacles.iter_mut().enumerate() {
+            o.center = frames.obstacles[base + k];
+        }
+        let mut header = WorldHeader {
+            tick,
+            planner: PlannerSettings {
+                robot_safety,
+                ..PlannerSettings::default()
+            },
+            ..WorldHeader::default()
         };
-        touching.clear();
-        intruding.clear();
-        // Sweep along x: only pairs within reach in x can count.
-        by_x.sort_by(|&a, &b| at(a)[0].total_cmp(&at(b)[0]));
-        for (s, &a) in by_x.iter().enumerate() {
-            for &b in &by_x[s + 1..] {
-                let (pa, pb) = (at(a), at(b));
-                if pb[0] - pa[0] > robot_reach {
-                    break;
-                }
-                let d = (pa[0] - pb[0]).hypot(pa[1] - pb[1]);
-                let pair = (Pair::Robots(a.min(b), a.max(b)), mid(pa, pb));
-                if d < scenario.robots[a].radius + scenario.robots[b].radius {
-                    touching.push(pair);
-                }
-                if d < robot_safety {
-                    intruding.push(pair);
-                }
-            }
-        }
-        obstacles_by_x.sort_by(|&a, &b| centre(a)[0].total_cmp(&centre(b)[0]));
-        for i in 0..n {
-            let p = at(i);
-            let from = obstacles_by_x.partition_point(|&k| centre(k)[0] < p[0] - obstacle_reach);
-            for &k in &obstacles_by_x[from..] {
-                let c = centre(k);
-                if c[0] > p[0] + obstacle_reach {
-                    break;
-                }
-                let o = &scenario.obstacles[k];
-                let d = (p[0] - c[0]).hypot(p[1] - c[1]);
-                let pair = (Pair::Obstacle(i, k), p);
-                if d < scenario.robots[i].radius + o.radius {
-                    touching.push(pair);
-                }
-                if d < o.safety {
-                    intruding.push(pair);
-                }
-            }
-        }
-        touching.sort_by_key(|p| p.0);
-        intruding.sort_by_key(|p| p.0);
-        for (set, was, robot_kind) in [
-            (&touching, &was_touching, "collision"),
-            (&intruding, &was_intruding, "intrusion"),
-        ] {
-            for &(pair, at) in set.iter() {
-                if was.binary_search(&pair).is_ok() {
-                    continue;
-                }
-                events.push(match pair {
-                    Pair::Robots(a, b) => Event {
-                        tick,
-                        kind: robot_kind,
-                        robots: vec![a as u32, b as u32],
-                        obstacle: None,
-                        at,
-                    },
-                    Pair::Obstacle(i, k) => Event {
-                        tick,
-                        kind: if robot_kind == "collision" {
-                            "obstacle-collision"
-                        } else {
-                            "intrusion"
-                        },
-                        robots: vec![i as u32],
-                        obstacle: Some(k as u32),
-                        at,
-                    },
-                });
-            }
-        }
-        was_touching.clear();
-        was_touching.extend(touching.iter().map(|p| p.0));
-        was_intruding.clear();
-        was_intruding.extend(intruding.iter().map(|p| p.0));
+        let words = writer.write(&mut header, &robots, &obstacles, cell);
+        let view = WorldView::new(&header, words).expect("a state laid out by the world's writer");
+        observer.observe(&view);
+        let event = |pair: &Pair, robot_kind, obstacle_kind| match *pair {
+            Pair::Robots(a, b) => Event {
+                tick,
+                kind: robot_kind,
+                robots: vec![a, b],
+                obstacle: None,
+                at: mid(
+                    frames.position(f, a as usize),
+                    frames.position(f, b as usize),
+                ),
+            },
+            Pair::Obstacle(i, k) => Event {
+                tick,
+                kind: obstacle_kind,
+                robots: vec![i],
+                obstacle: Some(k),
+                at: frames.position(f, i as usize),
+            },
+        };
+        events.extend(
+            observer
+                .tick_new_contacts
+                .iter()
+                .map(|p| event(p, "collision", "obstacle-collision")),
+        );
+        events.extend(
+            observer
+                .tick_new_intrusions
+                .iter()
+                .map(|p| event(p, "intrusion", "intrusion")),
+        );
     }
     events
-}
-
-/// A pair in contact or intruding: two robots, or a robot and an obstacle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-enum Pair {
-    Robots(usize, usize),
-    Obstacle(usize, usize),
 }
 
 fn mid(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {

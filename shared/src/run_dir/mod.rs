@@ -41,6 +41,9 @@ pub const MEMORY: &str = "memory.json";
 /// One row per plan accepted ([`RobotLatencyRow`]), written by the
 /// monitor.
 pub const LATENCY_BY_ROBOT: &str = "latency-by-robot.csv";
+/// The run as a page to play in a browser (`fleet replay`), written by
+/// the launcher.
+pub const REPLAY_PAGE: &str = "replay.html";
 /// The run as an MCAP recording (`fleet run --record`), written by the
 /// monitor as [`RECORDING_PART`] and renamed when whole.
 pub const RECORDING: &str = "run.mcap";
@@ -174,7 +177,9 @@ fn read_json<T: serde::de::DeserializeOwned>(
     })
 }
 
-fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), RunDirError> {
+/// Writes `value` as the run directory's JSON files are written (pretty,
+/// whole: [`write_atomically`]), to any path.
+pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), RunDirError> {
     let text = serde_json::to_string_pretty(value).expect("run-directory types serialise") + "\n";
     write_atomically(path, text.as_bytes())
 }
@@ -208,6 +213,7 @@ impl RunDir {
             LATENCY_BY_ROBOT,
             PIDS,
             MEMORY,
+            REPLAY_PAGE,
             RECORDING,
             RECORDING_PART,
         ] {
