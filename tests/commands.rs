@@ -254,8 +254,6 @@ fn gap_measures_each_step_of_a_run_against_the_exact_minimum() {
     );
 }
 
-/// `fleet bench --json`: a row per size with every documented key, a
-/// floor measured beside it, and nothing left behind.
 /// `fleet soak`, briefly: robots shuttling in real time with planners
 /// killed throughout. Every sample is a whole row of soak.csv, soak.json
 /// judges each quantity, the run kept moving (every robot did several
@@ -322,6 +320,8 @@ fn soak_watches_a_fleet_with_chaos_for_growth() {
     assert_eq!(bad.status.code(), Some(2), "{}", text(&bad.stderr));
 }
 
+/// `fleet bench --json`: a row per size with every documented key, a
+/// floor measured beside it, and nothing left behind.
 #[test]
 fn bench_measures_each_size_beside_its_floor() {
     let dir = tmp();

@@ -222,13 +222,8 @@ pub fn run(args: SoakArgs) -> anyhow::Result<i32> {
         if let Some(status) = child.wait_unless_signalled(wait)? {
             break (status, shared::signals::received());
         }
-        if let Some(signal) = shared::signals::received() {
-            child.signal(signal)?;
-            let status = match child.wait_for(Duration::from_secs(10))? {
-                Some(status) => status,
-                None => child.kill()?,
-            };
-            break (status, Some(signal));
+        if shared::signals::received().is_some() {
+            break child.wait_passing_signals(Duration::from_secs(10))?;
         }
         if Instant::now() >= next {
             let sample = sampler.take(started.elapsed().as_secs_f64());

@@ -4,7 +4,6 @@
 
 use shared::lifecycle::proc_kib;
 use shared::run_dir::RunDir;
-use std::collections::HashMap;
 use std::path::Path;
 
 /// One row of `soak.csv`.
@@ -139,7 +138,18 @@ impl Sampler {
             ..Sample::default()
         };
         let mut planners = Vec::new();
-        for pid in descendants(self.launcher) {
+        // Who is who, from the launcher's own account (rewritten on every
+        // restart), not from process names: a role started as `fleet
+        // world` is named `fleet` too. Before pids.json, the launcher alone.
+        let pids = self.run.pids().ok();
+        let roles =
+            std::iter::once((self.launcher, Role::Launcher)).chain(pids.iter().flat_map(|p| {
+                [(p.world, Role::World), (p.monitor, Role::Monitor)]
+                    .into_iter()
+                    .chain(p.link.map(|l| (l, Role::Other)))
+                    .chain(p.planners.values().map(|&q| (q, Role::Planner)))
+            }));
+        for (pid, role) in roles {
             let Some(rss) = proc_kib(pid, "status", "VmRSS:") else {
                 continue; // gone meanwhile
             };
@@ -148,16 +158,15 @@ impl Sampler {
             let files =
                 std::fs::read_dir(format!("/proc/{pid}/fd")).map_or(0, |d| d.count() as u64);
             s.open_files += files;
-            let name = std::fs::read_to_string(format!("/proc/{pid}/comm")).unwrap_or_default();
-            match name.trim() {
-                "world" => (s.world_rss_kib, s.world_files) = (rss, files),
-                "monitor" => (s.monitor_rss_kib, s.monitor_files) = (rss, files),
-                "planner" => {
+            match role {
+                Role::World => (s.world_rss_kib, s.world_files) = (rss, files),
+                Role::Monitor => (s.monitor_rss_kib, s.monitor_files) = (rss, files),
+                Role::Planner => {
                     planners.push(rss);
                     s.planner_files_max = s.planner_files_max.max(files);
                 }
-                _ if pid == self.launcher => (s.launcher_rss_kib, s.launcher_files) = (rss, files),
-                _ => {}
+                Role::Launcher => (s.launcher_rss_kib, s.launcher_files) = (rss, files),
+                Role::Other => {}
             }
         }
         planners.sort_unstable();
@@ -173,7 +182,12 @@ impl Sampler {
         let since = self.last.map_or(0, |(_, tick)| tick);
         let mut round_trips: Vec<f64> = Vec::new();
         let mut tick = since;
-        if let Ok(rows) = self.run.latency() {
+        // The monitor appends as this reads: a torn last row is left out,
+        // not taken for an unreadable file.
+        let latency = self.run.file(shared::run_dir::LATENCY);
+        if let Ok((rows, _)) =
+            shared::run_dir::read_whole_rows::<shared::run_dir::LatencyRow>(&latency)
+        {
             for row in rows.iter().filter(|r| r.tick >= since) {
                 round_trips.push(row.round_trip_us);
                 tick = tick.max(row.tick);
@@ -201,41 +215,15 @@ impl Sampler {
     }
 }
 
-/// `root` and every process descended from it, from `/proc/*/stat`.
-fn descendants(root: u32) -> Vec<u32> {
-    let mut children: HashMap<u32, Vec<u32>> = HashMap::new();
-    if let Ok(entries) = std::fs::read_dir("/proc") {
-        for entry in entries.flatten() {
-            let Some(pid) = entry
-                .file_name()
-                .to_str()
-                .and_then(|n| n.parse::<u32>().ok())
-            else {
-                continue;
-            };
-            let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
-                continue;
-            };
-            // After the command name in parentheses: state, then ppid.
-            let ppid = stat
-                .rsplit(')')
-                .next()
-                .and_then(|rest| rest.split_whitespace().nth(1))
-                .and_then(|p| p.parse::<u32>().ok());
-            if let Some(ppid) = ppid {
-                children.entry(ppid).or_default().push(pid);
-            }
-        }
-    }
-    let mut all = vec![root];
-    let mut k = 0;
-    while k < all.len() {
-        if let Some(c) = children.get(&all[k]) {
-            all.extend(c);
-        }
-        k += 1;
-    }
-    all
+/// What a process of the fleet is, for its columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Role {
+    Launcher,
+    World,
+    Monitor,
+    Planner,
+    /// The link of a fleet with joined hosts: counted in the totals only.
+    Other,
 }
 
 /// Regular files under `dir`, however deep (0 if it does not exist).
@@ -273,10 +261,12 @@ mod tests {
     }
 
     #[test]
-    fn this_process_is_its_own_descendant_and_counts_files() {
-        let me = std::process::id();
-        assert_eq!(descendants(me)[0], me);
+    fn before_pids_json_the_launcher_alone_is_sampled_and_files_count() {
         let dir = tempfile::tempdir().unwrap();
+        let me = std::process::id();
+        let s = Sampler::new(me, RunDir::new(dir.path().join("run"))).take(1.0);
+        assert_eq!(s.processes, 1);
+        assert!(s.launcher_rss_kib > 0 && s.launcher_files > 0);
         std::fs::create_dir(dir.path().join("a")).unwrap();
         std::fs::write(dir.path().join("a/x"), "").unwrap();
         std::fs::write(dir.path().join("y"), "").unwrap();
