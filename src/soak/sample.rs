@@ -178,17 +178,18 @@ impl Sampler {
             s.outages = report.planner_outages.len() as u64;
             s.collisions = report.collisions;
         }
-        // The ticks since the last sample, from the monitor's latency.csv.
-        let since = self.last.map_or(0, |(_, tick)| tick);
+        // The ticks since the last sample, from the monitor's latency.csv
+        // (a row per tick): the last sample took every row up to its tick.
+        let since = self.last.map(|(_, tick)| tick);
         let mut round_trips: Vec<f64> = Vec::new();
-        let mut tick = since;
+        let mut tick = since.unwrap_or(0);
         // The monitor appends as this reads: a torn last row is left out,
         // not taken for an unreadable file.
         let latency = self.run.file(shared::run_dir::LATENCY);
         if let Ok((rows, _)) =
             shared::run_dir::read_whole_rows::<shared::run_dir::LatencyRow>(&latency)
         {
-            for row in rows.iter().filter(|r| r.tick >= since) {
+            for row in rows.iter().filter(|r| since.is_none_or(|t| r.tick > t)) {
                 round_trips.push(row.round_trip_us);
                 tick = tick.max(row.tick);
             }
@@ -258,6 +259,35 @@ mod tests {
         assert_eq!(header.split(',').count(), row.split(',').count());
         assert!(row.starts_with("10.500,100,"), "{row}");
         assert_eq!(s.get("world_rss_kib"), 7.0);
+    }
+
+    /// Each sample's round trips are those of the ticks since the last
+    /// one, each tick once: the first takes tick 0, the next not the tick
+    /// the previous one ended on.
+    #[test]
+    fn a_sample_reads_each_ticks_round_trip_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = RunDir::new(dir.path().to_path_buf());
+        let latency = run.file(shared::run_dir::LATENCY);
+        let rows = |ticks: std::ops::Range<u64>, us: &dyn Fn(u64) -> u64| {
+            ticks
+                .map(|t| format!("{t},1,{},1,1,1\n", us(t)))
+                .collect::<String>()
+        };
+        let header = "tick,plans,round_trip_us,down_max_us,compute_max_us,up_max_us\n";
+        std::fs::write(&latency, header.to_owned() + &rows(0..5, &|t| t + 1)).unwrap();
+        let mut sampler = Sampler::new(std::process::id(), run);
+        let first = sampler.take(1.0);
+        // Round trips 1..=5: the median is the third.
+        assert_eq!((first.tick, first.round_trip_p50_us), (4, 3.0));
+        let mut more = std::fs::read_to_string(&latency).unwrap();
+        more += &rows(5..7, &|t| (t - 4) * 100);
+        std::fs::write(&latency, more).unwrap();
+        let second = sampler.take(2.0);
+        // Ticks 5 and 6 only (100 and 200 µs), not tick 4 again.
+        assert_eq!((second.tick, second.round_trip_p50_us), (6, 200.0));
+        assert_eq!(second.round_trip_p99_us, 200.0);
+        assert_eq!(second.ticks_per_s, 2.0);
     }
 
     #[test]
