@@ -121,6 +121,9 @@ pub struct Sampler {
     launcher: u32,
     run: RunDir,
     last: Option<(f64, u64)>,
+    /// The last tick whose round trip a sample took (none before the
+    /// first row).
+    read_up_to: Option<u64>,
 }
 
 impl Sampler {
@@ -129,6 +132,7 @@ impl Sampler {
             launcher,
             run,
             last: None,
+            read_up_to: None,
         }
     }
 
@@ -179,10 +183,10 @@ impl Sampler {
             s.collisions = report.collisions;
         }
         // The ticks since the last sample, from the monitor's latency.csv
-        // (a row per tick): the last sample took every row up to its tick.
-        let since = self.last.map(|(_, tick)| tick);
+        // (a row per tick): earlier samples took every row up to
+        // `read_up_to`.
+        let since = self.read_up_to;
         let mut round_trips: Vec<f64> = Vec::new();
-        let mut tick = since.unwrap_or(0);
         // The monitor appends as this reads: a torn last row is left out,
         // not taken for an unreadable file.
         let latency = self.run.file(shared::run_dir::LATENCY);
@@ -191,9 +195,10 @@ impl Sampler {
         {
             for row in rows.iter().filter(|r| since.is_none_or(|t| r.tick > t)) {
                 round_trips.push(row.round_trip_us);
-                tick = tick.max(row.tick);
+                self.read_up_to = self.read_up_to.max(Some(row.tick));
             }
         }
+        let tick = self.read_up_to.unwrap_or(0);
         round_trips.sort_by(f64::total_cmp);
         let at = |q: f64| {
             round_trips
@@ -275,8 +280,11 @@ mod tests {
                 .collect::<String>()
         };
         let header = "tick,plans,round_trip_us,down_max_us,compute_max_us,up_max_us\n";
-        std::fs::write(&latency, header.to_owned() + &rows(0..5, &|t| t + 1)).unwrap();
         let mut sampler = Sampler::new(std::process::id(), run);
+        // Before the monitor's first row: nothing yet, and tick 0 is still
+        // to come.
+        assert_eq!(sampler.take(0.5).tick, 0);
+        std::fs::write(&latency, header.to_owned() + &rows(0..5, &|t| t + 1)).unwrap();
         let first = sampler.take(1.0);
         // Round trips 1..=5: the median is the third.
         assert_eq!((first.tick, first.round_trip_p50_us), (4, 3.0));
