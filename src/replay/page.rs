@@ -12,7 +12,7 @@ use serde::Serialize;
 use shared::run_dir::{self, Report, RobotLatencyRow, RunDir, TrajectoryRow};
 use shared::scenario::Scenario;
 use shared::world_state::WorldWriter;
-use shared::{ObstacleState, PlannerSettings, RobotState, WorldHeader, WorldView};
+use shared::{PlannerSettings, WorldHeader, WorldView};
 use std::path::{Path, PathBuf};
 
 const TEMPLATE: &str = include_str!("page.html");
@@ -338,28 +338,11 @@ fn bounds(scenario: &Scenario, frames: &Frames) -> [f64; 4] {
 fn contacts(scenario: &Scenario, frames: &Frames) -> Vec<Event> {
     let mut observer = Observer::new(0.0);
     let mut writer = WorldWriter::default();
-    let mut robots: Vec<RobotState> = scenario
-        .robots
-        .iter()
-        .enumerate()
-        .map(|(i, r)| RobotState {
-            id: i as u32,
-            goal: r.goal,
-            radius: r.radius,
-            ..RobotState::EMPTY
-        })
-        .collect();
-    let m = scenario.obstacles.len();
-    let obstacles: Vec<ObstacleState> = scenario
-        .obstacles
-        .iter()
-        .map(|o| ObstacleState {
-            radius: o.radius,
-            safety: o.safety,
-            ..ObstacleState::EMPTY
-        })
-        .collect();
-    let mut obstacles = obstacles;
+    // The bodies as the world starts them; each frame moves them.
+    let start = world::sim::Sim::new(scenario.clone());
+    let mut robots = start.robots().to_vec();
+    let mut obstacles = start.obstacles().to_vec();
+    let m = obstacles.len();
     let robot_safety = scenario.planner.robot_safety;
     // Any cell size finds the same pairs; this one keeps the grid small.
     let cell = robot_safety
