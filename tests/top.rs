@@ -46,6 +46,12 @@ fn start_top(fleet: &str, extra: &[&str], dir: &Path) -> Top {
 }
 
 impl Top {
+    /// Nothing of the fleet (its processes `pids`) or of top is left.
+    fn assert_nothing_left_with(&self, fleet: &str, mut pids: Vec<u32>) {
+        pids.push(self.pid);
+        assert_nothing_left(fleet, &pids);
+    }
+
     fn output(&self) -> String {
         std::fs::read_to_string(&self.stdout).unwrap_or_default()
     }
@@ -141,9 +147,7 @@ fn json_follows_a_real_time_fleet_to_its_end() {
         };
         assert_eq!(last[key].as_u64(), Some(reported), "{key}");
     }
-    let mut pids = pids_of(&fleet.out);
-    pids.push(top.pid);
-    assert_nothing_left(&fleet.fleet, &pids);
+    top.assert_nothing_left_with(&fleet.fleet, pids_of(&fleet.out));
 }
 
 /// A planner killed by hand (SIGKILL, no restarts) shows as planner-lost
@@ -184,9 +188,7 @@ fn a_planner_killed_by_hand_shows_as_lost() {
         "{:?}",
         report.planner_outages
     );
-    let mut pids = pids.all();
-    pids.push(top.pid);
-    assert_nothing_left(&fleet.fleet, &pids);
+    top.assert_nothing_left_with(&fleet.fleet, pids.all());
 }
 
 /// A fleet that never appears: top gives up after --connect-timeout-ms
@@ -254,9 +256,7 @@ fn without_a_terminal_top_prints_plain_tables() {
         last.contains(&format!("arrived {}/20", report.arrived)),
         "{last}"
     );
-    let mut pids = pids_of(&fleet.out);
-    pids.push(top.pid);
-    assert_nothing_left(&fleet.fleet, &pids);
+    top.assert_nothing_left_with(&fleet.fleet, pids_of(&fleet.out));
 }
 
 /// Ctrl-C stops top (exit 130) and nothing else: the fleet runs on to
@@ -276,9 +276,7 @@ fn ctrl_c_stops_top_and_leaves_the_fleet_alone() {
     assert_eq!(report.outcome, shared::run_dir::Outcome::Finished);
     let last_seen = seen.last().unwrap()["tick"].as_u64().unwrap();
     assert!(report.ticks > last_seen, "the fleet went on after top");
-    let mut pids = pids_of(&fleet.out);
-    pids.push(top.pid);
-    assert_nothing_left(&fleet.fleet, &pids);
+    top.assert_nothing_left_with(&fleet.fleet, pids_of(&fleet.out));
 }
 
 /// A world killed outright (no last state) ends top with an error naming
@@ -307,7 +305,5 @@ fn a_dead_world_ends_top_with_an_error() {
     fleet.guard.wait(ENDS_WITHIN);
     let last = top.json_lines().pop().unwrap();
     assert_eq!(last["phase"], "running");
-    let mut pids = pids.all();
-    pids.push(top.pid);
-    assert_nothing_left(&fleet.fleet, &pids);
+    top.assert_nothing_left_with(&fleet.fleet, pids.all());
 }
