@@ -27,6 +27,12 @@
 //!    door. A moving obstacle counts where it will be when the robot could
 //!    reach it, so the detour passes behind it. The detour ends early once
 //!    a full step straight at the goal is inside the safe region again.
+//!    It also ends early when it stalls in turn: the robot moves less than
+//!    the stall fraction of what it could over a window (the detour leads
+//!    into bodies: pinned), or, on a detour the rule of the road chose,
+//!    comes no closer to its goal over a window (it is being carried along
+//!    beside the robots it meant to pass; in the 32-robot swap, seed 5, one
+//!    robot was carried 2.3 m the wrong way beside another for 20 ticks).
 //! 3. **Back off when detours fail.** A detour that starts less than one
 //!    step closer to the goal than the previous one means the last one did
 //!    not help (three robots wedged in a gap between obstacles, each
@@ -34,7 +40,13 @@
 //!    to eight times, so that one of them gets through and frees the rest.
 //!    A long detour still ends early when the way opens (rule 2); the
 //!    count of failures stays, so the next one is as long again. (Keeping
-//!    long detours to the end was tried: no better on the suite.)
+//!    long detours to the end was tried: no better on the suite.) A detour
+//!    that obstacles sent to one side and that ended pinned makes the next
+//!    one take the other side: that end is blocked (in the dense field,
+//!    seed 7, two robots beside an obstacle sat 90 ticks each detouring
+//!    into the other). Among robots alone the side stays the right, so that
+//!    all keep the same rule of the road: flipping there too was measured
+//!    to slow the swaps of 64 and 128 robots.
 //!
 //! The rules only read the snapshot and the robot's own history, so they
 //! are deterministic: the same snapshots give the same sub-goals. A
@@ -60,6 +72,18 @@ use std::collections::VecDeque;
 // files' seeds; the row they move most is the moving-obstacle crossing.
 // The head-on angle (135 degrees) was set once, not tuned: what matters is
 // that robots crossing square to each other are not head-on.
+// A detour stalls by the same window and fraction as a straight run (no
+// new constant). Over seeds 1-8 of the suite, ending pinned and carried
+// detours and switching sides after a pinned detour near obstacles took
+// the dense 32-robot field's worst seed from 203 to 113 ticks, the
+// 32-robot swap's from 85 to 61, the formation's from 64 to 42 and the
+// doorway's from 74 to 51; no row's median grew, and the worst seeds of
+// the crossing flows did (16 robots: 72 to 76 ticks, 32: 104 to 113).
+// Pinned fractions of 0.15, 0.25 and 0.35 were worse or no better;
+// flipping the side among robots too slowed the 64- and 128-robot swaps
+// (up to 1.16x ORCA), and ending every detour that brings no progress,
+// not only those among robots, took the doorway to 116-238 ticks: along
+// a wall to its door a robot comes no closer for a while.
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
@@ -147,6 +171,23 @@ pub struct DeadlockBreaker {
     last_detour_distance: f64,
     /// Detours in a row that each started less than a step closer.
     failed_detours: u32,
+    /// The current detour's distances to the goal and positions, newest
+    /// last, over at most a window: whether the detour stalls in turn.
+    detour_track: VecDeque<(f64, Vector2<f64>)>,
+    /// Whether the rule of the road (no obstacle) chose the current or
+    /// last detour's side.
+    detour_by_road: bool,
+    /// Whether the last detour ended because it was pinned.
+    detour_pinned: bool,
+}
+
+/// Why a detour ends before its time, besides the way opening.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum DetourStall {
+    /// The robot barely moves: the detour leads into bodies.
+    Pinned,
+    /// A detour among robots that brings the robot no closer.
+    Carried,
 }
 
 impl DeadlockBreaker {
@@ -178,6 +219,7 @@ impl DeadlockBreaker {
         // makes the history meaningless.
         if self.last_tick.is_some_and(|t| tick != t + 1) {
             self.distances.clear();
+            self.detour_track.clear();
         }
         self.last_tick = Some(tick);
         let to_goal = goal - position;
@@ -191,6 +233,15 @@ impl DeadlockBreaker {
             self.distances.clear();
         }
         if self.detour_left > 0 {
+            if let Some(stall) = self.detour_stall(distance, position, step_radius) {
+                // Back to the goal; a new stall, a window on, starts the
+                // next detour.
+                self.detour_left = 0;
+                self.detour_pinned = stall == DetourStall::Pinned;
+                self.distances.clear();
+                self.distances.push_back(distance);
+                return goal;
+            }
             self.detour_left -= 1;
             return turned(self.detour_turn);
         }
@@ -212,19 +263,57 @@ impl DeadlockBreaker {
             self.detours += 1;
             self.last_detour_distance = distance;
             self.distances.clear();
+            self.detour_track.clear();
             self.detour_left = (DETOUR_TICKS << self.failed_detours.min(MAX_BACKOFF)) - 1;
             let weight = obstacle_weight(inputs, to_goal);
-            self.detour_turn = if weight < 0.0 {
-                DETOUR_ANGLE // more obstacle on the right: go left
+            let blocked_end = self.detour_pinned && !self.detour_by_road;
+            self.detour_pinned = false;
+            if blocked_end {
+                // Obstacles chose the last side and it led nowhere.
+                self.detour_turn = -self.detour_turn;
+                self.detour_by_road = false;
             } else {
-                -DETOUR_ANGLE // more on the left, or the rule of the road
-            };
+                self.detour_by_road = weight == 0.0;
+                self.detour_turn = if weight < 0.0 {
+                    DETOUR_ANGLE // more obstacle on the right: go left
+                } else {
+                    -DETOUR_ANGLE // more on the left, or the rule of the road
+                };
+            }
             return turned(self.detour_turn);
         }
         if in_conflict(inputs, to_goal, distance) {
             return turned(-KEEP_RIGHT_ANGLE);
         }
         goal
+    }
+}
+
+impl DeadlockBreaker {
+    /// Records a tick of the current detour and tells whether, over the
+    /// last window of it, the detour stalled.
+    fn detour_stall(
+        &mut self,
+        distance: f64,
+        position: Vector2<f64>,
+        step_radius: f64,
+    ) -> Option<DetourStall> {
+        self.detour_track.push_back((distance, position));
+        if self.detour_track.len() <= WINDOW {
+            return None;
+        }
+        if self.detour_track.len() > WINDOW + 1 {
+            self.detour_track.pop_front();
+        }
+        let (then_distance, then_position) = self.detour_track[0];
+        let possible = WINDOW as f64 * step_radius;
+        if (position - then_position).norm() < PROGRESS_FRACTION * possible {
+            Some(DetourStall::Pinned)
+        } else if self.detour_by_road && then_distance - distance <= 0.0 {
+            Some(DetourStall::Carried)
+        } else {
+            None
+        }
     }
 }
 
@@ -361,15 +450,57 @@ mod tests {
     /// Where [`stuck`] robots head.
     const STUCK_GOAL: Vector2<f64> = Vector2::new(10.0, 0.0);
 
+    /// The sub-goals, tick by tick, of a robot heading for [`STUCK_GOAL`]
+    /// at `path(tick)`, with a robot always just ahead of it on its way.
+    fn blocked_on(
+        b: &mut DeadlockBreaker,
+        ticks: u64,
+        path: impl Fn(u64) -> Vector2<f64>,
+        bodies: &[MovingBody],
+    ) -> Vec<Vector2<f64>> {
+        let goal = STUCK_GOAL;
+        (0..ticks)
+            .map(|t| {
+                let p = path(t);
+                let ahead = Body::still(p + (goal - p).normalize() * 0.25, 0.1);
+                b.goal(&inputs(t, p, goal, &[], bodies, &region(p, &[ahead])))
+            })
+            .collect()
+    }
+
     /// The sub-goals, tick by tick, of a blocked robot at the origin that
     /// never moves, heading for [`STUCK_GOAL`].
     fn stuck(b: &mut DeadlockBreaker, ticks: u64, bodies: &[MovingBody]) -> Vec<Vector2<f64>> {
-        let p = Vector2::zeros();
-        let blocked = region(p, &[blocker_ahead(p)]);
-        let goal = STUCK_GOAL;
-        (0..ticks)
-            .map(|t| b.goal(&inputs(t, p, goal, &[], bodies, &blocked)))
-            .collect()
+        blocked_on(b, ticks, |_| Vector2::zeros(), bodies)
+    }
+
+    /// A blocked robot that moves a full step a tick round its goal, 10 m
+    /// off, coming 2 mm closer each tick: not pinned, never carried away,
+    /// but no detour brings it a step closer.
+    fn sliding(t: u64) -> Vector2<f64> {
+        let angle = std::f64::consts::PI - R / 10.0 * t as f64;
+        STUCK_GOAL + (10.0 - 0.002 * t as f64) * Vector2::new(angle.cos(), angle.sin())
+    }
+
+    /// The lengths of the runs of detour ticks, in order.
+    fn detour_runs(goals: &[Vector2<f64>]) -> Vec<u32> {
+        let mut runs = Vec::new();
+        let mut run = 0;
+        for g in goals {
+            if *g != STUCK_GOAL {
+                run += 1;
+            } else if run > 0 {
+                runs.push(run);
+                run = 0;
+            }
+        }
+        runs
+    }
+
+    /// Whether the sub-goal turns right of the goal direction from `p`.
+    fn turns_right(p: Vector2<f64>, sub_goal: Vector2<f64>) -> bool {
+        let (to_goal, to_sub) = (STUCK_GOAL - p, sub_goal - p);
+        to_goal.x * to_sub.y - to_goal.y * to_sub.x < 0.0
     }
 
     #[test]
@@ -423,21 +554,68 @@ mod tests {
     #[test]
     fn detours_that_do_not_help_grow_longer() {
         let mut b = DeadlockBreaker::new();
-        let goal = Vector2::new(10.0, 0.0);
-        let goals = stuck(&mut b, 200, &[]);
-        // Lengths of the runs of detour ticks, in order.
-        let mut runs = Vec::new();
-        let mut run = 0;
-        for g in &goals {
-            if *g != goal {
-                run += 1;
-            } else if run > 0 {
-                runs.push(run);
-                run = 0;
-            }
-        }
+        let goals = blocked_on(&mut b, 200, sliding, &[]);
+        let runs = detour_runs(&goals);
         let d = DETOUR_TICKS;
         assert_eq!(runs[..5], [d, 2 * d, 4 * d, 8 * d, 8 * d], "{runs:?}");
+    }
+
+    /// A robot that cannot move at all: every detour longer than a window
+    /// ends once a window of it has passed without the robot moving, and
+    /// among robots alone every detour keeps right.
+    #[test]
+    fn a_pinned_detour_ends_after_a_window() {
+        let mut b = DeadlockBreaker::new();
+        let goals = stuck(&mut b, 60, &[]);
+        let runs = detour_runs(&goals);
+        // The first detour is over before a window of it has passed.
+        let cut = WINDOW as u32 + 1;
+        assert_eq!(runs[..4], [DETOUR_TICKS, cut, cut, cut], "{runs:?}");
+        let p = Vector2::zeros();
+        assert!(goals
+            .iter()
+            .filter(|&&g| g != STUCK_GOAL)
+            .all(|&g| turns_right(p, g)));
+    }
+
+    /// Pinned on a wall, a robot turns towards the wall's short end; when
+    /// that detour ends pinned, the next one takes the other side, and the
+    /// sides go on alternating while every detour ends pinned.
+    #[test]
+    fn a_detour_pinned_by_obstacles_takes_the_other_side_next() {
+        let wall = wall_right_of_the_way();
+        let mut b = DeadlockBreaker::new();
+        let goals = stuck(&mut b, 60, &wall);
+        let p = Vector2::zeros();
+        let mut sides = Vec::new();
+        for (t, g) in goals.iter().enumerate() {
+            if *g != STUCK_GOAL && (t == 0 || goals[t - 1] == STUCK_GOAL) {
+                sides.push(turns_right(p, *g));
+            }
+        }
+        // The first detour lasts less than a window, so it ends on time:
+        // the second keeps its side.
+        assert_eq!(sides[..5], [true, true, false, true, false], "{sides:?}");
+    }
+
+    /// A robot whose detour moves it at full speed square to its goal, so
+    /// that it comes no closer: among robots alone the detour ends after a
+    /// window; sent along a wall by the wall, it lasts its time.
+    #[test]
+    fn a_detour_that_brings_the_robot_no_closer_ends_only_among_robots() {
+        // Along y, away from the wall's long side; the goal stays ahead.
+        let across = |t: u64| Vector2::new(0.0, -R * t.saturating_sub(WINDOW as u64) as f64);
+        let first_run = |bodies: &[MovingBody]| {
+            let mut b = DeadlockBreaker::new();
+            detour_runs(&blocked_on(&mut b, 40, across, bodies))[..2].to_vec()
+        };
+        // Before the first stall the robot stands still.
+        let cut = WINDOW as u32 + 1;
+        assert_eq!(first_run(&[]), [DETOUR_TICKS, cut]);
+        assert_eq!(
+            first_run(&wall_right_of_the_way()),
+            [DETOUR_TICKS, 2 * DETOUR_TICKS]
+        );
     }
 
     #[test]
@@ -476,17 +654,22 @@ mod tests {
         );
     }
 
-    #[test]
-    fn a_robot_pinned_on_a_wall_turns_towards_its_shorter_end() {
-        // A wall of posts at x = 0.3 from y = -0.5 up to y = 2: the short end
-        // is below, so the robot turns right (towards negative y).
-        let wall: Vec<MovingBody> = (0..11)
+    /// A wall of posts at x = 0.3 from y = -0.5 up to y = 2, across the
+    /// way of a robot at the origin heading for +x: its short end is on
+    /// the robot's right.
+    fn wall_right_of_the_way() -> Vec<MovingBody> {
+        (0..11)
             .map(|k| MovingBody {
                 position: Vector2::new(0.3, -0.5 + 0.25 * k as f64),
                 velocity: Vector2::zeros(),
                 radius: 0.15,
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn a_robot_pinned_on_a_wall_turns_towards_its_shorter_end() {
+        let wall = wall_right_of_the_way();
         let goal = STUCK_GOAL;
         let detour = |bodies: &[MovingBody]| {
             let mut b = DeadlockBreaker::new();
