@@ -287,9 +287,7 @@ impl DeadlockBreaker {
         }
         goal
     }
-}
 
-impl DeadlockBreaker {
     /// Records a tick of the current detour and tells whether, over the
     /// last window of it, the detour stalled.
     fn detour_stall(
