@@ -29,10 +29,13 @@
 //!    a full step straight at the goal is inside the safe region again.
 //!    It also ends early when it stalls in turn: the robot moves less than
 //!    the stall fraction of what it could over a window (the detour leads
-//!    into bodies: pinned), or, on a detour the rule of the road chose,
-//!    comes no closer to its goal over a window (it is being carried along
-//!    beside the robots it meant to pass; in the 32-robot swap, seed 5, one
-//!    robot was carried 2.3 m the wrong way beside another for 20 ticks).
+//!    into bodies: pinned), or comes no closer to its goal over a window
+//!    (it is being carried along beside the robots or moving obstacles it
+//!    meant to pass; in the 32-robot swap, seed 5, one robot was carried
+//!    2.3 m the wrong way beside another for 20 ticks). A detour that
+//!    bodies standing still (obstacles, arrived robots) sent to its side
+//!    is not cut for coming no closer: along a wall to its door a robot
+//!    comes no closer for a while.
 //! 3. **Back off when detours fail.** A detour that starts less than one
 //!    step closer to the goal than the previous one means the last one did
 //!    not help (three robots wedged in a gap between obstacles, each
@@ -82,8 +85,13 @@ use std::collections::VecDeque;
 // Pinned fractions of 0.15, 0.25 and 0.35 were worse or no better;
 // flipping the side among robots too slowed the 64- and 128-robot swaps
 // (up to 1.16x ORCA), and ending every detour that brings no progress,
-// not only those among robots, took the doorway to 116-238 ticks: along
-// a wall to its door a robot comes no closer for a while.
+// those along a wall too, took the doorway to 116-238 ticks: along a wall
+// to its door a robot comes no closer for a while. Cutting detours that
+// moving obstacles chose as well as those among robots changes only the
+// moving-obstacle crossing (worst seed 96 to 87 ticks, seed 3 85 to 65).
+// Cutting a detour that brings less than 0.1, 0.2, 0.3 or 0.4 of the
+// possible progress, instead of none, gave that row's worst seed 87, 72,
+// 84 and 84 ticks: no trend, so the rule stays at none.
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
@@ -177,6 +185,9 @@ pub struct DeadlockBreaker {
     /// Whether the rule of the road (no obstacle) chose the current or
     /// last detour's side.
     detour_by_road: bool,
+    /// Whether bodies standing still weighed on the current detour's side
+    /// (or it took the other side after a pinned one).
+    detour_along_still: bool,
     /// Whether the last detour ended because it was pinned.
     detour_pinned: bool,
 }
@@ -186,7 +197,8 @@ pub struct DeadlockBreaker {
 enum DetourStall {
     /// The robot barely moves: the detour leads into bodies.
     Pinned,
-    /// A detour among robots that brings the robot no closer.
+    /// A detour that no standing body chose and that brings the robot
+    /// no closer.
     Carried,
 }
 
@@ -265,15 +277,17 @@ impl DeadlockBreaker {
             self.distances.clear();
             self.detour_track.clear();
             self.detour_left = (DETOUR_TICKS << self.failed_detours.min(MAX_BACKOFF)) - 1;
-            let weight = obstacle_weight(inputs, to_goal);
+            let weight = obstacle_weight(inputs, to_goal, false);
             let blocked_end = self.detour_pinned && !self.detour_by_road;
             self.detour_pinned = false;
             if blocked_end {
                 // Obstacles chose the last side and it led nowhere.
                 self.detour_turn = -self.detour_turn;
                 self.detour_by_road = false;
+                self.detour_along_still = true;
             } else {
                 self.detour_by_road = weight == 0.0;
+                self.detour_along_still = obstacle_weight(inputs, to_goal, true) != 0.0;
                 self.detour_turn = if weight < 0.0 {
                     DETOUR_ANGLE // more obstacle on the right: go left
                 } else {
@@ -307,7 +321,7 @@ impl DeadlockBreaker {
         let possible = WINDOW as f64 * step_radius;
         if (position - then_position).norm() < PROGRESS_FRACTION * possible {
             Some(DetourStall::Pinned)
-        } else if self.detour_by_road && then_distance - distance <= 0.0 {
+        } else if !self.detour_along_still && then_distance - distance <= 0.0 {
             Some(DetourStall::Carried)
         } else {
             None
@@ -364,13 +378,15 @@ fn in_conflict(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) ->
 /// the goal direction, each obstacle weighted by its closeness. A moving
 /// obstacle counts where it will be when the robot could reach it (at most
 /// the conflict horizon ahead), so the detour passes behind it instead of
-/// following it across the robot's path.
-fn obstacle_weight(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> f64 {
+/// following it across the robot's path. With `still_only`, only the
+/// bodies standing still count.
+fn obstacle_weight(inputs: &DeadlockInputs, to_goal: Vector2<f64>, still_only: bool) -> f64 {
     let speed = inputs.step_radius / inputs.dt;
     let horizon = CONFLICT_HORIZON_TICKS * inputs.dt;
     inputs
         .bodies
         .iter()
+        .filter(|o| !still_only || o.velocity == Vector2::zeros())
         .filter_map(|o| {
             let now = o.position - inputs.position;
             let reach_time = ((now.norm() - o.radius).max(0.0) / speed).min(horizon);
@@ -382,8 +398,9 @@ fn obstacle_weight(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> f64 {
             let surface = d.norm() - o.radius;
             let ahead = d.dot(&to_goal) > 0.0;
             (ahead && surface < OBSTACLE_RANGE).then(|| {
-                let side = to_goal.x * d.y - to_goal.y * d.x; // > 0: left
-                                                              // Dead ahead (side 0, of either sign) favours neither side.
+                // > 0: left. Dead ahead (side 0, of either sign) favours
+                // neither side.
+                let side = to_goal.x * d.y - to_goal.y * d.x;
                 let sign = if side > 0.0 {
                     1.0
                 } else if side < 0.0 {
@@ -597,10 +614,11 @@ mod tests {
     }
 
     /// A robot whose detour moves it at full speed square to its goal, so
-    /// that it comes no closer: among robots alone the detour ends after a
-    /// window; sent along a wall by the wall, it lasts its time.
+    /// that it comes no closer: among robots alone, or sent by obstacles
+    /// that move, the detour ends after a window; sent along a wall by the
+    /// wall, it lasts its time.
     #[test]
-    fn a_detour_that_brings_the_robot_no_closer_ends_only_among_robots() {
+    fn a_detour_that_brings_the_robot_no_closer_ends_unless_standing_bodies_chose_it() {
         // Along y, away from the wall's long side; the goal stays ahead.
         let across = |t: u64| Vector2::new(0.0, -R * t.saturating_sub(WINDOW as u64) as f64);
         let first_run = |bodies: &[MovingBody]| {
@@ -614,6 +632,18 @@ mod tests {
             first_run(&wall_right_of_the_way()),
             [DETOUR_TICKS, 2 * DETOUR_TICKS]
         );
+        // The same posts drifting at 1 cm/s still send it right, but carry.
+        let drifting: Vec<MovingBody> = wall_right_of_the_way()
+            .into_iter()
+            .map(|o| MovingBody {
+                velocity: Vector2::new(0.0, 0.01),
+                ..o
+            })
+            .collect();
+        let mut b = DeadlockBreaker::new();
+        let goals = blocked_on(&mut b, 40, across, &drifting);
+        assert!(turns_right(across(WINDOW as u64), goals[WINDOW]));
+        assert_eq!(detour_runs(&goals)[..2], [DETOUR_TICKS, cut]);
     }
 
     #[test]
