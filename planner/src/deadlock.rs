@@ -169,7 +169,10 @@ pub fn sight(step_radius: f64, dt: f64, radius: f64, margin: f64, e: &Extents) -
 /// One robot's progress history and current detour.
 #[derive(Clone, Debug, Default)]
 pub struct DeadlockBreaker {
-    distances: VecDeque<f64>,
+    /// Distances to the goal and positions, newest last, over at most a
+    /// window: of the straight run while not on a detour (whether it
+    /// stalls), of the detour while on one (whether it stalls in turn).
+    history: VecDeque<(f64, Vector2<f64>)>,
     last_tick: Option<u64>,
     detour_left: u32,
     /// Radians, negative for right: the turn of the current detour.
@@ -179,9 +182,6 @@ pub struct DeadlockBreaker {
     last_detour_distance: f64,
     /// Detours in a row that each started less than a step closer.
     failed_detours: u32,
-    /// The current detour's distances to the goal and positions, newest
-    /// last, over at most a window: whether the detour stalls in turn.
-    detour_track: VecDeque<(f64, Vector2<f64>)>,
     /// Whether the rule of the road (no obstacle) chose the current or
     /// last detour's side.
     detour_by_road: bool,
@@ -230,8 +230,7 @@ impl DeadlockBreaker {
         // A gap in the ticks (the robot held, or the planner restarted)
         // makes the history meaningless.
         if self.last_tick.is_some_and(|t| tick != t + 1) {
-            self.distances.clear();
-            self.detour_track.clear();
+            self.history.clear();
         }
         self.last_tick = Some(tick);
         let to_goal = goal - position;
@@ -242,30 +241,32 @@ impl DeadlockBreaker {
         let turned = |angle: f64| position + Rotation2::new(angle) * to_goal;
         if self.detour_left > 0 && way_open(inputs, to_goal, distance) {
             self.detour_left = 0;
-            self.distances.clear();
+            self.history.clear();
         }
         if self.detour_left > 0 {
+            self.remember(distance, position);
             if let Some(stall) = self.detour_stall(distance, position, step_radius) {
                 // Back to the goal; a new stall, a window on, starts the
                 // next detour.
                 self.detour_left = 0;
                 self.detour_pinned = stall == DetourStall::Pinned;
-                self.distances.clear();
-                self.distances.push_back(distance);
+                self.history.clear();
+                self.remember(distance, position);
                 return goal;
             }
             self.detour_left -= 1;
+            if self.detour_left == 0 {
+                // The straight run's window starts after the detour.
+                self.history.clear();
+            }
             return turned(self.detour_turn);
         }
-        self.distances.push_back(distance);
-        if self.distances.len() > WINDOW + 1 {
-            self.distances.pop_front();
-        }
+        self.remember(distance, position);
         if distance <= FAR_STEPS * step_radius {
             return goal;
         }
-        let stalled = self.distances.len() > WINDOW
-            && self.distances[0] - distance < PROGRESS_FRACTION * WINDOW as f64 * step_radius;
+        let stalled = self.history.len() > WINDOW
+            && self.history[0].0 - distance < PROGRESS_FRACTION * WINDOW as f64 * step_radius;
         if stalled {
             if self.detours > 0 && distance > self.last_detour_distance - step_radius {
                 self.failed_detours += 1;
@@ -274,10 +275,8 @@ impl DeadlockBreaker {
             }
             self.detours += 1;
             self.last_detour_distance = distance;
-            self.distances.clear();
-            self.detour_track.clear();
+            self.history.clear();
             self.detour_left = (DETOUR_TICKS << self.failed_detours.min(MAX_BACKOFF)) - 1;
-            let weight = obstacle_weight(inputs, to_goal, false);
             let blocked_end = self.detour_pinned && !self.detour_by_road;
             self.detour_pinned = false;
             if blocked_end {
@@ -286,9 +285,10 @@ impl DeadlockBreaker {
                 self.detour_by_road = false;
                 self.detour_along_still = true;
             } else {
-                self.detour_by_road = weight == 0.0;
-                self.detour_along_still = obstacle_weight(inputs, to_goal, true) != 0.0;
-                self.detour_turn = if weight < 0.0 {
+                let weight = side_weights(inputs, to_goal);
+                self.detour_by_road = weight.all == 0.0;
+                self.detour_along_still = weight.still != 0.0;
+                self.detour_turn = if weight.all < 0.0 {
                     DETOUR_ANGLE // more obstacle on the right: go left
                 } else {
                     -DETOUR_ANGLE // more on the left, or the rule of the road
@@ -302,22 +302,26 @@ impl DeadlockBreaker {
         goal
     }
 
-    /// Records a tick of the current detour and tells whether, over the
-    /// last window of it, the detour stalled.
+    /// Adds this tick to the history, keeping a window of it.
+    fn remember(&mut self, distance: f64, position: Vector2<f64>) {
+        self.history.push_back((distance, position));
+        if self.history.len() > WINDOW + 1 {
+            self.history.pop_front();
+        }
+    }
+
+    /// Whether, over the last window of the current detour (its history),
+    /// the detour stalled.
     fn detour_stall(
-        &mut self,
+        &self,
         distance: f64,
         position: Vector2<f64>,
         step_radius: f64,
     ) -> Option<DetourStall> {
-        self.detour_track.push_back((distance, position));
-        if self.detour_track.len() <= WINDOW {
+        if self.history.len() <= WINDOW {
             return None;
         }
-        if self.detour_track.len() > WINDOW + 1 {
-            self.detour_track.pop_front();
-        }
-        let (then_distance, then_position) = self.detour_track[0];
+        let (then_distance, then_position) = self.history[0];
         let possible = WINDOW as f64 * step_radius;
         if (position - then_position).norm() < PROGRESS_FRACTION * possible {
             Some(DetourStall::Pinned)
@@ -378,40 +382,56 @@ fn in_conflict(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) ->
 /// the goal direction, each obstacle weighted by its closeness. A moving
 /// obstacle counts where it will be when the robot could reach it (at most
 /// the conflict horizon ahead), so the detour passes behind it instead of
-/// following it across the robot's path. With `still_only`, only the
-/// bodies standing still count.
-fn obstacle_weight(inputs: &DeadlockInputs, to_goal: Vector2<f64>, still_only: bool) -> f64 {
+/// following it across the robot's path. `still` is the part of that
+/// weight that bodies standing still make.
+fn side_weights(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> SideWeights {
     let speed = inputs.step_radius / inputs.dt;
     let horizon = CONFLICT_HORIZON_TICKS * inputs.dt;
-    inputs
-        .bodies
-        .iter()
-        .filter(|o| !still_only || o.velocity == Vector2::zeros())
-        .filter_map(|o| {
-            let now = o.position - inputs.position;
-            let reach_time = ((now.norm() - o.radius).max(0.0) / speed).min(horizon);
-            let d = if reach_time.is_finite() {
-                now + o.velocity * reach_time
+    let weighed = inputs.bodies.iter().filter_map(|o| {
+        let now = o.position - inputs.position;
+        let reach_time = ((now.norm() - o.radius).max(0.0) / speed).min(horizon);
+        let d = if reach_time.is_finite() {
+            now + o.velocity * reach_time
+        } else {
+            now
+        };
+        let surface = d.norm() - o.radius;
+        let ahead = d.dot(&to_goal) > 0.0;
+        (ahead && surface < OBSTACLE_RANGE).then(|| {
+            // > 0: left. Dead ahead (side 0, of either sign) favours
+            // neither side.
+            let side = to_goal.x * d.y - to_goal.y * d.x;
+            let sign = if side > 0.0 {
+                1.0
+            } else if side < 0.0 {
+                -1.0
             } else {
-                now
+                0.0
             };
-            let surface = d.norm() - o.radius;
-            let ahead = d.dot(&to_goal) > 0.0;
-            (ahead && surface < OBSTACLE_RANGE).then(|| {
-                // > 0: left. Dead ahead (side 0, of either sign) favours
-                // neither side.
-                let side = to_goal.x * d.y - to_goal.y * d.x;
-                let sign = if side > 0.0 {
-                    1.0
-                } else if side < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                };
-                sign * (OBSTACLE_RANGE - surface.max(0.0))
-            })
+            (
+                sign * (OBSTACLE_RANGE - surface.max(0.0)),
+                o.velocity == Vector2::zeros(),
+            )
         })
-        .sum()
+    });
+    let mut weights = SideWeights::default();
+    for (weight, standing) in weighed {
+        weights.all += weight;
+        if standing {
+            weights.still += weight;
+        }
+    }
+    weights
+}
+
+/// How much nearby body lies on the left minus on the right of the way
+/// ahead ([`side_weights`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct SideWeights {
+    /// Of every body: > 0 means more on the left.
+    all: f64,
+    /// Of the bodies standing still alone.
+    still: f64,
 }
 
 #[cfg(test)]
