@@ -123,6 +123,7 @@ fn safe_step_and_orca(c: &mut Criterion) {
                     dt: 1.0,
                     margin: 0.01,
                     turn_around: 1.0,
+                    velocity: Vector2::zeros(),
                 });
                 let mut req = request(&others, &obs, &params);
                 req.safe_region = Some(&region);

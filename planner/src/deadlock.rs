@@ -452,6 +452,7 @@ mod tests {
             dt: 1.0,
             margin: 0.01,
             turn_around: 0.0,
+            velocity: Vector2::zeros(),
         })
     }
 

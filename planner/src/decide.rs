@@ -282,7 +282,11 @@ impl Decider {
         let r = s.step_radius;
         // A robot farther than this cannot cut the cell (the layer's own
         // exact culling): skip it before copying.
-        let reach = |other_radius: f64| 2.0 * r + me.radius + other_radius + s.safety_margin;
+        let my_speed = vector(me.velocity).norm();
+        let reach = |other: &MovingBody| {
+            let bodies = me.radius + other.radius + s.safety_margin;
+            safety::robot_reach(r, bodies, my_speed, other.velocity.norm(), s.dt)
+        };
         self.robot_bodies.clear();
         self.obstacle_bodies.clear();
         self.moving_robots.clear();
@@ -306,8 +310,11 @@ impl Decider {
                 velocity: vector(o.velocity),
                 radius: o.radius,
             };
-            if (body.position - position).norm() < reach(o.radius) {
-                self.robot_bodies.push(Body::still(body.position, o.radius));
+            if (body.position - position).norm() < reach(&body) {
+                self.robot_bodies.push(Body {
+                    velocity: body.velocity,
+                    ..Body::still(body.position, o.radius)
+                });
             }
             if o.status == RobotStatus::Arrived as u32 {
                 // Stopped for good: a body to go round.
@@ -323,6 +330,7 @@ impl Decider {
             position,
             radius: me.radius,
             step_radius: r,
+            velocity: vector(me.velocity),
             robots: &self.robot_bodies,
             obstacles: &self.obstacle_bodies,
             dt: s.dt,

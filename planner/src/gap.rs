@@ -587,6 +587,7 @@ mod tests {
             dt: 1.0,
             margin: 0.2,
             turn_around: 0.0,
+            velocity: Vector2::zeros(),
         }));
         let region = s.safe_region.as_ref().unwrap();
         assert_eq!(region.planes().len(), 1, "one cut");

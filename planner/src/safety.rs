@@ -8,6 +8,24 @@
 //! `r_i + r_j + m` apart along n: the cells are disjoint by a slab that wide.
 //! Every robot plans from the same snapshot, so no coordination is needed.
 //!
+//! The boundary moves with the pair. Any line both robots agree on keeps
+//! them apart, and the snapshot gives both the same velocities (each one's
+//! motion over the last tick), so the pair's line is the buffered bisector
+//! of where the two will be if both keep their velocities for one more
+//! tick: normal n along their predicted offset, robot i's share of the gap
+//! along n half the predicted gap plus its own predicted advance along n,
+//! clipped to [0, gap] so that each can still stay where it is. Two robots
+//! meeting head-on at the same speed get the plain bisector; a robot
+//! following another gets the room its leader vacates, instead of half of
+//! the gap between them as it stands, which made every stream (a ring
+//! circling the centre of a swap, a file converging on a formation) close
+//! up at half speed. Where the predicted line leaves no gap along it, the
+//! pair keeps the plain bisector. A pair of which either robot is within
+//! reach of a moving obstacle also keeps it, so that each keeps half of
+//! every gap to retreat into: with the moving line a robot could give its
+//! retreat away, and a crossing obstacle reached one in the suite (the
+//! moving-obstacle crossing, seed 3).
+//!
 //! Obstacles. Obstacles do not cooperate, but the world announces each
 //! one's course: its velocity v (speed s) and for how long it keeps it
 //! (until its next waypoint; for ever on a straight line). Over a horizon
@@ -53,8 +71,9 @@ pub struct Body {
     pub center: Vector2<f64>,
     /// Body radius.
     pub radius: f64,
-    /// Its velocity now, m/s (zero for robots: they keep to their cells).
-    /// Its length bounds the obstacle's speed.
+    /// m/s. An obstacle's velocity now, whose length bounds its speed; a
+    /// robot's over the last tick (the world's, the same in every robot's
+    /// snapshot), which moves the pair's boundary (see the module doc).
     pub velocity: Vector2<f64>,
     /// Seconds for which it keeps `velocity`: the time to its next
     /// waypoint, infinite for a straight line, 0 when unknown.
@@ -62,8 +81,8 @@ pub struct Body {
 }
 
 impl Body {
-    /// A body that does not move: a robot (robots keep to their cells) or
-    /// a static obstacle.
+    /// A body that does not move: a robot standing still or a static
+    /// obstacle.
     pub fn still(center: Vector2<f64>, radius: f64) -> Self {
         Self {
             center,
@@ -82,7 +101,9 @@ pub struct SafetyInputs<'a> {
     pub radius: f64,
     /// r, the step radius.
     pub step_radius: f64,
-    /// The other robots (speed ignored).
+    /// This robot's velocity over the last tick, m/s.
+    pub velocity: Vector2<f64>,
+    /// The other robots (`course_time` ignored).
     pub robots: &'a [Body],
     /// Obstacles, static or moving.
     pub obstacles: &'a [Body],
@@ -116,11 +137,39 @@ pub fn sight(
     e: &Extents,
 ) -> Sight {
     let own = step_radius + radius + margin;
-    let horizon = (2.0 + LEAD_TICKS) * dt.max(0.0) + turn_around.max(0.0);
-    Sight {
-        robots: own + step_radius + e.robot_radius + 2.0 * ROUNDING_SLACK,
-        obstacles: own + e.obstacle_radius + e.obstacle_speed * horizon + ROUNDING_SLACK,
+    let horizon = obstacle_horizon(dt, turn_around);
+    let robots = robot_reach(
+        step_radius,
+        radius + e.robot_radius + margin,
+        e.robot_speed,
+        e.robot_speed,
+        dt,
+    ) + 2.0 * ROUNDING_SLACK;
+    let obstacle = e.obstacle_radius + e.obstacle_speed * horizon;
+    let mut obstacles = own + obstacle + ROUNDING_SLACK;
+    if e.obstacle_speed > 0.0 {
+        // Whether a neighbour's pair keeps the plain bisector depends on
+        // the moving obstacles within reach of that neighbour.
+        obstacles = obstacles.max(robots + step_radius + e.robot_radius + margin + obstacle);
     }
+    Sight { robots, obstacles }
+}
+
+/// How far a moving obstacle's keep-out reaches ahead of it: the horizon
+/// of [`SafeRegion::new`], seconds.
+fn obstacle_horizon(dt: f64, turn_around: f64) -> f64 {
+    (2.0 + LEAD_TICKS) * dt.max(0.0) + turn_around.max(0.0)
+}
+
+/// The farthest centre distance at which another robot's cut can reach the
+/// step disk (radius r): `bodies` is both radii plus the margin, `mine` and
+/// `theirs` the two speeds. The moving boundary's share is at least
+/// `(L − |Δv|·dt − bodies)/2 − mine·dt` and its gap at least
+/// `L − 2|Δv|·dt − bodies`, with `|Δv| <= mine + theirs`; both must reach r
+/// for the cut to miss the disk. Still robots need `2r + bodies`.
+pub fn robot_reach(r: f64, bodies: f64, mine: f64, theirs: f64, dt: f64) -> f64 {
+    let (a, b) = (mine * dt.max(0.0), theirs * dt.max(0.0));
+    bodies + (2.0 * r + 3.0 * a + b).max(r + 2.0 * (a + b))
 }
 
 /// `normal · (x − centre) <= offset`, with a unit normal.
@@ -171,6 +220,7 @@ impl SafeRegion {
         let Ok(disk) = Disk::new([p.x, p.y], r) else {
             return Self::disk(Disk::new([0.0, 0.0], 0.0).expect("the unit point is a disk"));
         };
+        let finite_vector = |v: Vector2<f64>| v.x.is_finite() && v.y.is_finite();
         let finite = |b: &Body| {
             b.center.x.is_finite()
                 && b.center.y.is_finite()
@@ -182,33 +232,42 @@ impl SafeRegion {
             && inputs.margin.is_finite()
             && inputs.turn_around.is_finite()
             && inputs.dt.is_finite()
+            && finite_vector(inputs.velocity)
             && inputs.robots.iter().all(finite)
             && inputs.obstacles.iter().all(finite))
         {
             return Self::disk(Disk::new([p.x, p.y], 0.0).expect("a finite point"));
         }
         let mut planes = Vec::new();
+        let horizon = obstacle_horizon(inputs.dt, inputs.turn_around);
+        // Whether a moving obstacle may reach into the step disk of a robot
+        // at `q`: the same answer in every robot's planner, since each
+        // sees every obstacle near its neighbours (see `sight`).
+        let threatened = |q: Vector2<f64>, radius: f64| {
+            inputs.obstacles.iter().any(|b| {
+                let speed = b.velocity.norm();
+                speed > 0.0
+                    && (b.center - q).norm()
+                        < r + radius + inputs.margin + b.radius + speed * horizon
+            })
+        };
+        let here_threatened = threatened(p, inputs.radius);
         // Hard for robots: the centre always satisfies these.
         for o in inputs.robots {
             let d = o.center - p;
-            let l = d.norm();
-            if l < 1e-12 {
+            if d.norm() < 1e-12 {
                 continue; // coincident: no direction to keep to; cannot happen in a valid world
             }
-            let offset =
-                l / 2.0 - (inputs.radius + o.radius + inputs.margin) / 2.0 - ROUNDING_SLACK;
-            push_cut(&mut planes, d / l, offset.max(0.0), r);
+            let moving = !(here_threatened || threatened(o.center, o.radius));
+            let (normal, share) = robot_boundary(inputs, o, d, moving);
+            push_cut(&mut planes, normal, (share - ROUNDING_SLACK).max(0.0), r);
         }
         let hard = planes.len();
         // Obstacles: the end point clears everywhere the obstacle can be
         // within the horizon (see the module doc).
         for o in inputs.obstacles {
             let speed = o.velocity.norm();
-            let horizon = if speed == 0.0 {
-                0.0
-            } else {
-                (2.0 + LEAD_TICKS) * inputs.dt.max(0.0) + inputs.turn_around.max(0.0)
-            };
+            let horizon = if speed == 0.0 { 0.0 } else { horizon };
             // The announced course for as long as it holds (a NaN or
             // negative time is no course), then anywhere within its speed.
             let known = o.course_time.max(0.0).min(horizon);
@@ -372,6 +431,35 @@ impl SafeRegion {
     }
 }
 
+/// The boundary of robot i's cell towards robot `o` at offset `d` (from i
+/// to o): the unit normal from i towards o and how far i's centre may go
+/// along it. With `moving`, the line moves with the pair (see the module
+/// doc); otherwise, or where the moved line leaves no gap, it is the plain
+/// buffered bisector. The two robots of a pair compute the same line: the
+/// offsets are exact negations of each other, and so are the normals.
+fn robot_boundary(
+    inputs: &SafetyInputs,
+    o: &Body,
+    d: Vector2<f64>,
+    moving: bool,
+) -> (Vector2<f64>, f64) {
+    let bodies = inputs.radius + o.radius + inputs.margin;
+    if moving {
+        let ahead = d + (o.velocity - inputs.velocity) * inputs.dt;
+        let apart = ahead.norm();
+        if apart > 1e-12 {
+            let n = ahead / apart;
+            let gap = n.dot(&d) - bodies;
+            if gap > 0.0 {
+                let share = (apart - bodies) / 2.0 + n.dot(&inputs.velocity) * inputs.dt;
+                return (n, share.clamp(0.0, gap));
+            }
+        }
+    }
+    let l = d.norm();
+    (d / l, l / 2.0 - bodies / 2.0)
+}
+
 /// Keeps a cut only if it reaches into the disk of radius `r`: a half-plane
 /// whose boundary lies beyond the disk changes nothing (exact culling).
 fn push_cut(planes: &mut Vec<HalfPlane>, normal: Vector2<f64>, offset: f64, r: f64) {
@@ -456,6 +544,7 @@ mod tests {
             dt: 1.0,
             margin: 0.01,
             turn_around: 0.0,
+            velocity: Vector2::zeros(),
         }
     }
 
@@ -473,6 +562,101 @@ mod tests {
         // Moving away or sideways is free.
         assert!(ra.contains_point(Vector2::new(-0.146, 0.0)));
         assert!(ra.contains_point(Vector2::new(0.0, 0.146)));
+    }
+
+    fn moving(x: f64, y: f64, vx: f64, vy: f64) -> Body {
+        Body {
+            velocity: Vector2::new(vx, vy),
+            ..robot(x, y)
+        }
+    }
+
+    /// The regions of two robots given their velocities, each from its own
+    /// side, with these obstacles around.
+    fn pair(a: Body, b: Body, obstacles: &[Body]) -> (SafeRegion, SafeRegion) {
+        let of = |me: Body, other: Body| {
+            SafeRegion::new(&SafetyInputs {
+                velocity: me.velocity,
+                ..inputs(me.center, &[other], obstacles)
+            })
+        };
+        (of(a, b), of(b, a))
+    }
+
+    #[test]
+    fn a_follower_gets_the_room_its_leader_vacates() {
+        // Both at full speed towards +x, 0.3 apart: the leader will be at
+        // 0.446, so the follower may close the whole gap of 0.09 and the
+        // leader may not come back at all.
+        let full = 0.146;
+        let (follower, leader) = pair(
+            moving(0.0, 0.0, full, 0.0),
+            moving(0.3, 0.0, full, 0.0),
+            &[],
+        );
+        assert!(follower.contains_point(Vector2::new(0.0899, 0.0)));
+        assert!(!follower.contains_point(Vector2::new(0.0901, 0.0)));
+        assert!(leader.contains_point(Vector2::new(0.3, 0.0)));
+        assert!(!leader.contains_point(Vector2::new(0.2999, 0.0)));
+        // Head-on at the same speed: the plain bisector, 0.045 each.
+        let (a, b) = pair(
+            moving(0.0, 0.0, full, 0.0),
+            moving(0.3, 0.0, -full, 0.0),
+            &[],
+        );
+        assert!(a.contains_point(Vector2::new(0.0449, 0.0)));
+        assert!(!a.contains_point(Vector2::new(0.0451, 0.0)));
+        assert!(b.contains_point(Vector2::new(0.3 - 0.0449, 0.0)));
+        assert!(!b.contains_point(Vector2::new(0.3 - 0.0451, 0.0)));
+    }
+
+    #[test]
+    fn a_crossing_pair_tilts_its_boundary_towards_where_they_will_be() {
+        // b crosses a's way from the right, 0.3 ahead: in a tick the two
+        // will be offset along (0.3, 0.146), and the boundary's normal
+        // turns with that offset, so a keeps its room to pass behind b.
+        let (a, b) = pair(
+            moving(0.0, 0.0, 0.0, 0.0),
+            moving(0.3, 0.0, 0.0, 0.146),
+            &[],
+        );
+        let normal = a.planes()[0].normal;
+        let expected = Vector2::new(0.3, 0.146).normalize();
+        assert!((normal - expected).norm() < 1e-12, "{normal:?}");
+        assert!((b.planes()[0].normal + expected).norm() < 1e-12);
+        // Their shares add up to the gap along that normal.
+        let gap = expected.dot(&Vector2::new(0.3, 0.0)) - 0.21;
+        let shares = a.planes()[0].offset + b.planes()[0].offset;
+        assert!((shares - gap).abs() < 1e-8, "{shares} against {gap}");
+    }
+
+    #[test]
+    fn near_a_moving_obstacle_a_pair_keeps_the_plain_bisector() {
+        let full = 0.146;
+        // Within reach: 0.6 < 0.146 + 0.1 + 0.01 + 0.1 + 0.1 * 3 (the
+        // step, both bodies, the margin and three ticks of its travel).
+        let drifting = Body {
+            center: Vector2::new(0.0, 0.6),
+            radius: 0.1,
+            velocity: Vector2::new(0.0, -0.1),
+            course_time: f64::INFINITY,
+        };
+        let standing = Body::still(drifting.center, drifting.radius);
+        let follower = moving(0.0, 0.0, full, 0.0);
+        let leader = moving(0.3, 0.0, full, 0.0);
+        let (calm, _) = pair(follower, leader, &[standing]);
+        let (threatened, _) = pair(follower, leader, &[drifting]);
+        assert!(calm.contains_point(Vector2::new(0.0899, 0.0)));
+        assert!(threatened.contains_point(Vector2::new(0.0449, 0.0)));
+        assert!(!threatened.contains_point(Vector2::new(0.0451, 0.0)));
+        // Within reach of the leader only: the same for both robots.
+        let near_leader = Body {
+            center: Vector2::new(0.45, 0.6),
+            ..drifting
+        };
+        let (f, l) = pair(follower, leader, &[near_leader]);
+        assert!(!f.contains_point(Vector2::new(0.0451, 0.0)));
+        assert!(l.contains_point(Vector2::new(0.3 - 0.0449, 0.0)));
     }
 
     #[test]
@@ -501,7 +685,7 @@ mod tests {
             // that a sight reading the wrong one shows.
             let extents = Extents {
                 robot_radius: rng.gen_range(0.0..0.8),
-                robot_speed: rng.gen_range(0.0..2.0),
+                robot_speed: [0.0, rng.gen_range(0.01..2.0)][rng.gen_range(0..2)],
                 obstacle_radius: rng.gen_range(0.0..0.8),
                 obstacle_safety: rng.gen_range(0.0..2.0),
                 obstacle_speed: [0.0, rng.gen_range(0.01..2.0)][rng.gen_range(0..2)],
@@ -517,6 +701,7 @@ mod tests {
                 dt: rng.gen_range(0.05..2.0),
                 margin: rng.gen_range(0.0..0.1),
                 turn_around: [0.0, rng.gen_range(0.0..3.0)][rng.gen_range(0..2)],
+                velocity: Vector2::zeros(),
             };
             let cuts = |robots: &[Body], obstacles: &[Body]| {
                 let region = SafeRegion::new(&SafetyInputs {
@@ -535,18 +720,51 @@ mod tests {
                 i.turn_around,
                 &extents,
             );
+            // An obstacle's own cut reaches this far; the sight goes
+            // farther where obstacles move, to the obstacles near the
+            // robots it sees (they decide whether a pair's boundary moves).
+            let horizon = obstacle_horizon(i.dt, i.turn_around);
+            let own = i.step_radius + i.radius + i.margin;
+            let cut = own + extents.obstacle_radius + extents.obstacle_speed * horizon;
+            let threat = i.step_radius + extents.robot_radius + i.margin;
+            if extents.obstacle_speed > 0.0 {
+                assert!(reach.obstacles >= reach.robots + threat + cut - own - 1e-9);
+            }
             // Closer than the rounding slack: it too is part of the sight.
             for (scale, expected) in [(1.0 - 1e-10, 1), (1.0 + 1e-10, 0)] {
                 let at = |d: f64| p + toward * d * scale;
-                let robot = Body::still(at(reach.robots), extents.robot_radius);
-                assert_eq!(cuts(&[robot], &[]), expected, "{inputs:?} {robot:?}");
+                if extents.robot_speed == 0.0 {
+                    let robot = Body::still(at(reach.robots), extents.robot_radius);
+                    assert_eq!(cuts(&[robot], &[]), expected, "{inputs:?} {robot:?}");
+                }
                 let obstacle = Body {
-                    center: at(reach.obstacles),
+                    center: at(cut + ROUNDING_SLACK),
                     radius: extents.obstacle_radius,
                     velocity: -toward * extents.obstacle_speed,
                     course_time,
                 };
                 assert_eq!(cuts(&[], &[obstacle]), expected, "{inputs:?} {obstacle:?}");
+            }
+            // Moving robots: whatever the two velocities within the
+            // extents, one just beyond the sight never cuts.
+            let within = |rng: &mut ChaCha8Rng| {
+                let a: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+                Vector2::new(a.cos(), a.sin()) * extents.robot_speed * rng.gen_range(0.0..=1.0)
+            };
+            for _ in 0..8 {
+                let robot = Body {
+                    velocity: within(&mut rng),
+                    ..Body::still(
+                        p + toward * reach.robots * (1.0 + 1e-10),
+                        extents.robot_radius,
+                    )
+                };
+                let region = SafeRegion::new(&SafetyInputs {
+                    velocity: within(&mut rng),
+                    robots: &[robot],
+                    ..inputs
+                });
+                assert!(region.planes().is_empty(), "{inputs:?} {robot:?}");
             }
         }
     }
@@ -785,17 +1003,23 @@ mod tests {
             starts in proptest::collection::vec((-1.2..1.2f64, -1.2..1.2f64, 0.05..0.2f64), 2..14),
             obstacles in proptest::collection::vec((-1.5..1.5f64, -1.5..1.5f64, 0.05..0.3f64), 0..5),
             goals in proptest::collection::vec((-3.0..3.0f64, -3.0..3.0f64), 14),
+            velocities in proptest::collection::vec((-0.146..0.146f64, -0.146..0.146f64), 14),
             c in (0.05..1.0f64, 0.0..1.0f64, 0.0..1.0f64),
             seed: u64,
         ) {
             // Keep the bodies of a valid world: drop whatever overlaps.
+            // Their velocities (the last tick's) are any: they move the
+            // pairs' boundaries, never their separation.
             let mut robots: Vec<Body> = Vec::new();
             let obstacles: Vec<Body> = obstacles
                 .iter()
                 .map(|&(x, y, r)| Body::still(Vector2::new(x, y), r))
                 .collect();
-            for &(x, y, radius) in &starts {
-                let b = Body::still(Vector2::new(x, y), radius);
+            for (&(x, y, radius), &(vx, vy)) in starts.iter().zip(&velocities) {
+                let b = Body {
+                    velocity: Vector2::new(vx, vy),
+                    ..Body::still(Vector2::new(x, y), radius)
+                };
                 let clear = robots.iter().all(|o| (o.center - b.center).norm() >= o.radius + b.radius)
                     && obstacles.iter().all(|o| (o.center - b.center).norm() >= o.radius + b.radius);
                 if clear {
@@ -819,6 +1043,7 @@ mod tests {
                         position: me.center,
                         radius: me.radius,
                         step_radius: 0.146,
+                        velocity: me.velocity,
                         robots: &others,
                         obstacles: &obstacles,
                         dt: 1.0,
