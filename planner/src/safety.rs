@@ -11,16 +11,19 @@
 //! The boundary moves with the pair. Any line both robots agree on keeps
 //! them apart, and the snapshot gives both the same velocities (each one's
 //! motion over the last tick), so the pair's line is the buffered bisector
-//! of where the two will be if both keep their velocities for one more
-//! tick: normal n along their predicted offset, robot i's share of the gap
-//! along n half the predicted gap plus its own predicted advance along n,
-//! clipped to [0, gap] so that each can still stay where it is. Two robots
-//! meeting head-on at the same speed get the plain bisector; a robot
-//! following another gets the room its leader vacates, instead of half of
-//! the gap between them as it stands, which made every stream (a ring
-//! circling the centre of a swap, a file converging on a formation) close
-//! up at half speed. Where the predicted line leaves no gap along it, the
-//! pair keeps the plain bisector. A pair of which either robot is within
+//! of where the two will be if both keep their velocities for two more
+//! ticks (the one planned and the next, as far as the obstacle keep-out
+//! looks besides the turn): normal n along their predicted offset, robot
+//! i's share of the gap along n half the predicted gap plus its own
+//! predicted advance along n, clipped to [0, gap] so that each can still
+//! stay where it is. Two robots meeting head-on at the same speed get the
+//! plain bisector (their predicted offset only shrinks, or turns round,
+//! which leaves no gap along it); a robot following another gets the room
+//! its leader vacates, instead of half of the gap between them as it
+//! stands, which made every stream (a ring circling the centre of a swap,
+//! a file converging on a formation) close up at half speed. Where the
+//! predicted line leaves no gap along it, the pair keeps the plain
+//! bisector. A pair of which either robot is within
 //! reach of a moving obstacle also keeps it, so that each keeps half of
 //! every gap to retreat into: with the moving line a robot could give its
 //! retreat away, and a crossing obstacle reached one in the suite (the
@@ -123,6 +126,15 @@ const ROUNDING_SLACK: f64 = 1e-9;
 /// time (see [`SafeRegion::new`]).
 const LEAD_TICKS: f64 = 1.0;
 
+/// Ticks ahead at which a pair's boundary is the bisector of the two
+/// robots' predicted places. Over seeds 1-8 of the suite, 0.5, 1, 2, 3 and
+/// 4 ticks left 6, 7, 5, 7 and 8 scenarios short of the bar of issue 16
+/// (0.5, 3 and 4 measured while the culling still reached for one tick;
+/// 3 also left a formation run unfinished). On seeds 9-16, which chose
+/// nothing, 1 and 2 ticks left 6 and 5, and 1 tick a formation run (seed
+/// 16) unfinished; 2 ticks leave one formation run of seeds 1-48 (39).
+const PAIR_LOOKAHEAD_TICKS: f64 = 2.0;
+
 /// How far from the robot a centre can lie and still cut its region: a
 /// robot's cut beyond this misses the step disk, and so does an
 /// obstacle's, whose keep-out reaches `radius + speed * horizon` from its
@@ -163,12 +175,13 @@ fn obstacle_horizon(dt: f64, turn_around: f64) -> f64 {
 
 /// The farthest centre distance at which another robot's cut can reach the
 /// step disk (radius r): `bodies` is both radii plus the margin, `mine` and
-/// `theirs` the two speeds. The moving boundary's share is at least
-/// `(L − |Δv|·dt − bodies)/2 − mine·dt` and its gap at least
-/// `L − 2|Δv|·dt − bodies`, with `|Δv| <= mine + theirs`; both must reach r
-/// for the cut to miss the disk. Still robots need `2r + bodies`.
+/// `theirs` the two speeds. Over the lookahead t the moving boundary's
+/// share is at least `(L − |Δv|·t − bodies)/2 − mine·t` and its gap at
+/// least `L − 2|Δv|·t − bodies`, with `|Δv| <= mine + theirs`; both must
+/// reach r for the cut to miss the disk. Still robots need `2r + bodies`.
 pub fn robot_reach(r: f64, bodies: f64, mine: f64, theirs: f64, dt: f64) -> f64 {
-    let (a, b) = (mine * dt.max(0.0), theirs * dt.max(0.0));
+    let t = PAIR_LOOKAHEAD_TICKS * dt.max(0.0);
+    let (a, b) = (mine * t, theirs * t);
     bodies + (2.0 * r + 3.0 * a + b).max(r + 2.0 * (a + b))
 }
 
@@ -445,13 +458,14 @@ fn robot_boundary(
 ) -> (Vector2<f64>, f64) {
     let bodies = inputs.radius + o.radius + inputs.margin;
     if moving {
-        let ahead = d + (o.velocity - inputs.velocity) * inputs.dt;
+        let lookahead = PAIR_LOOKAHEAD_TICKS * inputs.dt;
+        let ahead = d + (o.velocity - inputs.velocity) * lookahead;
         let apart = ahead.norm();
         if apart > 1e-12 {
             let n = ahead / apart;
             let gap = n.dot(&d) - bodies;
             if gap > 0.0 {
-                let share = (apart - bodies) / 2.0 + n.dot(&inputs.velocity) * inputs.dt;
+                let share = (apart - bodies) / 2.0 + n.dot(&inputs.velocity) * lookahead;
                 return (n, share.clamp(0.0, gap));
             }
         }
@@ -585,9 +599,9 @@ mod tests {
 
     #[test]
     fn a_follower_gets_the_room_its_leader_vacates() {
-        // Both at full speed towards +x, 0.3 apart: the leader will be at
-        // 0.446, so the follower may close the whole gap of 0.09 and the
-        // leader may not come back at all.
+        // Both at full speed towards +x, 0.3 apart: the leader will be
+        // well ahead, so the follower may close the whole gap of 0.09 and
+        // the leader may not come back at all.
         let full = 0.146;
         let (follower, leader) = pair(
             moving(0.0, 0.0, full, 0.0),
@@ -612,8 +626,8 @@ mod tests {
 
     #[test]
     fn a_crossing_pair_tilts_its_boundary_towards_where_they_will_be() {
-        // b crosses a's way from the right, 0.3 ahead: in a tick the two
-        // will be offset along (0.3, 0.146), and the boundary's normal
+        // b crosses a's way from the right, 0.3 ahead: in two ticks the
+        // two will be offset along (0.3, 0.292), and the boundary's normal
         // turns with that offset, so a keeps its room to pass behind b.
         let (a, b) = pair(
             moving(0.0, 0.0, 0.0, 0.0),
@@ -621,7 +635,7 @@ mod tests {
             &[],
         );
         let normal = a.planes()[0].normal;
-        let expected = Vector2::new(0.3, 0.146).normalize();
+        let expected = Vector2::new(0.3, 0.292).normalize();
         assert!((normal - expected).norm() < 1e-12, "{normal:?}");
         assert!((b.planes()[0].normal + expected).norm() < 1e-12);
         // Their shares add up to the gap along that normal.
