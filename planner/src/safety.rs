@@ -148,7 +148,6 @@ pub fn sight(
     turn_around: f64,
     e: &Extents,
 ) -> Sight {
-    let own = step_radius + radius + margin;
     let horizon = obstacle_horizon(dt, turn_around);
     let robots = robot_reach(
         step_radius,
@@ -157,14 +156,38 @@ pub fn sight(
         e.robot_speed,
         dt,
     ) + 2.0 * ROUNDING_SLACK;
-    let obstacle = e.obstacle_radius + e.obstacle_speed * horizon;
-    let mut obstacles = own + obstacle + ROUNDING_SLACK;
+    let obstacle = |radius: f64| {
+        obstacle_reach(
+            step_radius,
+            radius,
+            margin,
+            e.obstacle_radius,
+            e.obstacle_speed,
+            horizon,
+        )
+    };
+    let mut obstacles = obstacle(radius) + ROUNDING_SLACK;
     if e.obstacle_speed > 0.0 {
         // Whether a neighbour's pair keeps the plain bisector depends on
         // the moving obstacles within reach of that neighbour.
-        obstacles = obstacles.max(robots + step_radius + e.robot_radius + margin + obstacle);
+        obstacles = obstacles.max(robots + obstacle(e.robot_radius));
     }
     Sight { robots, obstacles }
+}
+
+/// How far from a robot (body `radius`, keeping `margin`) an obstacle's
+/// centre can lie and still reach into its step disk within `horizon`
+/// seconds: what cuts the disk, and what makes a pair keep the plain
+/// bisector.
+fn obstacle_reach(
+    step_radius: f64,
+    radius: f64,
+    margin: f64,
+    obstacle_radius: f64,
+    obstacle_speed: f64,
+    horizon: f64,
+) -> f64 {
+    step_radius + radius + margin + obstacle_radius + obstacle_speed * horizon
 }
 
 /// How far a moving obstacle's keep-out reaches ahead of it: the horizon
@@ -234,13 +257,8 @@ impl SafeRegion {
             return Self::disk(Disk::new([0.0, 0.0], 0.0).expect("the unit point is a disk"));
         };
         let finite_vector = |v: Vector2<f64>| v.x.is_finite() && v.y.is_finite();
-        let finite = |b: &Body| {
-            b.center.x.is_finite()
-                && b.center.y.is_finite()
-                && b.radius.is_finite()
-                && b.velocity.x.is_finite()
-                && b.velocity.y.is_finite()
-        };
+        let finite =
+            |b: &Body| finite_vector(b.center) && b.radius.is_finite() && finite_vector(b.velocity);
         if !(inputs.radius.is_finite()
             && inputs.margin.is_finite()
             && inputs.turn_around.is_finite()
@@ -255,24 +273,31 @@ impl SafeRegion {
         let horizon = obstacle_horizon(inputs.dt, inputs.turn_around);
         // Whether a moving obstacle may reach into the step disk of a robot
         // at `q`: the same answer in every robot's planner, since each
-        // sees every obstacle near its neighbours (see `sight`).
+        // sees every obstacle near its neighbours (see `sight`). Among
+        // static obstacles alone no robot is, and none is scanned for.
+        let any_moving = inputs
+            .obstacles
+            .iter()
+            .any(|b| b.velocity != Vector2::zeros());
         let threatened = |q: Vector2<f64>, radius: f64| {
-            inputs.obstacles.iter().any(|b| {
-                let speed = b.velocity.norm();
-                speed > 0.0
-                    && (b.center - q).norm()
-                        < r + radius + inputs.margin + b.radius + speed * horizon
-            })
+            any_moving
+                && inputs.obstacles.iter().any(|b| {
+                    let speed = b.velocity.norm();
+                    speed > 0.0
+                        && (b.center - q).norm()
+                            < obstacle_reach(r, radius, inputs.margin, b.radius, speed, horizon)
+                })
         };
         let here_threatened = threatened(p, inputs.radius);
         // Hard for robots: the centre always satisfies these.
         for o in inputs.robots {
             let d = o.center - p;
-            if d.norm() < 1e-12 {
+            let l = d.norm();
+            if l < 1e-12 {
                 continue; // coincident: no direction to keep to; cannot happen in a valid world
             }
             let moving = !(here_threatened || threatened(o.center, o.radius));
-            let (normal, share) = robot_boundary(inputs, o, d, moving);
+            let (normal, share) = robot_boundary(inputs, o, d, l, moving);
             push_cut(&mut planes, normal, (share - ROUNDING_SLACK).max(0.0), r);
         }
         let hard = planes.len();
@@ -445,7 +470,7 @@ impl SafeRegion {
 }
 
 /// The boundary of robot i's cell towards robot `o` at offset `d` (from i
-/// to o): the unit normal from i towards o and how far i's centre may go
+/// to o, of length `l`): the unit normal from i towards o and how far i's centre may go
 /// along it. With `moving`, the line moves with the pair (see the module
 /// doc); otherwise, or where the moved line leaves no gap, it is the plain
 /// buffered bisector. The two robots of a pair compute the same line: the
@@ -454,6 +479,7 @@ fn robot_boundary(
     inputs: &SafetyInputs,
     o: &Body,
     d: Vector2<f64>,
+    l: f64,
     moving: bool,
 ) -> (Vector2<f64>, f64) {
     let bodies = inputs.radius + o.radius + inputs.margin;
@@ -470,7 +496,6 @@ fn robot_boundary(
             }
         }
     }
-    let l = d.norm();
     (d / l, l / 2.0 - bodies / 2.0)
 }
 
