@@ -153,16 +153,19 @@ pub struct DeadlockInputs<'a> {
 /// How far from the robot a centre can lie and still matter to deadlock
 /// breaking. A robot matters as a conflict (contact within the horizon,
 /// both at most at their speeds) or, arrived, as a body beside a detour;
-/// an obstacle where it will be within the horizon, and only within
+/// an obstacle where it will be within the horizon and the time to move
+/// aside by the clearance (see [`side_weights`]), and only within
 /// [`OBSTACLE_RANGE`] of its surface. The arguments are as in
 /// [`DeadlockInputs`].
 pub fn sight(step_radius: f64, dt: f64, radius: f64, margin: f64, e: &Extents) -> Sight {
     let horizon = CONFLICT_HORIZON_TICKS * dt;
-    let closing = step_radius / dt + e.robot_speed;
+    let speed = step_radius / dt;
+    let closing = speed + e.robot_speed;
     let conflict = radius + e.robot_radius + margin + closing * horizon;
+    let clear_time = (e.obstacle_radius + radius + margin) / speed;
     Sight {
         robots: conflict.max(OBSTACLE_RANGE + e.robot_radius),
-        obstacles: OBSTACLE_RANGE + e.obstacle_radius + e.obstacle_speed * horizon,
+        obstacles: OBSTACLE_RANGE + e.obstacle_radius + e.obstacle_speed * (horizon + clear_time),
     }
 }
 
@@ -380,18 +383,25 @@ fn in_conflict(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) ->
 
 /// How much nearby obstacle lies ahead on the left minus on the right of
 /// the goal direction, each obstacle weighted by its closeness. A moving
-/// obstacle counts where it will be when the robot could reach it (at most
-/// the conflict horizon ahead), so the detour passes behind it instead of
-/// following it across the robot's path. `still` is the part of that
-/// weight that bodies standing still make.
+/// obstacle counts where it will be once the robot could have reached it
+/// (at most the conflict horizon ahead) and then moved aside by the
+/// clearance, so the detour passes behind it instead of racing it across
+/// the robot's path. That second time decides the race: to pass a body at
+/// lateral offset y (> 0 left) that moves sideways at v, with clearance c
+/// and speed s, going left takes (c + y) / (s - v) and going right
+/// (c - y) / (s + v); left is quicker exactly when y + v c / s < 0, when
+/// the body carried on for c / s is on the right. `still` is the part of
+/// that weight that bodies standing still make.
 fn side_weights(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> SideWeights {
     let speed = inputs.step_radius / inputs.dt;
     let horizon = CONFLICT_HORIZON_TICKS * inputs.dt;
     let weighed = inputs.bodies.iter().filter_map(|o| {
         let now = o.position - inputs.position;
         let reach_time = ((now.norm() - o.radius).max(0.0) / speed).min(horizon);
-        let d = if reach_time.is_finite() {
-            now + o.velocity * reach_time
+        let clear_time = (o.radius + inputs.radius + inputs.margin) / speed;
+        let t = reach_time + clear_time;
+        let d = if t.is_finite() {
+            now + o.velocity * t
         } else {
             now
         };
@@ -757,6 +767,30 @@ mod tests {
         };
         assert!(detour(&crossing(-0.1)).y > 0.0, "behind: left");
         assert!(detour(&crossing(0.0)).y < 0.0, "standing: right");
+    }
+
+    #[test]
+    fn a_detour_does_not_race_a_slow_obstacle_across_the_way() {
+        // A slow obstacle just right of the way, moving left into it. When
+        // the robot could reach it, it is still on the right, but the robot
+        // would have to outrun it sideways at 0.146 - 0.07 m/s to pass in
+        // front (left); behind it (right) the two close at 0.146 + 0.07.
+        let closing = |vy: f64| {
+            [MovingBody {
+                position: Vector2::new(0.45, -0.2),
+                velocity: Vector2::new(0.0, vy),
+                radius: 0.2,
+            }]
+        };
+        let detour = |bodies: &[MovingBody]| {
+            let mut b = DeadlockBreaker::new();
+            stuck(&mut b, WINDOW as u64 + 1, bodies)[WINDOW]
+        };
+        assert!(detour(&closing(0.07)).y < 0.0, "behind: right");
+        assert!(detour(&closing(0.0)).y > 0.0, "standing: left");
+        // Where the robot reaches it, it has not crossed yet.
+        let reach_time = ((0.45f64.hypot(0.2) - 0.2) / R).min(CONFLICT_HORIZON_TICKS);
+        assert!(-0.2 + 0.07 * reach_time < 0.0);
     }
 
     /// The sights are sharp. Just inside them, a robot heading straight
