@@ -92,6 +92,16 @@ use std::collections::VecDeque;
 // Cutting a detour that brings less than 0.1, 0.2, 0.3 or 0.4 of the
 // possible progress, instead of none, gave that row's worst seed 87, 72,
 // 84 and 84 ticks: no trend, so the rule stays at none.
+// Keeping right by just enough to clear a robot crossing from the right
+// (15 to 45 degrees in steps of 5) rather than a fixed 15 cut the runs
+// above 1.15x ORCA over seeds 1-8 of the suite from 10 to 3, but only once
+// it stopped turning into standing bodies: without that check it slowed
+// the crossing flows through obstacles (16 robots 0.97x to 1.12x ORCA).
+// Limits of 30, 40, 60 and 90 degrees were no better than 45; counting
+// head-on robots too slowed the lanes (1.00x to 1.06x); turning only
+// where no body was near took the 32-robot field to 1.13x. FAR_STEPS of
+// 0.5 and 1 slowed the formation (worst seed 1.23x), 3 slowed it to 1.04x
+// by median, and 4 left three formation runs unfinished.
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
@@ -115,8 +125,13 @@ const CONFLICT_HORIZON_TICKS: f64 = 5.0;
 /// Head-on: the other robot's velocity is at least 135 degrees off this
 /// robot's (the cosine of that angle).
 const HEAD_ON_COS: f64 = -std::f64::consts::FRAC_1_SQRT_2;
-/// How far right of the goal direction a robot in conflict aims.
+/// How far right of the goal direction a robot in conflict aims at least.
 const KEEP_RIGHT_ANGLE: f64 = 15.0 * std::f64::consts::PI / 180.0;
+/// The steps by which it turns further, while a robot crossing from its
+/// right is still in its way.
+const KEEP_RIGHT_STEP: f64 = 5.0 * std::f64::consts::PI / 180.0;
+/// At most this many of them (so at most 45 degrees).
+const KEEP_RIGHT_STEPS: u32 = 6;
 
 /// A robot or obstacle as the world last saw it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -155,17 +170,23 @@ pub struct DeadlockInputs<'a> {
 /// both at most at their speeds) or, arrived, as a body beside a detour;
 /// an obstacle where it will be within the horizon and the time to move
 /// aside by the clearance (see [`side_weights`]), and only within
-/// [`OBSTACLE_RANGE`] of its surface. The arguments are as in
-/// [`DeadlockInputs`].
+/// [`OBSTACLE_RANGE`] of its surface. Either also matters as a body under
+/// the end of a step turned to keep right ([`keep_right_angle`]). The
+/// arguments are as in [`DeadlockInputs`].
 pub fn sight(step_radius: f64, dt: f64, radius: f64, margin: f64, e: &Extents) -> Sight {
     let horizon = CONFLICT_HORIZON_TICKS * dt;
     let speed = step_radius / dt;
     let closing = speed + e.robot_speed;
     let conflict = radius + e.robot_radius + margin + closing * horizon;
     let clear_time = (e.obstacle_radius + radius + margin) / speed;
+    // Where a turned step could end on a body (keep_right_angle).
+    let step_end = step_radius + radius + margin;
     Sight {
-        robots: conflict.max(OBSTACLE_RANGE + e.robot_radius),
-        obstacles: OBSTACLE_RANGE + e.obstacle_radius + e.obstacle_speed * (horizon + clear_time),
+        robots: conflict
+            .max(OBSTACLE_RANGE + e.robot_radius)
+            .max(step_end + e.robot_radius),
+        obstacles: (OBSTACLE_RANGE + e.obstacle_radius + e.obstacle_speed * (horizon + clear_time))
+            .max(step_end + e.obstacle_radius),
     }
 }
 
@@ -299,8 +320,8 @@ impl DeadlockBreaker {
             }
             return turned(self.detour_turn);
         }
-        if in_conflict(inputs, to_goal, distance) {
-            return turned(-KEEP_RIGHT_ANGLE);
+        if in_conflict(inputs, to_goal, distance, to_goal, Conflicts::All) {
+            return turned(-keep_right_angle(inputs, to_goal, distance));
         }
         goal
     }
@@ -347,21 +368,38 @@ fn way_open(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> bo
             .contains_point(inputs.position + to_goal * (reach / distance))
 }
 
-/// Whether this robot should give way: driving straight at the goal at
-/// full speed would bring it into contact with a moving robot within the
+/// Which robots [`in_conflict`] counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Conflicts {
+    /// Those met head-on and those crossing from the right.
+    All,
+    /// Those crossing from the right only.
+    Crossing,
+}
+
+/// Whether this robot should give way: driving at full speed along `aim`
+/// (the goal direction `to_goal`, or one turned from it; both of length
+/// `distance`) would bring it into contact with a moving robot within the
 /// conflict horizon, if that robot kept its velocity, and that robot is
-/// met head-on or comes from the right. A robot crossing from the left
-/// gives way itself (it has this one on its right), so this one stands on:
-/// the crossing rule of the road. Were both to keep right, a flow crossing
-/// another would turn downstream with it. The robot stops at its goal, so
-/// the horizon ends there too: robots crossing beyond the goal are no
-/// conflict.
-fn in_conflict(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> bool {
+/// met head-on or comes from the right of the goal direction. A robot
+/// crossing from the left gives way itself (it has this one on its
+/// right), so this one stands on: the crossing rule of the road. Were both
+/// to keep right, a flow crossing another would turn downstream with it.
+/// The robot stops at its goal, so the horizon ends there too: robots
+/// crossing beyond the goal are no conflict.
+fn in_conflict(
+    inputs: &DeadlockInputs,
+    to_goal: Vector2<f64>,
+    distance: f64,
+    aim: Vector2<f64>,
+    counted: Conflicts,
+) -> bool {
     if !(inputs.dt.is_finite() && inputs.dt > 0.0) {
         return false;
     }
     let speed = inputs.step_radius / inputs.dt;
     let preferred = to_goal * (speed / distance);
+    let aimed = aim * (speed / distance);
     let horizon = (CONFLICT_HORIZON_TICKS * inputs.dt).min(distance / speed);
     inputs.robots.iter().any(|o| {
         let rel = o.position - inputs.position;
@@ -370,7 +408,10 @@ fn in_conflict(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) ->
         if on_left && !head_on {
             return false; // it gives way
         }
-        let closing = o.velocity - preferred;
+        if head_on && counted == Conflicts::Crossing {
+            return false;
+        }
+        let closing = o.velocity - aimed;
         let speed2 = closing.norm_squared();
         if speed2 == 0.0 {
             return false; // the same velocity: the gap never changes
@@ -379,6 +420,35 @@ fn in_conflict(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) ->
         let t = (-rel.dot(&closing) / speed2).clamp(0.0, horizon);
         t > 0.0 && (rel + closing * t).norm() < inputs.radius + o.radius + inputs.margin
     })
+}
+
+/// How far right of its goal direction a robot in conflict aims:
+/// [`KEEP_RIGHT_ANGLE`], or further in steps while its straight run along
+/// the turned direction still meets a robot crossing from its right, so
+/// that it passes behind that robot rather than into it. A robot met
+/// head-on keeps right too, so the least angle does for that pair. The
+/// turn stops before its step would end on a standing body (an obstacle
+/// or an arrived robot, within the clearance): turning into bodies wedges
+/// robots among them.
+fn keep_right_angle(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> f64 {
+    let step = inputs.step_radius.min(distance) / distance;
+    let on_body = |angle: f64| {
+        let end = inputs.position + Rotation2::new(-angle) * to_goal * step;
+        inputs
+            .bodies
+            .iter()
+            .any(|b| (b.position - end).norm() < b.radius + inputs.radius + inputs.margin)
+    };
+    let mut angle = KEEP_RIGHT_ANGLE;
+    for _ in 0..KEEP_RIGHT_STEPS {
+        let aim = Rotation2::new(-angle) * to_goal;
+        let next = angle + KEEP_RIGHT_STEP;
+        if !in_conflict(inputs, to_goal, distance, aim, Conflicts::Crossing) || on_body(next) {
+            break;
+        }
+        angle = next;
+    }
+    angle
 }
 
 /// How much nearby obstacle lies ahead on the left minus on the right of
@@ -925,8 +995,28 @@ mod tests {
             velocity: Vector2::new(0.0, -y.signum() * R),
             radius: 0.1,
         };
-        // From the right: this robot gives way, keeping right (behind it).
-        let g = sub_goal(&[crossing(-0.6)]);
+        // From the right: this robot gives way, keeping right (behind it),
+        // by the least angle in steps at which its run clears that robot.
+        let from_right = [crossing(-0.6)];
+        let g = sub_goal(&from_right);
+        let angle = -g.y.atan2(g.x);
+        let most = KEEP_RIGHT_ANGLE + f64::from(KEEP_RIGHT_STEPS) * KEEP_RIGHT_STEP;
+        assert!(angle > KEEP_RIGHT_ANGLE && angle < most, "{angle}");
+        let meets = |angle: f64| {
+            let aim = Rotation2::new(-angle) * goal;
+            let i = inputs(0, p, goal, &from_right, &[], &open);
+            in_conflict(&i, goal, goal.norm(), aim, Conflicts::Crossing)
+        };
+        assert!(!meets(angle) && meets(angle - KEEP_RIGHT_STEP), "{angle}");
+        // A body where the next step of the turn would end holds it at the
+        // least angle: turning into bodies wedges robots among them.
+        let next = Rotation2::new(-(KEEP_RIGHT_ANGLE + KEEP_RIGHT_STEP)) * Vector2::new(R, 0.0);
+        let body = [MovingBody {
+            position: next + Vector2::new(0.0, -0.15),
+            velocity: Vector2::zeros(),
+            radius: 0.1,
+        }];
+        let g = DeadlockBreaker::new().goal(&inputs(0, p, goal, &from_right, &body, &open));
         assert!((g.y.atan2(g.x) + KEEP_RIGHT_ANGLE).abs() < 1e-9, "{g:?}");
         // From the left: the other gives way, so this one stands on.
         assert_eq!(sub_goal(&[crossing(0.6)]), goal);
