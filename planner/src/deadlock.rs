@@ -15,8 +15,10 @@
 //!    rule of the road, applied before the cells force it. Of two robots
 //!    crossing, the one with the other on its right gives way by keeping
 //!    right, behind it, and the other stands on, so that a flow crossing
-//!    another does not turn downstream with it. Robots that have arrived
-//!    are not conflicts; they are parked bodies to go round (rule 2).
+//!    another does not turn downstream with it. The one giving way turns
+//!    as far as it takes to pass behind (up to a limit), but not onto an
+//!    obstacle or a parked robot. Robots that have arrived are not
+//!    conflicts; they are parked bodies to go round (rule 2).
 //! 2. **Detour when stalled.** A robot that has made almost no progress
 //!    over a few ticks, while still far from its goal, plans towards its
 //!    goal direction turned well to one side for a few ticks. Among robots
@@ -24,8 +26,9 @@
 //!    robots (a wall between it and its goal, say) turns to the side with
 //!    less of them ahead nearby, the way round the shorter end: the
 //!    right-hand rule would send half the robots along a wall away from its
-//!    door. A moving obstacle counts where it will be when the robot could
-//!    reach it, so the detour passes behind it. The detour ends early once
+//!    door. A moving obstacle counts where it will be once the robot could
+//!    have reached it and moved aside, so the detour passes behind it
+//!    rather than racing it across the way. The detour ends early once
 //!    a full step straight at the goal is inside the safe region again.
 //!    It also ends early when it stalls in turn: the robot moves less than
 //!    the stall fraction of what it could over a window (the detour leads
