@@ -100,9 +100,12 @@ use std::collections::VecDeque;
 // above 1.15x ORCA over seeds 1-8 of the suite from 10 to 3, but only once
 // it stopped turning into standing bodies: without that check it slowed
 // the crossing flows through obstacles (16 robots 0.97x to 1.12x ORCA).
-// Limits of 30, 40, 60 and 90 degrees were no better than 45; counting
-// head-on robots too slowed the lanes (1.00x to 1.06x); turning only
-// where no body was near took the 32-robot field to 1.13x. FAR_STEPS of
+// Limits of 30, 40, 60 and 90 degrees were no better than 45, nor were
+// steps of 2.5 or 10 degrees, a least angle of 10 or conflict horizons of
+// 4 and 6 ticks with it (over seeds 1-16 each had more runs above 1.15x
+// or more rows missing the bar); counting head-on robots too slowed the
+// lanes (1.00x to 1.06x); turning only where no body was near took the
+// 32-robot field to 1.13x. FAR_STEPS of
 // 0.5 and 1 slowed the formation (worst seed 1.23x), 3 slowed it to 1.04x
 // by median, and 4 left three formation runs unfinished.
 
