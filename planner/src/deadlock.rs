@@ -105,9 +105,9 @@ use std::collections::VecDeque;
 // 4 and 6 ticks with it (over seeds 1-16 each had more runs above 1.15x
 // or more rows missing the bar); counting head-on robots too slowed the
 // lanes (1.00x to 1.06x); turning only where no body was near took the
-// 32-robot field to 1.13x. FAR_STEPS of
-// 0.5 and 1 slowed the formation (worst seed 1.23x), 3 slowed it to 1.04x
-// by median, and 4 left three formation runs unfinished.
+// 32-robot field to 1.13x. FAR_STEPS of 0.5 and 1 slowed the formation
+// (worst seed 1.23x), 3 slowed it to 1.04x by median, and 4 left three
+// formation runs unfinished.
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
@@ -184,7 +184,7 @@ pub fn sight(step_radius: f64, dt: f64, radius: f64, margin: f64, e: &Extents) -
     let speed = step_radius / dt;
     let closing = speed + e.robot_speed;
     let conflict = radius + e.robot_radius + margin + closing * horizon;
-    let clear_time = (e.obstacle_radius + radius + margin) / speed;
+    let clear_time = clear_time(radius, e.obstacle_radius, margin, speed);
     // Where a turned step could end on a body (keep_right_angle).
     let step_end = step_radius + radius + margin;
     Sight {
@@ -438,23 +438,35 @@ fn in_conflict(
 /// robots among them.
 fn keep_right_angle(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> f64 {
     let step = inputs.step_radius.min(distance) / distance;
-    let on_body = |angle: f64| {
-        let end = inputs.position + Rotation2::new(-angle) * to_goal * step;
+    let turned = |angle: f64| Rotation2::new(-angle) * to_goal;
+    let on_body = |aim: Vector2<f64>| {
+        let end = inputs.position + aim * step;
         inputs
             .bodies
             .iter()
             .any(|b| (b.position - end).norm() < b.radius + inputs.radius + inputs.margin)
     };
-    let mut angle = KEEP_RIGHT_ANGLE;
+    let (mut angle, mut aim) = (KEEP_RIGHT_ANGLE, turned(KEEP_RIGHT_ANGLE));
     for _ in 0..KEEP_RIGHT_STEPS {
-        let aim = Rotation2::new(-angle) * to_goal;
-        let next = angle + KEEP_RIGHT_STEP;
-        if !in_conflict(inputs, to_goal, distance, aim, Conflicts::Crossing) || on_body(next) {
+        if !in_conflict(inputs, to_goal, distance, aim, Conflicts::Crossing) {
             break;
         }
-        angle = next;
+        let next = angle + KEEP_RIGHT_STEP;
+        let next_aim = turned(next);
+        if on_body(next_aim) {
+            break;
+        }
+        (angle, aim) = (next, next_aim);
     }
     angle
+}
+
+/// The time a robot (body `radius`, keeping `margin`) at `speed` needs to
+/// move aside by its clearance from a body of radius `other`: how much
+/// longer [`side_weights`] carries a moving obstacle on, and so how much
+/// farther [`sight`] reaches.
+fn clear_time(radius: f64, other: f64, margin: f64, speed: f64) -> f64 {
+    (other + radius + margin) / speed
 }
 
 /// How much nearby obstacle lies ahead on the left minus on the right of
@@ -474,8 +486,7 @@ fn side_weights(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> SideWeights {
     let weighed = inputs.bodies.iter().filter_map(|o| {
         let now = o.position - inputs.position;
         let reach_time = ((now.norm() - o.radius).max(0.0) / speed).min(horizon);
-        let clear_time = (o.radius + inputs.radius + inputs.margin) / speed;
-        let t = reach_time + clear_time;
+        let t = reach_time + clear_time(inputs.radius, o.radius, inputs.margin, speed);
         let d = if t.is_finite() {
             now + o.velocity * t
         } else {

@@ -20,14 +20,14 @@
 //! plain bisector (their predicted offset only shrinks, or turns round,
 //! which leaves no gap along it); a robot following another gets the room
 //! its leader vacates, instead of half of the gap between them as it
-//! stands, which made every stream (a ring circling the centre of a swap,
-//! a file converging on a formation) close up at half speed. Where the
+//! stands, which made every stream (a ring circling the centre of a swap, a
+//! file converging on a formation) close up at half speed. Where the
 //! predicted line leaves no gap along it, the pair keeps the plain
-//! bisector. A pair of which either robot is within
-//! reach of a moving obstacle also keeps it, so that each keeps half of
-//! every gap to retreat into: with the moving line a robot could give its
-//! retreat away, and a crossing obstacle reached one in the suite (the
-//! moving-obstacle crossing, seed 3).
+//! bisector. A pair of which either robot is within reach of a moving
+//! obstacle also keeps it, so that each keeps half of every gap to retreat
+//! into: with the moving line a robot could give its retreat away, and a
+//! crossing obstacle reached one in the suite (the moving-obstacle
+//! crossing, seed 3).
 //!
 //! Obstacles. Obstacles do not cooperate, but the world announces each
 //! one's course: its velocity v (speed s) and for how long it keeps it
@@ -470,11 +470,12 @@ impl SafeRegion {
 }
 
 /// The boundary of robot i's cell towards robot `o` at offset `d` (from i
-/// to o, of length `l`): the unit normal from i towards o and how far i's centre may go
-/// along it. With `moving`, the line moves with the pair (see the module
-/// doc); otherwise, or where the moved line leaves no gap, it is the plain
-/// buffered bisector. The two robots of a pair compute the same line: the
-/// offsets are exact negations of each other, and so are the normals.
+/// to o, of length `l`): the unit normal from i towards o and how far i's
+/// centre may go along it. With `moving`, the line moves with the pair (see
+/// the module doc); otherwise, or where the moved line leaves no gap, it is
+/// the plain buffered bisector. The two robots of a pair compute the same
+/// line: the offsets are exact negations of each other, and so are the
+/// normals.
 fn robot_boundary(
     inputs: &SafetyInputs,
     o: &Body,
