@@ -23,20 +23,64 @@ impl Guard {
         self.0.as_ref().expect("running").id()
     }
 
-    /// Waits up to `timeout`; panics (after killing) if it does not end.
+    /// Waits up to `timeout`; panics (after stopping it) if it does not end.
     pub fn wait(&mut self, timeout: Duration) -> ExitStatus {
-        let child = self.0.as_mut().expect("running");
         let until = Instant::now() + timeout;
+        self.wait_until(|| Instant::now() > until)
+            .unwrap_or_else(|| panic!("process did not finish within {timeout:?}"))
+    }
+
+    /// Waits as long as `progress` keeps changing; once it has not changed
+    /// for `silence`, stops the process and returns `Err` with the last
+    /// value. Slow is not hung: a busy machine slows every tick alike, and
+    /// only a process that stops making progress is a failure.
+    pub fn wait_while_progressing(
+        &mut self,
+        silence: Duration,
+        mut progress: impl FnMut() -> u64,
+    ) -> Result<ExitStatus, u64> {
+        let mut last = progress();
+        let mut since = Instant::now();
+        self.wait_until(|| {
+            let now = progress();
+            if now != last {
+                (last, since) = (now, Instant::now());
+            }
+            since.elapsed() > silence
+        })
+        .ok_or(last)
+    }
+
+    /// Polls until the process ends (`Some`) or `give_up` says so (`None`,
+    /// after stopping it).
+    fn wait_until(&mut self, mut give_up: impl FnMut() -> bool) -> Option<ExitStatus> {
+        let child = self.0.as_mut().expect("running");
         loop {
             if let Some(status) = child.try_wait().expect("try_wait") {
                 self.0 = None;
-                return status;
+                return Some(status);
             }
+            if give_up() {
+                self.stop();
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// SIGTERM, then SIGKILL if it has not ended within 10 s: a launcher
+    /// given the chance stops its fleet and removes the fleet's files.
+    fn stop(&mut self) {
+        let Some(mut child) = self.0.take() else {
+            return;
+        };
+        kill(child.id(), libc::SIGTERM);
+        let until = Instant::now() + Duration::from_secs(10);
+        while child.try_wait().expect("try_wait").is_none() {
             if Instant::now() > until {
                 let _ = child.kill();
                 let _ = child.wait();
-                self.0 = None;
-                panic!("process did not finish within {timeout:?}");
+                return;
             }
             std::thread::sleep(Duration::from_millis(20));
         }
@@ -143,8 +187,27 @@ pub fn pids_of(out: &Path) -> Vec<u32> {
     RunDir::new(out).pids().expect("pids.json").all()
 }
 
+/// How long a run may go without writing a tick before it counts as hung.
+/// A healthy fleet is never silent that long: start-up ends within the
+/// fleet's own start-up timeout (20 s at 1024 robots), a lockstep tick
+/// within its deadline (1 s), the shutdown within its grace periods (a few
+/// seconds). Measured on warehouse-1024, the largest silence was 2.6 s
+/// (start-up) in a 58 s run.
+const SILENCE: Duration = Duration::from_secs(60);
+
+/// The last line of a file, for a failure message.
+fn last_line(path: &Path) -> String {
+    let text = std::fs::read(path).unwrap_or_default();
+    let text = String::from_utf8_lossy(&text);
+    match text.trim_end().lines().next_back() {
+        Some(line) => format!("last row {line:?}"),
+        None => "no rows".into(),
+    }
+}
+
 /// Runs `fleet run <scenario> --out <tmp>/run --fleet <name> --quiet <extra>`
-/// to the end and checks that it left nothing behind.
+/// to the end, however long that takes while it makes progress, and checks
+/// that it left nothing behind.
 pub fn run_fleet(test: &str, scenario: &str, extra: &[&str], tmp: &Path) -> Run {
     run_fleet_with_limits(test, "", scenario, extra, tmp)
 }
@@ -165,8 +228,18 @@ pub fn run_fleet_with_limits(
     ];
     args.extend_from_slice(extra);
     let mut guard = start_with_limits(limits, &args, tmp);
-    let status = guard.wait(Duration::from_secs(240));
+    let trajectory = RunDir::new(&out).file(shared::run_dir::TRAJECTORY);
+    let waited = guard.wait_while_progressing(SILENCE, || {
+        std::fs::metadata(&trajectory).map_or(0, |m| m.len())
+    });
     let stderr = std::fs::read_to_string(tmp.join("fleet.stderr")).unwrap_or_default();
+    let status = waited.unwrap_or_else(|bytes| {
+        panic!(
+            "fleet {fleet} wrote no tick for {SILENCE:?} (trajectory.csv: {bytes} bytes, {}); \
+             stopped it. Its stderr:\n{stderr}",
+            last_line(&trajectory)
+        )
+    });
     let run = Run {
         status,
         out,
