@@ -8,7 +8,9 @@
 //!
 //! 1. **Keep right ahead of a conflict.** A robot whose straight run at its
 //!    goal would bring it into contact with a moving robot within a few
-//!    ticks (both keeping their velocities) aims a little to the right of
+//!    ticks (that robot keeping its velocity, or heading straight at its
+//!    own goal: a robot keeping right for a tick turns its velocity away
+//!    and back, where it heads does not) aims a little to the right of
 //!    its goal, if it meets that robot head-on or has it on its right. Two
 //!    robots meeting head-on both keep right and pass, and a ring
 //!    converging on one point turns into a roundabout before it jams: the
@@ -108,6 +110,16 @@ use std::collections::VecDeque;
 // 32-robot field to 1.13x. FAR_STEPS of 0.5 and 1 slowed the formation
 // (worst seed 1.23x), 3 slowed it to 1.04x by median, and 4 left three
 // formation runs unfinished.
+// Predicting the others on their way home as well as on their velocities
+// ended the zig-zag of rings keeping right every other tick (each robot's
+// keep-right turned the velocities the next tick read): over seeds 1-8
+// rows missing the bar 4 to 2 and runs above 1.15x ORCA 3 to 0, over
+// seeds 9-16 5 to 4 and 2 to 3. It needed arrived robots cut as standing
+// bodies (decide.rs): without that, two of 64 formation runs (seeds
+// 17-48) never finished; in one a robot sat for good between two parked
+// neighbours, its half cells too thin to pass. Holding a keep-right for 2 or 3 ticks, or until
+// the predicted contact, instead fixed the same rows but trapped formation
+// runs (seeds 9 and 34 with the contact time).
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
@@ -162,7 +174,9 @@ pub struct DeadlockInputs<'a> {
     pub dt: f64,
     /// Clearance kept beyond the bodies, metres (the safety layer's).
     pub margin: f64,
-    /// The other robots still moving: conflicts to keep right of.
+    /// The other robots still moving: conflicts to keep right of. A robot
+    /// may come once for each course it may keep (the planner gives each
+    /// its velocity and its way straight home).
     pub robots: &'a [MovingBody],
     /// Obstacles and robots that have arrived: they decide the side of a
     /// detour (far ones are ignored).

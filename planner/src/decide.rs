@@ -143,12 +143,14 @@ pub struct Decider {
     others: Vec<Vector2<f64>>,
     obstacles: Vec<ObstacleTerm>,
     /// The safety layer's view: robots close enough to cut the cell, and
-    /// every obstacle (the layer drops cuts that miss the disk itself).
+    /// every obstacle and arrived robot (standing bodies; the layer drops
+    /// cuts that miss the disk itself).
     robot_bodies: Vec<Body>,
     obstacle_bodies: Vec<Body>,
-    /// Deadlock breaking's view: robots not arrived (a held one, velocity
-    /// 0, is a standing conflict), and the bodies (obstacles, arrived
-    /// robots) that decide a detour's side.
+    /// Deadlock breaking's view: robots not arrived, each on two courses
+    /// (see [`courses`]; a held one, velocity 0, is a standing conflict),
+    /// and the bodies (obstacles, arrived robots) that decide a detour's
+    /// side.
     moving_robots: Vec<MovingBody>,
     side_bodies: Vec<MovingBody>,
     neighbours: Vec<OrcaNeighbour>,
@@ -310,21 +312,26 @@ impl Decider {
                 velocity: vector(o.velocity),
                 radius: o.radius,
             };
+            if o.status == RobotStatus::Arrived as u32 {
+                // Stopped for good: a standing body, cut like a static
+                // obstacle (it will never take its half of a cell), and a
+                // body to go round.
+                self.obstacle_bodies
+                    .push(Body::still(body.position, o.radius));
+                self.side_bodies.push(MovingBody {
+                    velocity: Vector2::zeros(),
+                    ..body
+                });
+                continue;
+            }
             if (body.position - position).norm() < reach(&body) {
                 self.robot_bodies.push(Body {
                     velocity: body.velocity,
                     ..Body::still(body.position, o.radius)
                 });
             }
-            if o.status == RobotStatus::Arrived as u32 {
-                // Stopped for good: a body to go round.
-                self.side_bodies.push(MovingBody {
-                    velocity: Vector2::zeros(),
-                    ..body
-                });
-            } else {
-                self.moving_robots.push(body);
-            }
+            self.moving_robots
+                .extend(courses(body, vector(o.goal), r, s.dt));
         }
         SafeRegion::new(&SafetyInputs {
             position,
@@ -425,6 +432,30 @@ impl Decider {
         )
         .terms(at)
     }
+}
+
+/// The courses along which deadlock breaking looks for a conflict with a
+/// robot still moving: the velocity it has, and straight at its goal at
+/// full speed (less when the goal is nearer than a step). The velocity
+/// alone is fooled by the robot's own manoeuvres: a ring of robots that all
+/// keep right for a tick sees no conflict on the next, all turn back in,
+/// and conflict again on the one after, a zig-zag that costs a unicycle a
+/// turn every tick. Where it heads is what it returns to.
+fn courses(body: MovingBody, goal: Vector2<f64>, step_radius: f64, dt: f64) -> [MovingBody; 2] {
+    let to = goal - body.position;
+    let speed = step_radius / dt;
+    let home = if to.norm() > 1e-12 {
+        to * (speed.min(to.norm() / dt) / to.norm())
+    } else {
+        Vector2::zeros()
+    };
+    [
+        body,
+        MovingBody {
+            velocity: home,
+            ..body
+        },
+    ]
 }
 
 /// RVO2's symmetry breaking: a perturbation of 1e-4 of the preferred speed
@@ -596,6 +627,53 @@ mod tests {
             .unwrap()
             .target;
         assert!((ta - tb).norm() >= a.radius + b.radius + s.safety_margin - 1e-9);
+    }
+
+    /// An arrived robot never moves again, so the whole gap to it is this
+    /// robot's: a robot passing it gets farther than past one that stands
+    /// still but may move, which keeps half, and still keeps the bodies and
+    /// the margin apart.
+    #[test]
+    fn an_arrived_robot_leaves_its_whole_gap() {
+        let s = settings(PlannerAlgorithm::Eabc, SafetyLayer::Bvc);
+        let me = robot(0, [0.0, 0.0], [2.0, 0.0]);
+        // Beside the way, clear of the straight run (no conflict either way).
+        let other = robot(1, [0.3, 0.22], [0.3, 0.22]);
+        let normal = Vector2::new(0.3, 0.22).normalize();
+        let gap = Vector2::new(0.3, 0.22).norm() - (me.radius + other.radius + s.safety_margin);
+        let method = Method::Eabc { safe: true };
+        let step = |status: RobotStatus| {
+            let parked = RobotState {
+                status: status as u32,
+                ..other
+            };
+            decide(method, &s, &[me, parked], &[], 1).target
+        };
+        let arrived = step(RobotStatus::Arrived);
+        let standing = step(RobotStatus::Moving);
+        assert!(normal.dot(&standing) <= gap / 2.0 + 1e-9, "{standing:?}");
+        assert!(normal.dot(&arrived) <= gap + 1e-9, "{arrived:?}");
+        assert!(arrived.x > standing.x + 0.01, "{arrived:?} {standing:?}");
+    }
+
+    /// A robot whose velocity misses this one's way but whose goal lies
+    /// across it is a conflict: where it heads is where it returns to once
+    /// its own manoeuvre is over. This robot keeps right (its target turns
+    /// right of the goal); with the other's goal ahead of it, it does not.
+    #[test]
+    fn a_robot_heading_across_the_way_is_a_conflict() {
+        let s = settings(PlannerAlgorithm::Eabc, SafetyLayer::Bvc);
+        let me = robot(0, [0.0, 0.0], [2.0, 0.0]);
+        // From the right, driving alongside at this robot's speed.
+        let beside = |goal: [f64; 2]| RobotState {
+            velocity: [s.step_radius / s.dt, 0.0],
+            ..robot(1, [0.6, -0.45], goal)
+        };
+        let method = Method::Eabc { safe: true };
+        let across = decide(method, &s, &[me, beside([0.6, 2.0])], &[], 1).target;
+        let along = decide(method, &s, &[me, beside([2.6, -0.45])], &[], 1).target;
+        assert!(along.y.abs() < 0.01, "{along:?}");
+        assert!(across.y < along.y - 0.02, "{across:?} {along:?}");
     }
 
     /// Robots and obstacles far beyond the step disk and the layer's reach

@@ -7,6 +7,11 @@
 //! is the mirror image, so whatever points the two pick, they are at least
 //! `r_i + r_j + m` apart along n: the cells are disjoint by a slab that wide.
 //! Every robot plans from the same snapshot, so no coordination is needed.
+//! A robot that has arrived is no party to a cell: the world stops it for
+//! good, so it would never take its half. The planner hands it over as a
+//! static obstacle, and the whole gap to it is this robot's (with half of
+//! it, a robot 0.21 m from its slot in the formation sat for good between
+//! two parked neighbours).
 //!
 //! The boundary moves with the pair. Any line both robots agree on keeps
 //! them apart, and the snapshot gives both the same velocities (each one's
