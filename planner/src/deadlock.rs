@@ -117,9 +117,9 @@ use std::collections::VecDeque;
 // seeds 9-16 5 to 4 and 2 to 3. It needed arrived robots cut as standing
 // bodies (decide.rs): without that, two of 64 formation runs (seeds
 // 17-48) never finished; in one a robot sat for good between two parked
-// neighbours, its half cells too thin to pass. Holding a keep-right for 2 or 3 ticks, or until
-// the predicted contact, instead fixed the same rows but trapped formation
-// runs (seeds 9 and 34 with the contact time).
+// neighbours, its half cells too thin to pass. Holding a keep-right for 2
+// or 3 ticks, or until the predicted contact, instead fixed the same rows
+// but trapped formation runs (seeds 9 and 34 with the contact time).
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
