@@ -174,9 +174,8 @@ pub struct DeadlockInputs<'a> {
     pub dt: f64,
     /// Clearance kept beyond the bodies, metres (the safety layer's).
     pub margin: f64,
-    /// The other robots still moving: conflicts to keep right of. A robot
-    /// may come once for each course it may keep (the planner gives each
-    /// its velocity and its way straight home).
+    /// The other robots still moving: conflicts to keep right of, each
+    /// once for each course it may keep ([`courses`]).
     pub robots: &'a [MovingBody],
     /// Obstacles and robots that have arrived: they decide the side of a
     /// detour (far ones are ignored).
@@ -386,6 +385,30 @@ fn way_open(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> bo
         && inputs
             .region
             .contains_point(inputs.position + to_goal * (reach / distance))
+}
+
+/// The courses along which deadlock breaking looks for a conflict with a
+/// robot still moving: the velocity it has, and straight at its goal at
+/// full speed (less when the goal is nearer than a step). The velocity
+/// alone is fooled by the robot's own manoeuvres: a ring of robots that all
+/// keep right for a tick sees no conflict on the next, all turn back in,
+/// and conflict again on the one after, a zig-zag that costs a unicycle a
+/// turn every tick. Where it heads is what it returns to.
+pub fn courses(body: MovingBody, goal: Vector2<f64>, step_radius: f64, dt: f64) -> [MovingBody; 2] {
+    let to = goal - body.position;
+    let speed = step_radius / dt;
+    let home = if to.norm() > 1e-12 {
+        to * (speed.min(to.norm() / dt) / to.norm())
+    } else {
+        Vector2::zeros()
+    };
+    [
+        body,
+        MovingBody {
+            velocity: home,
+            ..body
+        },
+    ]
 }
 
 /// Which robots [`in_conflict`] counts.

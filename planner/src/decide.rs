@@ -148,7 +148,7 @@ pub struct Decider {
     robot_bodies: Vec<Body>,
     obstacle_bodies: Vec<Body>,
     /// Deadlock breaking's view: robots not arrived, each on two courses
-    /// (see [`courses`]; a held one, velocity 0, is a standing conflict),
+    /// (see [`deadlock::courses`]; a held one, velocity 0, is a standing conflict),
     /// and the bodies (obstacles, arrived robots) that decide a detour's
     /// side.
     moving_robots: Vec<MovingBody>,
@@ -331,7 +331,7 @@ impl Decider {
                 });
             }
             self.moving_robots
-                .extend(courses(body, vector(o.goal), r, s.dt));
+                .extend(deadlock::courses(body, vector(o.goal), r, s.dt));
         }
         SafeRegion::new(&SafetyInputs {
             position,
@@ -432,30 +432,6 @@ impl Decider {
         )
         .terms(at)
     }
-}
-
-/// The courses along which deadlock breaking looks for a conflict with a
-/// robot still moving: the velocity it has, and straight at its goal at
-/// full speed (less when the goal is nearer than a step). The velocity
-/// alone is fooled by the robot's own manoeuvres: a ring of robots that all
-/// keep right for a tick sees no conflict on the next, all turn back in,
-/// and conflict again on the one after, a zig-zag that costs a unicycle a
-/// turn every tick. Where it heads is what it returns to.
-fn courses(body: MovingBody, goal: Vector2<f64>, step_radius: f64, dt: f64) -> [MovingBody; 2] {
-    let to = goal - body.position;
-    let speed = step_radius / dt;
-    let home = if to.norm() > 1e-12 {
-        to * (speed.min(to.norm() / dt) / to.norm())
-    } else {
-        Vector2::zeros()
-    };
-    [
-        body,
-        MovingBody {
-            velocity: home,
-            ..body
-        },
-    ]
 }
 
 /// RVO2's symmetry breaking: a perturbation of 1e-4 of the preferred speed
