@@ -283,3 +283,57 @@ fn ctrl_c_stops_the_running_fleet_and_exits_130() {
     assert!(!work_dir(pid).exists(), "temp dir left behind");
     assert!(!json.exists(), "an interrupted suite writes no JSON");
 }
+
+/// A run in which a planner misses its deadline is flagged: the row counts
+/// the lost plans and the suite warns that the row depends on the machine's
+/// load. The planner is frozen with SIGSTOP for longer than two deadlines
+/// (1 s each), the way a starved machine would hold it.
+#[test]
+fn a_run_that_lost_plans_is_flagged() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("runs.csv");
+    let csv_s = csv.display().to_string();
+    let mut suite = start(
+        &[
+            "suite",
+            "--only",
+            "circle-128",
+            "--planners",
+            "eabc",
+            "--csv",
+            &csv_s,
+        ],
+        dir.path(),
+    );
+    let pid = suite.id();
+    let run = work_dir(pid).join("circle-128-eabc/run");
+    let until = Instant::now() + Duration::from_secs(60);
+    while shared::run_dir::RunDir::new(&run)
+        .trajectory()
+        .map_or(true, |rows| rows.is_empty())
+    {
+        assert!(Instant::now() < until, "the fleet never ticked");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let pids = shared::run_dir::RunDir::new(&run)
+        .pids()
+        .expect("pids.json");
+    let planner = pids.planners[&0];
+    kill(planner, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(2500));
+    kill(planner, libc::SIGCONT);
+    let status = suite.wait(Duration::from_secs(300));
+    let stderr = std::fs::read_to_string(dir.path().join("fleet.stderr")).unwrap();
+    assert_eq!(status.code(), Some(0), "{stderr}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(lines[0].ends_with(",plans_missing"), "{text}");
+    let missing: u64 = lines[1].rsplit(',').next().unwrap().parse().unwrap();
+    assert!(missing >= 2, "{text}");
+    assert!(
+        stderr.contains("1 of 1 runs lost plans") && stderr.contains("circle-128 eabc"),
+        "{stderr}"
+    );
+    assert_nothing_left(&format!("suite-{pid}-0"), &pids.all());
+    assert!(!work_dir(pid).exists(), "temp dir left behind");
+}

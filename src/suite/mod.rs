@@ -209,6 +209,10 @@ pub struct Row {
     /// Stall episodes (a robot that did not move for 10 ticks, away from
     /// its goal).
     pub stalls: u64,
+    /// Plans that missed their tick's deadline (the robot held). Lockstep
+    /// runs repeat exactly only while this is 0: a plan lost to a starved
+    /// machine changes the run.
+    pub plans_missing: u64,
 }
 
 impl Row {
@@ -242,6 +246,7 @@ impl Row {
             flowtime_ticks: success
                 .then(|| r.per_robot.iter().filter_map(|p| p.arrived_tick).sum()),
             stalls: r.stalls,
+            plans_missing: r.plans_missing,
         }
     }
 }
@@ -495,6 +500,9 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
             println!();
             print_summaries(&summaries);
         }
+        if let Some(warning) = load_warning(&rows) {
+            eprintln!("{warning}");
+        }
         let succeeded = rows.iter().filter(|r| r.success).count();
         println!(
             "{total} runs in {:.0} s ({jobs} at a time): {succeeded} succeeded, {} did not, {failed} could not be completed{}",
@@ -512,6 +520,25 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
     } else {
         shared::exit::FAILED
     })
+}
+
+/// What to tell the user when some runs lost plans to their deadline:
+/// those rows are not what the seed alone gives, and a rerun of the same
+/// seeds may differ (None when every plan made it).
+fn load_warning(rows: &[Row]) -> Option<String> {
+    let hit: Vec<&Row> = rows.iter().filter(|r| r.plans_missing > 0).collect();
+    let first = hit.first()?;
+    Some(format!(
+        "warning: {} of {} runs lost plans to their tick deadline (first: {} {} seed {}, {} plans); \
+         their rows depend on this machine's load, not only on the seed. \
+         Rerun them with fewer --jobs (column plans_missing in --csv and --json)",
+        hit.len(),
+        rows.len(),
+        first.scenario,
+        first.planner,
+        first.seed.map_or_else(|| "of the file".to_string(), |s| s.to_string()),
+        first.plans_missing
+    ))
 }
 
 /// One run of the suite.
@@ -645,11 +672,11 @@ fn run_jobs(
 fn csv(rows: &[Row]) -> String {
     let opt = |v: Option<String>| v.unwrap_or_default();
     let mut out = String::from(
-        "scenario,planner,seed,robots,success,collisions,min_clearance,makespan_ticks,flowtime_ticks,path_ratio,stalls,compute_us_p50,ticks\n",
+        "scenario,planner,seed,robots,success,collisions,min_clearance,makespan_ticks,flowtime_ticks,path_ratio,stalls,compute_us_p50,ticks,plans_missing\n",
     );
     for r in rows {
         out += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{:.3},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{}\n",
             r.scenario,
             r.planner,
             opt(r.seed.map(|s| s.to_string())),
@@ -662,7 +689,8 @@ fn csv(rows: &[Row]) -> String {
             opt(r.path_ratio.map(|p| format!("{p:.4}"))),
             r.stalls,
             r.compute_us_p50,
-            r.ticks
+            r.ticks,
+            r.plans_missing
         );
     }
     out
@@ -764,6 +792,37 @@ mod tests {
         assert_eq!(row.compute_us_p50, 12.5);
         let line = table_row(&row);
         assert_eq!(line.len(), table_header().len(), "{line}");
+    }
+
+    #[test]
+    fn runs_that_lost_plans_say_so() {
+        let healthy = Row::new(
+            "s",
+            Algorithm::Eabc,
+            Some(4),
+            &report((None, None), true, Some(38)),
+        );
+        assert_eq!(load_warning(std::slice::from_ref(&healthy)), None);
+        let mut starved = report((None, None), true, Some(39));
+        starved.plans_missing = 3;
+        let starved = Row::new("t", Algorithm::Orca, Some(5), &starved);
+        let text = csv(&[healthy.clone(), starved.clone()]);
+        let lines: Vec<&str> = text.lines().collect();
+        assert!(lines[0].ends_with(",plans_missing"), "{}", lines[0]);
+        assert!(
+            lines[1].ends_with(",0") && lines[2].ends_with(",3"),
+            "{text}"
+        );
+        assert_eq!(
+            lines[0].split(',').count(),
+            lines[2].split(',').count(),
+            "{text}"
+        );
+        let warning = load_warning(&[healthy, starved]).expect("a warning");
+        assert!(
+            warning.contains("1 of 2 runs") && warning.contains("t orca seed 5, 3 plans"),
+            "{warning}"
+        );
     }
 
     #[test]
