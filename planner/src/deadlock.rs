@@ -10,7 +10,8 @@
 //!    goal would bring it into contact with a moving robot within a few
 //!    ticks (that robot keeping its velocity, or heading straight at its
 //!    own goal: a robot keeping right for a tick turns its velocity away
-//!    and back, where it heads does not) aims a little to the right of
+//!    and back, where it heads does not; one whose planner is lost
+//!    holds, so only its velocity counts) aims a little to the right of
 //!    its goal, if it meets that robot head-on or has it on its right. Two
 //!    robots meeting head-on both keep right and pass, and a ring
 //!    converging on one point turns into a roundabout before it jams: the

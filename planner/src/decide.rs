@@ -148,7 +148,8 @@ pub struct Decider {
     robot_bodies: Vec<Body>,
     obstacle_bodies: Vec<Body>,
     /// Deadlock breaking's view: robots not arrived, each on two courses
-    /// (see [`deadlock::courses`]; a held one, velocity 0, is a standing conflict),
+    /// (see [`deadlock::courses`]; a held one, velocity 0, is a standing
+    /// conflict; one whose planner is lost only on its velocity),
     /// and the bodies (obstacles, arrived robots) that decide a detour's
     /// side.
     moving_robots: Vec<MovingBody>,
@@ -330,8 +331,14 @@ impl Decider {
                     ..Body::still(body.position, o.radius)
                 });
             }
-            self.moving_robots
-                .extend(deadlock::courses(body, vector(o.goal), r, s.dt));
+            if o.status == RobotStatus::PlannerLost as u32 {
+                // No planner steers it home: it brakes and holds until one
+                // rejoins, so only where it is (and its braking) counts.
+                self.moving_robots.push(body);
+            } else {
+                self.moving_robots
+                    .extend(deadlock::courses(body, vector(o.goal), r, s.dt));
+            }
         }
         SafeRegion::new(&SafetyInputs {
             position,
@@ -650,6 +657,24 @@ mod tests {
         let along = decide(method, &s, &[me, beside([2.6, -0.45])], &[], 1).target;
         assert!(along.y.abs() < 0.01, "{along:?}");
         assert!(across.y < along.y - 0.02, "{across:?} {along:?}");
+    }
+
+    /// A robot whose planner is lost goes nowhere until one rejoins: its
+    /// way home is no conflict. The same robot with a planner, heading
+    /// across the way, is one (see the test above).
+    #[test]
+    fn a_robot_without_a_planner_is_not_predicted_home() {
+        let s = settings(PlannerAlgorithm::Eabc, SafetyLayer::Bvc);
+        let me = robot(0, [0.0, 0.0], [2.0, 0.0]);
+        let beside = |status: RobotStatus| RobotState {
+            status: status as u32,
+            ..robot(1, [0.6, -0.45], [0.6, 2.0])
+        };
+        let method = Method::Eabc { safe: true };
+        let lost = decide(method, &s, &[me, beside(RobotStatus::PlannerLost)], &[], 1).target;
+        let planned = decide(method, &s, &[me, beside(RobotStatus::Moving)], &[], 1).target;
+        assert!(lost.y.abs() < 0.01, "{lost:?}");
+        assert!(planned.y < lost.y - 0.02, "{planned:?} {lost:?}");
     }
 
     /// Robots and obstacles far beyond the step disk and the layer's reach
