@@ -121,6 +121,12 @@ use std::collections::VecDeque;
 // neighbours, its half cells too thin to pass. Holding a keep-right for 2
 // or 3 ticks, or until the predicted contact, instead fixed the same rows
 // but trapped formation runs (seeds 9 and 34 with the contact time).
+// Also tried on top of that, none kept (the README's suite section has
+// the numbers): the later of two crossing robots giving way (first come,
+// first served, with or without ties left to the side rule), giving way
+// to moving obstacles or passing them by the least turn either side,
+// slowing instead of turning, never turning a step onto a moving robot,
+// and falling back to the least angle when no turn up to the limit clears.
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
