@@ -5,7 +5,7 @@ mod common;
 
 use common::*;
 use serde_json::Value;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -244,36 +244,44 @@ fn an_unknown_scenario_exits_2_naming_the_valid_ones() {
     );
 }
 
-/// Ctrl-C while a fleet ticks stops it in order: exit 130, no process,
-/// shared-memory file or temp dir left, no JSON written.
-#[test]
-fn ctrl_c_stops_the_running_fleet_and_exits_130() {
-    let dir = tempfile::tempdir().unwrap();
-    let json = dir.path().join("s.json");
-    let json_s = json.display().to_string();
-    let mut suite = start(
+/// Starts `fleet suite` on circle-128 with EABC alone, writing `output`
+/// (`--json` or `--csv`) to `path`, and returns once its fleet ticks
+/// (trajectory.csv has its first rows), with the suite's pid and the run
+/// directory of that fleet.
+fn start_circle_128_ticking(output: &str, path: &Path, dir: &Path) -> (Guard, u32, PathBuf) {
+    let path = path.display().to_string();
+    let suite = start(
         &[
             "suite",
             "--only",
             "circle-128",
             "--planners",
             "eabc",
-            "--json",
-            &json_s,
+            output,
+            &path,
         ],
-        dir.path(),
+        dir,
     );
     let pid = suite.id();
     let run = work_dir(pid).join("circle-128-eabc/run");
     let until = Instant::now() + Duration::from_secs(60);
-    // Interrupt once the fleet ticks: trajectory.csv gets its first rows.
     while shared::run_dir::RunDir::new(&run)
         .trajectory()
         .map_or(true, |rows| rows.is_empty())
     {
         assert!(Instant::now() < until, "the fleet never ticked");
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(5));
     }
+    (suite, pid, run)
+}
+
+/// Ctrl-C while a fleet ticks stops it in order: exit 130, no process,
+/// shared-memory file or temp dir left, no JSON written.
+#[test]
+fn ctrl_c_stops_the_running_fleet_and_exits_130() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("s.json");
+    let (mut suite, pid, run) = start_circle_128_ticking("--json", &json, dir.path());
     let pids = pids_of(&run);
     kill(pid, libc::SIGINT);
     let status = suite.wait(Duration::from_secs(20));
@@ -292,29 +300,7 @@ fn ctrl_c_stops_the_running_fleet_and_exits_130() {
 fn a_run_that_lost_plans_is_flagged() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("runs.csv");
-    let csv_s = csv.display().to_string();
-    let mut suite = start(
-        &[
-            "suite",
-            "--only",
-            "circle-128",
-            "--planners",
-            "eabc",
-            "--csv",
-            &csv_s,
-        ],
-        dir.path(),
-    );
-    let pid = suite.id();
-    let run = work_dir(pid).join("circle-128-eabc/run");
-    let until = Instant::now() + Duration::from_secs(60);
-    while shared::run_dir::RunDir::new(&run)
-        .trajectory()
-        .map_or(true, |rows| rows.is_empty())
-    {
-        assert!(Instant::now() < until, "the fleet never ticked");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let (mut suite, pid, run) = start_circle_128_ticking("--csv", &csv, dir.path());
     let pids = shared::run_dir::RunDir::new(&run)
         .pids()
         .expect("pids.json");
