@@ -403,9 +403,10 @@ fn way_open(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> bo
 /// turn every tick. Where it heads is what it returns to.
 pub fn courses(body: MovingBody, goal: Vector2<f64>, step_radius: f64, dt: f64) -> [MovingBody; 2] {
     let to = goal - body.position;
+    let distance = to.norm();
     let speed = step_radius / dt;
-    let home = if to.norm() > 1e-12 {
-        to * (speed.min(to.norm() / dt) / to.norm())
+    let home = if distance > 1e-12 {
+        to * (speed.min(distance / dt) / distance)
     } else {
         Vector2::zeros()
     };
