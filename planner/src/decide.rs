@@ -612,6 +612,18 @@ mod tests {
         assert!((ta - tb).norm() >= a.radius + b.radius + s.safety_margin - 1e-9);
     }
 
+    /// Robot 0 of [`beside_the_way`]: at the origin, its goal 2 m ahead.
+    fn me() -> RobotState {
+        robot(0, [0.0, 0.0], [2.0, 0.0])
+    }
+
+    /// Where [`me`] steps at tick 1, with EABC and the safety layer,
+    /// beside the one robot `other`.
+    fn beside_the_way(other: RobotState) -> Vector2<f64> {
+        let s = settings(PlannerAlgorithm::Eabc, SafetyLayer::Bvc);
+        decide(Method::Eabc { safe: true }, &s, &[me(), other], &[], 1).target
+    }
+
     /// An arrived robot never moves again, so the whole gap to it is this
     /// robot's: a robot passing it gets farther than past one that stands
     /// still but may move, which keeps half, and still keeps the bodies and
@@ -619,18 +631,15 @@ mod tests {
     #[test]
     fn an_arrived_robot_leaves_its_whole_gap() {
         let s = settings(PlannerAlgorithm::Eabc, SafetyLayer::Bvc);
-        let me = robot(0, [0.0, 0.0], [2.0, 0.0]);
         // Beside the way, clear of the straight run (no conflict either way).
         let other = robot(1, [0.3, 0.22], [0.3, 0.22]);
         let normal = Vector2::new(0.3, 0.22).normalize();
-        let gap = Vector2::new(0.3, 0.22).norm() - (me.radius + other.radius + s.safety_margin);
-        let method = Method::Eabc { safe: true };
+        let gap = Vector2::new(0.3, 0.22).norm() - (me().radius + other.radius + s.safety_margin);
         let step = |status: RobotStatus| {
-            let parked = RobotState {
+            beside_the_way(RobotState {
                 status: status as u32,
                 ..other
-            };
-            decide(method, &s, &[me, parked], &[], 1).target
+            })
         };
         let arrived = step(RobotStatus::Arrived);
         let standing = step(RobotStatus::Moving);
@@ -646,15 +655,13 @@ mod tests {
     #[test]
     fn a_robot_heading_across_the_way_is_a_conflict() {
         let s = settings(PlannerAlgorithm::Eabc, SafetyLayer::Bvc);
-        let me = robot(0, [0.0, 0.0], [2.0, 0.0]);
         // From the right, driving alongside at this robot's speed.
         let beside = |goal: [f64; 2]| RobotState {
             velocity: [s.step_radius / s.dt, 0.0],
             ..robot(1, [0.6, -0.45], goal)
         };
-        let method = Method::Eabc { safe: true };
-        let across = decide(method, &s, &[me, beside([0.6, 2.0])], &[], 1).target;
-        let along = decide(method, &s, &[me, beside([2.6, -0.45])], &[], 1).target;
+        let across = beside_the_way(beside([0.6, 2.0]));
+        let along = beside_the_way(beside([2.6, -0.45]));
         assert!(along.y.abs() < 0.01, "{along:?}");
         assert!(across.y < along.y - 0.02, "{across:?} {along:?}");
     }
@@ -664,15 +671,12 @@ mod tests {
     /// across the way, is one (see the test above).
     #[test]
     fn a_robot_without_a_planner_is_not_predicted_home() {
-        let s = settings(PlannerAlgorithm::Eabc, SafetyLayer::Bvc);
-        let me = robot(0, [0.0, 0.0], [2.0, 0.0]);
         let beside = |status: RobotStatus| RobotState {
             status: status as u32,
             ..robot(1, [0.6, -0.45], [0.6, 2.0])
         };
-        let method = Method::Eabc { safe: true };
-        let lost = decide(method, &s, &[me, beside(RobotStatus::PlannerLost)], &[], 1).target;
-        let planned = decide(method, &s, &[me, beside(RobotStatus::Moving)], &[], 1).target;
+        let lost = beside_the_way(beside(RobotStatus::PlannerLost));
+        let planned = beside_the_way(beside(RobotStatus::Moving));
         assert!(lost.y.abs() < 0.01, "{lost:?}");
         assert!(planned.y < lost.y - 0.02, "{planned:?} {lost:?}");
     }
