@@ -126,7 +126,13 @@ use std::collections::VecDeque;
 // first served, with or without ties left to the side rule), giving way
 // to moving obstacles or passing them by the least turn either side,
 // slowing instead of turning, never turning a step onto a moving robot,
-// and falling back to the least angle when no turn up to the limit clears.
+// and falling back to the least angle when no turn up to the limit clears;
+// nor, later, slowing (to a stop, or to 3/4, 1/2, 1/4 of full speed)
+// when no turn clears, when a body stops the turn, or before turning for
+// crossing robots only; nor a larger share of the pair's gap in the
+// safety layer for the robot that stands on (safety.rs); nor choosing a
+// detour's side beside obstacles by where the safe region reaches farther
+// (the doorway's robots then went the long way round its wall).
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
