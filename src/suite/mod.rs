@@ -668,30 +668,48 @@ fn run_jobs(
     })
 }
 
-/// The CSV of `--csv`: one line per run.
+/// A column of `--csv`: its name in the header, and how a row writes it.
+type CsvColumn = (&'static str, fn(&Row) -> String);
+
+/// The columns of `--csv`, each name beside how a row writes it, so that
+/// the header and the rows cannot drift apart. An absent value is empty.
+const CSV_COLUMNS: &[CsvColumn] = &[
+    ("scenario", |r| r.scenario.clone()),
+    ("planner", |r| r.planner.to_string()),
+    ("seed", |r| {
+        r.seed.map(|s| s.to_string()).unwrap_or_default()
+    }),
+    ("robots", |r| r.robots.to_string()),
+    ("success", |r| r.success.to_string()),
+    ("collisions", |r| r.collisions.to_string()),
+    ("min_clearance", |r| {
+        r.min_clearance
+            .map(|c| format!("{c:.4}"))
+            .unwrap_or_default()
+    }),
+    ("makespan_ticks", |r| {
+        r.makespan_ticks.map(|t| t.to_string()).unwrap_or_default()
+    }),
+    ("flowtime_ticks", |r| {
+        r.flowtime_ticks.map(|t| t.to_string()).unwrap_or_default()
+    }),
+    ("path_ratio", |r| {
+        r.path_ratio.map(|p| format!("{p:.4}")).unwrap_or_default()
+    }),
+    ("stalls", |r| r.stalls.to_string()),
+    ("compute_us_p50", |r| format!("{:.3}", r.compute_us_p50)),
+    ("ticks", |r| r.ticks.to_string()),
+    ("plans_missing", |r| r.plans_missing.to_string()),
+];
+
+/// The CSV of `--csv`: a header, then one line per run.
 fn csv(rows: &[Row]) -> String {
-    let opt = |v: Option<String>| v.unwrap_or_default();
-    let mut out = String::from(
-        "scenario,planner,seed,robots,success,collisions,min_clearance,makespan_ticks,flowtime_ticks,path_ratio,stalls,compute_us_p50,ticks,plans_missing\n",
-    );
+    let names: Vec<&str> = CSV_COLUMNS.iter().map(|(name, _)| *name).collect();
+    let mut out = names.join(",") + "\n";
     for r in rows {
-        out += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{}\n",
-            r.scenario,
-            r.planner,
-            opt(r.seed.map(|s| s.to_string())),
-            r.robots,
-            r.success,
-            r.collisions,
-            opt(r.min_clearance.map(|c| format!("{c:.4}"))),
-            opt(r.makespan_ticks.map(|t| t.to_string())),
-            opt(r.flowtime_ticks.map(|t| t.to_string())),
-            opt(r.path_ratio.map(|p| format!("{p:.4}"))),
-            r.stalls,
-            r.compute_us_p50,
-            r.ticks,
-            r.plans_missing
-        );
+        let fields: Vec<String> = CSV_COLUMNS.iter().map(|(_, value)| value(r)).collect();
+        out += &fields.join(",");
+        out.push('\n');
     }
     out
 }
