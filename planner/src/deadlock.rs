@@ -132,7 +132,9 @@ use std::collections::VecDeque;
 // crossing robots only; nor a larger share of the pair's gap in the
 // safety layer for the robot that stands on (safety.rs); nor choosing a
 // detour's side beside obstacles by where the safe region reaches farther
-// (the doorway's robots then went the long way round its wall).
+// (the doorway's robots then went the long way round its wall), nor
+// backing out of the way of the robot this one gives way to when it
+// stalls beside obstacles.
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
