@@ -122,19 +122,23 @@ use std::collections::VecDeque;
 // or 3 ticks, or until the predicted contact, instead fixed the same rows
 // but trapped formation runs (seeds 9 and 34 with the contact time).
 // Also tried on top of that, none kept (the README's suite section has
-// the numbers): the later of two crossing robots giving way (first come,
-// first served, with or without ties left to the side rule), giving way
-// to moving obstacles or passing them by the least turn either side,
-// slowing instead of turning, never turning a step onto a moving robot,
-// and falling back to the least angle when no turn up to the limit clears;
-// nor, later, slowing (to a stop, or to 3/4, 1/2, 1/4 of full speed)
-// when no turn clears, when a body stops the turn, or before turning for
-// crossing robots only; nor a larger share of the pair's gap in the
-// safety layer for the robot that stands on (safety.rs); nor choosing a
-// detour's side beside obstacles by where the safe region reaches farther
-// (the doorway's robots then went the long way round its wall), nor
-// backing out of the way of the robot this one gives way to when it
-// stalls beside obstacles.
+// the numbers):
+// - the later of two crossing robots giving way (first come, first
+//   served, with or without ties left to the side rule);
+// - giving way to moving obstacles, or passing them by the least turn
+//   either side;
+// - slowing instead of turning; slowing (to a stop, or to 3/4, 1/2, 1/4
+//   of full speed) only when no turn clears, only when a body stops the
+//   turn, or before turning for crossing robots only;
+// - never turning a step onto a moving robot; falling back to the least
+//   angle when no turn up to the limit clears;
+// - a larger share of the pair's gap in the safety layer for the robot
+//   that stands on (safety.rs);
+// - choosing a detour's side beside obstacles by where the safe region
+//   reaches farther (the doorway's robots then went the long way round
+//   its wall);
+// - backing out of the way of the robot this one gives way to when it
+//   stalls beside obstacles.
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
