@@ -676,31 +676,28 @@ type CsvColumn = (&'static str, fn(&Row) -> String);
 const CSV_COLUMNS: &[CsvColumn] = &[
     ("scenario", |r| r.scenario.clone()),
     ("planner", |r| r.planner.to_string()),
-    ("seed", |r| {
-        r.seed.map(|s| s.to_string()).unwrap_or_default()
-    }),
+    ("seed", |r| or_empty(r.seed)),
     ("robots", |r| r.robots.to_string()),
     ("success", |r| r.success.to_string()),
     ("collisions", |r| r.collisions.to_string()),
     ("min_clearance", |r| {
-        r.min_clearance
-            .map(|c| format!("{c:.4}"))
-            .unwrap_or_default()
+        or_empty(r.min_clearance.map(|c| format!("{c:.4}")))
     }),
-    ("makespan_ticks", |r| {
-        r.makespan_ticks.map(|t| t.to_string()).unwrap_or_default()
-    }),
-    ("flowtime_ticks", |r| {
-        r.flowtime_ticks.map(|t| t.to_string()).unwrap_or_default()
-    }),
+    ("makespan_ticks", |r| or_empty(r.makespan_ticks)),
+    ("flowtime_ticks", |r| or_empty(r.flowtime_ticks)),
     ("path_ratio", |r| {
-        r.path_ratio.map(|p| format!("{p:.4}")).unwrap_or_default()
+        or_empty(r.path_ratio.map(|p| format!("{p:.4}")))
     }),
     ("stalls", |r| r.stalls.to_string()),
     ("compute_us_p50", |r| format!("{:.3}", r.compute_us_p50)),
     ("ticks", |r| r.ticks.to_string()),
     ("plans_missing", |r| r.plans_missing.to_string()),
 ];
+
+/// A CSV field for a value a run may not have: empty when absent.
+fn or_empty(value: Option<impl std::fmt::Display>) -> String {
+    value.map(|v| v.to_string()).unwrap_or_default()
+}
 
 /// The CSV of `--csv`: a header, then one line per run.
 fn csv(rows: &[Row]) -> String {
