@@ -138,7 +138,14 @@ use std::collections::VecDeque;
 //   reaches farther (the doorway's robots then went the long way round
 //   its wall);
 // - backing out of the way of the robot this one gives way to when it
-//   stalls beside obstacles.
+//   stalls beside obstacles;
+// - stopping the keep-right turn where its step leaves the safe region
+//   (all of it, the robots' cells only, the obstacles' keep-outs only, or
+//   the cells only and only beside standing bodies);
+// - ORCA's velocity as the sub-goal (step.rs and the unicycle are as
+//   before); scoring each point by where the unicycle gets within the
+//   tick; holding still instead of a tiny step, so as not to spin in a
+//   jam (those two in decide.rs and step.rs).
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
