@@ -142,10 +142,10 @@ use std::collections::VecDeque;
 // - stopping the keep-right turn where its step leaves the safe region
 //   (all of it, the robots' cells only, the obstacles' keep-outs only, or
 //   the cells only and only beside standing bodies);
-// - ORCA's velocity as the sub-goal (step.rs and the unicycle are as
-//   before); scoring each point by where the unicycle gets within the
-//   tick; holding still instead of a tiny step, so as not to spin in a
-//   jam (those two in decide.rs and step.rs).
+// - ORCA's velocity as the sub-goal inside the safe region;
+// - scoring each point of the step by where the unicycle gets within the
+//   tick, and holding still instead of a tiny step so as not to spin in
+//   place in a jam (both outside this module: step.rs, decide.rs).
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
