@@ -143,6 +143,8 @@ use std::collections::VecDeque;
 //   (all of it, the robots' cells only, the obstacles' keep-outs only, or
 //   the cells only and only beside standing bodies);
 // - ORCA's velocity as the sub-goal inside the safe region;
+// - of two crossing robots, the one with farther to go standing on (the
+//   best lead so far, see the README);
 // - scoring each point of the step by where the unicycle gets within the
 //   tick, and holding still instead of a tiny step so as not to spin in
 //   place in a jam (both outside this module: step.rs, decide.rs).
