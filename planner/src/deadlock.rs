@@ -12,16 +12,21 @@
 //!    own goal: a robot keeping right for a tick turns its velocity away
 //!    and back, where it heads does not; one whose planner is lost
 //!    holds, so only its velocity counts) aims a little to the right of
-//!    its goal, if it meets that robot head-on or has it on its right. Two
+//!    its goal, if it meets that robot head-on or gives way to it
+//!    crossing (below; one whose planner is lost cannot give way). Two
 //!    robots meeting head-on both keep right and pass, and a ring
 //!    converging on one point turns into a roundabout before it jams: the
 //!    rule of the road, applied before the cells force it. Of two robots
-//!    crossing, the one with the other on its right gives way by keeping
-//!    right, behind it, and the other stands on, so that a flow crossing
-//!    another does not turn downstream with it. The one giving way turns
-//!    as far as it takes to pass behind (up to a limit), but not onto an
-//!    obstacle or a parked robot. Robots that have arrived are not
-//!    conflicts; they are parked bodies to go round (rule 2).
+//!    crossing, the one with farther to go to its goal stands on and the
+//!    other gives way by keeping right, behind it: the one furthest from
+//!    home is the one that sets the makespan. Both read the two distances
+//!    from the same snapshot, so they agree. When they are about as far
+//!    from home, the one with the other on its right gives way, so that a
+//!    flow crossing another does not turn downstream with it (were both to
+//!    keep right, it would). The one giving way turns as far as it takes
+//!    to pass behind (up to a limit), but not onto an obstacle or a parked
+//!    robot. Robots that have arrived are not conflicts; they are parked
+//!    bodies to go round (rule 2).
 //! 2. **Detour when stalled.** A robot that has made almost no progress
 //!    over a few ticks, while still far from its goal, plans towards its
 //!    goal direction turned well to one side for a few ticks. Among robots
@@ -143,11 +148,19 @@ use std::collections::VecDeque;
 //   (all of it, the robots' cells only, the obstacles' keep-outs only, or
 //   the cells only and only beside standing bodies);
 // - ORCA's velocity as the sub-goal inside the safe region;
-// - of two crossing robots, the one with farther to go standing on (the
-//   best lead so far, see the README);
 // - scoring each point of the step by where the unicycle gets within the
 //   tick, and holding still instead of a tiny step so as not to spin in
 //   place in a jam (both outside this module: step.rs, decide.rs).
+// Kept on top of all that: of two crossing robots, the one with farther
+// to go stands on (by more than PRIORITY_STEPS step radii; within that
+// the rule of the road). Over seeds 1-8 the same two rows miss the bar
+// and no run is above 1.15x ORCA, but the 32-robot field went from 1.12x
+// to 1.06x ORCA by median and the moving obstacles from 1.06x to 1.05x;
+// over seeds 1-24 the mean makespan fell in 7 rows and grew in 4 (by at
+// most 1.3 ticks). PRIORITY_STEPS of 1, 3 and 4 left 3, 2 and 2 rows
+// missing the bar over seeds 1-8 (2, 1 and 1 runs above 1.15x). Letting
+// the robot with farther to go stand on when met head-on as well changed
+// one run (the 32-robot field, seed 6, 99 to 102 ticks).
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
@@ -178,6 +191,10 @@ const KEEP_RIGHT_ANGLE: f64 = 15.0 * std::f64::consts::PI / 180.0;
 const KEEP_RIGHT_STEP: f64 = 5.0 * std::f64::consts::PI / 180.0;
 /// At most this many of them (so at most 45 degrees).
 const KEEP_RIGHT_STEPS: u32 = 6;
+/// Of two robots crossing, the one with more than this many step radii
+/// farther to go to its goal stands on; closer than that, the rule of the
+/// road decides.
+const PRIORITY_STEPS: f64 = 2.0;
 
 /// A robot or obstacle as the world last saw it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -186,6 +203,16 @@ pub struct MovingBody {
     /// m/s; zero for a static obstacle or an arrived robot.
     pub velocity: Vector2<f64>,
     pub radius: f64,
+}
+
+/// A robot still moving, along one course it may keep ([`courses`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MovingRobot {
+    pub course: MovingBody,
+    /// Metres from the robot to its goal, as the snapshot has it; infinite
+    /// for a robot that cannot give way (no planner steers it). Of two
+    /// robots crossing, the one with farther to go stands on.
+    pub to_go: f64,
 }
 
 /// What one robot's deadlock breaking reads at one tick.
@@ -204,7 +231,7 @@ pub struct DeadlockInputs<'a> {
     pub margin: f64,
     /// The other robots still moving: conflicts to keep right of, each
     /// once for each course it may keep ([`courses`]).
-    pub robots: &'a [MovingBody],
+    pub robots: &'a [MovingRobot],
     /// Obstacles and robots that have arrived: they decide the side of a
     /// detour (far ones are ignored).
     pub bodies: &'a [MovingBody],
@@ -422,7 +449,12 @@ fn way_open(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> bo
 /// keep right for a tick sees no conflict on the next, all turn back in,
 /// and conflict again on the one after, a zig-zag that costs a unicycle a
 /// turn every tick. Where it heads is what it returns to.
-pub fn courses(body: MovingBody, goal: Vector2<f64>, step_radius: f64, dt: f64) -> [MovingBody; 2] {
+pub fn courses(
+    body: MovingBody,
+    goal: Vector2<f64>,
+    step_radius: f64,
+    dt: f64,
+) -> [MovingRobot; 2] {
     let to = goal - body.position;
     let distance = to.norm();
     let speed = step_radius / dt;
@@ -431,21 +463,25 @@ pub fn courses(body: MovingBody, goal: Vector2<f64>, step_radius: f64, dt: f64) 
     } else {
         Vector2::zeros()
     };
+    let robot = |course| MovingRobot {
+        course,
+        to_go: distance,
+    };
     [
-        body,
-        MovingBody {
+        robot(body),
+        robot(MovingBody {
             velocity: home,
             ..body
-        },
+        }),
     ]
 }
 
 /// Which robots [`in_conflict`] counts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Conflicts {
-    /// Those met head-on and those crossing from the right.
+    /// Those met head-on and those crossing that this robot gives way to.
     All,
-    /// Those crossing from the right only.
+    /// Those crossing that this robot gives way to only.
     Crossing,
 }
 
@@ -453,12 +489,17 @@ enum Conflicts {
 /// (the goal direction `to_goal`, or one turned from it; both of length
 /// `distance`) would bring it into contact with a moving robot within the
 /// conflict horizon, if that robot kept its velocity, and that robot is
-/// met head-on or comes from the right of the goal direction. A robot
-/// crossing from the left gives way itself (it has this one on its
-/// right), so this one stands on: the crossing rule of the road. Were both
-/// to keep right, a flow crossing another would turn downstream with it.
-/// The robot stops at its goal, so the horizon ends there too: robots
-/// crossing beyond the goal are no conflict.
+/// met head-on or is one this robot gives way to when crossing. Of two
+/// robots crossing, the one with farther to go to its goal (by more than
+/// [`PRIORITY_STEPS`] step radii) stands on: both read the same two
+/// distances from the same snapshot, so they agree, and the robot that
+/// sets the makespan is the one furthest from home. About as far as each
+/// other, the one with the other on its right gives way: a robot crossing
+/// from the left gives way itself, so this one stands on, the crossing
+/// rule of the road. Were both to keep right, a flow crossing another
+/// would turn downstream with it. The robot stops at its goal, so the
+/// horizon ends there too: robots crossing beyond the goal are no
+/// conflict.
 fn in_conflict(
     inputs: &DeadlockInputs,
     to_goal: Vector2<f64>,
@@ -473,12 +514,21 @@ fn in_conflict(
     let preferred = to_goal * (speed / distance);
     let aimed = aim * (speed / distance);
     let horizon = (CONFLICT_HORIZON_TICKS * inputs.dt).min(distance / speed);
-    inputs.robots.iter().any(|o| {
+    let priority = PRIORITY_STEPS * inputs.step_radius;
+    inputs.robots.iter().any(|robot| {
+        let o = &robot.course;
         let rel = o.position - inputs.position;
-        let on_left = preferred.x * rel.y - preferred.y * rel.x > 0.0;
         let head_on = o.velocity.dot(&preferred) <= HEAD_ON_COS * o.velocity.norm() * speed;
-        if on_left && !head_on {
-            return false; // it gives way
+        let it_gives_way = if robot.to_go > distance + priority {
+            false
+        } else if distance > robot.to_go + priority {
+            true
+        } else {
+            // On the left: it has this robot on its right.
+            preferred.x * rel.y - preferred.y * rel.x > 0.0
+        };
+        if it_gives_way && !head_on {
+            return false;
         }
         if head_on && counted == Conflicts::Crossing {
             return false;
@@ -628,7 +678,7 @@ mod tests {
         tick: u64,
         position: Vector2<f64>,
         goal: Vector2<f64>,
-        robots: &'a [MovingBody],
+        robots: &'a [MovingRobot],
         bodies: &'a [MovingBody],
         region: &'a SafeRegion,
     ) -> DeadlockInputs<'a> {
@@ -644,6 +694,15 @@ mod tests {
             bodies,
             region,
         }
+    }
+
+    /// Moving robots as far from their goals as `to_go`, each on the one
+    /// course given.
+    fn moving(bodies: &[MovingBody], to_go: f64) -> Vec<MovingRobot> {
+        bodies
+            .iter()
+            .map(|&course| MovingRobot { course, to_go })
+            .collect()
     }
 
     /// Where [`stuck`] robots head.
@@ -836,11 +895,14 @@ mod tests {
         let goal = Vector2::new(0.2, 0.0);
         let p = Vector2::zeros();
         let blocked = region(p, &[blocker_ahead(p)]);
-        let oncoming = [MovingBody {
-            position: Vector2::new(0.6, 0.0),
-            velocity: Vector2::new(-R, 0.0),
-            radius: 0.1,
-        }];
+        let oncoming = moving(
+            &[MovingBody {
+                position: Vector2::new(0.6, 0.0),
+                velocity: Vector2::new(-R, 0.0),
+                radius: 0.1,
+            }],
+            10.0,
+        );
         for t in 0..20 {
             let g = b.goal(&inputs(t, p, goal, &oncoming, &[], &blocked));
             assert_eq!(g, goal);
@@ -974,7 +1036,8 @@ mod tests {
             };
 
             let keeps_right = |robot: MovingBody| {
-                let robots = [robot];
+                // As far from home as this one: the rule of the road.
+                let robots = moving(&[robot], goal.norm());
                 let sub_goal = DeadlockBreaker::new().goal(&DeadlockInputs {
                     dt,
                     ..inputs(0, p, goal, &robots, &[], &open)
@@ -1034,8 +1097,10 @@ mod tests {
             velocity,
             radius: 0.1,
         };
+        // As far from home as this one: the rule of the road decides.
         let sub_goal = |robots: &[MovingBody]| {
-            DeadlockBreaker::new().goal(&inputs(0, p, goal, robots, &[], &open))
+            let robots = moving(robots, goal.norm());
+            DeadlockBreaker::new().goal(&inputs(0, p, goal, &robots, &[], &open))
         };
         // Head-on, closing at 2r per tick: contact in about 3 ticks.
         let g = sub_goal(&[ahead(Vector2::new(-R, 0.0), 0.0)]);
@@ -1059,6 +1124,7 @@ mod tests {
         }];
         assert_ne!(sub_goal(&oncoming), goal);
         let near_goal = Vector2::new(0.45, 0.0);
+        let oncoming = moving(&oncoming, goal.norm());
         let g = DeadlockBreaker::new().goal(&inputs(0, p, near_goal, &oncoming, &[], &open));
         assert_eq!(g, near_goal);
     }
@@ -1068,8 +1134,10 @@ mod tests {
         let p = Vector2::zeros();
         let goal = Vector2::new(10.0, 0.0);
         let open = region(p, &[]);
+        // As far from home as this one: the rule of the road decides.
         let sub_goal = |robots: &[MovingBody]| {
-            DeadlockBreaker::new().goal(&inputs(0, p, goal, robots, &[], &open))
+            let robots = moving(robots, goal.norm());
+            DeadlockBreaker::new().goal(&inputs(0, p, goal, &robots, &[], &open))
         };
         // Square across this robot's way, both arriving at (0.6, 0) about
         // 4 ticks on: a conflict either way.
@@ -1081,13 +1149,14 @@ mod tests {
         // From the right: this robot gives way, keeping right (behind it),
         // by the least angle in steps at which its run clears that robot.
         let from_right = [crossing(-0.6)];
+        let from_right_even = moving(&from_right, goal.norm());
         let g = sub_goal(&from_right);
         let angle = -g.y.atan2(g.x);
         let most = KEEP_RIGHT_ANGLE + f64::from(KEEP_RIGHT_STEPS) * KEEP_RIGHT_STEP;
         assert!(angle > KEEP_RIGHT_ANGLE && angle < most, "{angle}");
         let meets = |angle: f64| {
             let aim = Rotation2::new(-angle) * goal;
-            let i = inputs(0, p, goal, &from_right, &[], &open);
+            let i = inputs(0, p, goal, &from_right_even, &[], &open);
             in_conflict(&i, goal, goal.norm(), aim, Conflicts::Crossing)
         };
         assert!(!meets(angle) && meets(angle - KEEP_RIGHT_STEP), "{angle}");
@@ -1099,7 +1168,8 @@ mod tests {
             velocity: Vector2::zeros(),
             radius: 0.1,
         }];
-        let g = DeadlockBreaker::new().goal(&inputs(0, p, goal, &from_right, &body, &open));
+        let i = inputs(0, p, goal, &from_right_even, &body, &open);
+        let g = DeadlockBreaker::new().goal(&i);
         assert!((g.y.atan2(g.x) + KEEP_RIGHT_ANGLE).abs() < 1e-9, "{g:?}");
         // From the left: the other gives way, so this one stands on.
         assert_eq!(sub_goal(&[crossing(0.6)]), goal);
@@ -1110,5 +1180,43 @@ mod tests {
             radius: 0.1,
         };
         assert_ne!(sub_goal(&[oncoming]), goal);
+    }
+
+    #[test]
+    fn of_two_crossing_robots_the_one_with_farther_to_go_stands_on() {
+        let p = Vector2::zeros();
+        let goal = Vector2::new(10.0, 0.0);
+        let open = region(p, &[]);
+        let gives_way = |robot: MovingBody, to_go: f64| {
+            let robots = moving(&[robot], to_go);
+            DeadlockBreaker::new().goal(&inputs(0, p, goal, &robots, &[], &open)) != goal
+        };
+        // As in the test above: square across, contact about 4 ticks on.
+        let crossing = |y: f64| MovingBody {
+            position: Vector2::new(0.6, y),
+            velocity: Vector2::new(0.0, -y.signum() * R),
+            radius: 0.1,
+        };
+        let (from_right, from_left) = (crossing(-0.6), crossing(0.6));
+        let lead = PRIORITY_STEPS * R;
+        let mine = goal.norm();
+        // From the right but nearer home by more than the lead: it gives
+        // way; within the lead, the rule of the road has this one give way.
+        assert!(!gives_way(from_right, mine - lead - 0.01));
+        assert!(gives_way(from_right, mine - lead + 0.01));
+        // From the left but farther from home by more than the lead: this
+        // one gives way; within it, the other does.
+        assert!(gives_way(from_left, mine + lead + 0.01));
+        assert!(!gives_way(from_left, mine + lead - 0.01));
+        // A robot no planner steers cannot give way.
+        assert!(gives_way(from_left, f64::INFINITY));
+        // Met head-on, both keep right, whichever has farther to go.
+        let oncoming = MovingBody {
+            position: Vector2::new(1.0, 0.0),
+            velocity: Vector2::new(-R, 0.0),
+            radius: 0.1,
+        };
+        assert!(gives_way(oncoming, 0.0));
+        assert!(gives_way(oncoming, mine + 1.0));
     }
 }

@@ -7,7 +7,7 @@
 //! one ORCA step. The only state kept between ticks is deadlock breaking's
 //! history and scratch buffers (so the tick path does not allocate).
 
-use crate::deadlock::{self, DeadlockBreaker, DeadlockInputs, MovingBody};
+use crate::deadlock::{self, DeadlockBreaker, DeadlockInputs, MovingBody, MovingRobot};
 use crate::objective::{self, can_contribute, ObstacleTerm, PlanningObjective, Terms, Weights};
 use crate::orca::{self, orca_step, OrcaNeighbour, OrcaRequest};
 use crate::safety::{self, Body, SafeRegion, SafetyInputs};
@@ -152,7 +152,7 @@ pub struct Decider {
     /// conflict; one whose planner is lost only on its velocity),
     /// and the bodies (obstacles, arrived robots) that decide a detour's
     /// side.
-    moving_robots: Vec<MovingBody>,
+    moving_robots: Vec<MovingRobot>,
     side_bodies: Vec<MovingBody>,
     neighbours: Vec<OrcaNeighbour>,
     deadlock: DeadlockBreaker,
@@ -333,8 +333,12 @@ impl Decider {
             }
             if o.status == RobotStatus::PlannerLost as u32 {
                 // No planner steers it home: it brakes and holds until one
-                // rejoins, so only where it is (and its braking) counts.
-                self.moving_robots.push(body);
+                // rejoins, so only where it is (and its braking) counts,
+                // and it cannot give way.
+                self.moving_robots.push(MovingRobot {
+                    course: body,
+                    to_go: f64::INFINITY,
+                });
             } else {
                 self.moving_robots
                     .extend(deadlock::courses(body, vector(o.goal), r, s.dt));
