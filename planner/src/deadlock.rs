@@ -160,7 +160,10 @@ use std::collections::VecDeque;
 // most 1.3 ticks). PRIORITY_STEPS of 1, 3 and 4 left 3, 2 and 2 rows
 // missing the bar over seeds 1-8 (2, 1 and 1 runs above 1.15x). Letting
 // the robot with farther to go stand on when met head-on as well changed
-// one run (the 32-robot field, seed 6, 99 to 102 ticks).
+// one run (the 32-robot field, seed 6, 99 to 102 ticks). Handing the
+// right of way to the robot that would give way when its keep-right run
+// ends on a standing body and the other's does not traded rows against
+// rows again (the README's suite section has the numbers).
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
