@@ -163,7 +163,9 @@ use std::collections::VecDeque;
 // one run (the 32-robot field, seed 6, 99 to 102 ticks). Handing the
 // right of way to the robot that would give way when its keep-right run
 // ends on a standing body and the other's does not traded rows against
-// rows again (the README's suite section has the numbers).
+// rows again, and giving way to robots crossing from the left by turning
+// left, or by the least angle, was worse (the README's suite section has
+// the numbers).
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
