@@ -215,7 +215,7 @@ pub struct MovingBody {
 pub struct MovingRobot {
     pub course: MovingBody,
     /// Metres from the robot to its goal, as the snapshot has it; infinite
-    /// for a robot that cannot give way (no planner steers it). Of two
+    /// for a robot that cannot give way ([`lost`]). Of two
     /// robots crossing, the one with farther to go stands on.
     pub to_go: f64,
 }
@@ -479,6 +479,16 @@ pub fn courses(
             ..body
         }),
     ]
+}
+
+/// A robot whose planner is lost, as deadlock breaking sees it: no planner
+/// steers it home, so it brakes and holds until one rejoins. Only where it
+/// is and its velocity count, and it cannot give way.
+pub fn lost(body: MovingBody) -> MovingRobot {
+    MovingRobot {
+        course: body,
+        to_go: f64::INFINITY,
+    }
 }
 
 /// Which robots [`in_conflict`] counts.
@@ -906,7 +916,7 @@ mod tests {
                 velocity: Vector2::new(-R, 0.0),
                 radius: 0.1,
             }],
-            10.0,
+            goal.norm(),
         );
         for t in 0..20 {
             let g = b.goal(&inputs(t, p, goal, &oncoming, &[], &blocked));
@@ -1129,7 +1139,7 @@ mod tests {
         }];
         assert_ne!(sub_goal(&oncoming), goal);
         let near_goal = Vector2::new(0.45, 0.0);
-        let oncoming = moving(&oncoming, goal.norm());
+        let oncoming = moving(&oncoming, near_goal.norm());
         let g = DeadlockBreaker::new().goal(&inputs(0, p, near_goal, &oncoming, &[], &open));
         assert_eq!(g, near_goal);
     }
@@ -1214,7 +1224,7 @@ mod tests {
         assert!(gives_way(from_left, mine + lead + 0.01));
         assert!(!gives_way(from_left, mine + lead - 0.01));
         // A robot no planner steers cannot give way.
-        assert!(gives_way(from_left, f64::INFINITY));
+        assert!(gives_way(from_left, lost(from_left).to_go));
         // Met head-on, both keep right, whichever has farther to go.
         let oncoming = MovingBody {
             position: Vector2::new(1.0, 0.0),

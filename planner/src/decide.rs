@@ -332,13 +332,7 @@ impl Decider {
                 });
             }
             if o.status == RobotStatus::PlannerLost as u32 {
-                // No planner steers it home: it brakes and holds until one
-                // rejoins, so only where it is (and its braking) counts,
-                // and it cannot give way.
-                self.moving_robots.push(MovingRobot {
-                    course: body,
-                    to_go: f64::INFINITY,
-                });
+                self.moving_robots.push(deadlock::lost(body));
             } else {
                 self.moving_robots
                     .extend(deadlock::courses(body, vector(o.goal), r, s.dt));
