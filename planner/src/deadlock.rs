@@ -21,12 +21,14 @@
 //!    other gives way by keeping right, behind it: the one furthest from
 //!    home is the one that sets the makespan. Both read the two distances
 //!    from the same snapshot, so they agree. When they are about as far
-//!    from home, the one with the other on its right gives way, so that a
-//!    flow crossing another does not turn downstream with it (were both to
-//!    keep right, it would). The one giving way turns as far as it takes
-//!    to pass behind (up to a limit), but not onto an obstacle or a parked
-//!    robot. Robots that have arrived are not conflicts; they are parked
-//!    bodies to go round (rule 2).
+//!    from home, both give way and keep right, sharing the avoidance (as
+//!    ORCA shares it): one passes behind the other and the other in front.
+//!    Leaving it to one of them by a side rule put all of it on one robot
+//!    of the pair, and where that robot had no room to turn (an obstacle
+//!    on its right), the pair jammed. The one giving way turns as far as
+//!    it takes to clear the other (up to a limit), but not onto an
+//!    obstacle or a parked robot. Robots that have arrived are not
+//!    conflicts; they are parked bodies to go round (rule 2).
 //! 2. **Detour when stalled.** A robot that has made almost no progress
 //!    over a few ticks, while still far from its goal, plans towards its
 //!    goal direction turned well to one side for a few ticks. Among robots
@@ -158,7 +160,8 @@ use std::collections::VecDeque;
 // to 1.06x ORCA by median and the moving obstacles from 1.06x to 1.05x;
 // over seeds 1-24 the mean makespan fell in 7 rows and grew in 4 (by at
 // most 1.3 ticks). PRIORITY_STEPS of 1, 3 and 4 left 3, 2 and 2 rows
-// missing the bar over seeds 1-8 (2, 1 and 1 runs above 1.15x). Letting
+// missing the bar over seeds 1-8 (2, 1 and 1 runs above 1.15x), with
+// ties left to the side rule that the next paragraph replaced. Letting
 // the robot with farther to go stand on when met head-on as well changed
 // one run (the 32-robot field, seed 6, 99 to 102 ticks). Handing the
 // right of way to the robot that would give way when its keep-right run
@@ -166,6 +169,17 @@ use std::collections::VecDeque;
 // rows again, and giving way to robots crossing from the left by turning
 // left, or by the least angle, was worse (the README's suite section has
 // the numbers).
+// Kept after that: about as far from home, both robots give way, where
+// the one with the other on its right used to. Over seeds 1-24 the runs
+// above 1.15x ORCA went from 9 to 1 and the rows missing the bar from 6
+// to 3; the mean makespan fell in 13 rows and grew in one, the 16-robot
+// field (68.1 to 71.8 ticks: a pair wedged beside two obstacles can
+// still hold each other). What it costs elsewhere: a robot keeping right
+// in front of one crossing from its left can be carried along beside it
+// (the moving obstacles, seed 4: 1.1 m). With it, PRIORITY_STEPS of 1
+// and 3 were worse than 2 over seeds 1-8. Keeping the least angle for
+// the robot that the side rule let stand on (both still giving way) took
+// the 32-robot field to 1.11x.
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
@@ -191,8 +205,8 @@ const CONFLICT_HORIZON_TICKS: f64 = 5.0;
 const HEAD_ON_COS: f64 = -std::f64::consts::FRAC_1_SQRT_2;
 /// How far right of the goal direction a robot in conflict aims at least.
 const KEEP_RIGHT_ANGLE: f64 = 15.0 * std::f64::consts::PI / 180.0;
-/// The steps by which it turns further, while a robot crossing from its
-/// right is still in its way.
+/// The steps by which it turns further, while a robot crossing that it
+/// gives way to is still in its way.
 const KEEP_RIGHT_STEP: f64 = 5.0 * std::f64::consts::PI / 180.0;
 /// At most this many of them (so at most 45 degrees).
 const KEEP_RIGHT_STEPS: u32 = 6;
@@ -509,12 +523,9 @@ enum Conflicts {
 /// [`PRIORITY_STEPS`] step radii) stands on: both read the same two
 /// distances from the same snapshot, so they agree, and the robot that
 /// sets the makespan is the one furthest from home. About as far as each
-/// other, the one with the other on its right gives way: a robot crossing
-/// from the left gives way itself, so this one stands on, the crossing
-/// rule of the road. Were both to keep right, a flow crossing another
-/// would turn downstream with it. The robot stops at its goal, so the
-/// horizon ends there too: robots crossing beyond the goal are no
-/// conflict.
+/// other, both give way, sharing the avoidance. The robot stops at its
+/// goal, so the horizon ends there too: robots crossing beyond the goal
+/// are no conflict.
 fn in_conflict(
     inputs: &DeadlockInputs,
     to_goal: Vector2<f64>,
@@ -534,14 +545,9 @@ fn in_conflict(
         let o = &robot.course;
         let rel = o.position - inputs.position;
         let head_on = o.velocity.dot(&preferred) <= HEAD_ON_COS * o.velocity.norm() * speed;
-        let it_gives_way = if robot.to_go > distance + priority {
-            false
-        } else if distance > robot.to_go + priority {
-            true
-        } else {
-            // On the left: it has this robot on its right.
-            preferred.x * rel.y - preferred.y * rel.x > 0.0
-        };
+        // Only a robot nearer home by more than the lead gives way to this
+        // one; about as far from home, both give way.
+        let it_gives_way = distance > robot.to_go + priority;
         if it_gives_way && !head_on {
             return false;
         }
@@ -561,8 +567,8 @@ fn in_conflict(
 
 /// How far right of its goal direction a robot in conflict aims:
 /// [`KEEP_RIGHT_ANGLE`], or further in steps while its straight run along
-/// the turned direction still meets a robot crossing from its right, so
-/// that it passes behind that robot rather than into it. A robot met
+/// the turned direction still meets a crossing robot it gives way to, so
+/// that it clears that robot rather than running into it. A robot met
 /// head-on keeps right too, so the least angle does for that pair. The
 /// turn stops before its step would end on a standing body (an obstacle
 /// or an arrived robot, within the clearance): turning into bodies wedges
@@ -1051,7 +1057,7 @@ mod tests {
             };
 
             let keeps_right = |robot: MovingBody| {
-                // As far from home as this one: the rule of the road.
+                // As far from home as this one: both give way.
                 let robots = moving(&[robot], goal.norm());
                 let sub_goal = DeadlockBreaker::new().goal(&DeadlockInputs {
                     dt,
@@ -1112,7 +1118,7 @@ mod tests {
             velocity,
             radius: 0.1,
         };
-        // As far from home as this one: the rule of the road decides.
+        // As far from home as this one.
         let sub_goal = |robots: &[MovingBody]| {
             let robots = moving(robots, goal.norm());
             DeadlockBreaker::new().goal(&inputs(0, p, goal, &robots, &[], &open))
@@ -1145,11 +1151,11 @@ mod tests {
     }
 
     #[test]
-    fn crossing_robots_pass_behind_the_one_on_the_right() {
+    fn crossing_robots_as_far_from_home_both_give_way() {
         let p = Vector2::zeros();
         let goal = Vector2::new(10.0, 0.0);
         let open = region(p, &[]);
-        // As far from home as this one: the rule of the road decides.
+        // As far from home as this one: both give way.
         let sub_goal = |robots: &[MovingBody]| {
             let robots = moving(robots, goal.norm());
             DeadlockBreaker::new().goal(&inputs(0, p, goal, &robots, &[], &open))
@@ -1186,8 +1192,10 @@ mod tests {
         let i = inputs(0, p, goal, &from_right_even, &body, &open);
         let g = DeadlockBreaker::new().goal(&i);
         assert!((g.y.atan2(g.x) + KEEP_RIGHT_ANGLE).abs() < 1e-9, "{g:?}");
-        // From the left: the other gives way, so this one stands on.
-        assert_eq!(sub_goal(&[crossing(0.6)]), goal);
+        // From the left: the other gives way, and so does this one,
+        // keeping right (in front of it): the two share the avoidance.
+        let g = sub_goal(&[crossing(0.6)]);
+        assert!(-g.y.atan2(g.x) >= KEEP_RIGHT_ANGLE - 1e-9, "{g:?}");
         // Head-on counts whichever side it is a hair off.
         let oncoming = MovingBody {
             position: Vector2::new(1.0, 0.05),
@@ -1215,14 +1223,14 @@ mod tests {
         let (from_right, from_left) = (crossing(-0.6), crossing(0.6));
         let lead = PRIORITY_STEPS * R;
         let mine = goal.norm();
-        // From the right but nearer home by more than the lead: it gives
-        // way; within the lead, the rule of the road has this one give way.
-        assert!(!gives_way(from_right, mine - lead - 0.01));
-        assert!(gives_way(from_right, mine - lead + 0.01));
-        // From the left but farther from home by more than the lead: this
-        // one gives way; within it, the other does.
-        assert!(gives_way(from_left, mine + lead + 0.01));
-        assert!(!gives_way(from_left, mine + lead - 0.01));
+        // Nearer home by more than the lead, from either side: it gives
+        // way and this one stands on; within the lead, both give way.
+        for other in [from_right, from_left] {
+            assert!(!gives_way(other, mine - lead - 0.01));
+            assert!(gives_way(other, mine - lead + 0.01));
+            assert!(gives_way(other, mine + lead - 0.01));
+            assert!(gives_way(other, mine + lead + 0.01));
+        }
         // A robot no planner steers cannot give way.
         assert!(gives_way(from_left, lost(from_left).to_go));
         // Met head-on, both keep right, whichever has farther to go.
