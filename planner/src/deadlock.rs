@@ -179,7 +179,11 @@ use std::collections::VecDeque;
 // (the moving obstacles, seed 4: 1.1 m). With it, PRIORITY_STEPS of 1
 // and 3 were worse than 2 over seeds 1-8. Keeping the least angle for
 // the robot that the side rule let stand on (both still giving way) took
-// the 32-robot field to 1.11x.
+// the 32-robot field to 1.11x. Not kept either, on top (the README has
+// the numbers): first come, first served within a tie; the least angle
+// or half a step when no turn up to the limit clears; the side rule
+// again once a tied pair is within a step or two of contact. Each moved
+// the two rows that miss the bar against each other.
 
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
