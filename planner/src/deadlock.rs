@@ -547,7 +547,6 @@ fn in_conflict(
     let priority = PRIORITY_STEPS * inputs.step_radius;
     inputs.robots.iter().any(|robot| {
         let o = &robot.course;
-        let rel = o.position - inputs.position;
         let head_on = o.velocity.dot(&preferred) <= HEAD_ON_COS * o.velocity.norm() * speed;
         // Only a robot nearer home by more than the lead gives way to this
         // one; about as far from home, both give way.
@@ -558,6 +557,7 @@ fn in_conflict(
         if head_on && counted == Conflicts::Crossing {
             return false;
         }
+        let rel = o.position - inputs.position;
         let closing = o.velocity - aimed;
         let speed2 = closing.norm_squared();
         if speed2 == 0.0 {
