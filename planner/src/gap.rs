@@ -18,7 +18,7 @@ use crate::abc::{self, AbcParams};
 use crate::objective::PlanningObjective;
 use crate::optimizer::{PlannerRng, Problem, Region};
 use crate::safety::SafeRegion;
-use crate::step::{plan_step, OwnedStep, StepProblem};
+use crate::step::{eabc_step, OwnedStep, StepProblem};
 use nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
 use std::f64::consts::TAU;
@@ -117,7 +117,7 @@ pub fn compare(
                 generations: g,
                 ..step.params.clone()
             };
-            let result = plan_step(&crate::StepRequest {
+            let result = eabc_step(&crate::StepRequest {
                 params: &params,
                 ..request
             });

@@ -200,6 +200,18 @@ fn build(req: &StepRequest, culling: Culling) -> (PlanningObjective, Option<Safe
 
 /// Plans one step. A pure function of `req`: the same request gives the same
 /// result, bit for bit.
+///
+/// With the safety layer the step straight at the goal (a full step, or
+/// the rest of the way) is offered beside EABC's best point, and taken
+/// when it is inside the region and no worse. The objective is flat
+/// across that point: a point turned by a small angle θ from it on the
+/// step disk's rim costs only about `c1·r·θ²/2` more, so EABC's 20
+/// generations leave the heading a degree or two off the goal at every
+/// tick, and a unicycle turns in place to follow each change (in the
+/// 32-robot field, seed 1, 84° of such turns per robot). Where nothing
+/// penalises the straight step it is the exact minimiser, and EABC's
+/// point is the one kept wherever it is better. The paper's planner
+/// (no layer) is EABC alone.
 pub fn plan_step(req: &StepRequest) -> StepResult {
     plan_step_with(req, Culling::On)
 }
@@ -211,6 +223,27 @@ pub fn plan_step(req: &StepRequest) -> StepResult {
 /// or not finite is read as 0 (the robot stays put), and a position that is
 /// not finite is returned unchanged with no evaluations.
 pub fn plan_step_with(req: &StepRequest, culling: Culling) -> StepResult {
+    solve(req, culling, req.safe_region.is_some())
+}
+
+/// EABC's own answer to `req`, without the straight step that
+/// [`plan_step`] offers beside it with the safety layer: what `fleet gap`
+/// measures.
+pub fn eabc_step(req: &StepRequest) -> StepResult {
+    solve(req, Culling::On, false)
+}
+
+/// The point a full step (or the rest of the way) straight from `position`
+/// at `goal`, a hair inside the step disk (on its rim, rounding alone would
+/// decide whether it is in); `None` at the goal.
+fn straight_step(position: Vector2<f64>, goal: Vector2<f64>, r: f64) -> Option<Vector2<f64>> {
+    let to_goal = goal - position;
+    let distance = to_goal.norm();
+    (distance > 0.0 && distance.is_finite())
+        .then(|| position + to_goal * (r.min(distance) * (1.0 - 1e-9) / distance))
+}
+
+fn solve(req: &StepRequest, culling: Culling, offer_straight: bool) -> StepResult {
     let r = clean_radius(req.step_radius);
     let (objective, region) = build(req, culling);
     let Some(region) = region else {
@@ -224,6 +257,15 @@ pub fn plan_step_with(req: &StepRequest, culling: Culling) -> StepResult {
     let mut rng = PlannerRng::seed_from_u64(req.seed);
     let out = optimizer::run(&mut problem, req.params, &mut rng);
     let mut target = Vector2::new(out.best[0], out.best[1]);
+    let mut evaluations = out.evaluations;
+    if let Some(straight) = straight_step(req.position, req.goal, r).filter(|_| offer_straight) {
+        if problem.region.contains(&[straight.x, straight.y]) {
+            evaluations += 1;
+            if problem.objective.value(straight) <= out.value {
+                target = straight;
+            }
+        }
+    }
     // The disk's own test and nalgebra's norm could in principle round
     // differently; the promise is stated with the latter, so check it.
     if (target - req.position).norm() > r {
@@ -240,7 +282,7 @@ pub fn plan_step_with(req: &StepRequest, culling: Culling) -> StepResult {
     StepResult {
         target,
         terms: problem.objective.terms(target),
-        evaluations: out.evaluations,
+        evaluations,
     }
 }
 
@@ -313,6 +355,51 @@ mod tests {
         assert!(res.terms.g1 < 2.0 * 2f64.sqrt() - 0.13);
         assert_eq!(res.terms.g, res.terms.g1);
         assert!(res.evaluations >= 10 + 20 * 3);
+    }
+
+    #[test]
+    fn with_the_safety_layer_an_open_step_goes_exactly_straight() {
+        let params = EabcParams::default();
+        let layer = SafeRegion::disk(Disk::new([0.0, 0.0], 0.146).unwrap());
+        let straight = Vector2::new(1.0, 1.0).normalize() * 0.146;
+        let heading = |v: Vector2<f64>| v.y.atan2(v.x);
+        let mut eabc_off = 0.0f64;
+        for seed in 0..20 {
+            let mut req = request(&[], &[], &params, seed);
+            req.safe_region = Some(&layer);
+            let res = plan_step(&req);
+            assert!((res.target - straight).norm() < 1e-9, "{:?}", res.target);
+            // EABC alone is the paper's point, a little off the heading
+            // (what `fleet gap` measures), and never better.
+            let alone = eabc_step(&req);
+            assert!(alone.terms.g >= res.terms.g);
+            eabc_off = eabc_off.max((heading(alone.target) - heading(straight)).abs());
+            // Without the layer, the paper's planner is EABC alone.
+            req.safe_region = None;
+            assert_eq!(plan_step(&req).target, alone.target);
+        }
+        assert!(eabc_off > 1e-4, "{eabc_off}");
+        // A straight step that the region does not hold is not taken: a
+        // robot 0.25 m along the way leaves this one 0.02 m of it.
+        let ahead = [crate::safety::Body::still(straight.normalize() * 0.25, 0.1)];
+        let cut = SafeRegion::new(&crate::safety::SafetyInputs {
+            position: Vector2::zeros(),
+            radius: 0.1,
+            step_radius: 0.146,
+            velocity: Vector2::zeros(),
+            robots: &ahead,
+            obstacles: &[],
+            dt: 1.0,
+            margin: 0.01,
+            turn_around: 0.0,
+        });
+        let mut req = request(&[], &[], &params, 1);
+        req.safe_region = Some(&cut);
+        let target = plan_step(&req).target;
+        assert!(
+            cut.contains_point(target) && target.norm() < 0.1,
+            "{target:?}"
+        );
     }
 
     #[test]
