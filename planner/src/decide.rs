@@ -8,6 +8,7 @@
 //! history and scratch buffers (so the tick path does not allocate).
 
 use crate::deadlock::{self, DeadlockBreaker, DeadlockInputs, MovingBody, MovingRobot};
+use crate::lookahead;
 use crate::objective::{self, can_contribute, ObstacleTerm, PlanningObjective, Terms, Weights};
 use crate::orca::{self, orca_step, OrcaNeighbour, OrcaRequest};
 use crate::safety::{self, Body, SafeRegion, SafetyInputs};
@@ -103,7 +104,8 @@ impl Near {
             Method::Eabc { safe: false } => objective,
             Method::Eabc { safe: true } => objective
                 .or(safety::sight(r, radius, margin, s.dt, s.turn_around, e))
-                .or(deadlock::sight(r, s.dt, radius, margin, e)),
+                .or(deadlock::sight(r, s.dt, radius, margin, e))
+                .or(lookahead::sight(e)),
             Method::Orca => {
                 objective.or(orca::sight(r, s.dt, s.orca_time_horizon, radius, margin, e))
             }
@@ -240,7 +242,7 @@ impl Decider {
         let goal = vector(me.goal);
         let (region, plan_goal) = if safe {
             let region = self.safe_region(snapshot, near, me);
-            let plan_goal = self.sub_goal(snapshot, me, &region);
+            let plan_goal = self.sub_goal(snapshot, near, me, &region);
             (Some(region), plan_goal)
         } else {
             // The paper's planner has no cells, so no deadlocks to break.
@@ -351,19 +353,22 @@ impl Decider {
         })
     }
 
-    /// The point to plan towards this tick: the goal, or deadlock
-    /// breaking's detour (deadlocks come from the cells).
+    /// The point to plan towards this tick: deadlock breaking's detour
+    /// (deadlocks come from the cells), or on the plain way home the goal,
+    /// looked past the standing obstacles ahead ([`lookahead`]).
     fn sub_goal(
         &mut self,
         snapshot: &Snapshot,
+        near: &Near,
         me: &RobotState,
         region: &SafeRegion,
     ) -> Vector2<f64> {
         let s = snapshot.settings;
         let goal = vector(me.goal);
+        let position = vector(me.position);
         let sub_goal = self.deadlock.goal(&DeadlockInputs {
             tick: snapshot.tick,
-            position: vector(me.position),
+            position,
             radius: me.radius,
             goal,
             step_radius: s.step_radius,
@@ -373,10 +378,23 @@ impl Decider {
             bodies: &self.side_bodies,
             region,
         });
+        let detour = sub_goal != goal;
+        let sub_goal = if detour {
+            sub_goal
+        } else {
+            let standing = near
+                .obstacles(snapshot)
+                .filter(|o| o.velocity == [0.0, 0.0])
+                .map(|o| lookahead::Circle {
+                    center: vector(o.center),
+                    radius: o.safety,
+                });
+            lookahead::aim(position, goal, standing)
+        };
         trace!(
             tick = snapshot.tick,
             sub_goal = ?sub_goal,
-            detour = sub_goal != goal,
+            detour,
             cuts = region.planes().len(),
             "sub-goal"
         );
@@ -534,6 +552,36 @@ mod tests {
             assert!((d.terms.g1 - left).abs() < 1e-12, "{method:?}");
             assert!(left < 8f64.sqrt() - 0.13, "{method:?}: {left}");
         }
+    }
+
+    /// With the layer a robot turns early for a standing obstacle ahead,
+    /// along the tangent to its security circle; the paper's planner
+    /// drives straight on until the circle's penalty turns it.
+    #[test]
+    fn with_the_layer_a_robot_heads_for_the_edge_of_an_obstacle_ahead() {
+        let robots = [robot(0, [0.0, 0.0], [5.0, 0.0])];
+        let ahead = |velocity: [f64; 2]| {
+            [ObstacleState {
+                center: [0.8, 0.05],
+                radius: 0.15,
+                safety: 0.3,
+                velocity,
+                ..ObstacleState::EMPTY
+            }]
+        };
+        let heading = |method, safety, velocity| {
+            let s = settings(PlannerAlgorithm::Eabc, safety);
+            let d = decide(method, &s, &robots, &ahead(velocity), 0);
+            d.target.y.atan2(d.target.x)
+        };
+        let tangent = 0.05f64.atan2(0.8) - (0.3 / 0.8f64.hypot(0.05)).asin();
+        let layered = heading(Method::Eabc { safe: true }, SafetyLayer::Bvc, [0.0, 0.0]);
+        assert!((layered - tangent).abs() < 0.05, "{layered} {tangent}");
+        let paper = heading(Method::Eabc { safe: false }, SafetyLayer::None, [0.0, 0.0]);
+        assert!(paper.abs() < 0.05, "{paper}");
+        // A moving obstacle is the safety layer's to keep out, not looked past.
+        let moving = heading(Method::Eabc { safe: true }, SafetyLayer::Bvc, [0.0, 0.01]);
+        assert!(moving.abs() < 0.05, "{moving}");
     }
 
     /// The same snapshot gives the same decision to the bit, whatever the

@@ -9,6 +9,7 @@ pub mod decide;
 pub mod fault;
 pub mod functions;
 pub mod gap;
+pub mod lookahead;
 pub mod objective;
 pub mod optimizer;
 pub mod orca;
