@@ -25,10 +25,13 @@
 //!    ORCA shares it): one passes behind the other and the other in front.
 //!    Leaving it to one of them by a side rule put all of it on one robot
 //!    of the pair, and where that robot had no room to turn (an obstacle
-//!    on its right), the pair jammed. The one giving way turns as far as
-//!    it takes to clear the other (up to a limit), but not onto an
-//!    obstacle or a parked robot. Robots that have arrived are not
-//!    conflicts; they are parked bodies to go round (rule 2).
+//!    on its right), the pair jammed. A robot giving way to one that
+//!    stands on and crosses from its left passes behind it by turning
+//!    left instead: keeping right in front of it runs alongside it. The
+//!    one giving way turns as far as it takes to clear the other (up to a
+//!    limit), but not onto an obstacle or a parked robot. Robots that have
+//!    arrived are not conflicts; they are parked bodies to go round (rule
+//!    2).
 //! 2. **Detour when stalled.** A robot that has made almost no progress
 //!    over a few ticks, while still far from its goal, plans towards its
 //!    goal direction turned well to one side for a few ticks. Among robots
@@ -63,6 +66,15 @@
 //!    into the other). Among robots alone the side stays the right, so that
 //!    all keep the same rule of the road: flipping there too was measured
 //!    to slow the swaps of 64 and 128 robots.
+//! 4. **Back away from a wedge.** A stalled robot within a step of contact
+//!    with a moving robot that has farther to go, while a standing body is
+//!    within a step of its own body, backs straight away from that robot
+//!    for two ticks instead of detouring. Two robots crossing in a gap
+//!    between obstacles hold each other there otherwise: each on the edge
+//!    of an obstacle's security circle (the paper's penalty), each one's
+//!    way home leading into the other, and each detour into a penalty.
+//!    The one nearer home makes room; the other, with farther to go, is
+//!    the one that sets the makespan.
 //!
 //! The rules only read the snapshot and the robot's own history, so they
 //! are deterministic: the same snapshots give the same sub-goals. A
@@ -184,7 +196,29 @@ use std::collections::VecDeque;
 // or half a step when no turn up to the limit clears; the side rule
 // again once a tied pair is within a step or two of contact. Each moved
 // the two rows that miss the bar against each other.
+// Kept after that, with the straight step beside EABC's point (step.rs)
+// and the look past standing obstacles (lookahead.rs): a robot giving way
+// to one that stands on and crosses from its left passes behind it, and
+// a stalled robot wedged beside a standing body backs away from the robot
+// with farther to go (rule 4). Over seeds 1-8, 9-16 and 17-24 the rows
+// missing the bar went from 2, 3 and 3 to 1, 2 and 1, and the runs above
+// 1.15x ORCA from 1, 0 and 0 to none. Without the left pass (rule 4 then
+// reaching for bodies within 1 m), 2 rows and 2 runs over on seeds 1-8
+// (the moving obstacles 1.05x, worst 1.17x). The look past obstacles
+// alone put the lane-8 pair of the 32-robot field in a wedge between two
+// obstacles on seeds 1, 4 and 7 (110-112 ticks), and with the left pass
+// but without rule 4 on seed 7 (109 ticks, 1.16x). Rule 4
+// reaching for bodies within 1 m instead of a step trapped formation runs
+// (seed 10: 33 ticks against ORCA's 26); backing away wherever a robot
+// stalls, bodies beside or not, slowed the swaps (the 64-robot one 90.6
+// to 98.4 ticks by mean over seeds 1-8). Both robots of a tie turning the
+// least angle (15°) left 8 rows short on seeds 1-8 and on 9-16, with 5
+// and 6 runs over; a tied robot's turn search assuming the other turns as
+// far (the reciprocal search tried before) left a formation run
+// unfinished again.
 
+/// Ticks a robot wedged against another backs away (rule 4).
+const RETREAT_TICKS: u32 = 2;
 /// Ticks over which progress is judged.
 const WINDOW: usize = 3;
 /// Stalled: less than this fraction of the possible progress over the window.
@@ -268,7 +302,7 @@ pub struct DeadlockInputs<'a> {
 /// an obstacle where it will be within the horizon and the time to move
 /// aside by the clearance (see [`side_weights`]), and only within
 /// [`OBSTACLE_RANGE`] of its surface. Either also matters as a body under
-/// the end of a step turned to keep right ([`keep_right_angle`]). The
+/// the end of a step turned to give way ([`give_way_angle`]). The
 /// arguments are as in [`DeadlockInputs`].
 pub fn sight(step_radius: f64, dt: f64, radius: f64, margin: f64, e: &Extents) -> Sight {
     let horizon = CONFLICT_HORIZON_TICKS * dt;
@@ -276,7 +310,7 @@ pub fn sight(step_radius: f64, dt: f64, radius: f64, margin: f64, e: &Extents) -
     let closing = speed + e.robot_speed;
     let conflict = radius + e.robot_radius + margin + closing * horizon;
     let clear_time = clear_time(radius, e.obstacle_radius, margin, speed);
-    // Where a turned step could end on a body (keep_right_angle).
+    // Where a turned step could end on a body (give_way_angle).
     let step_end = step_radius + radius + margin;
     Sight {
         robots: conflict
@@ -400,7 +434,15 @@ impl DeadlockBreaker {
             self.detour_left = (DETOUR_TICKS << self.failed_detours.min(MAX_BACKOFF)) - 1;
             let blocked_end = self.detour_pinned && !self.detour_by_road;
             self.detour_pinned = false;
-            if blocked_end {
+            if let Some(away) = wedged_against(inputs, distance) {
+                // Rule 4: back away from the robot for the rest of this
+                // tick and the next.
+                self.detour_turn =
+                    (to_goal.x * away.y - to_goal.y * away.x).atan2(to_goal.dot(&away));
+                self.detour_by_road = false;
+                self.detour_along_still = true;
+                self.detour_left = self.detour_left.min(RETREAT_TICKS - 1);
+            } else if blocked_end {
                 // Obstacles chose the last side and it led nowhere.
                 self.detour_turn = -self.detour_turn;
                 self.detour_by_road = false;
@@ -418,7 +460,12 @@ impl DeadlockBreaker {
             return turned(self.detour_turn);
         }
         if in_conflict(inputs, to_goal, distance, to_goal, Conflicts::All) {
-            return turned(-keep_right_angle(inputs, to_goal, distance));
+            let side = if first_crosses_from_the_left(inputs, to_goal, distance) {
+                Side::Left
+            } else {
+                Side::Right
+            };
+            return turned(give_way_angle(inputs, to_goal, distance, side));
         }
         goal
     }
@@ -537,49 +584,186 @@ fn in_conflict(
     aim: Vector2<f64>,
     counted: Conflicts,
 ) -> bool {
-    if !(inputs.dt.is_finite() && inputs.dt > 0.0) {
+    let Some(run) = Run::new(inputs, to_goal, distance) else {
         return false;
-    }
-    let speed = inputs.step_radius / inputs.dt;
-    let preferred = to_goal * (speed / distance);
-    let aimed = aim * (speed / distance);
-    let horizon = (CONFLICT_HORIZON_TICKS * inputs.dt).min(distance / speed);
-    let priority = PRIORITY_STEPS * inputs.step_radius;
+    };
+    let aimed = aim * (run.speed / distance);
     inputs.robots.iter().any(|robot| {
-        let o = &robot.course;
-        let head_on = o.velocity.dot(&preferred) <= HEAD_ON_COS * o.velocity.norm() * speed;
-        // Only a robot nearer home by more than the lead gives way to this
-        // one; about as far from home, both give way.
-        let it_gives_way = distance > robot.to_go + priority;
-        if it_gives_way && !head_on {
+        let head_on = run.head_on(robot);
+        if run.it_gives_way(robot) && !head_on {
             return false;
         }
         if head_on && counted == Conflicts::Crossing {
             return false;
         }
+        run.contact_time(inputs, robot, aimed).is_some()
+    })
+}
+
+/// A robot's straight run at its goal, as [`in_conflict`] and
+/// [`first_crosses_from_the_left`] judge the others against it.
+struct Run {
+    /// m/s, full speed.
+    speed: f64,
+    /// Full speed straight at the goal.
+    preferred: Vector2<f64>,
+    /// Seconds: the conflict horizon, or the time to the goal if sooner.
+    horizon: f64,
+    /// Metres from the goal.
+    distance: f64,
+    /// Metres: how much farther from home than this robot another robot
+    /// must be to stand on.
+    priority: f64,
+}
+
+impl Run {
+    /// `None` for a tick length that is not a positive number: no run to
+    /// judge, so no conflict.
+    fn new(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> Option<Self> {
+        if !(inputs.dt.is_finite() && inputs.dt > 0.0) {
+            return None;
+        }
+        let speed = inputs.step_radius / inputs.dt;
+        Some(Self {
+            speed,
+            preferred: to_goal * (speed / distance),
+            horizon: (CONFLICT_HORIZON_TICKS * inputs.dt).min(distance / speed),
+            distance,
+            priority: PRIORITY_STEPS * inputs.step_radius,
+        })
+    }
+
+    fn head_on(&self, robot: &MovingRobot) -> bool {
+        let v = robot.course.velocity;
+        v.dot(&self.preferred) <= HEAD_ON_COS * v.norm() * self.speed
+    }
+
+    /// Only a robot nearer home by more than the lead gives way to this
+    /// one; about as far from home, both give way.
+    fn it_gives_way(&self, robot: &MovingRobot) -> bool {
+        self.distance > robot.to_go + self.priority
+    }
+
+    /// Whether `robot` stands on and this one alone gives way: it is
+    /// farther from home by more than the lead.
+    fn it_stands_on(&self, robot: &MovingRobot) -> bool {
+        robot.to_go > self.distance + self.priority
+    }
+
+    /// Seconds to the predicted contact with `robot` on its course while
+    /// this robot drives at `aimed`: the time of closest approach within
+    /// the horizon, if the bodies touch there (within the margin).
+    fn contact_time(
+        &self,
+        inputs: &DeadlockInputs,
+        robot: &MovingRobot,
+        aimed: Vector2<f64>,
+    ) -> Option<f64> {
+        let o = &robot.course;
         let rel = o.position - inputs.position;
         let closing = o.velocity - aimed;
         let speed2 = closing.norm_squared();
         if speed2 == 0.0 {
-            return false; // the same velocity: the gap never changes
+            return None; // the same velocity: the gap never changes
         }
-        // The time of closest approach, within the horizon.
-        let t = (-rel.dot(&closing) / speed2).clamp(0.0, horizon);
-        t > 0.0 && (rel + closing * t).norm() < inputs.radius + o.radius + inputs.margin
-    })
+        let t = (-rel.dot(&closing) / speed2).clamp(0.0, self.horizon);
+        (t > 0.0 && (rel + closing * t).norm() < inputs.radius + o.radius + inputs.margin)
+            .then_some(t)
+    }
 }
 
-/// How far right of its goal direction a robot in conflict aims:
-/// [`KEEP_RIGHT_ANGLE`], or further in steps while its straight run along
-/// the turned direction still meets a crossing robot it gives way to, so
-/// that it clears that robot rather than running into it. A robot met
-/// head-on keeps right too, so the least angle does for that pair. The
-/// turn stops before its step would end on a standing body (an obstacle
-/// or an arrived robot, within the clearance): turning into bodies wedges
-/// robots among them.
-fn keep_right_angle(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> f64 {
+/// Whether this stalled robot is wedged against a moving robot and should
+/// back away from it (deadlock rule 4): the other is within a step of
+/// contact and farther from home (it gets the way), and a standing body
+/// (an obstacle or an arrived robot) is within a step of this robot's
+/// body, so that the two hold each other against it. The direction away
+/// from the nearest such robot, if any.
+fn wedged_against(inputs: &DeadlockInputs, distance: f64) -> Option<Vector2<f64>> {
+    let position = inputs.position;
+    let step_end = inputs.step_radius + inputs.radius + inputs.margin;
+    let beside_body = inputs.bodies.iter().any(|b| {
+        b.velocity == Vector2::zeros() && (b.position - position).norm() - b.radius < step_end
+    });
+    if !beside_body {
+        return None;
+    }
+    inputs
+        .robots
+        .iter()
+        .filter(|o| {
+            let reach = step_end + o.course.radius;
+            (o.course.position - position).norm() < reach
+                && distance < o.to_go
+                && o.to_go.is_finite()
+        })
+        .map(|o| position - o.course.position)
+        .min_by(|a, b| a.norm().total_cmp(&b.norm()))
+}
+
+/// Whether the first contact on this robot's straight run, among the
+/// robots crossing that it gives way to, is with one that stands on (it
+/// is farther from home by more than the lead) coming from the left. Then
+/// the robot passes behind that one by turning left: keeping right in
+/// front of a robot crossing from the left runs alongside it, and each
+/// tick's turn right to clear it only keeps the two abreast (in the
+/// moving-obstacle crossing, seed 4, a robot was carried 1.1 m east beside
+/// the one it gave way to). A pair about as far from home both keep right,
+/// as before: one turning left and the other right would head them
+/// straight at each other.
+fn first_crosses_from_the_left(
+    inputs: &DeadlockInputs,
+    to_goal: Vector2<f64>,
+    distance: f64,
+) -> bool {
+    let Some(run) = Run::new(inputs, to_goal, distance) else {
+        return false;
+    };
+    let left_of = |v: Vector2<f64>| to_goal.x * v.y - to_goal.y * v.x > 0.0;
+    inputs
+        .robots
+        .iter()
+        .filter(|robot| !run.head_on(robot) && !run.it_gives_way(robot))
+        .filter_map(|robot| {
+            let t = run.contact_time(inputs, robot, run.preferred)?;
+            let o = &robot.course;
+            let from_left = left_of(o.position - inputs.position) && left_of(-o.velocity);
+            Some((t, run.it_stands_on(robot) && from_left))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .is_some_and(|(_, pass_left)| pass_left)
+}
+
+/// Which way a robot giving way turns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Side {
+    /// Keep right: the rule of the road, and behind a robot crossing from
+    /// the right.
+    Right,
+    /// Behind a robot that stands on, crossing from the left
+    /// ([`first_crosses_from_the_left`]).
+    Left,
+}
+
+/// How far off its goal direction a robot in conflict aims, in radians,
+/// positive to the left: [`KEEP_RIGHT_ANGLE`] to `side`, or further in
+/// steps while its straight run along the turned direction still meets a
+/// crossing robot it gives way to, so that it clears that robot rather
+/// than running into it. A robot met head-on keeps right too, so the
+/// least angle does for that pair. The turn stops before its step would
+/// end on a standing body (an obstacle or an arrived robot, within the
+/// clearance): turning into bodies wedges robots among them.
+fn give_way_angle(
+    inputs: &DeadlockInputs,
+    to_goal: Vector2<f64>,
+    distance: f64,
+    side: Side,
+) -> f64 {
+    let sign = match side {
+        Side::Right => -1.0,
+        Side::Left => 1.0,
+    };
     let step = inputs.step_radius.min(distance) / distance;
-    let turned = |angle: f64| Rotation2::new(-angle) * to_goal;
+    let turned = |angle: f64| Rotation2::new(sign * angle) * to_goal;
     let on_body = |aim: Vector2<f64>| {
         let end = inputs.position + aim * step;
         inputs
@@ -599,7 +783,7 @@ fn keep_right_angle(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f6
         }
         (angle, aim) = (next, next_aim);
     }
-    angle
+    sign * angle
 }
 
 /// The time a robot (body `radius`, keeping `margin`) at `speed` needs to
@@ -815,6 +999,53 @@ mod tests {
             assert!((g.norm() - 10.0).abs() < 1e-9);
         }
         assert_eq!(b.detours(), 1);
+    }
+
+    #[test]
+    fn a_stalled_robot_wedged_beside_an_obstacle_backs_away_from_the_one_with_farther_to_go() {
+        // Stuck at the origin, heading +x; another robot 0.25 m ahead and
+        // to the left (within a step of contact), an obstacle 0.1 m beyond
+        // this robot's body on its right.
+        let other = MovingBody {
+            position: Vector2::new(0.2, 0.15),
+            velocity: Vector2::zeros(),
+            radius: 0.1,
+        };
+        let obstacle = MovingBody {
+            position: Vector2::new(0.0, -0.45),
+            velocity: Vector2::zeros(),
+            radius: 0.25,
+        };
+        let first_detour = |to_go: f64, bodies: &[MovingBody]| {
+            let robots = moving(&[other], to_go);
+            let mut b = DeadlockBreaker::new();
+            let p = Vector2::zeros();
+            let held = region(p, &[blocker_ahead(p)]);
+            let goals: Vec<_> = (0..=WINDOW as u64 + RETREAT_TICKS as u64)
+                .map(|t| b.goal(&inputs(t, p, STUCK_GOAL, &robots, bodies, &held)))
+                .collect();
+            goals[WINDOW..].to_vec()
+        };
+        let mine = STUCK_GOAL.norm();
+        // The other is farther from home: back straight away from it for
+        // RETREAT_TICKS ticks, then homewards again (keeping right of the
+        // robot, which stands still in its way).
+        let away = -other.position.normalize();
+        let g = first_detour(mine + 0.01, &[obstacle]);
+        for sub_goal in &g[..RETREAT_TICKS as usize] {
+            assert!((sub_goal.normalize() - away).norm() < 1e-9, "{g:?}");
+        }
+        let home = g[RETREAT_TICKS as usize];
+        assert!(home.y.atan2(home.x).abs() < DETOUR_ANGLE, "{g:?}");
+        // Nearer home, or with no standing body beside: the usual detour,
+        // a fixed angle off the goal direction.
+        for g in [
+            first_detour(mine - 0.01, &[obstacle]),
+            first_detour(mine + 0.01, &[]),
+        ] {
+            let angle = g[0].y.atan2(g[0].x).abs();
+            assert!((angle - DETOUR_ANGLE).abs() < 1e-9, "{g:?}");
+        }
     }
 
     #[test]
@@ -1237,6 +1468,28 @@ mod tests {
         }
         // A robot no planner steers cannot give way.
         assert!(gives_way(from_left, lost(from_left).to_go));
+        // Giving way to one that stands on: behind it, so to the right of
+        // one from the right and to the left of one from the left; as far
+        // from home, both keep right (the test above).
+        let turn = |robot: MovingBody, to_go: f64| {
+            let robots = moving(&[robot], to_go);
+            let g = DeadlockBreaker::new().goal(&inputs(0, p, goal, &robots, &[], &open));
+            g.y.atan2(g.x)
+        };
+        let stands_on = mine + lead + 0.01;
+        assert!(turn(from_right, stands_on) <= -KEEP_RIGHT_ANGLE + 1e-9);
+        let left = turn(from_left, stands_on);
+        assert!(left >= KEEP_RIGHT_ANGLE - 1e-9, "{left}");
+        // By the least angle in steps at which its run clears that robot.
+        let robots = moving(&[from_left], stands_on);
+        let clears = |angle: f64| {
+            let aim = Rotation2::new(angle) * goal;
+            let i = inputs(0, p, goal, &robots, &[], &open);
+            !in_conflict(&i, goal, goal.norm(), aim, Conflicts::Crossing)
+        };
+        assert!(clears(left), "{left}");
+        assert!(left < KEEP_RIGHT_ANGLE + 1e-9 || !clears(left - KEEP_RIGHT_STEP));
+        assert!(turn(from_left, mine + lead - 0.01) <= -KEEP_RIGHT_ANGLE + 1e-9);
         // Met head-on, both keep right, whichever has farther to go.
         let oncoming = MovingBody {
             position: Vector2::new(1.0, 0.0),
