@@ -436,7 +436,10 @@ impl DeadlockBreaker {
             self.detour_pinned = false;
             if let Some(away) = wedged_against(inputs, distance) {
                 // Rule 4: back away from the robot for the rest of this
-                // tick and the next.
+                // tick and the next. Like a detour that standing bodies
+                // chose, it is not cut for bringing the robot no closer,
+                // and one that ends pinned sends the next to the mirror
+                // side.
                 self.detour_turn =
                     (to_goal.x * away.y - to_goal.y * away.x).atan2(to_goal.dot(&away));
                 self.detour_by_road = false;
