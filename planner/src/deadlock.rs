@@ -2,7 +2,7 @@
 //!
 //! Buffered Voronoi cells make symmetric crossings freeze: two robots facing
 //! each other each find the best point of their cell straight ahead, on the
-//! shared boundary, and neither may cross it. Three rules keep robots
+//! shared boundary, and neither may cross it. Four rules keep robots
 //! moving; each only bends the point the robot plans towards (its sub-goal),
 //! so EABC still chooses the step inside the safe region.
 //!
@@ -241,7 +241,9 @@ const CONFLICT_HORIZON_TICKS: f64 = 5.0;
 /// Head-on: the other robot's velocity is at least 135 degrees off this
 /// robot's (the cosine of that angle).
 const HEAD_ON_COS: f64 = -std::f64::consts::FRAC_1_SQRT_2;
-/// How far right of the goal direction a robot in conflict aims at least.
+/// How far off the goal direction a robot in conflict aims at least: to
+/// the right, or to the left behind a robot crossing from there that
+/// stands on.
 const KEEP_RIGHT_ANGLE: f64 = 15.0 * std::f64::consts::PI / 180.0;
 /// The steps by which it turns further, while a robot crossing that it
 /// gives way to is still in its way.
