@@ -8,7 +8,7 @@
 //! history and scratch buffers (so the tick path does not allocate).
 
 use crate::deadlock::{self, DeadlockBreaker, DeadlockInputs, MovingBody, MovingRobot};
-use crate::lookahead;
+use crate::lookahead::{self, Lookahead};
 use crate::objective::{self, can_contribute, ObstacleTerm, PlanningObjective, Terms, Weights};
 use crate::orca::{self, orca_step, OrcaNeighbour, OrcaRequest};
 use crate::safety::{self, Body, SafeRegion, SafetyInputs};
@@ -158,6 +158,7 @@ pub struct Decider {
     side_bodies: Vec<MovingBody>,
     neighbours: Vec<OrcaNeighbour>,
     deadlock: DeadlockBreaker,
+    lookahead: Lookahead,
     near: Near,
     /// `None`: steps are not kept. `Some(step)`: they are (see
     /// [`Decider::keep_steps`]), with the last EABC step's problem if the
@@ -389,7 +390,7 @@ impl Decider {
                     center: vector(o.center),
                     radius: o.safety,
                 });
-            lookahead::aim(position, goal, standing)
+            self.lookahead.aim(position, goal, standing)
         };
         trace!(
             tick = snapshot.tick,

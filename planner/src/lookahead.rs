@@ -11,8 +11,9 @@
 //! Aiming at the tangent from a metre away turns early and gently. Each
 //! robot of the 32-robot field driven alone (seed 1) took 82.8 ticks on
 //! average and at most 88 without it, 80.7 and 85 with it and the straight
-//! step of `step.rs` (ORCA: 83.7 and 91). EABC still chooses the step, on the paper's objective, inside the
-//! safe region; only the point it plans towards moves.
+//! step of `step.rs` (ORCA: 83.7 and 91). EABC still chooses the step, on
+//! the paper's objective, inside the safe region; only the point it plans
+//! towards moves.
 //!
 //! Only obstacles standing still count: a moving one's tangent moves with
 //! it, and the safety layer keeps the robot out of its way. Arrived robots
@@ -45,17 +46,41 @@ pub fn sight(e: &Extents) -> Sight {
     }
 }
 
-/// The point to plan towards from `position`: `goal`, or `goal` turned
-/// about the robot to the nearer edge of the security circles that the
-/// straight run meets. A circle counts if its near side is within
-/// [`LOOKAHEAD`] and nearer than the goal. Circles whose directions
-/// overlap block together (the edge of one inside another's is no way
-/// through), so the turn is to the edge of the whole blocked arc, the
-/// nearer one (the right on an exact tie, the rule of the road). The goal
-/// is kept when it lies inside a circle (there is nothing to go round) and
-/// when the edge is a quarter turn or more away (the way home is behind:
-/// that is for deadlock breaking, not for a look ahead).
-pub fn aim(
+/// The look past obstacles of one robot: its scratch list of the
+/// directions the circles block, kept between ticks so that the tick path
+/// does not allocate.
+#[derive(Clone, Debug, Default)]
+pub struct Lookahead {
+    /// Each circle's arc of directions, as angles from the goal's (left
+    /// positive).
+    arcs: Vec<(f64, f64)>,
+}
+
+impl Lookahead {
+    /// The point to plan towards from `position`: `goal`, or `goal` turned
+    /// about the robot to the nearer edge of the security circles that the
+    /// straight run meets. A circle counts if its near side is within
+    /// [`LOOKAHEAD`] and nearer than the goal. Circles whose directions
+    /// overlap block together (the edge of one inside another's is no way
+    /// through), so the turn is to the edge of the whole blocked arc, the
+    /// nearer one (the right on an exact tie, the rule of the road). The
+    /// goal is kept when it lies inside a circle (there is nothing to go
+    /// round) and when the edge is a quarter turn or more away (the way
+    /// home is behind: that is for deadlock breaking, not for a look
+    /// ahead).
+    pub fn aim(
+        &mut self,
+        position: Vector2<f64>,
+        goal: Vector2<f64>,
+        circles: impl IntoIterator<Item = Circle>,
+    ) -> Vector2<f64> {
+        self.arcs.clear();
+        aim(&mut self.arcs, position, goal, circles)
+    }
+}
+
+fn aim(
+    arcs: &mut Vec<(f64, f64)>,
     position: Vector2<f64>,
     goal: Vector2<f64>,
     circles: impl IntoIterator<Item = Circle>,
@@ -66,8 +91,6 @@ pub fn aim(
         return goal;
     }
     let heading = to_goal.y.atan2(to_goal.x);
-    // Each circle's arc of directions, as angles from the goal's (left > 0).
-    let mut arcs = Vec::new();
     for c in circles {
         if (goal - c.center).norm() <= c.radius {
             return goal;
@@ -94,7 +117,7 @@ pub fn aim(
     let mut grown = true;
     while grown {
         grown = false;
-        for &(lo, hi) in &arcs {
+        for &(lo, hi) in arcs.iter() {
             let overlaps = lo <= blocked.1 && hi >= blocked.0;
             if overlaps && (lo < blocked.0 || hi > blocked.1) {
                 blocked = (blocked.0.min(lo), blocked.1.max(hi));
@@ -122,6 +145,15 @@ fn wrap(a: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// [`Lookahead::aim`] with a fresh scratch list.
+    fn aim(
+        position: Vector2<f64>,
+        goal: Vector2<f64>,
+        circles: impl IntoIterator<Item = Circle>,
+    ) -> Vector2<f64> {
+        Lookahead::default().aim(position, goal, circles)
+    }
 
     fn circle(x: f64, y: f64, radius: f64) -> Circle {
         Circle {
@@ -154,7 +186,8 @@ mod tests {
         assert!((miss - 0.3).abs() < 1e-12, "{miss}");
         // Mirrored, the left edge.
         let m = circle(0.8, -0.1, 0.3);
-        assert!((turn(super::aim(Vector2::zeros(), GOAL, [m]), GOAL) + expected).abs() < 1e-12);
+        let mirrored = Lookahead::default().aim(Vector2::zeros(), GOAL, [m]);
+        assert!((turn(mirrored, GOAL) + expected).abs() < 1e-12);
     }
 
     #[test]
