@@ -83,6 +83,7 @@
 
 use crate::safety::SafeRegion;
 use crate::sight::{Extents, Sight};
+use crate::step::straight_step;
 use nalgebra::{Rotation2, Vector2};
 use std::collections::VecDeque;
 
@@ -396,7 +397,7 @@ impl DeadlockBreaker {
             return goal;
         }
         let turned = |angle: f64| position + Rotation2::new(angle) * to_goal;
-        if self.detour_left > 0 && way_open(inputs, to_goal, distance) {
+        if self.detour_left > 0 && way_open(inputs) {
             self.detour_left = 0;
             self.history.clear();
         }
@@ -464,12 +465,7 @@ impl DeadlockBreaker {
             }
             return turned(self.detour_turn);
         }
-        if in_conflict(inputs, to_goal, distance, to_goal, Conflicts::All) {
-            let side = if first_crosses_from_the_left(inputs, to_goal, distance) {
-                Side::Left
-            } else {
-                Side::Right
-            };
+        if let Some(side) = conflict_side(inputs, to_goal, distance) {
             return turned(give_way_angle(inputs, to_goal, distance, side));
         }
         goal
@@ -507,14 +503,11 @@ impl DeadlockBreaker {
 }
 
 /// Whether a full step (or the rest of the way) straight at the goal lies
-/// in the safe region. The point is taken a hair inside the step disk: on
-/// its rim, rounding alone would decide.
-fn way_open(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> bool {
-    let reach = inputs.step_radius.min(distance) * (1.0 - 1e-9);
-    distance > 0.0
-        && inputs
-            .region
-            .contains_point(inputs.position + to_goal * (reach / distance))
+/// in the safe region: the step the planner offers beside EABC's point
+/// ([`straight_step`], a hair inside the step disk).
+fn way_open(inputs: &DeadlockInputs) -> bool {
+    straight_step(inputs.position, inputs.goal, inputs.step_radius)
+        .is_some_and(|step| inputs.region.contains_point(step))
 }
 
 /// The courses along which deadlock breaking looks for a conflict with a
@@ -561,52 +554,80 @@ pub fn lost(body: MovingBody) -> MovingRobot {
     }
 }
 
-/// Which robots [`in_conflict`] counts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Conflicts {
-    /// Those met head-on and those crossing that this robot gives way to.
-    All,
-    /// Those crossing that this robot gives way to only.
-    Crossing,
+/// Whether this robot should give way, and to which side: driving at
+/// full speed straight at its goal (`to_goal`, of length `distance`) would
+/// bring it into contact with a moving robot within the conflict horizon,
+/// if that robot kept its course, and that robot is met head-on or is one
+/// this robot gives way to when crossing. Of two robots crossing, the one
+/// with farther to go to its goal (by more than [`PRIORITY_STEPS`] step
+/// radii) stands on: both read the same two distances from the same
+/// snapshot, so they agree, and the robot that sets the makespan is the
+/// one furthest from home. About as far as each other, both give way,
+/// sharing the avoidance. The robot stops at its goal, so the horizon ends
+/// there too: robots crossing beyond the goal are no conflict.
+///
+/// The side is the left when the first contact among the robots crossing
+/// is with one that stands on and comes from the left: the robot passes
+/// behind it. Keeping right in front of a robot crossing from the left
+/// runs alongside it, and each tick's turn right to clear it only keeps
+/// the two abreast (in the moving-obstacle crossing, seed 4, a robot was
+/// carried 1.1 m east beside the one it gave way to). A pair about as far
+/// from home both keep right: one turning left and the other right would
+/// head them straight at each other. Otherwise, and for a robot met
+/// head-on, the right. `None`: no conflict.
+fn conflict_side(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> Option<Side> {
+    let run = Run::new(inputs, to_goal, distance)?;
+    let left_of = |v: Vector2<f64>| to_goal.x * v.y - to_goal.y * v.x > 0.0;
+    let mut conflict = false;
+    // The first contact with a robot crossing: when, and whether to pass
+    // behind it on the left.
+    let mut first_crossing: Option<(f64, bool)> = None;
+    for robot in inputs.robots {
+        let head_on = run.head_on(robot);
+        if run.it_gives_way(robot) && !head_on {
+            continue;
+        }
+        let Some(t) = run.contact_time(inputs, robot, run.preferred) else {
+            continue;
+        };
+        conflict = true;
+        if !head_on && first_crossing.is_none_or(|(first, _)| t < first) {
+            let o = &robot.course;
+            let from_left = left_of(o.position - inputs.position) && left_of(-o.velocity);
+            first_crossing = Some((t, run.it_stands_on(robot) && from_left));
+        }
+    }
+    conflict.then_some(if first_crossing.is_some_and(|(_, left)| left) {
+        Side::Left
+    } else {
+        Side::Right
+    })
 }
 
-/// Whether this robot should give way: driving at full speed along `aim`
-/// (the goal direction `to_goal`, or one turned from it; both of length
-/// `distance`) would bring it into contact with a moving robot within the
-/// conflict horizon, if that robot kept its velocity, and that robot is
-/// met head-on or is one this robot gives way to when crossing. Of two
-/// robots crossing, the one with farther to go to its goal (by more than
-/// [`PRIORITY_STEPS`] step radii) stands on: both read the same two
-/// distances from the same snapshot, so they agree, and the robot that
-/// sets the makespan is the one furthest from home. About as far as each
-/// other, both give way, sharing the avoidance. The robot stops at its
-/// goal, so the horizon ends there too: robots crossing beyond the goal
-/// are no conflict.
+/// Whether driving at full speed along `aim` (the goal direction
+/// `to_goal` turned; both of length `distance`) still meets, within the
+/// conflict horizon, a robot crossing that this robot gives way to
+/// ([`conflict_side`]): what a turn to give way must clear. Robots met
+/// head-on are left out; both keep right, so the least turn does for them.
 fn in_conflict(
     inputs: &DeadlockInputs,
     to_goal: Vector2<f64>,
     distance: f64,
     aim: Vector2<f64>,
-    counted: Conflicts,
 ) -> bool {
     let Some(run) = Run::new(inputs, to_goal, distance) else {
         return false;
     };
     let aimed = aim * (run.speed / distance);
     inputs.robots.iter().any(|robot| {
-        let head_on = run.head_on(robot);
-        if run.it_gives_way(robot) && !head_on {
-            return false;
-        }
-        if head_on && counted == Conflicts::Crossing {
-            return false;
-        }
-        run.contact_time(inputs, robot, aimed).is_some()
+        !run.head_on(robot)
+            && !run.it_gives_way(robot)
+            && run.contact_time(inputs, robot, aimed).is_some()
     })
 }
 
-/// A robot's straight run at its goal, as [`in_conflict`] and
-/// [`first_crosses_from_the_left`] judge the others against it.
+/// A robot's straight run at its goal, as [`conflict_side`] and
+/// [`in_conflict`] judge the others against it.
 struct Run {
     /// m/s, full speed.
     speed: f64,
@@ -705,39 +726,6 @@ fn wedged_against(inputs: &DeadlockInputs, distance: f64) -> Option<Vector2<f64>
         .min_by(|a, b| a.norm().total_cmp(&b.norm()))
 }
 
-/// Whether the first contact on this robot's straight run, among the
-/// robots crossing that it gives way to, is with one that stands on (it
-/// is farther from home by more than the lead) coming from the left. Then
-/// the robot passes behind that one by turning left: keeping right in
-/// front of a robot crossing from the left runs alongside it, and each
-/// tick's turn right to clear it only keeps the two abreast (in the
-/// moving-obstacle crossing, seed 4, a robot was carried 1.1 m east beside
-/// the one it gave way to). A pair about as far from home both keep right,
-/// as before: one turning left and the other right would head them
-/// straight at each other.
-fn first_crosses_from_the_left(
-    inputs: &DeadlockInputs,
-    to_goal: Vector2<f64>,
-    distance: f64,
-) -> bool {
-    let Some(run) = Run::new(inputs, to_goal, distance) else {
-        return false;
-    };
-    let left_of = |v: Vector2<f64>| to_goal.x * v.y - to_goal.y * v.x > 0.0;
-    inputs
-        .robots
-        .iter()
-        .filter(|robot| !run.head_on(robot) && !run.it_gives_way(robot))
-        .filter_map(|robot| {
-            let t = run.contact_time(inputs, robot, run.preferred)?;
-            let o = &robot.course;
-            let from_left = left_of(o.position - inputs.position) && left_of(-o.velocity);
-            Some((t, run.it_stands_on(robot) && from_left))
-        })
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .is_some_and(|(_, pass_left)| pass_left)
-}
-
 /// Which way a robot giving way turns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Side {
@@ -745,7 +733,7 @@ enum Side {
     /// the right.
     Right,
     /// Behind a robot that stands on, crossing from the left
-    /// ([`first_crosses_from_the_left`]).
+    /// ([`conflict_side`]).
     Left,
 }
 
@@ -778,7 +766,7 @@ fn give_way_angle(
     };
     let (mut angle, mut aim) = (KEEP_RIGHT_ANGLE, turned(KEEP_RIGHT_ANGLE));
     for _ in 0..KEEP_RIGHT_STEPS {
-        if !in_conflict(inputs, to_goal, distance, aim, Conflicts::Crossing) {
+        if !in_conflict(inputs, to_goal, distance, aim) {
             break;
         }
         let next = angle + KEEP_RIGHT_STEP;
@@ -1418,7 +1406,7 @@ mod tests {
         let meets = |angle: f64| {
             let aim = Rotation2::new(-angle) * goal;
             let i = inputs(0, p, goal, &from_right_even, &[], &open);
-            in_conflict(&i, goal, goal.norm(), aim, Conflicts::Crossing)
+            in_conflict(&i, goal, goal.norm(), aim)
         };
         assert!(!meets(angle) && meets(angle - KEEP_RIGHT_STEP), "{angle}");
         // A body where the next step of the turn would end holds it at the
@@ -1490,7 +1478,7 @@ mod tests {
         let clears = |angle: f64| {
             let aim = Rotation2::new(angle) * goal;
             let i = inputs(0, p, goal, &robots, &[], &open);
-            !in_conflict(&i, goal, goal.norm(), aim, Conflicts::Crossing)
+            !in_conflict(&i, goal, goal.norm(), aim)
         };
         assert!(clears(left), "{left}");
         assert!(left < KEEP_RIGHT_ANGLE + 1e-9 || !clears(left - KEEP_RIGHT_STEP));

@@ -236,7 +236,11 @@ pub fn eabc_step(req: &StepRequest) -> StepResult {
 /// The point a full step (or the rest of the way) straight from `position`
 /// at `goal`, a hair inside the step disk (on its rim, rounding alone would
 /// decide whether it is in); `None` at the goal.
-fn straight_step(position: Vector2<f64>, goal: Vector2<f64>, r: f64) -> Option<Vector2<f64>> {
+pub(crate) fn straight_step(
+    position: Vector2<f64>,
+    goal: Vector2<f64>,
+    r: f64,
+) -> Option<Vector2<f64>> {
     let to_goal = goal - position;
     let distance = to_goal.norm();
     (distance > 0.0 && distance.is_finite())
