@@ -217,6 +217,16 @@ use std::collections::VecDeque;
 // and 6 runs over; a tied robot's turn search assuming the other turns as
 // far (the reciprocal search tried before) left a formation run
 // unfinished again.
+// Tried after that, none kept (the README's suite section has the
+// numbers): of a tied pair, the one that reaches the crossing of the two
+// ways sooner standing on, with or without the side rule for exact ties;
+// the side rule for ties whose ways cross near square; a tied robot's
+// turn search clearing the other's velocity only; no stall detour for a
+// robot that still moves; keep-right limits of 30 to 60 degrees; slowing
+// or holding where the keep-right step leaves the safe region. Taking the
+// moving-obstacle crossing's obstacles out one at a time put its gap on
+// the diagonal one, whose keep-out covers the first tie point as that
+// pair arrives and pushes one of them into the other's way.
 
 /// Ticks a robot wedged against another backs away (rule 4).
 const RETREAT_TICKS: u32 = 2;

@@ -307,7 +307,11 @@ impl SafeRegion {
         }
         let hard = planes.len();
         // Obstacles: the end point clears everywhere the obstacle can be
-        // within the horizon (see the module doc).
+        // within the horizon (see the module doc). The cut is tangent at
+        // the nearest point. Any line that keeps the whole inflated
+        // capsule beyond it would be as safe; choosing the one that lets
+        // the robot go farthest straight at its goal was tried and was no
+        // better over seeds 1-24 of the suite (the README has the numbers).
         for o in inputs.obstacles {
             let speed = o.velocity.norm();
             let horizon = if speed == 0.0 { 0.0 } else { horizon };
