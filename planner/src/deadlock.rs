@@ -453,8 +453,7 @@ impl DeadlockBreaker {
                 // chose, it is not cut for bringing the robot no closer,
                 // and one that ends pinned sends the next to the mirror
                 // side.
-                self.detour_turn =
-                    (to_goal.x * away.y - to_goal.y * away.x).atan2(to_goal.dot(&away));
+                self.detour_turn = to_goal.perp(&away).atan2(to_goal.dot(&away));
                 self.detour_by_road = false;
                 self.detour_along_still = true;
                 self.detour_left = self.detour_left.min(RETREAT_TICKS - 1);
@@ -587,7 +586,7 @@ pub fn lost(body: MovingBody) -> MovingRobot {
 /// head-on, the right. `None`: no conflict.
 fn conflict_side(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> Option<Side> {
     let run = Run::new(inputs, to_goal, distance)?;
-    let left_of = |v: Vector2<f64>| to_goal.x * v.y - to_goal.y * v.x > 0.0;
+    let left_of = |v: Vector2<f64>| to_goal.perp(&v) > 0.0;
     let mut conflict = false;
     // The first contact with a robot crossing: when, and whether to pass
     // behind it on the left.
@@ -825,7 +824,7 @@ fn side_weights(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> SideWeights {
         (ahead && surface < OBSTACLE_RANGE).then(|| {
             // > 0: left. Dead ahead (side 0, of either sign) favours
             // neither side.
-            let side = to_goal.x * d.y - to_goal.y * d.x;
+            let side = to_goal.perp(&d);
             let sign = if side > 0.0 {
                 1.0
             } else if side < 0.0 {
@@ -970,7 +969,7 @@ mod tests {
     /// Whether the sub-goal turns right of the goal direction from `p`.
     fn turns_right(p: Vector2<f64>, sub_goal: Vector2<f64>) -> bool {
         let (to_goal, to_sub) = (STUCK_GOAL - p, sub_goal - p);
-        to_goal.x * to_sub.y - to_goal.y * to_sub.x < 0.0
+        to_goal.perp(&to_sub) < 0.0
     }
 
     #[test]

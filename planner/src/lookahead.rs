@@ -164,7 +164,7 @@ mod tests {
 
     /// The angle from the goal direction to the aim's, left > 0.
     fn turn(aim: Vector2<f64>, goal: Vector2<f64>) -> f64 {
-        (goal.x * aim.y - goal.y * aim.x).atan2(goal.dot(&aim))
+        goal.perp(&aim).atan2(goal.dot(&aim))
     }
 
     const GOAL: Vector2<f64> = Vector2::new(5.0, 0.0);
