@@ -25,7 +25,11 @@
 //!    ORCA shares it): one passes behind the other and the other in front.
 //!    Leaving it to one of them by a side rule put all of it on one robot
 //!    of the pair, and where that robot had no room to turn (an obstacle
-//!    on its right), the pair jammed. A robot giving way to one that
+//!    on its right), the pair jammed. But where a moving obstacle's
+//!    keep-out (the safety layer's) bars one of them from its next step
+//!    home and the other is free on its course, the barred one gives way
+//!    alone: it cannot go straight anyway, and sharing put a second turn
+//!    on the free one. A robot giving way to one that
 //!    stands on and crosses from its left passes behind it by turning
 //!    left instead: keeping right in front of it runs alongside it. The
 //!    one giving way turns as far as it takes to clear the other (up to a
@@ -227,6 +231,17 @@ use std::collections::VecDeque;
 // moving-obstacle crossing's obstacles out one at a time put its gap on
 // the diagonal one, whose keep-out covers the first tie point as that
 // pair arrives and pushes one of them into the other's way.
+// Kept after that: of a tied pair, the one whose next step home a moving
+// obstacle's keep-out bars gives way alone, where the other is free on
+// the course judged (its velocity, or straight home). Over seeds 1-8 the
+// moving-obstacle crossing went from 1.05x ORCA by median (58 ticks
+// against 55.5) to 1.00x (55.5), worst seed 1.09x to 1.06x, and no other
+// row changed (none has moving obstacles); over seeds 9-16 it stayed at
+// 56 ticks (ORCA 55.5) and over 17-24 went from 58 to 55.5 (ORCA 57).
+// Judging the other robot on its way home only, not on its velocity,
+// took the row to 59.5 ticks: a robot the keep-out has already pushed
+// off its lane still moves along the edge of the keep-out, and the one
+// standing on must still clear where it goes.
 
 /// Ticks a robot wedged against another backs away (rule 4).
 const RETREAT_TICKS: u32 = 2;
@@ -299,11 +314,15 @@ pub struct DeadlockInputs<'a> {
     pub dt: f64,
     /// Clearance kept beyond the bodies, metres (the safety layer's).
     pub margin: f64,
+    /// Seconds ahead that the safety layer keeps a robot out of a moving
+    /// obstacle's way (its horizon, [`crate::safety::obstacle_horizon`]).
+    pub keep_out: f64,
     /// The other robots still moving: conflicts to keep right of, each
     /// once for each course it may keep ([`courses`]).
     pub robots: &'a [MovingRobot],
     /// Obstacles and robots that have arrived: they decide the side of a
-    /// detour (far ones are ignored).
+    /// detour (far ones are ignored), and moving obstacles the right of
+    /// way of two robots about as far from home ([`barred`]).
     pub bodies: &'a [MovingBody],
     /// This tick's safe region: a detour ends once the way is open.
     pub region: &'a SafeRegion,
@@ -315,9 +334,31 @@ pub struct DeadlockInputs<'a> {
 /// an obstacle where it will be within the horizon and the time to move
 /// aside by the clearance (see [`side_weights`]), and only within
 /// [`OBSTACLE_RANGE`] of its surface. Either also matters as a body under
-/// the end of a step turned to give way ([`give_way_angle`]). The
-/// arguments are as in [`DeadlockInputs`].
-pub fn sight(step_radius: f64, dt: f64, radius: f64, margin: f64, e: &Extents) -> Sight {
+/// the end of a step turned to give way ([`give_way_angle`]). A moving
+/// obstacle matters as well where it bars a robot in sight, or this one,
+/// from its course (the right of way of two robots about as far from
+/// home, [`barring_reach`]). The arguments are as in [`DeadlockInputs`].
+pub fn sight(
+    step_radius: f64,
+    dt: f64,
+    radius: f64,
+    margin: f64,
+    keep_out: f64,
+    e: &Extents,
+) -> Sight {
+    let near = conflict_sight(step_radius, dt, radius, margin, e);
+    let tick = step_radius.max(e.robot_speed * dt);
+    Sight {
+        obstacles: near
+            .obstacles
+            .max(barring_reach(near.robots, tick, margin, keep_out, e)),
+        ..near
+    }
+}
+
+/// [`sight`] for conflicts, detours and turns: everything but the bodies
+/// that bar a robot in sight from its course.
+fn conflict_sight(step_radius: f64, dt: f64, radius: f64, margin: f64, e: &Extents) -> Sight {
     let horizon = CONFLICT_HORIZON_TICKS * dt;
     let speed = step_radius / dt;
     let closing = speed + e.robot_speed;
@@ -325,12 +366,26 @@ pub fn sight(step_radius: f64, dt: f64, radius: f64, margin: f64, e: &Extents) -
     let clear_time = clear_time(radius, e.obstacle_radius, margin, speed);
     // Where a turned step could end on a body (give_way_angle).
     let step_end = step_radius + radius + margin;
-    Sight {
-        robots: conflict
-            .max(OBSTACLE_RANGE + e.robot_radius)
-            .max(step_end + e.robot_radius),
-        obstacles: (OBSTACLE_RANGE + e.obstacle_radius + e.obstacle_speed * (horizon + clear_time))
-            .max(step_end + e.obstacle_radius),
+    let robots = conflict
+        .max(OBSTACLE_RANGE + e.robot_radius)
+        .max(step_end + e.robot_radius);
+    let obstacles =
+        (OBSTACLE_RANGE + e.obstacle_radius + e.obstacle_speed * (horizon + clear_time))
+            .max(step_end + e.obstacle_radius);
+    Sight { robots, obstacles }
+}
+
+/// How far from the robot a moving obstacle's centre can lie and still
+/// bar a robot in sight (its centre within `robots`) from a tick along
+/// its course (at most `tick` long; [`barred_course`]), or this robot
+/// from its step home: the obstacle's body, its travel over the keep-out
+/// horizon, the margin and the robot's body beyond the tick's end. Zero
+/// where no obstacle moves.
+fn barring_reach(robots: f64, tick: f64, margin: f64, keep_out: f64, e: &Extents) -> f64 {
+    if e.obstacle_speed > 0.0 {
+        robots + tick + e.robot_radius + margin + e.obstacle_radius + e.obstacle_speed * keep_out
+    } else {
+        0.0
     }
 }
 
@@ -593,7 +648,7 @@ fn conflict_side(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) 
     let mut first_crossing: Option<(f64, bool)> = None;
     for robot in inputs.robots {
         let head_on = run.head_on(robot);
-        if run.it_gives_way(robot) && !head_on {
+        if run.it_gives_way(inputs, robot) && !head_on {
             continue;
         }
         let Some(t) = run.contact_time(inputs, robot, run.preferred) else {
@@ -603,7 +658,7 @@ fn conflict_side(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) 
         if !head_on && first_crossing.is_none_or(|(first, _)| t < first) {
             let o = &robot.course;
             let from_left = left_of(o.position - inputs.position) && left_of(-o.velocity);
-            first_crossing = Some((t, run.it_stands_on(robot) && from_left));
+            first_crossing = Some((t, run.it_stands_on(inputs, robot) && from_left));
         }
     }
     conflict.then_some(if first_crossing.is_some_and(|(_, left)| left) {
@@ -630,9 +685,38 @@ fn in_conflict(
     let aimed = aim * (run.speed / distance);
     inputs.robots.iter().any(|robot| {
         !run.head_on(robot)
-            && !run.it_gives_way(robot)
+            && !run.it_gives_way(inputs, robot)
             && run.contact_time(inputs, robot, aimed).is_some()
     })
+}
+
+/// Whether a tick at `velocity` from `position` ends where the safety
+/// layer keeps a robot of body `radius` out: within the bodies and the
+/// margin of the way a moving obstacle sweeps over the layer's horizon
+/// if it keeps its velocity (the layer also knows where the obstacle's
+/// course turns; this decides a right of way, not the guarantee).
+fn barred(
+    inputs: &DeadlockInputs,
+    position: Vector2<f64>,
+    velocity: Vector2<f64>,
+    radius: f64,
+) -> bool {
+    let end = position + velocity * inputs.dt;
+    inputs.bodies.iter().any(|b| {
+        let sweep = b.velocity * inputs.keep_out;
+        let sweep2 = sweep.norm_squared();
+        if sweep2 <= 0.0 || sweep2.is_nan() {
+            return false; // standing bodies bar no way here
+        }
+        let along = ((end - b.position).dot(&sweep) / sweep2).clamp(0.0, 1.0);
+        (b.position + sweep * along - end).norm() < b.radius + radius + inputs.margin
+    })
+}
+
+/// [`barred`] for a tick of another robot along its course.
+fn barred_course(inputs: &DeadlockInputs, robot: &MovingRobot) -> bool {
+    let o = &robot.course;
+    barred(inputs, o.position, o.velocity, o.radius)
 }
 
 /// A robot's straight run at its goal, as [`conflict_side`] and
@@ -649,6 +733,9 @@ struct Run {
     /// Metres: how much farther from home than this robot another robot
     /// must be to stand on.
     priority: f64,
+    /// Whether a moving obstacle's keep-out bars this robot's next step
+    /// home ([`barred`]).
+    barred: bool,
 }
 
 impl Run {
@@ -659,12 +746,15 @@ impl Run {
             return None;
         }
         let speed = inputs.step_radius / inputs.dt;
+        // As the others see this robot's way home ([`courses`]).
+        let home = to_goal * (speed.min(distance / inputs.dt) / distance);
         Some(Self {
             speed,
             preferred: to_goal * (speed / distance),
             horizon: (CONFLICT_HORIZON_TICKS * inputs.dt).min(distance / speed),
             distance,
             priority: PRIORITY_STEPS * inputs.step_radius,
+            barred: barred(inputs, inputs.position, home, inputs.radius),
         })
     }
 
@@ -674,15 +764,26 @@ impl Run {
     }
 
     /// Only a robot nearer home by more than the lead gives way to this
-    /// one; about as far from home, both give way.
-    fn it_gives_way(&self, robot: &MovingRobot) -> bool {
+    /// one, or one about as far from home that a moving obstacle bars
+    /// from its course ([`barred_course`]) while this one's next step
+    /// home is free; otherwise both give way.
+    fn it_gives_way(&self, inputs: &DeadlockInputs, robot: &MovingRobot) -> bool {
         self.distance > robot.to_go + self.priority
+            || (self.about_as_far(robot) && !self.barred && barred_course(inputs, robot))
     }
 
     /// Whether `robot` stands on and this one alone gives way: it is
-    /// farther from home by more than the lead.
-    fn it_stands_on(&self, robot: &MovingRobot) -> bool {
+    /// farther from home by more than the lead, or about as far and free
+    /// on its course while a moving obstacle bars this one's next step
+    /// home.
+    fn it_stands_on(&self, inputs: &DeadlockInputs, robot: &MovingRobot) -> bool {
         robot.to_go > self.distance + self.priority
+            || (self.about_as_far(robot) && self.barred && !barred_course(inputs, robot))
+    }
+
+    /// Within the lead of each other's distance from home.
+    fn about_as_far(&self, robot: &MovingRobot) -> bool {
+        (self.distance - robot.to_go).abs() <= self.priority
     }
 
     /// Seconds to the predicted contact with `robot` on its course while
@@ -901,6 +1002,7 @@ mod tests {
             step_radius: R,
             dt: 1.0,
             margin: 0.01,
+            keep_out: 4.0,
             robots,
             bodies,
             region,
@@ -1315,7 +1417,7 @@ mod tests {
                 sub_goal.y > 0.0
             };
             let range = OBSTACLE_RANGE + e.robot_radius;
-            let reach = sight(R, dt, 0.1, 0.01, &e);
+            let reach = conflict_sight(R, dt, 0.1, 0.01, &e);
             for (scale, inside) in [(1.0 - 1e-7, true), (1.0 + 1e-7, false)] {
                 if reach.robots > range {
                     conflicts += 1;
@@ -1440,6 +1542,136 @@ mod tests {
             radius: 0.1,
         };
         assert_ne!(sub_goal(&[oncoming]), goal);
+    }
+
+    /// A moving obstacle crossing at `at` towards +y, its keep-out
+    /// (4 ticks of travel at 0.07 m/s, the inputs' `keep_out`) reaching
+    /// 0.28 m ahead of it.
+    fn crossing_obstacle(at: Vector2<f64>) -> MovingBody {
+        MovingBody {
+            position: at,
+            velocity: Vector2::new(0.0, 0.07),
+            radius: 0.25,
+        }
+    }
+
+    #[test]
+    fn of_two_crossing_robots_as_far_from_home_the_one_a_moving_obstacle_bars_gives_way() {
+        let p = Vector2::zeros();
+        let goal = Vector2::new(10.0, 0.0);
+        let open = region(p, &[]);
+        // Square across from the right, as far from home: a conflict
+        // about 4 ticks on (the tests above).
+        let other = MovingBody {
+            position: Vector2::new(0.6, -0.6),
+            velocity: Vector2::new(0.0, R),
+            radius: 0.1,
+        };
+        let robots = moving(&[other], goal.norm());
+        let sub_goal = |bodies: &[MovingBody]| {
+            DeadlockBreaker::new().goal(&inputs(0, p, goal, &robots, bodies, &open))
+        };
+        // Free, both give way (keep right).
+        assert!(turns_right(p, sub_goal(&[])));
+        // An obstacle below the other's next step, its keep-out reaching
+        // over it: that robot cannot keep its course, so this one stands
+        // on. 0.3 m lower its keep-out falls short, and both give way.
+        let under_other = other.position + Vector2::new(0.0, R - 0.5);
+        assert!(barred(
+            &inputs(0, p, goal, &[], &[crossing_obstacle(under_other)], &open),
+            other.position,
+            other.velocity,
+            0.1
+        ));
+        assert_eq!(sub_goal(&[crossing_obstacle(under_other)]), goal);
+        let short = crossing_obstacle(under_other - Vector2::new(0.0, 0.3));
+        assert!(turns_right(p, sub_goal(&[short])));
+        // An obstacle across this robot's next step home instead: this one
+        // gives way, and the other stands on (it turns behind it, to the
+        // right).
+        let under_mine = [crossing_obstacle(Vector2::new(R, -0.5))];
+        let g = sub_goal(&under_mine);
+        assert!(turns_right(p, g), "{g:?}");
+        let i = inputs(0, p, goal, &robots, &under_mine, &open);
+        let run = Run::new(&i, goal, goal.norm()).unwrap();
+        assert!(run.barred && run.it_stands_on(&i, &robots[0]));
+        assert!(!run.it_gives_way(&i, &robots[0]));
+        // Both barred: both give way again; standing bodies bar nothing.
+        let both = [under_mine[0], crossing_obstacle(under_other)];
+        let i = inputs(0, p, goal, &robots, &both, &open);
+        let run = Run::new(&i, goal, goal.norm()).unwrap();
+        assert!(!run.it_stands_on(&i, &robots[0]) && !run.it_gives_way(&i, &robots[0]));
+        let standing = MovingBody {
+            velocity: Vector2::zeros(),
+            ..crossing_obstacle(under_other)
+        };
+        assert!(turns_right(p, sub_goal(&[standing])));
+        // A lead of more than two step radii decides as before.
+        let nearer = moving(&[other], goal.norm() - PRIORITY_STEPS * R - 0.01);
+        let i = inputs(0, p, goal, &nearer, &under_mine, &open);
+        assert_eq!(DeadlockBreaker::new().goal(&i), goal);
+    }
+
+    /// The reach of [`barring_reach`] is sharp: a robot at the edge of the
+    /// robots' sight, a tick along its course away from this one, is
+    /// barred by an obstacle heading at that tick's end from just inside
+    /// the reach, and not from just beyond.
+    #[test]
+    fn a_barring_obstacle_is_in_sight() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let p = Vector2::zeros();
+        let open = region(p, &[]);
+        for _ in 0..400 {
+            let dt = rng.gen_range(0.05..3.0);
+            let keep_out = rng.gen_range(0.0..6.0);
+            let e = Extents {
+                robot_radius: rng.gen_range(0.0..0.5),
+                robot_speed: rng.gen_range(0.0..0.5),
+                obstacle_radius: rng.gen_range(0.0..0.5),
+                obstacle_safety: rng.gen_range(0.0..2.0),
+                obstacle_speed: rng.gen_range(0.01..0.5),
+            };
+            let margin = 0.01;
+            let reach = sight(R, dt, 0.1, margin, keep_out, &e);
+            let away = Vector2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)).normalize();
+            // The longest tick along a course: home at full speed, or
+            // the fastest robot's velocity.
+            let tick = R.max(e.robot_speed * dt);
+            let far = barring_reach(reach.robots, tick, margin, keep_out, &e);
+            assert!(reach.obstacles >= far);
+            let robot = MovingBody {
+                position: away * reach.robots,
+                velocity: away * (tick / dt),
+                radius: e.robot_radius,
+            };
+            let i = DeadlockInputs {
+                dt,
+                keep_out,
+                margin,
+                ..inputs(0, p, Vector2::new(100.0, 0.0), &[], &[], &open)
+            };
+            for (scale, inside) in [(1.0 - 1e-7, true), (1.0 + 1e-7, false)] {
+                let obstacle = [MovingBody {
+                    position: away * far * scale,
+                    velocity: -away * e.obstacle_speed,
+                    radius: e.obstacle_radius,
+                }];
+                let i = DeadlockInputs {
+                    bodies: &obstacle,
+                    ..i
+                };
+                let robots = [MovingRobot {
+                    course: robot,
+                    to_go: 1.0,
+                }];
+                assert_eq!(
+                    barred_course(&i, &robots[0]),
+                    inside,
+                    "{robot:?} {obstacle:?}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -104,7 +104,14 @@ impl Near {
             Method::Eabc { safe: false } => objective,
             Method::Eabc { safe: true } => objective
                 .or(safety::sight(r, radius, margin, s.dt, s.turn_around, e))
-                .or(deadlock::sight(r, s.dt, radius, margin, e))
+                .or(deadlock::sight(
+                    r,
+                    s.dt,
+                    radius,
+                    margin,
+                    safety::obstacle_horizon(s.dt, s.turn_around),
+                    e,
+                ))
                 .or(lookahead::sight(e)),
             Method::Orca => {
                 objective.or(orca::sight(r, s.dt, s.orca_time_horizon, radius, margin, e))
@@ -375,6 +382,7 @@ impl Decider {
             step_radius: s.step_radius,
             dt: s.dt,
             margin: s.safety_margin,
+            keep_out: safety::obstacle_horizon(s.dt, s.turn_around),
             robots: &self.moving_robots,
             bodies: &self.side_bodies,
             region,

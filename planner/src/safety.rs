@@ -197,7 +197,7 @@ fn obstacle_reach(
 
 /// How far a moving obstacle's keep-out reaches ahead of it: the horizon
 /// of [`SafeRegion::new`], seconds.
-fn obstacle_horizon(dt: f64, turn_around: f64) -> f64 {
+pub fn obstacle_horizon(dt: f64, turn_around: f64) -> f64 {
     (2.0 + LEAD_TICKS) * dt.max(0.0) + turn_around.max(0.0)
 }
 
