@@ -85,7 +85,7 @@
 //! restarted planner starts with an empty history and needs a full window
 //! before it detects a stall.
 
-use crate::safety::SafeRegion;
+use crate::safety::{nearest_on_sweep, SafeRegion};
 use crate::sight::{Extents, Sight};
 use crate::step::straight_step;
 use nalgebra::{Rotation2, Vector2};
@@ -708,8 +708,7 @@ fn barred(
         if sweep2 <= 0.0 || sweep2.is_nan() {
             return false; // standing bodies bar no way here
         }
-        let along = ((end - b.position).dot(&sweep) / sweep2).clamp(0.0, 1.0);
-        (b.position + sweep * along - end).norm() < b.radius + radius + inputs.margin
+        (nearest_on_sweep(b.position, sweep, end) - end).norm() < b.radius + radius + inputs.margin
     })
 }
 

@@ -321,12 +321,7 @@ impl SafeRegion {
             let sweep = o.velocity * known;
             let sweep2 = sweep.norm_squared();
             let keep = o.radius + speed * (horizon - known) + inputs.radius + inputs.margin;
-            let along = if sweep2 > 0.0 {
-                ((p - o.center).dot(&sweep) / sweep2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let d = o.center + sweep * along - p;
+            let d = nearest_on_sweep(o.center, sweep, p) - p;
             let l = d.norm();
             let (normal, distance) = if l >= 1e-12 {
                 (d / l, l)
@@ -476,6 +471,23 @@ impl SafeRegion {
         }
         s
     }
+}
+
+/// The point of the segment that `start` sweeps along `sweep` nearest to
+/// `point`: where a moving obstacle's path over the horizon comes closest
+/// to it. The start itself for a sweep of no length.
+pub(crate) fn nearest_on_sweep(
+    start: Vector2<f64>,
+    sweep: Vector2<f64>,
+    point: Vector2<f64>,
+) -> Vector2<f64> {
+    let sweep2 = sweep.norm_squared();
+    let along = if sweep2 > 0.0 {
+        ((point - start).dot(&sweep) / sweep2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    start + sweep * along
 }
 
 /// The boundary of robot i's cell towards robot `o` at offset `d` (from i
