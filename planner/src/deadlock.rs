@@ -648,7 +648,8 @@ fn conflict_side(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) 
     let mut first_crossing: Option<(f64, bool)> = None;
     for robot in inputs.robots {
         let head_on = run.head_on(robot);
-        if run.it_gives_way(inputs, robot) && !head_on {
+        let way = run.right_of_way(inputs, robot);
+        if way == RightOfWay::Mine && !head_on {
             continue;
         }
         let Some(t) = run.contact_time(inputs, robot, run.preferred) else {
@@ -658,35 +659,13 @@ fn conflict_side(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) 
         if !head_on && first_crossing.is_none_or(|(first, _)| t < first) {
             let o = &robot.course;
             let from_left = left_of(o.position - inputs.position) && left_of(-o.velocity);
-            first_crossing = Some((t, run.it_stands_on(inputs, robot) && from_left));
+            first_crossing = Some((t, way == RightOfWay::Theirs && from_left));
         }
     }
     conflict.then_some(if first_crossing.is_some_and(|(_, left)| left) {
         Side::Left
     } else {
         Side::Right
-    })
-}
-
-/// Whether driving at full speed along `aim` (the goal direction
-/// `to_goal` turned; both of length `distance`) still meets, within the
-/// conflict horizon, a robot crossing that this robot gives way to
-/// ([`conflict_side`]): what a turn to give way must clear. Robots met
-/// head-on are left out; both keep right, so the least turn does for them.
-fn in_conflict(
-    inputs: &DeadlockInputs,
-    to_goal: Vector2<f64>,
-    distance: f64,
-    aim: Vector2<f64>,
-) -> bool {
-    let Some(run) = Run::new(inputs, to_goal, distance) else {
-        return false;
-    };
-    let aimed = aim * (run.speed / distance);
-    inputs.robots.iter().any(|robot| {
-        !run.head_on(robot)
-            && !run.it_gives_way(inputs, robot)
-            && run.contact_time(inputs, robot, aimed).is_some()
     })
 }
 
@@ -718,8 +697,19 @@ fn barred_course(inputs: &DeadlockInputs, robot: &MovingRobot) -> bool {
     barred(inputs, o.position, o.velocity, o.radius)
 }
 
+/// Of two robots crossing, which stands on ([`Run::right_of_way`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum RightOfWay {
+    /// This robot stands on; the other gives way.
+    Mine,
+    /// The other stands on; this robot gives way alone.
+    Theirs,
+    /// Both give way.
+    Shared,
+}
+
 /// A robot's straight run at its goal, as [`conflict_side`] and
-/// [`in_conflict`] judge the others against it.
+/// [`Run::meets_crossing`] judge the others against it.
 struct Run {
     /// m/s, full speed.
     speed: f64,
@@ -762,27 +752,40 @@ impl Run {
         v.dot(&self.preferred) <= HEAD_ON_COS * v.norm() * self.speed
     }
 
-    /// Only a robot nearer home by more than the lead gives way to this
-    /// one, or one about as far from home that a moving obstacle bars
-    /// from its course ([`barred_course`]) while this one's next step
-    /// home is free; otherwise both give way.
-    fn it_gives_way(&self, inputs: &DeadlockInputs, robot: &MovingRobot) -> bool {
-        self.distance > robot.to_go + self.priority
-            || (self.about_as_far(robot) && !self.barred && barred_course(inputs, robot))
+    /// Which of this robot and `robot`, crossing, stands on. The one
+    /// farther from home by more than the lead; about as far from home,
+    /// the one free to go on while a moving obstacle bars the other (this
+    /// one on its next step home, the other on its course,
+    /// [`barred_course`]); otherwise neither, and both give way.
+    fn right_of_way(&self, inputs: &DeadlockInputs, robot: &MovingRobot) -> RightOfWay {
+        if self.distance > robot.to_go + self.priority {
+            RightOfWay::Mine
+        } else if robot.to_go > self.distance + self.priority {
+            RightOfWay::Theirs
+        } else if robot.to_go.is_nan() {
+            RightOfWay::Shared // no distance to compare
+        } else {
+            match (self.barred, barred_course(inputs, robot)) {
+                (false, true) => RightOfWay::Mine,
+                (true, false) => RightOfWay::Theirs,
+                _ => RightOfWay::Shared,
+            }
+        }
     }
 
-    /// Whether `robot` stands on and this one alone gives way: it is
-    /// farther from home by more than the lead, or about as far and free
-    /// on its course while a moving obstacle bars this one's next step
-    /// home.
-    fn it_stands_on(&self, inputs: &DeadlockInputs, robot: &MovingRobot) -> bool {
-        robot.to_go > self.distance + self.priority
-            || (self.about_as_far(robot) && self.barred && !barred_course(inputs, robot))
-    }
-
-    /// Within the lead of each other's distance from home.
-    fn about_as_far(&self, robot: &MovingRobot) -> bool {
-        (self.distance - robot.to_go).abs() <= self.priority
+    /// Whether driving at full speed along `aim` (the goal direction
+    /// turned, of the run's length) still meets, within the conflict
+    /// horizon, a robot crossing that this robot gives way to
+    /// ([`conflict_side`]): what a turn to give way must clear. Robots met
+    /// head-on are left out; both keep right, so the least turn does for
+    /// them.
+    fn meets_crossing(&self, inputs: &DeadlockInputs, aim: Vector2<f64>) -> bool {
+        let aimed = aim * (self.speed / self.distance);
+        inputs.robots.iter().any(|robot| {
+            !self.head_on(robot)
+                && self.right_of_way(inputs, robot) != RightOfWay::Mine
+                && self.contact_time(inputs, robot, aimed).is_some()
+        })
     }
 
     /// Seconds to the predicted contact with `robot` on its course while
@@ -873,9 +876,12 @@ fn give_way_angle(
             .iter()
             .any(|b| (b.position - end).norm() < b.radius + inputs.radius + inputs.margin)
     };
+    // One run for every turn tried: its right of way reads the bodies.
+    let run = Run::new(inputs, to_goal, distance);
+    let meets = |aim: Vector2<f64>| run.as_ref().is_some_and(|r| r.meets_crossing(inputs, aim));
     let (mut angle, mut aim) = (KEEP_RIGHT_ANGLE, turned(KEEP_RIGHT_ANGLE));
     for _ in 0..KEEP_RIGHT_STEPS {
-        if !in_conflict(inputs, to_goal, distance, aim) {
+        if !meets(aim) {
             break;
         }
         let next = angle + KEEP_RIGHT_STEP;
@@ -1516,7 +1522,8 @@ mod tests {
         let meets = |angle: f64| {
             let aim = Rotation2::new(-angle) * goal;
             let i = inputs(0, p, goal, &from_right_even, &[], &open);
-            in_conflict(&i, goal, goal.norm(), aim)
+            let run = Run::new(&i, goal, goal.norm()).unwrap();
+            run.meets_crossing(&i, aim)
         };
         assert!(!meets(angle) && meets(angle - KEEP_RIGHT_STEP), "{angle}");
         // A body where the next step of the turn would end holds it at the
@@ -1593,13 +1600,12 @@ mod tests {
         assert!(turns_right(p, g), "{g:?}");
         let i = inputs(0, p, goal, &robots, &under_mine, &open);
         let run = Run::new(&i, goal, goal.norm()).unwrap();
-        assert!(run.barred && run.it_stands_on(&i, &robots[0]));
-        assert!(!run.it_gives_way(&i, &robots[0]));
+        assert!(run.barred && run.right_of_way(&i, &robots[0]) == RightOfWay::Theirs);
         // Both barred: both give way again; standing bodies bar nothing.
         let both = [under_mine[0], crossing_obstacle(under_other)];
         let i = inputs(0, p, goal, &robots, &both, &open);
         let run = Run::new(&i, goal, goal.norm()).unwrap();
-        assert!(!run.it_stands_on(&i, &robots[0]) && !run.it_gives_way(&i, &robots[0]));
+        assert_eq!(run.right_of_way(&i, &robots[0]), RightOfWay::Shared);
         let standing = MovingBody {
             velocity: Vector2::zeros(),
             ..crossing_obstacle(under_other)
@@ -1718,7 +1724,8 @@ mod tests {
         let clears = |angle: f64| {
             let aim = Rotation2::new(angle) * goal;
             let i = inputs(0, p, goal, &robots, &[], &open);
-            !in_conflict(&i, goal, goal.norm(), aim)
+            let run = Run::new(&i, goal, goal.norm()).unwrap();
+            !run.meets_crossing(&i, aim)
         };
         assert!(clears(left), "{left}");
         assert!(left < KEEP_RIGHT_ANGLE + 1e-9 || !clears(left - KEEP_RIGHT_STEP));
