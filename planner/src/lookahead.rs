@@ -64,8 +64,8 @@ impl Lookahead {
     /// overlap block together (the edge of one inside another's is no way
     /// through), so the turn is to the edge of the whole blocked arc, the
     /// nearer one (the right on an exact tie, the rule of the road). The
-    /// goal is kept when it lies inside a circle (there is nothing to go
-    /// round) and when the edge is a quarter turn or more away (the way
+    /// goal is kept when it lies inside a circle that counts (there is
+    /// nothing to go round) and when the edge is a quarter turn or more away (the way
     /// home is behind: that is for deadlock breaking, not for a look
     /// ahead).
     pub fn aim(
@@ -92,14 +92,17 @@ fn aim(
     }
     let heading = to_goal.y.atan2(to_goal.x);
     for c in circles {
-        if (goal - c.center).norm() <= c.radius {
-            return goal;
-        }
         let rel = c.center - position;
         let d = rel.norm();
         let near_side = d - c.radius;
         if !(near_side <= LOOKAHEAD && near_side <= distance) {
             continue;
+        }
+        // Only a circle within the look ahead keeps the goal: one farther
+        // is beyond what the planner reads (`sight`), and a goal inside it
+        // is no reason not to go round the circles in the way now.
+        if (goal - c.center).norm() <= c.radius {
+            return goal;
         }
         // Inside the circle, half of all directions lead deeper in.
         let half = if d <= c.radius {
@@ -221,8 +224,28 @@ mod tests {
         assert_eq!(aim(p, near_goal, [circle(0.8, 0.0, 0.3)]), near_goal);
         // Around the goal itself: nothing to go round.
         assert_eq!(aim(p, GOAL, [circle(5.1, 0.0, 0.3)]), GOAL);
+        // Around a goal near enough to look past, with one in the way.
+        let near_goal = Vector2::new(1.2, 0.0);
+        let across = circle(0.5, 0.05, 0.2);
+        assert_eq!(
+            aim(p, near_goal, [across, circle(1.3, 0.0, 0.3)]),
+            near_goal
+        );
         // At the goal.
         assert_eq!(aim(GOAL, GOAL, [circle(5.5, 0.0, 0.3)]), GOAL);
+    }
+
+    /// A circle holding the goal but beyond the look ahead is beyond what
+    /// the planner reads: it changes nothing, so the circle in the way is
+    /// still passed along its tangent.
+    #[test]
+    fn a_far_circle_around_the_goal_changes_nothing() {
+        let across = circle(0.8, 0.1, 0.3);
+        let around_goal = circle(5.1, 0.0, 0.3);
+        let alone = aim(Vector2::zeros(), GOAL, [across]);
+        assert_ne!(alone, GOAL);
+        assert_eq!(aim(Vector2::zeros(), GOAL, [around_goal, across]), alone);
+        assert_eq!(aim(Vector2::zeros(), GOAL, [across, around_goal]), alone);
     }
 
     #[test]
