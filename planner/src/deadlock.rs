@@ -330,14 +330,15 @@ pub struct DeadlockInputs<'a> {
 
 /// How far from the robot a centre can lie and still matter to deadlock
 /// breaking. A robot matters as a conflict (contact within the horizon,
-/// both at most at their speeds) or, arrived, as a body beside a detour;
-/// an obstacle where it will be within the horizon and the time to move
-/// aside by the clearance (see [`side_weights`]), and only within
-/// [`OBSTACLE_RANGE`] of its surface. Either also matters as a body under
-/// the end of a step turned to give way ([`give_way_angle`]). A moving
-/// obstacle matters as well where it bars a robot in sight, or this one,
-/// from its course (the right of way of two robots about as far from
-/// home, [`barring_reach`]). The arguments are as in [`DeadlockInputs`].
+/// on its velocity or on its way home at full speed, [`courses`]) or,
+/// arrived, as a body beside a detour; an obstacle where it will be
+/// within the horizon and the time to move aside by the clearance (see
+/// [`side_weights`]), and only within [`OBSTACLE_RANGE`] of its surface.
+/// Either also matters as a body under the end of a step turned to give
+/// way ([`give_way_angle`]). A moving obstacle matters as well where it
+/// bars a robot in sight, or this one, from its course (the right of way
+/// of two robots about as far from home, [`barring_reach`]). The
+/// arguments are as in [`DeadlockInputs`].
 pub fn sight(
     step_radius: f64,
     dt: f64,
@@ -361,7 +362,9 @@ pub fn sight(
 fn conflict_sight(step_radius: f64, dt: f64, radius: f64, margin: f64, e: &Extents) -> Sight {
     let horizon = CONFLICT_HORIZON_TICKS * dt;
     let speed = step_radius / dt;
-    let closing = speed + e.robot_speed;
+    // The others' courses: their velocity, and home at full speed however
+    // slowly they move now ([`courses`]; at the start, every robot stands).
+    let closing = speed + e.robot_speed.max(speed);
     let conflict = radius + e.robot_radius + margin + closing * horizon;
     let clear_time = clear_time(radius, e.obstacle_radius, margin, speed);
     // Where a turned step could end on a body (give_way_angle).
@@ -1373,10 +1376,11 @@ mod tests {
         assert!(-0.2 + 0.07 * reach_time < 0.0);
     }
 
-    /// The sights are sharp. Just inside them, a robot heading straight
-    /// at this one is a conflict, and an arrived robot or an obstacle
-    /// (heading at the robot at its speed) on the right turns a detour
-    /// left; just beyond, each counts for nothing.
+    /// The sights are sharp. Just inside them, a robot whose way home
+    /// heads straight at this one is a conflict, and an obstacle (heading
+    /// at the robot at its speed) on the right turns a detour left; just
+    /// beyond, each counts for nothing. An arrived robot turns a detour
+    /// within its own range, which the robots' sight covers.
     #[test]
     fn the_sights_are_where_bodies_start_to_count() {
         use rand::{Rng, SeedableRng};
@@ -1386,11 +1390,10 @@ mod tests {
         let goal = Vector2::new(100.0, 0.0);
         let (open, blocked) = (region(p, &[]), region(p, &[blocker_ahead(p)]));
         let right = Vector2::new(0.7, -0.7).normalize();
-        let (mut conflicts, mut sides) = (0, 0);
         for _ in 0..400 {
             let dt = rng.gen_range(0.05..3.0);
-            // The largest of each, and so the probes'; slow robots too, for
-            // which the conflict reach is the shorter.
+            // The largest of each, and so the probes'; slow robots too,
+            // whose way home is the faster of their courses.
             let e = Extents {
                 robot_radius: rng.gen_range(0.0..0.5),
                 robot_speed: [rng.gen_range(0.0..0.02), rng.gen_range(0.0..0.5)]
@@ -1400,12 +1403,10 @@ mod tests {
                 obstacle_speed: rng.gen_range(0.0..0.5),
             };
 
-            let keeps_right = |robot: MovingBody| {
-                // As far from home as this one: both give way.
-                let robots = moving(&[robot], goal.norm());
+            let keeps_right = |robots: &[MovingRobot]| {
                 let sub_goal = DeadlockBreaker::new().goal(&DeadlockInputs {
                     dt,
-                    ..inputs(0, p, goal, &robots, &[], &open)
+                    ..inputs(0, p, goal, robots, &[], &open)
                 });
                 sub_goal != goal
             };
@@ -1423,24 +1424,26 @@ mod tests {
             };
             let range = OBSTACLE_RANGE + e.robot_radius;
             let reach = conflict_sight(R, dt, 0.1, 0.01, &e);
+            // A robot's way home, at full speed, reaches farther than an
+            // arrived robot matters to a detour's side.
+            assert!(reach.robots > range, "{reach:?}, dt {dt}");
             for (scale, inside) in [(1.0 - 1e-7, true), (1.0 + 1e-7, false)] {
-                if reach.robots > range {
-                    conflicts += 1;
-                    let head_on = MovingBody {
-                        position: Vector2::new(reach.robots * scale, 0.0),
-                        velocity: Vector2::new(-e.robot_speed, 0.0),
-                        radius: e.robot_radius,
-                    };
-                    assert_eq!(keeps_right(head_on), inside, "{head_on:?}, dt {dt}");
-                } else {
-                    sides += 1;
-                    let arrived = MovingBody {
-                        position: right * reach.robots * scale,
-                        velocity: Vector2::zeros(),
-                        radius: e.robot_radius,
-                    };
-                    assert_eq!(detours_left(arrived), inside, "{arrived:?}, dt {dt}");
-                }
+                let head_on = MovingBody {
+                    position: Vector2::new(reach.robots * scale, 0.0),
+                    velocity: Vector2::new(-e.robot_speed, 0.0),
+                    radius: e.robot_radius,
+                };
+                // Its goal far behind this robot: its way home heads
+                // straight at it at full speed, however slowly it moves
+                // now, and the faster of its courses decides.
+                let robots = courses(head_on, -goal, R, dt);
+                assert_eq!(keeps_right(&robots), inside, "{head_on:?}, dt {dt}");
+                let arrived = MovingBody {
+                    position: right * range * scale,
+                    velocity: Vector2::zeros(),
+                    radius: e.robot_radius,
+                };
+                assert_eq!(detours_left(arrived), inside, "{arrived:?}, dt {dt}");
                 let oncoming = MovingBody {
                     position: right * reach.obstacles * scale,
                     velocity: -right * e.obstacle_speed,
@@ -1449,7 +1452,6 @@ mod tests {
                 assert_eq!(detours_left(oncoming), inside, "{oncoming:?}, dt {dt}");
             }
         }
-        assert!(conflicts > 100 && sides > 100, "{conflicts} {sides}");
     }
 
     #[test]

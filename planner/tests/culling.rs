@@ -14,6 +14,8 @@ use shared::{
 };
 
 const ROBOTS: usize = 500;
+/// The fraction of full speed every robot keeps in a slow snapshot.
+const SLOW: f64 = 0.3;
 
 fn settings(
     rng: &mut ChaCha8Rng,
@@ -96,13 +98,16 @@ fn snapshot_parts(
 /// puts on its way a few bodies heading straight at it (robots at full
 /// speed, obstacles some fast) from anywhere up to `far`: those just
 /// inside what a module sees are where a reach too short would show.
-/// (Each module's own tests hold its sight sharp; this holds the grids
-/// and their use.)
+/// With `slow`, the robots there move slowly but head home through robot
+/// 0, so their way home, at full speed, is what reaches it. (Each
+/// module's own tests hold its sight sharp; this holds the grids and
+/// their use.)
 fn add_probes(
     rng: &mut ChaCha8Rng,
     side: f64,
     dt: f64,
     far: f64,
+    slow: bool,
     robots: &mut [RobotState],
     obstacles: &mut Vec<ObstacleState>,
 ) {
@@ -139,7 +144,11 @@ fn add_probes(
     let count = rng.gen_range(1..=2);
     for robot in robots.iter_mut().skip(1).take(count) {
         robot.position = on_the_way(rng, far);
-        robot.velocity = [-ahead[0] * max_speed, -ahead[1] * max_speed];
+        let speed = if slow { SLOW * max_speed } else { max_speed };
+        robot.velocity = [-ahead[0] * speed, -ahead[1] * speed];
+        if slow {
+            robot.goal = [centre[0] - ahead[0] * 50.0, centre[1] - ahead[1] * 50.0];
+        }
         // The largest, so that it matters as far as the reach goes.
         robot.radius = 0.2;
         robot.status = RobotStatus::Moving as u32;
@@ -192,6 +201,81 @@ fn same(a: &Decision, b: &Decision) -> bool {
     bits(a) == bits(b) && a.evaluations == b.evaluations
 }
 
+/// One case: a snapshot for each method, its decisions through the grid
+/// and over every body compared for a few robots, tick by tick. With
+/// `slow`, every robot moves at a fraction of full speed, as at the
+/// start of a run (when all stand).
+fn check(rng: &mut ChaCha8Rng, dense: bool, broken: bool, slow: bool) -> Result<(), TestCaseError> {
+    for (algorithm, safety, method) in [
+        (
+            PlannerAlgorithm::Eabc,
+            SafetyLayer::None,
+            Method::Eabc { safe: false },
+        ),
+        (
+            PlannerAlgorithm::Eabc,
+            SafetyLayer::Bvc,
+            Method::Eabc { safe: true },
+        ),
+        (PlannerAlgorithm::Orca, SafetyLayer::Bvc, Method::Orca),
+    ] {
+        let s = settings(rng, algorithm, safety);
+        let side = if dense { 8.0 } else { 25.0 };
+        let (mut robots, mut obstacles) = snapshot_parts(rng, side, s.dt);
+        if slow {
+            for robot in &mut robots {
+                robot.velocity = robot.velocity.map(|v| v * SLOW);
+            }
+        }
+        // ORCA's horizon reaches farther than the other modules.
+        let far = if method == Method::Orca { 7.0 } else { 3.0 };
+        add_probes(rng, side, s.dt, far, slow, &mut robots, &mut obstacles);
+        if broken {
+            break_one(rng, &mut robots, &mut obstacles);
+        }
+        let mut header = WorldHeader {
+            planner: s,
+            ..WorldHeader::default()
+        };
+        // Cells as fine as the lists allow, so that the superset a
+        // query returns is close to what the reach asks for.
+        let min_cell = 0.01;
+        let words = WorldWriter::default()
+            .write(&mut header, &robots, &obstacles, min_cell)
+            .to_vec();
+        let view = WorldView::new(&header, &words).unwrap();
+        // Robot 0 among its probes, and a few anywhere.
+        for k in 0..4 {
+            let me = &robots[if k == 0 { 0 } else { rng.gen_range(0..ROBOTS) }];
+            let (mut full, mut culled) = (Decider::default(), Decider::default());
+            // The same snapshot tick after tick: a robot that cannot
+            // move stalls, and deadlock breaking's detours run too.
+            for tick in 0..7 {
+                let snapshot = |index| Snapshot {
+                    tick,
+                    settings: &s,
+                    robots: &robots,
+                    obstacles: &obstacles,
+                    index,
+                };
+                let a = full.decide(method, &snapshot(None), me).unwrap();
+                let b = culled.decide(method, &snapshot(Some(&view)), me).unwrap();
+                prop_assert!(
+                    same(&a, &b),
+                    "{:?}, slow {}, robot {}, tick {}: {:?} against {:?}",
+                    method,
+                    slow,
+                    me.id,
+                    tick,
+                    a,
+                    b
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
@@ -202,39 +286,7 @@ proptest! {
         broken in prop::bool::weighted(0.25),
     ) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        for (algorithm, safety, method) in [
-            (PlannerAlgorithm::Eabc, SafetyLayer::None, Method::Eabc { safe: false }),
-            (PlannerAlgorithm::Eabc, SafetyLayer::Bvc, Method::Eabc { safe: true }),
-            (PlannerAlgorithm::Orca, SafetyLayer::Bvc, Method::Orca),
-        ] {
-            let s = settings(&mut rng, algorithm, safety);
-            let side = if dense { 8.0 } else { 25.0 };
-            let (mut robots, mut obstacles) = snapshot_parts(&mut rng, side, s.dt);
-            // ORCA's horizon reaches farther than the other modules.
-            let far = if method == Method::Orca { 7.0 } else { 3.0 };
-            add_probes(&mut rng, side, s.dt, far, &mut robots, &mut obstacles);
-            if broken {
-                break_one(&mut rng, &mut robots, &mut obstacles);
-            }
-            let mut header = WorldHeader { planner: s, ..WorldHeader::default() };
-            // Cells as fine as the lists allow, so that the superset a
-            // query returns is close to what the reach asks for.
-            let min_cell = 0.01;
-            let words = WorldWriter::default().write(&mut header, &robots, &obstacles, min_cell).to_vec();
-            let view = WorldView::new(&header, &words).unwrap();
-            // Robot 0 among its probes, and a few anywhere.
-            for k in 0..4 {
-                let me = &robots[if k == 0 { 0 } else { rng.gen_range(0..ROBOTS) }];
-                let (mut full, mut culled) = (Decider::default(), Decider::default());
-                // The same snapshot tick after tick: a robot that cannot
-                // move stalls, and deadlock breaking's detours run too.
-                for tick in 0..7 {
-                    let snapshot = |index| Snapshot { tick, settings: &s, robots: &robots, obstacles: &obstacles, index };
-                    let a = full.decide(method, &snapshot(None), me).unwrap();
-                    let b = culled.decide(method, &snapshot(Some(&view)), me).unwrap();
-                    prop_assert!(same(&a, &b), "{:?}, robot {}, tick {}: {:?} against {:?}", method, me.id, tick, a, b);
-                }
-            }
-        }
+        check(&mut rng, dense, broken, false)?;
+        check(&mut rng, dense, broken, true)?;
     }
 }
