@@ -65,9 +65,9 @@ impl Lookahead {
     /// through), so the turn is to the edge of the whole blocked arc, the
     /// nearer one (the right on an exact tie, the rule of the road). The
     /// goal is kept when it lies inside a circle that counts (there is
-    /// nothing to go round) and when the edge is a quarter turn or more away (the way
-    /// home is behind: that is for deadlock breaking, not for a look
-    /// ahead).
+    /// nothing to go round) and when the edge is a quarter turn or more
+    /// away (the way home is behind: that is for deadlock breaking, not
+    /// for a look ahead).
     pub fn aim(
         &mut self,
         position: Vector2<f64>,
@@ -227,8 +227,9 @@ mod tests {
         // Around a goal near enough to look past, with one in the way.
         let near_goal = Vector2::new(1.2, 0.0);
         let across = circle(0.5, 0.05, 0.2);
+        assert_ne!(aim(p, near_goal, [across]), near_goal);
         assert_eq!(
-            aim(p, near_goal, [across, circle(1.3, 0.0, 0.3)]),
+            aim(p, near_goal, [across, circle(1.25, 0.0, 0.3)]),
             near_goal
         );
         // At the goal.
