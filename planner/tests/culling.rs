@@ -203,8 +203,8 @@ fn same(a: &Decision, b: &Decision) -> bool {
 
 /// One case: a snapshot for each method, its decisions through the grid
 /// and over every body compared for a few robots, tick by tick. With
-/// `slow`, every robot moves at a fraction of full speed, as at the
-/// start of a run (when all stand).
+/// `slow`, every robot moves at a fraction of full speed, slower than its
+/// way home would take it, as when a run starts (all stand).
 fn check(rng: &mut ChaCha8Rng, dense: bool, broken: bool, slow: bool) -> Result<(), TestCaseError> {
     for (algorithm, safety, method) in [
         (
