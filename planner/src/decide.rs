@@ -35,6 +35,23 @@ pub enum Method {
 }
 
 impl Method {
+    /// Every method, each with an algorithm and a safety layer on the wire
+    /// that name it ([`Method::of`]; ORCA with the layer, as the suite runs
+    /// it): what tests run each method with.
+    pub const ALL: [(PlannerAlgorithm, SafetyLayer, Method); 3] = [
+        (
+            PlannerAlgorithm::Eabc,
+            SafetyLayer::None,
+            Method::Eabc { safe: false },
+        ),
+        (
+            PlannerAlgorithm::Eabc,
+            SafetyLayer::Bvc,
+            Method::Eabc { safe: true },
+        ),
+        (PlannerAlgorithm::Orca, SafetyLayer::Bvc, Method::Orca),
+    ];
+
     /// The method the settings name; None for a value this build does not
     /// know (a sample not to be trusted).
     pub fn of(settings: &PlannerSettings) -> Option<Self> {
@@ -519,23 +536,9 @@ mod tests {
             .unwrap()
     }
 
-    const ALL: [(PlannerAlgorithm, SafetyLayer, Method); 3] = [
-        (
-            PlannerAlgorithm::Eabc,
-            SafetyLayer::None,
-            Method::Eabc { safe: false },
-        ),
-        (
-            PlannerAlgorithm::Eabc,
-            SafetyLayer::Bvc,
-            Method::Eabc { safe: true },
-        ),
-        (PlannerAlgorithm::Orca, SafetyLayer::Bvc, Method::Orca),
-    ];
-
     #[test]
     fn the_method_comes_from_the_wire() {
-        for (algorithm, safety, method) in ALL {
+        for (algorithm, safety, method) in Method::ALL {
             assert_eq!(Method::of(&settings(algorithm, safety)), Some(method));
         }
         let mut bad = settings(PlannerAlgorithm::Eabc, SafetyLayer::Bvc);
@@ -551,7 +554,7 @@ mod tests {
     #[test]
     fn a_lone_robot_steps_towards_its_goal() {
         let robots = [robot(0, [0.0, 0.0], [2.0, 2.0])];
-        for (algorithm, safety, method) in ALL {
+        for (algorithm, safety, method) in Method::ALL {
             let s = settings(algorithm, safety);
             let d = decide(method, &s, &robots, &[], 0);
             let step = d.target.norm();
@@ -609,7 +612,7 @@ mod tests {
             safety: 0.25,
             ..ObstacleState::EMPTY
         }];
-        for (algorithm, safety, method) in ALL {
+        for (algorithm, safety, method) in Method::ALL {
             let s = settings(algorithm, safety);
             let a = decide(method, &s, &robots, &obstacles, 3);
             // A decider that has planned a different scene before.
@@ -752,7 +755,7 @@ mod tests {
             safety: 0.8,
             ..ObstacleState::EMPTY
         }];
-        for (algorithm, safety, method) in ALL {
+        for (algorithm, safety, method) in Method::ALL {
             let s = settings(algorithm, safety);
             let alone = decide(method, &s, &near, &[], 4);
             let crowded = decide(method, &s, &far, &far_obstacle, 4);

@@ -206,19 +206,7 @@ fn same(a: &Decision, b: &Decision) -> bool {
 /// `slow`, every robot moves at a fraction of full speed, slower than its
 /// way home would take it, as when a run starts (all stand).
 fn check(rng: &mut ChaCha8Rng, dense: bool, broken: bool, slow: bool) -> Result<(), TestCaseError> {
-    for (algorithm, safety, method) in [
-        (
-            PlannerAlgorithm::Eabc,
-            SafetyLayer::None,
-            Method::Eabc { safe: false },
-        ),
-        (
-            PlannerAlgorithm::Eabc,
-            SafetyLayer::Bvc,
-            Method::Eabc { safe: true },
-        ),
-        (PlannerAlgorithm::Orca, SafetyLayer::Bvc, Method::Orca),
-    ] {
+    for (algorithm, safety, method) in Method::ALL {
         let s = settings(rng, algorithm, safety);
         let side = if dense { 8.0 } else { 25.0 };
         let (mut robots, mut obstacles) = snapshot_parts(rng, side, s.dt);
