@@ -5,7 +5,7 @@
 //! parent only, which then stops the children in order), is sent SIGTERM
 //! by the kernel if its parent dies, even by SIGKILL (PDEATHSIG), and
 //! starts with SIGINT/SIGTERM/SIGHUP blocked until its own handler is in
-//! place (`shared::signals`). A [`ChildGuard`] kills its child on drop
+//! place (`runtime::signals`). A [`ChildGuard`] kills its child on drop
 //! unless it was reaped, so no error path leaves a process running.
 
 use anyhow::Context;
@@ -118,12 +118,12 @@ fn spawn(mut command: Command, name: &str) -> anyhow::Result<ChildGuard> {
         command.pre_exec(move || {
             // First, so that a signal from here on waits for the child's
             // own handler.
-            shared::signals::block_in_child();
+            runtime::signals::block_in_child();
             libc::setpgid(0, 0);
             libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
             // The parent may have died before the line above took effect.
             if libc::getppid() != parent {
-                libc::_exit(shared::exit::FAILED);
+                libc::_exit(runtime::exit::FAILED);
             }
             Ok(())
         });
@@ -197,7 +197,7 @@ impl ChildGuard {
     }
 
     /// Waits up to `timeout`, or less if this process gets a signal
-    /// ([`shared::signals`]); None if it still runs.
+    /// ([`runtime::signals`]); None if it still runs.
     pub fn wait_unless_signalled(
         &mut self,
         timeout: Duration,
@@ -207,7 +207,7 @@ impl ChildGuard {
             if let Some(status) = self.try_wait()? {
                 return Ok(Some(status));
             }
-            if Instant::now() >= until || shared::signals::received().is_some() {
+            if Instant::now() >= until || runtime::signals::received().is_some() {
                 return Ok(None);
             }
             std::thread::sleep(POLL);
@@ -223,9 +223,9 @@ impl ChildGuard {
     ) -> anyhow::Result<(ExitStatus, Option<i32>)> {
         loop {
             if let Some(status) = self.wait_unless_signalled(Duration::from_secs(3600))? {
-                return Ok((status, shared::signals::received()));
+                return Ok((status, runtime::signals::received()));
             }
-            if let Some(signal) = shared::signals::received() {
+            if let Some(signal) = runtime::signals::received() {
                 self.signal(signal)?;
                 let status = match self.wait_for(grace)? {
                     Some(status) => status,
@@ -296,7 +296,7 @@ mod tests {
     use super::*;
 
     fn alive(pid: u32) -> bool {
-        shared::lifecycle::pid_alive(pid as i32)
+        runtime::lifecycle::pid_alive(pid as i32)
     }
 
     fn sh(script: &str, out: &std::path::Path) -> anyhow::Result<ChildGuard> {

@@ -24,12 +24,13 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use serde::Serialize;
-use shared::lifecycle::{self, WorldWatch};
+use runtime::lifecycle::{self, WorldWatch};
 use shared::services::{
     self, node_names, Access, DeadNodeCleanup, Ipc, TransportError, WorldStateService,
     WorldStateSubscriber,
 };
-use shared::{signals, FleetName, Phase, RobotState, RobotStatus, WorldView};
+use runtime::signals;
+use shared::{FleetName, Phase, RobotState, RobotStatus, WorldView};
 use std::collections::VecDeque;
 use std::io::{self, IsTerminal, Write};
 use std::time::Duration;
@@ -75,7 +76,7 @@ pub fn run(args: TopArgs) -> anyhow::Result<i32> {
         clear_after_the_run(&fleet);
     }
     match watched {
-        Err(e) if reader_gone(&e) => Ok(shared::exit::OK),
+        Err(e) if reader_gone(&e) => Ok(runtime::exit::OK),
         other => other,
     }
 }
@@ -205,7 +206,7 @@ fn watch(
         stream.read_new(&mut view)?;
         if stream.ended() {
             view.finish(stream.latest())?;
-            return Ok(shared::exit::OK);
+            return Ok(runtime::exit::OK);
         }
         if signals::received().is_some() {
             view.finish(stream.latest())?;
@@ -231,7 +232,7 @@ fn watch(
                 stream.read_new(&mut view)?;
                 view.finish(stream.latest())?;
                 if stream.ended() {
-                    return Ok(shared::exit::OK);
+                    return Ok(runtime::exit::OK);
                 }
                 return Err(world_gone(fleet, stream.latest()));
             }

@@ -475,7 +475,7 @@ fn the_three_roles_started_by_hand_run_a_fleet() {
         "{:?}",
         leftovers(&fleet_name)
     );
-    shared::lifecycle::reset_stale_fleet(&shared::FleetName::new(&fleet_name).unwrap()).unwrap();
+    runtime::lifecycle::reset_stale_fleet(&shared::FleetName::new(&fleet_name).unwrap()).unwrap();
     assert_nothing_left(&fleet_name, &pids);
 }
 

@@ -772,7 +772,7 @@ fn processes_waiting_for_each_other_stop_at_once() {
     for name in [&fleet, &lonely] {
         // Clean exits leave iceoryx2's management file only.
         assert!(leftovers(name).len() <= 1, "{:?}", leftovers(name));
-        shared::lifecycle::reset_stale_fleet(&shared::FleetName::new(name).unwrap()).unwrap();
+        runtime::lifecycle::reset_stale_fleet(&shared::FleetName::new(name).unwrap()).unwrap();
         assert_nothing_left(name, &[]);
     }
 }
@@ -812,7 +812,7 @@ fn planners_of_an_aborted_world_exit_interrupted() {
     for p in &mut planners {
         assert_eq!(p.wait(STOP_LIMIT).code(), Some(130));
     }
-    shared::lifecycle::reset_stale_fleet(&shared::FleetName::new(&fleet).unwrap()).unwrap();
+    runtime::lifecycle::reset_stale_fleet(&shared::FleetName::new(&fleet).unwrap()).unwrap();
     assert_nothing_left(&fleet, &[]);
 }
 
@@ -864,7 +864,7 @@ fn planners_and_monitor_notice_a_dead_world_by_themselves() {
         started.elapsed().as_millis()
     );
     assert_eq!(report_of(dir.path(), "").outcome, Outcome::WorldLost);
-    shared::lifecycle::reset_stale_fleet(&shared::FleetName::new(&fleet).unwrap()).unwrap();
+    runtime::lifecycle::reset_stale_fleet(&shared::FleetName::new(&fleet).unwrap()).unwrap();
     assert_nothing_left(&fleet, &[]);
 }
 

@@ -72,7 +72,7 @@ fn the_launcher_raises_the_limit_for_its_children() {
     running.wait_for_ticks(1);
     let limits = std::fs::read_to_string(format!("/proc/{}/limits", pids.monitor)).unwrap();
     let (soft, _) = soft_and_hard(&limits);
-    assert!(soft >= shared::open_files::needed(20), "{limits}");
+    assert!(soft >= runtime::open_files::needed(20), "{limits}");
     kill(running.guard.id(), libc::SIGINT);
     let mut guard = running.guard;
     assert_eq!(guard.wait(Duration::from_secs(30)).code(), Some(130));
@@ -102,7 +102,7 @@ fn a_hard_limit_too_low_is_named_before_anything_starts() {
     let status = start_with_limits("-n 200", &args, dir.path()).wait(Duration::from_secs(30));
     let stderr = std::fs::read_to_string(dir.path().join("fleet.stderr")).unwrap();
     assert_eq!(status.code(), Some(2), "{stderr}");
-    let need = shared::open_files::needed(32);
+    let need = runtime::open_files::needed(32);
     assert!(
         stderr.contains("32 robots") && stderr.contains(&format!("ulimit -n {need}")),
         "{stderr}"

@@ -7,10 +7,11 @@ use crate::recording::{Recorder, RunInfo};
 use anyhow::Context;
 
 use iceoryx2::prelude::*;
-use shared::lifecycle::{self, WorldWatch};
+use runtime::lifecycle::{self, WorldWatch};
 use shared::run_dir::{HostLatencyRow, LatencyRow, Outcome, RobotLatencyRow, RunDir, TableWriter};
 use shared::services::{self, node_names, Access, Ipc, WorldStateService, WorldStateSubscriber};
-use shared::{signals, FleetName, Phase, WorldView};
+use runtime::signals;
+use shared::{FleetName, Phase, WorldView};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -153,9 +154,9 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
     info!(%outcome, passed = observer.passed(), "monitor done");
     Ok(match (outcome, signals::received()) {
         (_, Some(signal)) => signals::exit_code(signal),
-        (Outcome::Aborted, None) => shared::exit::INTERRUPTED,
-        _ if observer.passed() => shared::exit::OK,
-        _ => shared::exit::FAILED,
+        (Outcome::Aborted, None) => runtime::exit::INTERRUPTED,
+        _ if observer.passed() => runtime::exit::OK,
+        _ => runtime::exit::FAILED,
     })
 }
 

@@ -9,12 +9,13 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 use shared::clock::monotonic_ns;
-use shared::exit::BadInput;
-use shared::lifecycle::{self, WorldWatch};
+use runtime::exit::BadInput;
+use runtime::lifecycle::{self, WorldWatch};
 use shared::services::{
     self, node_names, Access, Ipc, PlanPublisher, WorldStateService, WorldStateSubscriber,
 };
-use shared::{signals, FleetName, Phase, Plan, RobotState, RobotStatus, WorldView};
+use runtime::signals;
+use shared::{FleetName, Phase, Plan, RobotState, RobotStatus, WorldView};
 use std::time::{Duration, Instant};
 use tracing::{info, info_span, warn};
 
@@ -139,7 +140,7 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
                 "planner {}: the world of fleet {fleet} is gone, exiting",
                 args.robot
             );
-            return Ok(shared::exit::FAILED);
+            return Ok(runtime::exit::FAILED);
         }
     }
 }
@@ -292,7 +293,7 @@ impl Planner {
                     "planner {}: exiting on purpose at tick {}",
                     self.robot, header.tick
                 );
-                return Ok(Some(shared::exit::FAILED));
+                return Ok(Some(runtime::exit::FAILED));
             }
         }
         let snapshot = Snapshot {
@@ -348,8 +349,8 @@ impl Planner {
     fn judge<'a>(&mut self, view: &WorldView<'a>) -> anyhow::Result<Verdict<'a>> {
         let header = view.header;
         match view.phase {
-            Phase::Finished => return Ok(Verdict::Exit(shared::exit::OK)),
-            Phase::Aborted => return Ok(Verdict::Exit(shared::exit::INTERRUPTED)),
+            Phase::Finished => return Ok(Verdict::Exit(runtime::exit::OK)),
+            Phase::Aborted => return Ok(Verdict::Exit(runtime::exit::INTERRUPTED)),
             Phase::Running => {}
         }
         if self.last_tick.is_some_and(|t| header.tick <= t) {

@@ -2,26 +2,21 @@
 //!
 //! Everything that crosses a process boundary is defined here and nowhere
 //! else: the zero-copy payloads (one file per message flow), the iceoryx2
-//! service names and their sizing, the scenario schema, and the seed
-//! derivation that makes planners reproducible across restarts.
+//! service names and their sizing, the scenario schema, the files of a run
+//! directory, the command-line values one process hands another, and the
+//! seed derivation that makes planners reproducible across restarts. How a
+//! process lives (signals, logging, exit codes) is the `runtime` crate's.
 
 pub mod args;
 pub mod clock;
-pub mod exit;
 pub mod faults;
 pub mod grid;
-pub mod lifecycle;
-pub mod logging;
-pub mod open_files;
-
 pub mod plan;
-pub mod process;
 pub mod remote;
 pub mod run_dir;
 pub mod scenario;
 pub mod seed;
 pub mod services;
-pub mod signals;
 pub mod world_state;
 
 pub use plan::Plan;

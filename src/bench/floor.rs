@@ -12,7 +12,8 @@ use serde::{Deserialize, Serialize};
 use shared::clock::monotonic_ns;
 use shared::services::{self, Access, Capacity};
 use shared::world_state::WorldWriter;
-use shared::{signals, FleetName, Phase, Plan, PlannerSettings, RobotState, WorldHeader};
+use runtime::signals;
+use shared::{FleetName, Phase, Plan, PlannerSettings, RobotState, WorldHeader};
 use std::time::{Duration, Instant};
 
 /// What the floor publisher prints: the round trip of the bare transport,
@@ -99,7 +100,7 @@ pub fn measure(
     drop(publisher);
     drop(subscribers);
     // Publisher and subscribers are reaped: their fleet's files are ours.
-    let _ = shared::lifecycle::reset_stale_fleet(&fleet);
+    let _ = runtime::lifecycle::reset_stale_fleet(&fleet);
     if let Some(signal) = signal {
         return Ok(Err(signal));
     }
@@ -323,7 +324,7 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
         ticks: histogram.len(),
     };
     println!("{}", serde_json::to_string(&result)?);
-    Ok(shared::exit::OK)
+    Ok(runtime::exit::OK)
 }
 
 /// Runs one floor subscriber until the publisher says it is finished.
@@ -335,7 +336,7 @@ pub fn subscriber(args: FloorSubscriberArgs) -> anyhow::Result<i32> {
         services::DeadNodeCleanup::Explicit,
     )?;
     let Some(state) =
-        shared::lifecycle::await_world_service(&fleet, Duration::from_secs(20), || {
+        runtime::lifecycle::await_world_service(&fleet, Duration::from_secs(20), || {
             services::world_state(&node, &fleet, Access::Open)
         })?
     else {
@@ -395,7 +396,7 @@ pub fn subscriber(args: FloorSubscriberArgs) -> anyhow::Result<i32> {
             let h = *sample.user_header();
             drop(sample);
             if h.phase != Phase::Running as u32 {
-                return Ok(shared::exit::OK);
+                return Ok(runtime::exit::OK);
             }
             if last != Some(h.tick) {
                 last = Some(h.tick);

@@ -166,7 +166,7 @@ pub const BENCH_KEYS: [&str; 17] = [
 /// is not the table asked for), returns the signal's exit code.
 fn stopped(signal: i32, rows: &[BenchRow]) -> i32 {
     eprintln!("interrupted after {} size(s); no JSON written", rows.len());
-    shared::signals::exit_code(signal)
+    runtime::signals::exit_code(signal)
 }
 
 /// A grid of robots 1 m apart driving toward goals 1 km away: every
@@ -336,14 +336,14 @@ fn link_floor(_: &BenchArgs, _: u32) -> anyhow::Result<Result<Option<Median>, i3
 
 pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
     if args.robots.iter().any(|&n| n < args.remote) {
-        return Err(shared::exit::BadInput(format!(
+        return Err(runtime::exit::BadInput(format!(
             "--remote {}: every size must have that many robots",
             args.remote
         ))
         .into());
     }
     if args.join_netns.is_some() && args.listen.is_none() {
-        return Err(shared::exit::BadInput(
+        return Err(runtime::exit::BadInput(
             "--join-netns: give --listen with an address the namespace reaches \
              (loopback is the namespace's own)"
                 .into(),
@@ -353,7 +353,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
     remote_endpoint(&args)?;
     for &n in &args.robots {
         if n == 0 || n as usize > shared::MAX_ROBOTS {
-            return Err(shared::exit::BadInput(format!(
+            return Err(runtime::exit::BadInput(format!(
                 "--robots {n}: sizes are 1..={}",
                 shared::MAX_ROBOTS
             ))
@@ -363,7 +363,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
     // The floor's publisher, started by the bench itself, holds as many
     // descriptors per robot as a world: the largest size decides.
     let largest = args.robots.iter().copied().max().unwrap_or(0);
-    shared::open_files::ensure_for(largest as usize)?;
+    runtime::open_files::ensure_for(largest as usize)?;
     let temp = WorkDir::new(args.keep.as_deref(), "fleet-bench")?;
     let mode = if args.rate.is_some() || args.mode == Mode::Realtime {
         Mode::Realtime
@@ -394,8 +394,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
     );
     let mut rows = Vec::new();
     for &n in &args.robots {
-        if let Some(signal) = shared::signals::received() {
-            return Ok(shared::signals::exit_code(signal));
+        if let Some(signal) = runtime::signals::received() {
+            return Ok(runtime::signals::exit_code(signal));
         }
         let dir = temp.path.join(format!("n{n}"));
         std::fs::create_dir_all(&dir)?;
@@ -500,7 +500,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
         let text = serde_json::to_string_pretty(&rows)? + "\n";
         shared::run_dir::write_atomically(path, text.as_bytes())?;
     }
-    Ok(shared::exit::OK)
+    Ok(runtime::exit::OK)
 }
 
 #[cfg(test)]

@@ -12,6 +12,6 @@ struct Cli {
 }
 
 fn main() {
-    shared::process::init("monitor");
-    std::process::exit(shared::exit::code_of(monitor::run(Cli::parse().args)));
+    runtime::process::init("monitor");
+    std::process::exit(runtime::exit::code_of(monitor::run(Cli::parse().args)));
 }

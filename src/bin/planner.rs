@@ -12,8 +12,8 @@ struct Cli {
 }
 
 fn main() {
-    shared::process::init("planner");
-    std::process::exit(shared::exit::code_of(planner::process::run(
+    runtime::process::init("planner");
+    std::process::exit(runtime::exit::code_of(planner::process::run(
         Cli::parse().args,
     )));
 }

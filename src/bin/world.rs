@@ -12,8 +12,8 @@ struct Cli {
 }
 
 fn main() {
-    shared::process::init("world");
-    std::process::exit(shared::exit::code_of(
+    runtime::process::init("world");
+    std::process::exit(runtime::exit::code_of(
         world::run(Cli::parse().args).map(world::run::WorldExit::code),
     ));
 }

@@ -185,8 +185,8 @@ pub struct JoinCommand {
 }
 
 /// The error of a remote command in a build without them.
-pub fn no_remote() -> shared::exit::BadInput {
-    shared::exit::BadInput(
+pub fn no_remote() -> runtime::exit::BadInput {
+    runtime::exit::BadInput(
         "this fleet was built without remote planners; build it with \
          `cargo build --release --features remote`"
             .into(),
@@ -206,16 +206,16 @@ pub fn main() -> i32 {
     // Ctrl-C ends them at once. A child of the launcher starts with the
     // signals blocked, so parsing first loses none.
     if cli.command.stops_in_order() {
-        shared::process::init(role);
+        runtime::process::init(role);
     } else {
-        shared::logging::init(role);
+        runtime::logging::init(role);
     }
-    shared::exit::code_of(run(cli))
+    runtime::exit::code_of(run(cli))
 }
 
 impl Command {
     /// Whether this command handles SIGINT/SIGTERM itself
-    /// ([`shared::signals`]) to stop what it started in order.
+    /// ([`runtime::signals`]) to stop what it started in order.
     fn stops_in_order(&self) -> bool {
         !matches!(
             self,
@@ -237,7 +237,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
                     .trim();
                 println!("{name:<10} {about}");
             }
-            Ok(shared::exit::OK)
+            Ok(runtime::exit::OK)
         }
         Command::Validate { scenario } => {
             let s = shared::scenario::Scenario::load(&scenario)?;
@@ -247,7 +247,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
                 s.robots.len(),
                 s.obstacles.len()
             );
-            Ok(shared::exit::OK)
+            Ok(runtime::exit::OK)
         }
         Command::Plot(args) => crate::plot::run(args),
         Command::Bench(args) => crate::bench::run(args),

@@ -9,7 +9,8 @@ use monitor::MonitorArgs;
 use planner::fault::Fault;
 use planner::process::PlannerArgs;
 use shared::run_dir::Pids;
-use shared::{signals, Phase};
+use runtime::signals;
+use shared::Phase;
 use std::process::ExitStatus;
 use std::time::Duration;
 use world::WorldArgs;
@@ -58,7 +59,7 @@ fn output(args: &RunArgs) -> Output {
 
 /// How long each process waits for the others at start-up, by fleet size.
 fn startup_ms(plan: &Plan) -> u64 {
-    shared::lifecycle::startup_timeout(plan.scenario.robots.len()).as_millis() as u64
+    runtime::lifecycle::startup_timeout(plan.scenario.robots.len()).as_millis() as u64
 }
 
 fn start_planner(

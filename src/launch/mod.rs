@@ -9,12 +9,13 @@ use crate::watch::TickWatch;
 use anyhow::{bail, Context};
 use fleet::{Ended, Fleet};
 use planner::fault::Fault;
-use shared::exit::BadInput;
+use runtime::exit::BadInput;
 use shared::faults::Kill;
-use shared::lifecycle;
+use runtime::lifecycle;
 use shared::run_dir::{Outcome, Report, RunDir};
 use shared::scenario::Scenario;
-use shared::{signals, FleetName};
+use runtime::signals;
+use shared::FleetName;
 use std::path::PathBuf;
 use std::str::FromStr;
 use std::time::{Duration, Instant, SystemTime};
@@ -271,7 +272,7 @@ impl Plan {
         let robots = scenario.robots.len();
         // Before any child starts: a world that runs out of descriptors
         // half-way through its services would leave planners waiting.
-        shared::open_files::ensure_for(robots)?;
+        runtime::open_files::ensure_for(robots)?;
         in_fleet("--kill", &args.kills, |k| k.robot, robots)?;
         in_fleet("--planner-fault", &args.planner_fault, |f| f.robot, robots)?;
         in_fleet("--stop", &args.stops, |s| s.robot, robots)?;
@@ -521,7 +522,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
             monitor_status.map_or("killed after the grace period".to_string(), |s| s.to_string()),
             plan.run_dir.file(shared::run_dir::REPORT).display()
         );
-        return Ok(shared::exit::FAILED);
+        return Ok(runtime::exit::FAILED);
     }
     if !args.quiet {
         summary::print(&plan.run_dir, elapsed)?;
@@ -547,8 +548,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<i32> {
         }
     }
     Ok(match monitor_status {
-        Some(s) if s.success() => shared::exit::OK,
-        _ => shared::exit::FAILED,
+        Some(s) if s.success() => runtime::exit::OK,
+        _ => runtime::exit::FAILED,
     })
 }
 

@@ -7,7 +7,7 @@
 use anyhow::Context;
 use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
-use shared::signals;
+use runtime::signals;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use zenoh::qos::CongestionControl;
@@ -119,5 +119,5 @@ pub fn run(args: LinkFloorArgs) -> anyhow::Result<i32> {
         p99: us(0.99),
     };
     println!("{}", serde_json::to_string(&result)?);
-    Ok(shared::exit::OK)
+    Ok(runtime::exit::OK)
 }

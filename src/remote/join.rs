@@ -9,8 +9,9 @@ use crate::launch::restarts::Restarts;
 use crate::watch::TickWatch;
 use planner::process::PlannerArgs;
 use shared::args::RobotList;
-use shared::exit::BadInput;
-use shared::{lifecycle, signals, FleetName, Phase};
+use runtime::exit::BadInput;
+use runtime::{lifecycle, signals};
+use shared::{FleetName, Phase};
 use std::process::ExitStatus;
 use std::time::Duration;
 
@@ -115,7 +116,7 @@ pub fn run(args: JoinArgs) -> anyhow::Result<i32> {
     if args.robots.0.is_empty() {
         return Err(BadInput("--robots lists no robot".into()).into());
     }
-    shared::open_files::ensure_for(args.robots.0.len())?;
+    runtime::open_files::ensure_for(args.robots.0.len())?;
     // This host's iceoryx2 domain of the fleet: cleared after any crash,
     // refused if another join of it runs here.
     let claim = lifecycle::claim_fleet(&local)?;
@@ -178,7 +179,7 @@ pub fn run(args: JoinArgs) -> anyhow::Result<i32> {
     let _ = lifecycle::reset_stale_fleet(&local);
     let code = match ended? {
         Ended::Signal(signal) => signals::exit_code(signal),
-        Ended::FleetDone => shared::exit::OK,
+        Ended::FleetDone => runtime::exit::OK,
         Ended::Link(status) => {
             eprintln!(
                 "error: this host's link to the fleet ended ({status}); see its messages above"
@@ -186,10 +187,10 @@ pub fn run(args: JoinArgs) -> anyhow::Result<i32> {
             status
                 .code()
                 .filter(|&c| c != 0)
-                .unwrap_or(shared::exit::FAILED)
+                .unwrap_or(runtime::exit::FAILED)
         }
     };
-    if !args.quiet && code == shared::exit::OK {
+    if !args.quiet && code == runtime::exit::OK {
         println!("fleet {fleet} ended; its report is on the fleet's host");
     }
     Ok(code)

@@ -16,13 +16,14 @@ use anyhow::Context;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 use shared::args::RobotList;
-use shared::exit::BadInput;
-use shared::lifecycle;
+use runtime::exit::BadInput;
+use runtime::lifecycle;
 use shared::remote::{self, Keys};
 use shared::services::{
     self, node_names, Access, Capacity, Ipc, PlanPublisher, PlanService, PlanSubscriber,
 };
-use shared::{signals, FleetName, Phase};
+use runtime::signals;
+use shared::{FleetName, Phase};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
 use zenoh::liveliness::LivelinessToken;

@@ -73,7 +73,7 @@ pub fn open_session(listen: &[String], connect: &[String]) -> anyhow::Result<zen
     use zenoh::Wait;
     let config = session_config(listen, connect)?;
     zenoh::open(config).wait().map_err(|e| {
-        shared::exit::BadInput(format!(
+        runtime::exit::BadInput(format!(
             "cannot open the network endpoint (listen {listen:?}, connect {connect:?}): {e}"
         ))
         .into()

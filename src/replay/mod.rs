@@ -25,10 +25,10 @@ pub fn run(args: ReplayArgs) -> Result<i32> {
     if args.run.is_dir() {
         let path = page::write(&args.run, args.out.as_deref())?;
         println!("{}", path.display());
-        return Ok(shared::exit::OK);
+        return Ok(runtime::exit::OK);
     }
     if !args.run.exists() {
-        return Err(shared::exit::BadInput(format!(
+        return Err(runtime::exit::BadInput(format!(
             "{}: no such run directory or recording",
             args.run.display()
         ))
@@ -63,20 +63,20 @@ fn recording(path: &Path, out: Option<&Path>) -> Result<i32> {
     let live_dir = path.parent().unwrap_or(Path::new("."));
     let live: PathBuf = live_dir.join(run_dir::REPORT);
     if !live.exists() {
-        return Ok(shared::exit::OK);
+        return Ok(runtime::exit::OK);
     }
     let live_report = RunDir::new(live_dir).report()?;
     let differing = differing_keys(&live_report, report)?;
     if differing.is_empty() {
         eprintln!("same as the live report {}", live.display());
-        Ok(shared::exit::OK)
+        Ok(runtime::exit::OK)
     } else {
         eprintln!(
             "differs from the live report {} in: {}",
             live.display(),
             differing.join(", ")
         );
-        Ok(shared::exit::FAILED)
+        Ok(runtime::exit::FAILED)
     }
 }
 

@@ -12,7 +12,7 @@ use anyhow::Context;
 pub use sample::Sample;
 use sample::Sampler;
 use serde::Serialize;
-use shared::exit::BadInput;
+use runtime::exit::BadInput;
 use shared::run_dir::RunDir;
 use std::io::Write;
 use std::path::PathBuf;
@@ -220,9 +220,9 @@ pub fn run(args: SoakArgs) -> anyhow::Result<i32> {
     let (status, signal) = loop {
         let wait = next.saturating_duration_since(Instant::now());
         if let Some(status) = child.wait_unless_signalled(wait)? {
-            break (status, shared::signals::received());
+            break (status, runtime::signals::received());
         }
-        if shared::signals::received().is_some() {
+        if runtime::signals::received().is_some() {
             break child.wait_passing_signals(Duration::from_secs(10))?;
         }
         if Instant::now() >= next {
@@ -255,12 +255,12 @@ pub fn run(args: SoakArgs) -> anyhow::Result<i32> {
         svg.display()
     );
     if let Some(signal) = signal {
-        return Ok(shared::signals::exit_code(signal));
+        return Ok(runtime::signals::exit_code(signal));
     }
     Ok(if soak.passed {
-        shared::exit::OK
+        runtime::exit::OK
     } else {
-        shared::exit::FAILED
+        runtime::exit::FAILED
     })
 }
 
@@ -302,7 +302,7 @@ fn judge(
         chaos: args.chaos,
         samples: samples.len(),
         passed: collisions == 0
-            && run_exit_code == Some(shared::exit::OK)
+            && run_exit_code == Some(runtime::exit::OK)
             && report.outcome == shared::run_dir::Outcome::Finished
             && !trends.iter().any(|t| t.grew),
         trends,

@@ -2,7 +2,7 @@
 //! `/proc`, its files in `/dev/shm` and `/tmp/iceoryx2`, its ticks and
 //! round trips through the run directory the monitor keeps up to date.
 
-use shared::lifecycle::proc_kib;
+use runtime::lifecycle::proc_kib;
 use shared::run_dir::RunDir;
 use std::path::Path;
 

@@ -12,10 +12,11 @@ use crate::work_dir::WorkDir;
 use anyhow::Context;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use serde::Serialize;
-use shared::exit::BadInput;
+use runtime::exit::BadInput;
 use shared::run_dir::{Outcome, Report, RunDir};
 use shared::scenario::{Algorithm, Scenario};
-use shared::{signals, FleetName};
+use runtime::signals;
+use shared::FleetName;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -367,7 +368,7 @@ fn run_one(
         // (its fleet's files stay); this fleet name is never used again,
         // so nothing else would remove them. Refused (and harmless) while
         // a process of the fleet still runs.
-        let _ = shared::lifecycle::reset_stale_fleet(&FleetName::new(fleet)?);
+        let _ = runtime::lifecycle::reset_stale_fleet(&FleetName::new(fleet)?);
         return Ok(RunEnd::Interrupted(signal));
     }
     let report = match run.report() {
@@ -403,7 +404,7 @@ fn write_scenarios(dir: &Path) -> anyhow::Result<i32> {
         std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
     }
     println!("wrote {} scenarios to {}", all.len(), dir.display());
-    Ok(shared::exit::OK)
+    Ok(runtime::exit::OK)
 }
 
 /// `xs` without repeats, in first-seen order.
@@ -516,9 +517,9 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
         );
     }
     Ok(if failed == 0 {
-        shared::exit::OK
+        runtime::exit::OK
     } else {
-        shared::exit::FAILED
+        runtime::exit::FAILED
     })
 }
 

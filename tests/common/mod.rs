@@ -252,12 +252,12 @@ pub fn run_fleet_with_limits(
 
 fn alive(pid: u32) -> bool {
     // A zombie is dead for our purposes; its parent reaps it.
-    shared::lifecycle::pid_alive(pid as i32)
+    runtime::lifecycle::pid_alive(pid as i32)
 }
 
 /// Files of this fleet's iceoryx2 prefix under /dev/shm and /tmp/iceoryx2.
 pub fn leftovers(fleet: &str) -> Vec<PathBuf> {
-    shared::lifecycle::fleet_files(&shared::FleetName::new(fleet).expect("a fleet name"))
+    runtime::lifecycle::fleet_files(&shared::FleetName::new(fleet).expect("a fleet name"))
 }
 
 /// No process of the run alive and no file of its fleet left, within 3 s.
@@ -419,7 +419,7 @@ pub fn assert_whole_ticks(rows: &[TrajectoryRow], robots: u32) -> u64 {
 pub fn hard_limit_allows(robots: usize) -> bool {
     let limits = std::fs::read_to_string("/proc/self/limits").unwrap();
     let hard = soft_and_hard(&limits).1;
-    let need = shared::open_files::needed(robots);
+    let need = runtime::open_files::needed(robots);
     if hard < need {
         eprintln!("skipped: {robots} robots need {need} open files, the hard limit is {hard}");
     }

@@ -76,7 +76,7 @@ impl Collector {
         // lost planners cannot spin.
         let nothing_expected = pending == 0;
         while realtime || pending > 0 || nothing_expected {
-            if shared::signals::received().is_some() {
+            if runtime::signals::received().is_some() {
                 closed = Closed::BySignal;
                 break;
             }

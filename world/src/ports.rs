@@ -53,7 +53,7 @@ impl Ports {
         let mut plan_services = Vec::with_capacity(robots);
         let mut plans = Vec::with_capacity(robots);
         for robot in 0..robots as u32 {
-            if shared::signals::received().is_some() {
+            if runtime::signals::received().is_some() {
                 return Ok(None);
             }
             let service = services::plan(node, fleet, robot, create).with_context(|| {
@@ -108,9 +108,9 @@ impl Ports {
             .number_of_subscribers()
             > 0
             && Instant::now() < until
-            && shared::signals::received().is_none()
+            && runtime::signals::received().is_none()
         {
-            shared::signals::sleep(Duration::from_millis(5));
+            runtime::signals::sleep(Duration::from_millis(5));
         }
     }
 
@@ -139,7 +139,7 @@ impl Ports {
         let until = Instant::now() + timeout;
         let n = self.plan_services.len();
         loop {
-            if shared::signals::received().is_some() {
+            if runtime::signals::received().is_some() {
                 return Ok(false);
             }
             let planners = (0..n).filter(|&i| self.has_planner(i)).count();

@@ -8,12 +8,13 @@ use crate::ports::Ports;
 use crate::schedule::FaultSchedule;
 use crate::sim::{AcceptedPlan, Sim};
 use anyhow::Context;
-use shared::lifecycle;
+use runtime::lifecycle;
 use shared::run_dir::{MemorySample, RunDir, TableWriter, TrajectoryRow};
 use shared::scenario::Scenario;
 use shared::services::{self, node_names};
 use shared::world_state::WorldWriter;
-use shared::{signals, FleetName, Phase, RobotStatus};
+use runtime::signals;
+use shared::{FleetName, Phase, RobotStatus};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -220,7 +221,7 @@ impl WorldExit {
     /// The world's exit code: whether robots arrived is the monitor's verdict.
     pub fn code(self) -> i32 {
         match self {
-            Self::Finished => shared::exit::OK,
+            Self::Finished => runtime::exit::OK,
             Self::Signalled(signal) => signals::exit_code(signal),
         }
     }
@@ -254,7 +255,7 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     let fleet = FleetName::new(&args.fleet)?;
     let scenario = args.scenario()?;
     // Run without the launcher, the world checks its own limit.
-    shared::open_files::ensure_for(scenario.robots.len())?;
+    runtime::open_files::ensure_for(scenario.robots.len())?;
     let mut clock = args.clock();
 
     // Stopped before it got going: nothing made, nothing to undo.

@@ -10,7 +10,7 @@ use crate::ports::Ports;
 use crate::sim::Sim;
 use iceoryx2::prelude::*;
 use shared::faults::{Kill, Stop};
-use shared::lifecycle;
+use runtime::lifecycle;
 use shared::services::{node_names, Ipc};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -236,7 +236,7 @@ fn await_planner(
     done: impl Fn() -> bool,
 ) -> bool {
     let until = Instant::now() + deadline;
-    while !done() && shared::signals::received().is_none() {
+    while !done() && runtime::signals::received().is_none() {
         let now = Instant::now();
         if now >= until {
             return false;

@@ -5,5 +5,5 @@
 pub fn init(role: &'static str) {
     crate::signals::install();
     crate::logging::init(role);
-    crate::services::quiet_iceoryx2_logs();
+    shared::services::quiet_iceoryx2_logs();
 }

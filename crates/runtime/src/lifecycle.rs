@@ -5,8 +5,8 @@
 //! Everything here reads iceoryx2's node list or the files of the fleet's
 //! prefix; none of it is on a tick path.
 
-use crate::run_dir::ProcessMemory;
-use crate::services::{self, node_names, FleetName, Ipc, TransportError, WorldStateService};
+use shared::run_dir::ProcessMemory;
+use shared::services::{self, node_names, FleetName, Ipc, TransportError, WorldStateService};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use std::path::PathBuf;

@@ -19,7 +19,7 @@
 //! starts waits for the handler instead of killing the process half-way
 //! through making its iceoryx2 node.
 
-use crate::services::Ipc;
+use shared::services::Ipc;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetAttachmentError;
 use std::sync::atomic::{AtomicI32, Ordering};
@@ -159,7 +159,7 @@ pub fn exit_code(signal: i32) -> i32 {
 /// The exit code of a process stopping because of the signal it received
 /// (the interrupted code if, oddly, none did).
 pub fn stop_code() -> i32 {
-    received().map_or(crate::exit::INTERRUPTED, exit_code)
+    received().map_or(exit_code(libc::SIGINT), exit_code)
 }
 
 /// Sleeps for `pause`, or less if a signal comes (its wake-up ends the

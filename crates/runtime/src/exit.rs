@@ -1,8 +1,8 @@
 //! Exit codes, the same for every binary of the project (see the README).
 
 use crate::lifecycle::{ClaimError, FleetInUse};
-use crate::scenario::ScenarioError;
-use crate::services::FleetNameError;
+use shared::scenario::ScenarioError;
+use shared::services::FleetNameError;
 
 /// Every robot arrived and nothing collided.
 pub const OK: i32 = 0;
