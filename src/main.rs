@@ -1,3 +1,9 @@
+//! `fleet`: launch and study a fleet of EABC-planned robots, one process
+//! per robot (`fleet --help`).
+
+use clap::Parser;
+
 fn main() {
-    std::process::exit(fleet::cli::main());
+    let cli = fleet::commands::Cli::parse();
+    std::process::exit(fleet::commands::main(cli));
 }

@@ -347,13 +347,13 @@ fn bench_measures_each_size_beside_its_floor() {
     assert_eq!(rows.len(), 2);
     for (row, robots) in rows.iter().zip([1, 3]) {
         let keys: Vec<&String> = row.as_object().unwrap().keys().collect();
-        assert_eq!(keys.len(), fleet::bench::BENCH_KEYS.len(), "{row}");
+        assert_eq!(keys.len(), lab::bench::BENCH_KEYS.len(), "{row}");
         // Without --remote the link's floor is not measured.
-        for key in fleet::bench::BENCH_KEYS {
+        for key in lab::bench::BENCH_KEYS {
             let null_here = key == "link_floor_round_trip_us";
             assert_eq!(row[key].is_null(), null_here, "{key}: {row}");
         }
-        let row: fleet::bench::BenchRow = serde_json::from_value(row.clone()).unwrap();
+        let row: lab::bench::BenchRow = serde_json::from_value(row.clone()).unwrap();
         assert_eq!(
             (row.robots, row.ticks, row.deadline_misses),
             (robots, 30, 0)
@@ -555,7 +555,7 @@ fn the_readme_documents_every_key_and_column() {
     let code = readme_code();
     let spans: Vec<&str> = code.split("\n|\n").map(str::trim).collect();
     let documented = |key: &str| spans.contains(&key);
-    for key in REPORT_KEYS.iter().chain(&fleet::bench::BENCH_KEYS) {
+    for key in REPORT_KEYS.iter().chain(&lab::bench::BENCH_KEYS) {
         assert!(documented(key), "the README does not document `{key}`");
     }
     for columns in [

@@ -46,7 +46,7 @@ fn circle_8_with_both_planners_gives_two_rows() {
         .collect();
     assert_eq!(planners, ["eabc", "orca"]);
     for r in &rows {
-        for key in fleet::suite::JSON_KEYS {
+        for key in lab::suite::JSON_KEYS {
             assert!(r.get(key).is_some(), "no {key} in {r}");
         }
         assert_eq!(r["scenario"], "circle-8");

@@ -8,9 +8,9 @@ use anyhow::Context;
 
 use iceoryx2::prelude::*;
 use runtime::lifecycle::{self, WorldWatch};
+use runtime::signals;
 use shared::run_dir::{HostLatencyRow, LatencyRow, Outcome, RobotLatencyRow, RunDir, TableWriter};
 use shared::services::{self, node_names, Access, Ipc, WorldStateService, WorldStateSubscriber};
-use runtime::signals;
 use shared::{FleetName, Phase, WorldView};
 use std::io::IsTerminal;
 use std::path::PathBuf;

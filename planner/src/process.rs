@@ -8,13 +8,13 @@ use anyhow::Context;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
-use shared::clock::monotonic_ns;
 use runtime::exit::BadInput;
 use runtime::lifecycle::{self, WorldWatch};
+use runtime::signals;
+use shared::clock::monotonic_ns;
 use shared::services::{
     self, node_names, Access, Ipc, PlanPublisher, WorldStateService, WorldStateSubscriber,
 };
-use runtime::signals;
 use shared::{FleetName, Phase, Plan, RobotState, RobotStatus, WorldView};
 use std::time::{Duration, Instant};
 use tracing::{info, info_span, warn};

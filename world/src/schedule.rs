@@ -9,8 +9,8 @@
 use crate::ports::Ports;
 use crate::sim::Sim;
 use iceoryx2::prelude::*;
-use shared::faults::{Kill, Stop};
 use runtime::lifecycle;
+use shared::faults::{Kill, Stop};
 use shared::services::{node_names, Ipc};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};

@@ -5,10 +5,10 @@
 //! Everything here reads iceoryx2's node list or the files of the fleet's
 //! prefix; none of it is on a tick path.
 
-use shared::run_dir::ProcessMemory;
-use shared::services::{self, node_names, FleetName, Ipc, TransportError, WorldStateService};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
+use shared::run_dir::ProcessMemory;
+use shared::services::{self, node_names, FleetName, Ipc, TransportError, WorldStateService};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 

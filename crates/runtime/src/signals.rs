@@ -19,9 +19,9 @@
 //! starts waits for the handler instead of killing the process half-way
 //! through making its iceoryx2 node.
 
-use shared::services::Ipc;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetAttachmentError;
+use shared::services::Ipc;
 use std::sync::atomic::{AtomicI32, Ordering};
 use std::sync::OnceLock;
 

@@ -7,7 +7,9 @@
 //! individual; every buffer is sized for PS_max when the colony is built, so
 //! a generation allocates nothing.
 
-use super::{EabcParams, Problem, Region};
+use crate::optimizer::params::EabcParams;
+use crate::optimizer::problem::Problem;
+use crate::optimizer::region::Region;
 use rand::Rng;
 
 /// What one EABC run returns.

@@ -9,15 +9,18 @@
 //! written to a temporary file and renamed over the old one, so a reader
 //! sees the old file or the new one, never half of one.
 
+mod error;
 mod report;
 mod table;
 
+pub use error::RunDirError;
 pub use report::*;
 pub use table::{
     header, parse_table, read_table, read_whole_rows, Cells, HostLatencyRow, LatencyRow,
     RobotLatencyRow, Row, TableWriter, TrajectoryRow,
 };
 
+use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -48,44 +51,12 @@ pub const REPLAY_PAGE: &str = "replay.html";
 /// monitor as [`RECORDING_PART`] and renamed when whole.
 pub const RECORDING: &str = "run.mcap";
 pub const RECORDING_PART: &str = "run.mcap.part";
-
-/// Why a file of the run directory could not be read or written.
-#[derive(Debug, thiserror::Error)]
-pub enum RunDirError {
-    /// The file could not be read (missing, unreadable).
-    #[error("cannot read {}", path.display())]
-    Read {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    /// The file could not be written.
-    #[error("cannot write {}", path.display())]
-    Write {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    /// A JSON file does not hold what it should.
-    #[error("{} is not a {what}", path.display())]
-    Json {
-        path: PathBuf,
-        what: &'static str,
-        #[source]
-        source: serde_json::Error,
-    },
-    /// The last row has no end of line: a crash cut the write it was in
-    /// short (the kernel can stop a write between two pages).
-    #[error("{}:{line}: the last row is cut short (no end of line): the file was torn", path.display())]
-    Torn { path: PathBuf, line: usize },
-    /// A CSV row that cannot be read.
-    #[error("{}:{line}: {message}", path.display())]
-    Row {
-        path: PathBuf,
-        line: usize,
-        message: String,
-    },
-}
+/// The run's figures (`fleet plot`), written by the launcher: paths,
+/// objective per tick, the closest pair per tick, the round-trip CDF.
+pub const TRAJECTORIES_FIGURE: &str = "trajectories.svg";
+pub const OBJECTIVE_FIGURE: &str = "objective.svg";
+pub const DISTANCE_FIGURE: &str = "distance.svg";
+pub const LATENCY_FIGURE: &str = "latency.svg";
 
 /// `pids.json`: the processes of a running fleet.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -138,6 +109,17 @@ impl MemorySample {
         self.processes
             .iter()
             .filter(move |p| p.node.starts_with(prefix))
+    }
+}
+
+/// Says on stderr that a crash tore the last row of `path` (at `line`), if
+/// it did: the readers of a run leave that row out and go on.
+pub fn warn_torn(path: &Path, line: Option<usize>) {
+    if let Some(line) = line {
+        eprintln!(
+            "warning: {}:{line}: the last row is cut short (a crash); left out",
+            path.display()
+        );
     }
 }
 
@@ -216,6 +198,10 @@ impl RunDir {
             REPLAY_PAGE,
             RECORDING,
             RECORDING_PART,
+            TRAJECTORIES_FIGURE,
+            OBJECTIVE_FIGURE,
+            DISTANCE_FIGURE,
+            LATENCY_FIGURE,
         ] {
             let path = self.file(name);
             match std::fs::remove_file(&path) {
@@ -254,6 +240,36 @@ impl RunDir {
 
     pub fn trajectory(&self) -> Result<Vec<TrajectoryRow>, RunDirError> {
         read_table(&self.file(TRAJECTORY))
+    }
+
+    /// The scenario as the world ran it ([`SCENARIO`]).
+    pub fn scenario(&self) -> Result<Scenario, RunDirError> {
+        let path = self.file(SCENARIO);
+        let text = std::fs::read_to_string(&path).map_err(|source| RunDirError::Read {
+            path: path.clone(),
+            source,
+        })?;
+        Ok(Scenario::parse(&text, &path.display().to_string())?)
+    }
+
+    /// trajectory.csv's whole rows, as a reader of a finished or crashed
+    /// run takes them: a torn last row is left out (its line is returned,
+    /// for [`warn_torn`]), and a row naming a robot beyond the scenario's
+    /// `robots` is refused.
+    pub fn whole_trajectory(
+        &self,
+        robots: usize,
+    ) -> Result<(Vec<TrajectoryRow>, Option<usize>), RunDirError> {
+        let path = self.file(TRAJECTORY);
+        let (rows, torn) = read_whole_rows::<TrajectoryRow>(&path)?;
+        if let Some(r) = rows.iter().find(|r| r.robot as usize >= robots) {
+            return Err(RunDirError::UnknownRobot {
+                path,
+                robot: r.robot,
+                robots,
+            });
+        }
+        Ok((rows, torn))
     }
 
     pub fn latency(&self) -> Result<Vec<LatencyRow>, RunDirError> {

@@ -2,7 +2,7 @@
 //! writer that ends every tick on a row boundary, and a reader that names
 //! the file, line and column of anything it cannot read.
 
-use super::RunDirError;
+use crate::run_dir::error::RunDirError;
 use crate::RobotStatus;
 use std::fmt::Write as _;
 use std::fs::File;
