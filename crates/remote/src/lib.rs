@@ -14,6 +14,12 @@
 //! the world's own rules for lost and rejoining planners apply unchanged,
 //! and each side makes its wake-ups itself after the sample is in. What
 //! crosses is defined in [`shared::remote`].
+//!
+//! The crate is empty without its `zenoh` feature (the launcher's `remote`
+//! feature turns it on), so that building the workspace does not build
+//! zenoh.
+
+#![cfg(feature = "zenoh")]
 
 pub mod floor;
 pub mod link;
