@@ -641,7 +641,7 @@ pub fn replay(path: &Path) -> Result<Replayed> {
                 let hosts = info
                     .hosts
                     .iter()
-                    .map(|h| h.parse::<HostGroup>().map_err(|e| anyhow::anyhow!("{e}")))
+                    .map(|h| h.parse::<HostGroup>().map_err(anyhow::Error::msg))
                     .collect::<Result<Vec<_>>>()
                     .with_context(at)?;
                 observer = Some(Observer::new(0.0).with_hosts(&hosts));
@@ -653,9 +653,7 @@ pub fn replay(path: &Path) -> Result<Replayed> {
                 };
                 let record: StateRecord = serde_json::from_slice(&message.data).with_context(at)?;
                 let (header, words) = record.restore(&mut writer).with_context(at)?;
-                let view = WorldView::new(&header, &words)
-                    .map_err(|e| anyhow::anyhow!("{e}"))
-                    .with_context(at)?;
+                let view = WorldView::new(&header, &words).with_context(at)?;
                 observer.observe(&view);
                 last_phase = Some(view.phase);
                 states += 1;

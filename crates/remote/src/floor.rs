@@ -62,7 +62,8 @@ pub fn run(args: LinkFloorArgs) -> anyhow::Result<i32> {
         .congestion_control(CongestionControl::Block)
         .express(true)
         .wait()
-        .map_err(|e| anyhow::anyhow!("cannot publish: {e}"))?;
+        .map_err(anyhow::Error::from_boxed)
+        .context("cannot publish")?;
     let (tx, rx) = mpsc::channel::<Vec<u8>>();
     let _in = session
         .declare_subscriber(in_key)
@@ -70,14 +71,16 @@ pub fn run(args: LinkFloorArgs) -> anyhow::Result<i32> {
             let _ = tx.send(s.payload().to_bytes().into_owned());
         })
         .wait()
-        .map_err(|e| anyhow::anyhow!("cannot subscribe: {e}"))?;
+        .map_err(anyhow::Error::from_boxed)
+        .context("cannot subscribe")?;
     if !fleet_side {
         // Answer every frame until told to stop.
         while signals::received().is_none() {
             if let Ok(frame) = rx.recv_timeout(Duration::from_millis(100)) {
                 out.put(frame)
                     .wait()
-                    .map_err(|e| anyhow::anyhow!("cannot answer: {e}"))?;
+                    .map_err(anyhow::Error::from_boxed)
+                    .context("cannot answer")?;
             }
         }
         return Ok(signals::stop_code());
@@ -88,7 +91,8 @@ pub fn run(args: LinkFloorArgs) -> anyhow::Result<i32> {
     loop {
         out.put(frame.clone())
             .wait()
-            .map_err(|e| anyhow::anyhow!("cannot ping: {e}"))?;
+            .map_err(anyhow::Error::from_boxed)
+            .context("cannot ping")?;
         if rx.recv_timeout(Duration::from_millis(100)).is_ok() {
             break;
         }
@@ -106,7 +110,8 @@ pub fn run(args: LinkFloorArgs) -> anyhow::Result<i32> {
         let sent = Instant::now();
         out.put(frame.clone())
             .wait()
-            .map_err(|e| anyhow::anyhow!("cannot ping: {e}"))?;
+            .map_err(anyhow::Error::from_boxed)
+            .context("cannot ping")?;
         rx.recv_timeout(ROUND_TIMEOUT)
             .context("the pong side stopped answering")?;
         if round >= args.rounds {

@@ -252,7 +252,8 @@ fn serve_fleet(args: &LinkArgs, fleet: &FleetName) -> anyhow::Result<i32> {
         .congestion_control(CongestionControl::Block)
         .express(true)
         .wait()
-        .map_err(|e| anyhow::anyhow!("cannot publish world states: {e}"))?;
+        .map_err(anyhow::Error::from_boxed)
+        .context("cannot publish world states")?;
     let _plans_in = subscribe(&session, keys.all_plans(), &mailbox, {
         let keys = keys.clone();
         move |s| match keys.parse_plan(s.key_expr().as_str()) {
@@ -279,7 +280,8 @@ fn serve_fleet(args: &LinkArgs, fleet: &FleetName) -> anyhow::Result<i32> {
         .liveliness()
         .declare_token(keys.world(args.capacity))
         .wait()
-        .map_err(|e| anyhow::anyhow!("cannot declare the fleet's presence: {e}"))?;
+        .map_err(anyhow::Error::from_boxed)
+        .context("cannot declare the fleet's presence")?;
     info!(endpoint = %args.endpoint, robots = ?args.robots, "link listening for joined hosts");
 
     let waitset = services::waitset().context("cannot create a WaitSet")?;
@@ -307,7 +309,8 @@ fn serve_fleet(args: &LinkArgs, fleet: &FleetName) -> anyhow::Result<i32> {
             state_out
                 .put(frame.clone())
                 .wait()
-                .map_err(|e| anyhow::anyhow!("cannot send a world state: {e}"))?;
+                .map_err(anyhow::Error::from_boxed)
+                .context("cannot send a world state")?;
             counts.states += 1;
         }
         for arrival in inbox.take() {
@@ -424,7 +427,8 @@ fn subscribe(
         .declare_subscriber(key.clone())
         .callback(move |s| mailbox.post(to_arrival(&s)))
         .wait()
-        .map_err(|e| anyhow::anyhow!("cannot subscribe to {key}: {e}"))
+        .map_err(anyhow::Error::from_boxed)
+        .with_context(|| format!("cannot subscribe to {key}"))
 }
 
 /// Like [`subscribe`], for presence tokens: the ones present already come
@@ -442,7 +446,8 @@ fn watch_presence(
         .history(true)
         .callback(move |s| mailbox.post(to_arrival(&s)))
         .wait()
-        .map_err(|e| anyhow::anyhow!("cannot watch {key}: {e}"))
+        .map_err(anyhow::Error::from_boxed)
+        .with_context(|| format!("cannot watch {key}"))
 }
 
 /// One robot planned on this joined host.
@@ -517,7 +522,8 @@ fn serve_join(args: &LinkArgs, fleet: &FleetName, local: &FleetName) -> anyhow::
             .congestion_control(CongestionControl::Block)
             .express(true)
             .wait()
-            .map_err(|e| anyhow::anyhow!("cannot publish robot {id}'s plans: {e}"))?;
+            .map_err(anyhow::Error::from_boxed)
+            .with_context(|| format!("cannot publish robot {id}'s plans"))?;
         robots.push(LocalRobot {
             id,
             service,
@@ -666,7 +672,8 @@ fn forward_plans(robots: &mut [LocalRobot], counts: &mut Counts) -> anyhow::Resu
                 .plans_out
                 .put(frame)
                 .wait()
-                .map_err(|e| anyhow::anyhow!("cannot send robot {}'s plan: {e}", robot.id))?;
+                .map_err(anyhow::Error::from_boxed)
+                .with_context(|| format!("cannot send robot {}'s plan", robot.id))?;
             counts.plans += 1;
         }
     }
@@ -697,9 +704,8 @@ fn update_presence(
                     .liveliness()
                     .declare_token(keys.planner(robot.id, host))
                     .wait()
-                    .map_err(|e| {
-                        anyhow::anyhow!("cannot declare robot {}'s planner: {e}", robot.id)
-                    })?,
+                    .map_err(anyhow::Error::from_boxed)
+                    .with_context(|| format!("cannot declare robot {}'s planner", robot.id))?,
             );
         }
         (false, true) => {

@@ -42,7 +42,7 @@ pub fn session_config(listen: &[String], connect: &[String]) -> anyhow::Result<z
     for (key, value) in settings {
         config
             .insert_json5(key, &value)
-            .map_err(|e| anyhow::anyhow!("{e}"))
+            .map_err(anyhow::Error::from_boxed)
             .with_context(|| format!("cannot set zenoh's {key} to {value}"))?;
     }
     Ok(config)
@@ -53,10 +53,12 @@ pub fn session_config(listen: &[String], connect: &[String]) -> anyhow::Result<z
 pub fn open_session(listen: &[String], connect: &[String]) -> anyhow::Result<zenoh::Session> {
     use zenoh::Wait;
     let config = session_config(listen, connect)?;
-    zenoh::open(config).wait().map_err(|e| {
-        runtime::exit::BadInput(format!(
-            "cannot open the network endpoint (listen {listen:?}, connect {connect:?}): {e}"
-        ))
-        .into()
-    })
+    zenoh::open(config)
+        .wait()
+        .map_err(anyhow::Error::from_boxed)
+        .with_context(|| {
+            runtime::exit::BadInput(format!(
+                "cannot open the network endpoint (listen {listen:?}, connect {connect:?})"
+            ))
+        })
 }
