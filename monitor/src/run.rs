@@ -87,8 +87,6 @@ impl MonitorArgs {
     }
 }
 
-/// How often the monitor checks that the world is alive.
-const WORLD_CHECK: Duration = Duration::from_millis(400);
 /// How often, at most, report.json is brought up to date while the run
 /// goes on: what a crash of the monitor would lose.
 const CHECKPOINT: Duration = Duration::from_secs(1);
@@ -181,7 +179,7 @@ fn watch(
         .attach_notification(&ticks)
         .context("cannot attach the tick listener")?;
     let check_guard = waitset
-        .attach_interval(WORLD_CHECK)
+        .attach_interval(lifecycle::WORLD_CHECK)
         .context("cannot attach the world check")?;
     let mut world = WorldWatch::of_world_state(service);
     let mut progress = Progress::new(args.quiet);

@@ -64,9 +64,6 @@ impl PlannerArgs {
     }
 }
 
-/// How often a waiting planner checks that the world is still alive.
-const WORLD_CHECK: Duration = Duration::from_millis(400);
-
 pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
     let span = info_span!("planner", robot = args.robot);
     let _enter = span.enter();
@@ -96,7 +93,7 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
         .attach_notification(&ports.ticks)
         .context("cannot attach the tick listener")?;
     let check_guard = waitset
-        .attach_interval(WORLD_CHECK)
+        .attach_interval(lifecycle::WORLD_CHECK)
         .context("cannot attach the world check")?;
     info!(fleet = %fleet, "planner connected");
 

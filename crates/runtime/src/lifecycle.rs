@@ -22,12 +22,36 @@ pub struct FleetInUse {
     pub pids: Vec<i32>,
 }
 
+/// iceoryx2 could not list the nodes of a fleet, so whether a process of
+/// it lives is unknown: nothing that needs to know goes ahead.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot list the processes of fleet {fleet} (iceoryx2's node list failed)")]
+pub struct NodeListError {
+    pub fleet: String,
+    #[source]
+    pub source: iceoryx2::node::NodeListFailure,
+}
+
+/// Why a crashed fleet's files were not cleared.
+#[derive(Debug, thiserror::Error)]
+pub enum ResetError {
+    /// A live process uses the name: its files are in use.
+    #[error(transparent)]
+    InUse(#[from] FleetInUse),
+    /// Whether a process of the fleet lives is unknown.
+    #[error(transparent)]
+    List(#[from] NodeListError),
+}
+
 /// Why a fleet name could not be claimed for a run.
 #[derive(Debug, thiserror::Error)]
 pub enum ClaimError {
     /// A live process uses the name.
     #[error(transparent)]
     InUse(#[from] FleetInUse),
+    /// Whether a process of the fleet lives is unknown.
+    #[error(transparent)]
+    List(#[from] NodeListError),
     /// The launcher's own node could not be made.
     #[error("cannot hold fleet name {fleet}")]
     Node {
@@ -35,6 +59,15 @@ pub enum ClaimError {
         #[source]
         source: TransportError,
     },
+}
+
+impl From<ResetError> for ClaimError {
+    fn from(e: ResetError) -> Self {
+        match e {
+            ResetError::InUse(e) => Self::InUse(e),
+            ResetError::List(e) => Self::List(e),
+        }
+    }
 }
 
 /// The world did not publish in time.
@@ -65,7 +98,7 @@ pub fn claim_fleet(fleet: &FleetName) -> Result<Node<Ipc>, ClaimError> {
         fleet: fleet.to_string(),
         source,
     })?;
-    let others = live_pids(fleet, Some(claim.id()));
+    let others = live_pids(fleet, Some(claim.id()))?;
     if !others.is_empty() {
         return Err(FleetInUse {
             fleet: fleet.to_string(),
@@ -76,10 +109,15 @@ pub fn claim_fleet(fleet: &FleetName) -> Result<Node<Ipc>, ClaimError> {
     Ok(claim)
 }
 
-/// The pids of the fleet's live nodes, but for the node `except`.
-fn live_pids(fleet: &FleetName, except: Option<&iceoryx2::identifiers::UniqueNodeId>) -> Vec<i32> {
+/// The pids of the fleet's live nodes, but for the node `except`. An
+/// error, not an empty list, when the nodes cannot be listed: a fleet in
+/// use must never pass for a free one.
+fn live_pids(
+    fleet: &FleetName,
+    except: Option<&iceoryx2::identifiers::UniqueNodeId>,
+) -> Result<Vec<i32>, NodeListError> {
     let mut pids = Vec::new();
-    let _ = Node::<Ipc>::list(&fleet.config(), |state| {
+    Node::<Ipc>::list(&fleet.config(), |state| {
         if let NodeState::Alive(view) = &state {
             if except != Some(view.id()) {
                 pids.push(
@@ -90,8 +128,12 @@ fn live_pids(fleet: &FleetName, except: Option<&iceoryx2::identifiers::UniqueNod
             }
         }
         CallbackProgression::Continue
-    });
-    pids
+    })
+    .map_err(|source| NodeListError {
+        fleet: fleet.to_string(),
+        source,
+    })?;
+    Ok(pids)
 }
 
 /// Every file of the fleet's prefix in `/dev/shm` (its shared memory and,
@@ -123,13 +165,14 @@ pub fn fleet_files(fleet: &FleetName) -> Vec<PathBuf> {
 /// while it was being created or cleaned up (it is neither alive nor
 /// recognisably dead, and the services it touched would stay forever).
 /// Refuses when a node of the fleet is alive. Returns the files removed.
-pub fn reset_stale_fleet(fleet: &FleetName) -> Result<usize, FleetInUse> {
-    let pids = live_pids(fleet, None);
+pub fn reset_stale_fleet(fleet: &FleetName) -> Result<usize, ResetError> {
+    let pids = live_pids(fleet, None)?;
     if !pids.is_empty() {
         return Err(FleetInUse {
             fleet: fleet.to_string(),
             pids,
-        });
+        }
+        .into());
     }
     let mut removed = 0;
     for path in fleet_files(fleet) {
@@ -319,6 +362,11 @@ fn process_state(pid: i32) -> Option<char> {
     // follows the last ')'.
     stat.rsplit(')').next()?.trim_start().chars().next()
 }
+
+/// How often a process waiting on the world (a planner, the monitor)
+/// checks that it is still alive ([`WorldWatch`]): a dead world is
+/// noticed within this, and the checks cost next to nothing at this rate.
+pub const WORLD_CHECK: Duration = Duration::from_millis(400);
 
 /// Tells whether the world is still alive, cheaply enough for a timer.
 pub struct WorldWatch<'a> {
