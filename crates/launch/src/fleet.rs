@@ -3,7 +3,7 @@
 
 use crate::args::RunArgs;
 use crate::children::{self, ChildGuard, Output, Program};
-use crate::plan::Plan;
+use crate::plan::RunPlan;
 use crate::restarts::Restarts;
 use crate::timing::{GRACE, LOOK};
 use crate::watch::TickWatch;
@@ -56,12 +56,12 @@ fn output(args: &RunArgs) -> Output {
 }
 
 /// How long each process waits for the others at start-up, by fleet size.
-fn startup_ms(plan: &Plan) -> u64 {
+fn startup_ms(plan: &RunPlan) -> u64 {
     runtime::lifecycle::startup_timeout(plan.scenario.robots.len()).as_millis() as u64
 }
 
 fn start_planner(
-    plan: &Plan,
+    plan: &RunPlan,
     args: &RunArgs,
     robot: usize,
     healthy: bool,
@@ -83,7 +83,7 @@ fn start_planner(
 
 /// The network endpoint for robots planned on joined hosts, if any.
 #[cfg(feature = "remote")]
-fn start_link(plan: &Plan, args: &RunArgs) -> anyhow::Result<Option<ChildGuard>> {
+fn start_link(plan: &RunPlan, args: &RunArgs) -> anyhow::Result<Option<ChildGuard>> {
     use remote::link::{LinkArgs, Side};
     let Some(listen) = &plan.listen else {
         return Ok(None);
@@ -110,15 +110,15 @@ fn start_link(plan: &Plan, args: &RunArgs) -> anyhow::Result<Option<ChildGuard>>
     )?))
 }
 
-/// Without the feature, [`Plan`] has refused `--remote` already.
+/// Without the feature, [`RunPlan`] has refused `--remote` already.
 #[cfg(not(feature = "remote"))]
-fn start_link(_: &Plan, _: &RunArgs) -> anyhow::Result<Option<ChildGuard>> {
+fn start_link(_: &RunPlan, _: &RunArgs) -> anyhow::Result<Option<ChildGuard>> {
     Ok(None)
 }
 
 impl Fleet {
     /// Starts the world, the monitor and every planner.
-    pub fn start(plan: &Plan, args: &RunArgs) -> anyhow::Result<Self> {
+    pub fn start(plan: &RunPlan, args: &RunArgs) -> anyhow::Result<Self> {
         let world = WorldArgs {
             out: Some(plan.run_dir.path().to_path_buf()),
             mode: args.mode,
@@ -207,7 +207,7 @@ impl Fleet {
     }
 
     /// Prints the fleet's pids and what is scheduled.
-    pub fn announce(&self, plan: &Plan) {
+    pub fn announce(&self, plan: &RunPlan) {
         // A thousand pids on one line help no one: the first few, and
         // where the rest are.
         const SHOWN: usize = 16;
@@ -287,7 +287,7 @@ impl Fleet {
     /// restarting dead planners when `--restart-after` asks for it.
     pub fn supervise(
         &mut self,
-        plan: &Plan,
+        plan: &RunPlan,
         args: &RunArgs,
         ticks: &mut TickWatch,
     ) -> anyhow::Result<Ended> {

@@ -13,7 +13,7 @@ use std::time::SystemTime;
 
 /// Everything a run needs, checked before anything starts: bad input is
 /// refused (exit 2) with no process started.
-pub struct Plan {
+pub struct RunPlan {
     pub scenario: Scenario,
     pub fleet: FleetName,
     pub run_dir: RunDir,
@@ -30,13 +30,11 @@ pub struct Plan {
     pub listen: Option<String>,
 }
 
-impl Plan {
+impl RunPlan {
     pub fn is_remote(&self, robot: usize) -> bool {
         self.remote.contains(&(robot as u32))
     }
-}
 
-impl Plan {
     pub fn new(args: &RunArgs) -> anyhow::Result<Self> {
         let mut scenario = Scenario::load(&args.scenario)?;
         if let Some(seed) = args.seed {

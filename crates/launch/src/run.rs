@@ -3,7 +3,7 @@
 
 use crate::args::RunArgs;
 use crate::fleet::{Ended, Fleet};
-use crate::plan::Plan;
+use crate::plan::RunPlan;
 use crate::timing::GRACE;
 use crate::watch::TickWatch;
 use anyhow::{bail, Context};
@@ -32,7 +32,7 @@ impl RunEnd {
 
 /// Launches a fleet and waits for its end (`fleet run`).
 pub fn run(args: &RunArgs) -> anyhow::Result<RunEnd> {
-    let plan = Plan::new(args)?;
+    let plan = RunPlan::new(args)?;
     let dir = plan.run_dir.path();
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create the run directory {}", dir.display()))?;
@@ -107,7 +107,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<RunEnd> {
 /// to be killed). On an error the fleet is stopped in order on the way out
 /// ([`Fleet`]'s drop).
 fn run_fleet(
-    plan: &Plan,
+    plan: &RunPlan,
     args: &RunArgs,
     claim: iceoryx2::node::Node<shared::services::Ipc>,
 ) -> anyhow::Result<(Ended, Option<std::process::ExitStatus>)> {
@@ -136,7 +136,7 @@ fn run_fleet(
 /// Makes sure `report.json` says how the run ended. A monitor that died
 /// left its last checkpoint (outcome `running`) or nothing: the report is
 /// then marked `monitor-lost`, and this returns the last tick it saw.
-fn settle_report(plan: &Plan) -> anyhow::Result<Option<u64>> {
+fn settle_report(plan: &RunPlan) -> anyhow::Result<Option<u64>> {
     let report = match plan.run_dir.report() {
         Ok(r) if r.outcome != Outcome::Running => return Ok(None),
         Ok(r) => r,

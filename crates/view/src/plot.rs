@@ -49,7 +49,7 @@ pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>> {
 
 /// One row of trajectory.csv, as the plots use it.
 #[derive(Debug, Clone, PartialEq)]
-struct Sample {
+struct PathPoint {
     tick: u64,
     robot: usize,
     x: f64,
@@ -62,7 +62,7 @@ struct Sample {
 struct RunData {
     scenario: Scenario,
     /// Rows sorted by (tick, robot).
-    samples: Vec<Sample>,
+    points: Vec<PathPoint>,
     /// The last tick recorded.
     last_tick: u64,
     report: Report,
@@ -77,9 +77,9 @@ impl RunData {
         let scenario = run.scenario()?;
         let (rows, torn) = run.whole_trajectory(scenario.robots.len())?;
         run_dir::warn_torn(&run.file(run_dir::TRAJECTORY), torn);
-        let mut samples: Vec<Sample> = rows
+        let mut points: Vec<PathPoint> = rows
             .into_iter()
-            .map(|r| Sample {
+            .map(|r| PathPoint {
                 tick: r.tick,
                 robot: r.robot as usize,
                 x: r.x,
@@ -87,8 +87,8 @@ impl RunData {
                 g: r.terms.map(|t| t[0]),
             })
             .collect();
-        samples.sort_by_key(|s| (s.tick, s.robot));
-        let last_tick = samples.last().map_or(0, |s| s.tick);
+        points.sort_by_key(|s| (s.tick, s.robot));
+        let last_tick = points.last().map_or(0, |s| s.tick);
 
         let report = run.report()?;
         // A report from another run would silently mislabel the figures.
@@ -106,7 +106,7 @@ impl RunData {
         let round_trips = rows.iter().map(|r| r.round_trip_us).collect();
         Ok(Self {
             scenario,
-            samples,
+            points,
             last_tick,
             report,
             round_trips,
@@ -117,9 +117,9 @@ impl RunData {
         self.scenario.robots.len()
     }
 
-    /// The samples of one robot, in tick order.
-    fn path_of(&self, robot: usize) -> impl Iterator<Item = &Sample> {
-        self.samples.iter().filter(move |s| s.robot == robot)
+    /// The points of one robot, in tick order.
+    fn path_of(&self, robot: usize) -> impl Iterator<Item = &PathPoint> {
+        self.points.iter().filter(move |s| s.robot == robot)
     }
 
     /// Title prefix naming the run.
@@ -352,8 +352,8 @@ fn plot_trajectories(data: &RunData, path: &Path) -> Result<()> {
     let every = (data.last_tick / 10).max(1);
     for (i, spec) in sc.robots.iter().enumerate() {
         let colour = colour(i);
-        let samples: Vec<&Sample> = data.path_of(i).collect();
-        for s in samples
+        let points: Vec<&PathPoint> = data.path_of(i).collect();
+        for s in points
             .iter()
             .filter(|s| s.tick % every == 0 || s.tick == data.last_tick)
         {
@@ -363,7 +363,7 @@ fn plot_trajectories(data: &RunData, path: &Path) -> Result<()> {
             )))?;
         }
         chart.draw_series(LineSeries::new(
-            samples.iter().map(|s| (s.x, s.y)),
+            points.iter().map(|s| (s.x, s.y)),
             colour.stroke_width(2),
         ))?;
         let start = (spec.start[0], spec.start[1]);
@@ -433,12 +433,12 @@ fn plot_objective(data: &RunData, path: &Path) -> Result<()> {
     };
     let (root, area) = titled_canvas(path, &title)?;
     let g_max = data
-        .samples
+        .points
         .iter()
         .filter_map(|s| s.g)
         .fold(0.0f64, f64::max);
     let g_min = data
-        .samples
+        .points
         .iter()
         .filter_map(|s| s.g)
         .fold(0.0f64, f64::min);
@@ -488,7 +488,7 @@ fn plot_objective(data: &RunData, path: &Path) -> Result<()> {
 }
 
 /// The closest pair of robots at one tick.
-fn min_pair_distance(at_tick: &[&Sample]) -> Option<f64> {
+fn min_pair_distance(at_tick: &[&PathPoint]) -> Option<f64> {
     let mut best: Option<f64> = None;
     for (k, a) in at_tick.iter().enumerate() {
         for b in &at_tick[k + 1..] {
@@ -503,9 +503,9 @@ fn plot_distance(data: &RunData, path: &Path) -> Result<()> {
     let sc = &data.scenario;
     let mut series: Vec<(u64, f64)> = Vec::new();
     let mut k = 0;
-    while k < data.samples.len() {
-        let tick = data.samples[k].tick;
-        let at: Vec<&Sample> = data.samples[k..]
+    while k < data.points.len() {
+        let tick = data.points[k].tick;
+        let at: Vec<&PathPoint> = data.points[k..]
             .iter()
             .take_while(|s| s.tick == tick)
             .collect();
