@@ -1,6 +1,7 @@
 //! `fleet suite`'s arguments.
 
 use crate::suite::catalogue::{planner_name, PLANNERS, SCENARIOS};
+use crate::suite::setting::Setting;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use shared::scenario::Algorithm;
 use std::path::PathBuf;
@@ -61,6 +62,12 @@ pub struct SuiteArgs {
     /// Print nothing but errors (use with --json).
     #[arg(long)]
     pub quiet: bool,
+    /// Set a scenario key in every run (repeatable), e.g. --set
+    /// planner.deadlock.window=4 or --set planner.weights=[0.4,0.3,0.3]:
+    /// a value as in a scenario file (a bare word is a string). Refused
+    /// before any run starts if a scenario would not accept it.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub settings: Vec<Setting>,
     /// Write the generated scenario files to DIR and exit (maintainers:
     /// `fleet suite --write-scenarios scenarios/bench`).
     #[arg(long, value_name = "DIR", hide = true)]

@@ -2,6 +2,7 @@
 //! compiled in so the suite runs from anywhere, and a copy of each with
 //! the planner a run compares.
 
+use crate::suite::setting::{self, Setting};
 use shared::scenario::{Algorithm, Scenario};
 
 /// The benchmark scenarios, compiled in so the suite runs from anywhere.
@@ -88,11 +89,18 @@ pub fn planner_name(a: Algorithm) -> &'static str {
     }
 }
 
-/// The scenario with its planner set to `planner`, as TOML.
-pub fn with_planner(name: &str, text: &str, planner: Algorithm) -> anyhow::Result<String> {
-    let mut scenario = Scenario::parse(text, &format!("scenarios/bench/{name}.toml"))?;
+/// The scenario `name` (its file's `text`) as one run of the suite has
+/// it: with `planner`, and with every `--set` setting applied, as TOML.
+pub fn for_run(
+    name: &str,
+    text: &str,
+    planner: Algorithm,
+    settings: &[Setting],
+) -> anyhow::Result<String> {
+    let origin = format!("scenarios/bench/{name}.toml");
+    let mut scenario = Scenario::parse(text, &origin)?;
     scenario.planner.algorithm = planner;
-    Ok(scenario.to_toml())
+    Ok(setting::apply(&scenario, settings, &origin)?.to_toml())
 }
 
 #[cfg(test)]
@@ -102,7 +110,7 @@ mod tests {
     #[test]
     fn a_copy_carries_the_planner() {
         let (name, text) = SCENARIOS[0];
-        let toml = with_planner(name, text, Algorithm::Orca).unwrap();
+        let toml = for_run(name, text, Algorithm::Orca, &[]).unwrap();
         let s = Scenario::parse(&toml, "copy").unwrap();
         assert_eq!(s.planner.algorithm, Algorithm::Orca);
         let mut original = Scenario::parse(text, name).unwrap();

@@ -9,6 +9,7 @@ pub mod figure;
 pub mod row;
 pub mod run;
 pub mod scenarios;
+pub mod setting;
 pub mod summary;
 
 pub use args::SuiteArgs;

@@ -3,8 +3,9 @@
 //! order asked for, and written as JSON, CSV, a summary and a figure.
 
 use crate::suite::args::SuiteArgs;
-use crate::suite::catalogue::{planner_name, with_planner, PLANNERS, SCENARIOS};
+use crate::suite::catalogue::{for_run, planner_name, PLANNERS, SCENARIOS};
 use crate::suite::row::{csv, table_header, table_row, Row};
+use crate::suite::setting::Setting;
 use crate::suite::{figure, scenarios, summary};
 use crate::work_dir::WorkDir;
 use anyhow::Context;
@@ -35,13 +36,12 @@ fn log_tail(log: &Path) -> String {
 }
 
 /// Runs one scenario file to the end (or to a signal) and reads its report.
-fn run_one(
-    name: &str,
-    planner: Algorithm,
-    seed: Option<u64>,
-    dir: &Path,
-    fleet: &str,
-) -> anyhow::Result<RunEnd> {
+fn run_one(job: &Job, settings: &[Setting], dir: &Path, fleet: &str) -> anyhow::Result<RunEnd> {
+    let Job {
+        name,
+        planner,
+        seed,
+    } = *job;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let input = dir.join("scenario.toml");
     let text = SCENARIOS
@@ -49,7 +49,7 @@ fn run_one(
         .find(|(n, _)| *n == name)
         .map(|(_, t)| *t)
         .expect("a known scenario");
-    std::fs::write(&input, with_planner(name, text, planner)?)
+    std::fs::write(&input, for_run(name, text, planner, settings)?)
         .with_context(|| format!("cannot write {}", input.display()))?;
     let run = RunDir::new(dir.join("run"));
     let log = dir.join("fleet-run.log");
@@ -134,6 +134,17 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
             PLANNERS.map(planner_name).join(", ")
         ))
         .into());
+    }
+    // Bad settings are refused before any run starts, as a bad file would
+    // be by `fleet run`.
+    for (name, text) in SCENARIOS.iter().filter(|_| !args.settings.is_empty()) {
+        for &planner in &planners {
+            for_run(name, text, planner, &args.settings)?;
+        }
+    }
+    if !args.quiet && !args.settings.is_empty() {
+        let shown: Vec<String> = args.settings.iter().map(Setting::to_string).collect();
+        println!("every run with {}", shown.join(", "));
     }
     let only = dedup(&args.only);
     let selected: Vec<&str> = SCENARIOS
@@ -322,7 +333,7 @@ fn run_jobs(
             };
             let dir = work.join(format!("{}-{planner_s}{seed_s}", job.name));
             let fleet = format!("suite-{}-{k}", std::process::id());
-            let end = run_one(job.name, job.planner, job.seed, &dir, &fleet)?;
+            let end = run_one(job, &args.settings, &dir, &fleet)?;
             let mut r = results.lock().expect("no panics");
             let finished = done.fetch_add(1, Ordering::SeqCst) + 1;
             if progress {
