@@ -23,9 +23,7 @@
 //!    from the same snapshot, so they agree. When they are about as far
 //!    from home, both give way and keep right, sharing the avoidance (as
 //!    ORCA shares it): one passes behind the other and the other in front.
-//!    Leaving it to one of them by a side rule put all of it on one robot
-//!    of the pair, and where that robot had no room to turn (an obstacle
-//!    on its right), the pair jammed. But where a moving obstacle's
+//!    But where a moving obstacle's
 //!    keep-out (the safety layer's) bars one of them from its next step
 //!    home and the other is free on its course, the barred one gives way
 //!    alone: it cannot go straight anyway, and sharing put a second turn
@@ -51,8 +49,7 @@
 //!    the stall fraction of what it could over a window (the detour leads
 //!    into bodies: pinned), or comes no closer to its goal over a window
 //!    (it is being carried along beside the robots or moving obstacles it
-//!    meant to pass; in the 32-robot swap, seed 5, one robot was carried
-//!    2.3 m the wrong way beside another for 20 ticks). A detour that
+//!    meant to pass). A detour that
 //!    bodies standing still (obstacles, arrived robots) sent to its side
 //!    is not cut for coming no closer: along a wall to its door a robot
 //!    comes no closer for a while.
@@ -62,14 +59,10 @@
 //!    detouring into the others): the next detour lasts twice as long, up
 //!    to eight times, so that one of them gets through and frees the rest.
 //!    A long detour still ends early when the way opens (rule 2); the
-//!    count of failures stays, so the next one is as long again. (Keeping
-//!    long detours to the end was tried: no better on the suite.) A detour
+//!    count of failures stays, so the next one is as long again. A detour
 //!    that obstacles sent to one side and that ended pinned makes the next
-//!    one take the other side: that end is blocked (in the dense field,
-//!    seed 7, two robots beside an obstacle sat 90 ticks each detouring
-//!    into the other). Among robots alone the side stays the right, so that
-//!    all keep the same rule of the road: flipping there too was measured
-//!    to slow the swaps of 64 and 128 robots.
+//!    one take the other side: that end is blocked. Among robots alone the
+//!    side stays the right, so that all keep the same rule of the road.
 //! 4. **Back away from a wedge.** A stalled robot within a step of contact
 //!    with a moving robot that has farther to go, while a standing body is
 //!    within a step of its own body, backs straight away from that robot
@@ -90,158 +83,6 @@ use crate::sight::{Extents, Sight};
 use crate::step::straight_step;
 use nalgebra::{Rotation2, Vector2};
 use std::collections::VecDeque;
-
-// The constants below were chosen by measurement on the benchmark suite
-// (scenarios/bench) with its scenarios' own seeds, and checked with seeds
-// 2-6 (`fleet suite --seed N`). Every choice kept every run collision-free;
-// what they change is how soon a jam dissolves. Tried: windows of 2-4
-// ticks, fractions 0.25-0.5, detours of 3-8 ticks at 45-90 degrees,
-// conflict horizons of 3, 5 and 8 ticks, keep-right angles of 10, 15 and
-// 20 degrees. A short window matters most for the stall rule: before the
-// keep-right rule, a window of 4 ticks took the 128-robot swap 249 ticks,
-// 2-3 ticks took it 172-194. Keeping right ahead of conflicts took the
-// 8-robot swap from 34 ticks (a jam of 10 ticks at the centre) to 29-31
-// with every seed tried. Its two constants were picked from 3 x 3 on the
-// files' seeds; the row they move most is the moving-obstacle crossing.
-// The head-on angle (135 degrees) was set once, not tuned: what matters is
-// that robots crossing square to each other are not head-on.
-// A detour stalls by the same window and fraction as a straight run (no
-// new constant). Over seeds 1-8 of the suite, ending pinned and carried
-// detours and switching sides after a pinned detour near obstacles took
-// the dense 32-robot field's worst seed from 203 to 113 ticks, the
-// 32-robot swap's from 85 to 61, the formation's from 64 to 42 and the
-// doorway's from 74 to 51; no row's median grew, and the worst seeds of
-// the crossing flows did (16 robots: 72 to 76 ticks, 32: 104 to 113).
-// Pinned fractions of 0.15, 0.25 and 0.35 were worse or no better;
-// flipping the side among robots too slowed the 64- and 128-robot swaps
-// (up to 1.16x ORCA), and ending every detour that brings no progress,
-// those along a wall too, took the doorway to 116-238 ticks: along a wall
-// to its door a robot comes no closer for a while. Cutting detours that
-// moving obstacles chose as well as those among robots changes only the
-// moving-obstacle crossing (worst seed 96 to 87 ticks, seed 3 85 to 65).
-// Cutting a detour that brings less than 0.1, 0.2, 0.3 or 0.4 of the
-// possible progress, instead of none, gave that row's worst seed 87, 72,
-// 84 and 84 ticks: no trend, so the rule stays at none.
-// Keeping right by just enough to clear a robot crossing from the right
-// (15 to 45 degrees in steps of 5) rather than a fixed 15 cut the runs
-// above 1.15x ORCA over seeds 1-8 of the suite from 10 to 3, but only once
-// it stopped turning into standing bodies: without that check it slowed
-// the crossing flows through obstacles (16 robots 0.97x to 1.12x ORCA).
-// Limits of 30, 40, 60 and 90 degrees were no better than 45, nor were
-// steps of 2.5 or 10 degrees, a least angle of 10 or conflict horizons of
-// 4 and 6 ticks with it (over seeds 1-16 each had more runs above 1.15x
-// or more rows missing the bar); counting head-on robots too slowed the
-// lanes (1.00x to 1.06x); turning only where no body was near took the
-// 32-robot field to 1.13x. FAR_STEPS of 0.5 and 1 slowed the formation
-// (worst seed 1.23x), 3 slowed it to 1.04x by median, and 4 left three
-// formation runs unfinished.
-// Predicting the others on their way home as well as on their velocities
-// ended the zig-zag of rings keeping right every other tick (each robot's
-// keep-right turned the velocities the next tick read): over seeds 1-8
-// rows missing the bar 4 to 2 and runs above 1.15x ORCA 3 to 0, over
-// seeds 9-16 5 to 4 and 2 to 3. It needed arrived robots cut as standing
-// bodies (decide.rs): without that, two of 64 formation runs (seeds
-// 17-48) never finished; in one a robot sat for good between two parked
-// neighbours, its half cells too thin to pass. Holding a keep-right for 2
-// or 3 ticks, or until the predicted contact, instead fixed the same rows
-// but trapped formation runs (seeds 9 and 34 with the contact time).
-// Also tried on top of that, none kept (the README's suite section has
-// the numbers):
-// - the later of two crossing robots giving way (first come, first
-//   served, with or without ties left to the side rule);
-// - giving way to moving obstacles, or passing them by the least turn
-//   either side;
-// - slowing instead of turning; slowing (to a stop, or to 3/4, 1/2, 1/4
-//   of full speed) only when no turn clears, only when a body stops the
-//   turn, or before turning for crossing robots only;
-// - never turning a step onto a moving robot; falling back to the least
-//   angle when no turn up to the limit clears;
-// - a larger share of the pair's gap in the safety layer for the robot
-//   that stands on (safety.rs);
-// - choosing a detour's side beside obstacles by where the safe region
-//   reaches farther (the doorway's robots then went the long way round
-//   its wall);
-// - backing out of the way of the robot this one gives way to when it
-//   stalls beside obstacles;
-// - stopping the keep-right turn where its step leaves the safe region
-//   (all of it, the robots' cells only, the obstacles' keep-outs only, or
-//   the cells only and only beside standing bodies);
-// - ORCA's velocity as the sub-goal inside the safe region;
-// - scoring each point of the step by where the unicycle gets within the
-//   tick, and holding still instead of a tiny step so as not to spin in
-//   place in a jam (both outside this module: step.rs, decide.rs).
-// Kept on top of all that: of two crossing robots, the one with farther
-// to go stands on (by more than PRIORITY_STEPS step radii; within that
-// the rule of the road). Over seeds 1-8 the same two rows miss the bar
-// and no run is above 1.15x ORCA, but the 32-robot field went from 1.12x
-// to 1.06x ORCA by median and the moving obstacles from 1.06x to 1.05x;
-// over seeds 1-24 the mean makespan fell in 7 rows and grew in 4 (by at
-// most 1.3 ticks). PRIORITY_STEPS of 1, 3 and 4 left 3, 2 and 2 rows
-// missing the bar over seeds 1-8 (2, 1 and 1 runs above 1.15x), with
-// ties left to the side rule that the next paragraph replaced. Letting
-// the robot with farther to go stand on when met head-on as well changed
-// one run (the 32-robot field, seed 6, 99 to 102 ticks). Handing the
-// right of way to the robot that would give way when its keep-right run
-// ends on a standing body and the other's does not traded rows against
-// rows again, and giving way to robots crossing from the left by turning
-// left, or by the least angle, was worse (the README's suite section has
-// the numbers).
-// Kept after that: about as far from home, both robots give way, where
-// the one with the other on its right used to. Over seeds 1-24 the runs
-// above 1.15x ORCA went from 9 to 1 and the rows missing the bar from 6
-// to 3; the mean makespan fell in 13 rows and grew in one, the 16-robot
-// field (68.1 to 71.8 ticks: a pair wedged beside two obstacles can
-// still hold each other). What it costs elsewhere: a robot keeping right
-// in front of one crossing from its left can be carried along beside it
-// (the moving obstacles, seed 4: 1.1 m). With it, PRIORITY_STEPS of 1
-// and 3 were worse than 2 over seeds 1-8. Keeping the least angle for
-// the robot that the side rule let stand on (both still giving way) took
-// the 32-robot field to 1.11x. Not kept either, on top (the README has
-// the numbers): first come, first served within a tie; the least angle
-// or half a step when no turn up to the limit clears; the side rule
-// again once a tied pair is within a step or two of contact. Each moved
-// the two rows that miss the bar against each other.
-// Kept after that, with the straight step beside EABC's point (step.rs)
-// and the look past standing obstacles (lookahead.rs): a robot giving way
-// to one that stands on and crosses from its left passes behind it, and
-// a stalled robot wedged beside a standing body backs away from the robot
-// with farther to go (rule 4). Over seeds 1-8, 9-16 and 17-24 the rows
-// missing the bar went from 2, 3 and 3 to 1, 2 and 1, and the runs above
-// 1.15x ORCA from 1, 0 and 0 to none. Without the left pass (rule 4 then
-// reaching for bodies within 1 m), 2 rows and 2 runs over on seeds 1-8
-// (the moving obstacles 1.05x, worst 1.17x). The look past obstacles
-// alone put the lane-8 pair of the 32-robot field in a wedge between two
-// obstacles on seeds 1, 4 and 7 (110-112 ticks), and with the left pass
-// but without rule 4 on seed 7 (109 ticks, 1.16x). Rule 4
-// reaching for bodies within 1 m instead of a step trapped formation runs
-// (seed 10: 33 ticks against ORCA's 26); backing away wherever a robot
-// stalls, bodies beside or not, slowed the swaps (the 64-robot one 90.6
-// to 98.4 ticks by mean over seeds 1-8). Both robots of a tie turning the
-// least angle (15°) left 8 rows short on seeds 1-8 and on 9-16, with 5
-// and 6 runs over; a tied robot's turn search assuming the other turns as
-// far (the reciprocal search tried before) left a formation run
-// unfinished again.
-// Tried after that, none kept (the README's suite section has the
-// numbers): of a tied pair, the one that reaches the crossing of the two
-// ways sooner standing on, with or without the side rule for exact ties;
-// the side rule for ties whose ways cross near square; a tied robot's
-// turn search clearing the other's velocity only; no stall detour for a
-// robot that still moves; keep-right limits of 30 to 60 degrees; slowing
-// or holding where the keep-right step leaves the safe region. Taking the
-// moving-obstacle crossing's obstacles out one at a time put its gap on
-// the diagonal one, whose keep-out covers the first tie point as that
-// pair arrives and pushes one of them into the other's way.
-// Kept after that: of a tied pair, the one whose next step home a moving
-// obstacle's keep-out bars gives way alone, where the other is free on
-// the course judged (its velocity, or straight home). Over seeds 1-8 the
-// moving-obstacle crossing went from 1.05x ORCA by median (58 ticks
-// against 55.5) to 1.00x (55.5), worst seed 1.09x to 1.06x, and no other
-// row changed (none has moving obstacles); over seeds 9-16 it stayed at
-// 56 ticks (ORCA 55.5) and over 17-24 went from 58 to 55.5 (ORCA 57).
-// Judging the other robot on its way home only, not on its velocity,
-// took the row to 59.5 ticks: a robot the keep-out has already pushed
-// off its lane still moves along the edge of the keep-out, and the one
-// standing on must still clear where it goes.
 
 /// Ticks a robot wedged against another backs away (rule 4).
 const RETREAT_TICKS: u32 = 2;
@@ -637,8 +478,7 @@ pub fn lost(body: MovingBody) -> MovingRobot {
 /// is with one that stands on and comes from the left: the robot passes
 /// behind it. Keeping right in front of a robot crossing from the left
 /// runs alongside it, and each tick's turn right to clear it only keeps
-/// the two abreast (in the moving-obstacle crossing, seed 4, a robot was
-/// carried 1.1 m east beside the one it gave way to). A pair about as far
+/// the two abreast. A pair about as far
 /// from home both keep right: one turning left and the other right would
 /// head them straight at each other. Otherwise, and for a robot met
 /// head-on, the right. `None`: no conflict.

@@ -8,10 +8,8 @@
 //! at an obstacle until it reaches the security circle and then turns
 //! sharply to run along it: a longer way round than the tangent, and a
 //! corner for which a unicycle turns in place (half a tick for 90°).
-//! Aiming at the tangent from a metre away turns early and gently. Each
-//! robot of the 32-robot field driven alone (seed 1) took 82.8 ticks on
-//! average and at most 88 without it, 80.7 and 85 with it and the straight
-//! step of `step.rs` (ORCA: 83.7 and 91). EABC still chooses the step, on
+//! Aiming at the tangent from a metre away turns early and gently. EABC
+//! still chooses the step, on
 //! the paper's objective, inside the safe region; only the point it plans
 //! towards moves.
 //!
@@ -24,8 +22,6 @@ use nalgebra::{Rotation2, Vector2};
 use std::f64::consts::FRAC_PI_2;
 
 /// How far beyond its security circle an obstacle is looked past, metres.
-/// Each robot of the 32-robot field driven alone (seed 1, before the
-/// straight step) took 81.1 ticks on average with 0.5 m and 80.7 with 1 m.
 /// Farther means reading obstacles beyond what deadlock breaking sees.
 pub const LOOKAHEAD: f64 = 1.0;
 

@@ -9,9 +9,7 @@
 //! Every robot plans from the same snapshot, so no coordination is needed.
 //! A robot that has arrived is no party to a cell: the world stops it for
 //! good, so it would never take its half. The planner hands it over as a
-//! static obstacle, and the whole gap to it is this robot's (with half of
-//! it, a robot 0.21 m from its slot in the formation sat for good between
-//! two parked neighbours).
+//! static obstacle, and the whole gap to it is this robot's.
 //!
 //! The boundary moves with the pair. Any line both robots agree on keeps
 //! them apart, and the snapshot gives both the same velocities (each one's
@@ -30,9 +28,7 @@
 //! predicted line leaves no gap along it, the pair keeps the plain
 //! bisector. A pair of which either robot is within reach of a moving
 //! obstacle also keeps it, so that each keeps half of every gap to retreat
-//! into: with the moving line a robot could give its retreat away, and a
-//! crossing obstacle reached one in the suite (the moving-obstacle
-//! crossing, seed 3).
+//! into: with the moving line a robot could give its retreat away.
 //!
 //! Obstacles. Obstacles do not cooperate, but the world announces each
 //! one's course: its velocity v (speed s) and for how long it keeps it
@@ -132,12 +128,7 @@ const ROUNDING_SLACK: f64 = 1e-9;
 const LEAD_TICKS: f64 = 1.0;
 
 /// Ticks ahead at which a pair's boundary is the bisector of the two
-/// robots' predicted places. Over seeds 1-8 of the suite, 0.5, 1, 2, 3 and
-/// 4 ticks left 6, 7, 5, 7 and 8 scenarios short of the bar of issue 16
-/// (0.5, 3 and 4 measured while the culling still reached for one tick;
-/// 3 also left a formation run unfinished). On seeds 9-16, which chose
-/// nothing, 1 and 2 ticks left 6 and 5, and 1 tick a formation run (seed
-/// 16) unfinished; 2 ticks leave one formation run of seeds 1-48 (39).
+/// robots' predicted places.
 const PAIR_LOOKAHEAD_TICKS: f64 = 2.0;
 
 /// How far from the robot a centre can lie and still cut its region: a
@@ -309,9 +300,7 @@ impl SafeRegion {
         // Obstacles: the end point clears everywhere the obstacle can be
         // within the horizon (see the module doc). The cut is tangent at
         // the nearest point. Any line that keeps the whole inflated
-        // capsule beyond it would be as safe; choosing the one that lets
-        // the robot go farthest straight at its goal was tried and was no
-        // better over seeds 1-24 of the suite (the README has the numbers).
+        // capsule beyond it would be as safe.
         for o in inputs.obstacles {
             let speed = o.velocity.norm();
             let horizon = if speed == 0.0 { 0.0 } else { horizon };

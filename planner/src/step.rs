@@ -207,8 +207,7 @@ fn build(req: &StepRequest, culling: Culling) -> (PlanningObjective, Option<Safe
 /// across that point: a point turned by a small angle θ from it on the
 /// step disk's rim costs only about `c1·r·θ²/2` more, so EABC's 20
 /// generations leave the heading a degree or two off the goal at every
-/// tick, and a unicycle turns in place to follow each change (in the
-/// 32-robot field, seed 1, 84° of such turns per robot). Where nothing
+/// tick, and a unicycle turns in place to follow each change. Where nothing
 /// penalises the straight step it is the exact minimiser, and EABC's
 /// point is the one kept wherever it is better. The paper's planner
 /// (no layer) is EABC alone.
