@@ -1,0 +1,244 @@
+//! The stall detour: the way open again, and the side a detour takes.
+
+use super::{DeadlockInputs, CONFLICT_HORIZON_TICKS, OBSTACLE_RANGE};
+use crate::step::straight_step;
+use nalgebra::Vector2;
+
+/// Whether a full step (or the rest of the way) straight at the goal lies
+/// in the safe region: the step the planner offers beside EABC's point
+/// ([`straight_step`], a hair inside the step disk).
+pub(super) fn way_open(inputs: &DeadlockInputs) -> bool {
+    straight_step(inputs.position, inputs.goal, inputs.step_radius)
+        .is_some_and(|step| inputs.region.contains_point(step))
+}
+
+/// The time a robot (body `radius`, keeping `margin`) at `speed` needs to
+/// move aside by its clearance from a body of radius `other`: how much
+/// longer [`side_weights`] carries a moving obstacle on, and so how much
+/// farther [`sight`] reaches.
+pub(super) fn clear_time(radius: f64, other: f64, margin: f64, speed: f64) -> f64 {
+    (other + radius + margin) / speed
+}
+
+/// How much nearby obstacle lies ahead on the left minus on the right of
+/// the goal direction, each obstacle weighted by its closeness. A moving
+/// obstacle counts where it will be once the robot could have reached it
+/// (at most the conflict horizon ahead) and then moved aside by the
+/// clearance, so the detour passes behind it instead of racing it across
+/// the robot's path. That second time decides the race: to pass a body at
+/// lateral offset y (> 0 left) that moves sideways at v, with clearance c
+/// and speed s, going left takes (c + y) / (s - v) and going right
+/// (c - y) / (s + v); left is quicker exactly when y + v c / s < 0, when
+/// the body carried on for c / s is on the right. `still` is the part of
+/// that weight that bodies standing still make.
+pub(super) fn side_weights(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> SideWeights {
+    let speed = inputs.step_radius / inputs.dt;
+    let horizon = CONFLICT_HORIZON_TICKS * inputs.dt;
+    let weighed = inputs.bodies.iter().filter_map(|o| {
+        let now = o.position - inputs.position;
+        let reach_time = ((now.norm() - o.radius).max(0.0) / speed).min(horizon);
+        let t = reach_time + clear_time(inputs.radius, o.radius, inputs.margin, speed);
+        let d = if t.is_finite() {
+            now + o.velocity * t
+        } else {
+            now
+        };
+        let surface = d.norm() - o.radius;
+        let ahead = d.dot(&to_goal) > 0.0;
+        (ahead && surface < OBSTACLE_RANGE).then(|| {
+            // > 0: left. Dead ahead (side 0, of either sign) favours
+            // neither side.
+            let side = to_goal.perp(&d);
+            let sign = if side > 0.0 {
+                1.0
+            } else if side < 0.0 {
+                -1.0
+            } else {
+                0.0
+            };
+            (
+                sign * (OBSTACLE_RANGE - surface.max(0.0)),
+                o.velocity == Vector2::zeros(),
+            )
+        })
+    });
+    let mut weights = SideWeights::default();
+    for (weight, standing) in weighed {
+        weights.all += weight;
+        if standing {
+            weights.still += weight;
+        }
+    }
+    weights
+}
+
+/// How much nearby body lies on the left minus on the right of the way
+/// ahead ([`side_weights`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(super) struct SideWeights {
+    /// Of every body: > 0 means more on the left.
+    pub(super) all: f64,
+    /// Of the bodies standing still alone.
+    pub(super) still: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::testing::*;
+    use super::super::{DeadlockBreaker, MovingBody, CONFLICT_HORIZON_TICKS, DETOUR_TICKS, WINDOW};
+    use nalgebra::Vector2;
+
+    #[test]
+    fn a_stalled_robot_detours_right_for_a_few_ticks_then_resumes() {
+        let mut b = DeadlockBreaker::new();
+        let goals = stuck(&mut b, WINDOW as u64 + DETOUR_TICKS as u64 + 1, &[]);
+        let goal = Vector2::new(10.0, 0.0);
+        let detour: Vec<usize> = (0..goals.len()).filter(|&t| goals[t] != goal).collect();
+        assert_eq!(
+            detour,
+            (WINDOW..WINDOW + DETOUR_TICKS as usize).collect::<Vec<_>>()
+        );
+        for &t in &detour {
+            // To the right of the goal direction: negative y here.
+            let g = goals[t];
+            assert!(g.y < 0.0 && g.x > 0.0, "{g:?}");
+            assert!((g.norm() - 10.0).abs() < 1e-9);
+        }
+        assert_eq!(b.detours(), 1);
+    }
+
+    #[test]
+    fn a_detour_ends_once_the_way_is_open() {
+        let mut b = DeadlockBreaker::new();
+        let goal = Vector2::new(10.0, 0.0);
+        let p = Vector2::zeros();
+        let blocked = region(p, &[blocker_ahead(p)]);
+        for t in 0..=WINDOW as u64 {
+            b.goal(&inputs(t, p, goal, &[], &[], &blocked));
+        }
+        assert!(b.on_detour());
+        // The blocker has gone: the next tick heads for the goal again.
+        let open = region(p, &[]);
+        let t = WINDOW as u64 + 1;
+        assert_eq!(b.goal(&inputs(t, p, goal, &[], &[], &open)), goal);
+        assert!(!b.on_detour());
+    }
+
+    /// A robot that cannot move at all: every detour longer than a window
+    /// ends once a window of it has passed without the robot moving, and
+    /// among robots alone every detour keeps right.
+    #[test]
+    fn a_pinned_detour_ends_after_a_window() {
+        let mut b = DeadlockBreaker::new();
+        let goals = stuck(&mut b, 60, &[]);
+        let runs = detour_runs(&goals);
+        // The first detour is over before a window of it has passed.
+        let cut = WINDOW as u32 + 1;
+        assert_eq!(runs[..4], [DETOUR_TICKS, cut, cut, cut], "{runs:?}");
+        let p = Vector2::zeros();
+        assert!(goals
+            .iter()
+            .filter(|&&g| g != STUCK_GOAL)
+            .all(|&g| turns_right(p, g)));
+    }
+
+    /// A robot whose detour moves it at full speed square to its goal, so
+    /// that it comes no closer: among robots alone, or sent by obstacles
+    /// that move, the detour ends after a window; sent along a wall by the
+    /// wall, it lasts its time.
+    #[test]
+    fn a_detour_that_brings_the_robot_no_closer_ends_unless_standing_bodies_chose_it() {
+        // Along y, away from the wall's long side; the goal stays ahead.
+        let across = |t: u64| Vector2::new(0.0, -R * t.saturating_sub(WINDOW as u64) as f64);
+        let first_run = |bodies: &[MovingBody]| {
+            let mut b = DeadlockBreaker::new();
+            detour_runs(&blocked_on(&mut b, 40, across, bodies))[..2].to_vec()
+        };
+        // Before the first stall the robot stands still.
+        let cut = WINDOW as u32 + 1;
+        assert_eq!(first_run(&[]), [DETOUR_TICKS, cut]);
+        assert_eq!(
+            first_run(&wall_right_of_the_way()),
+            [DETOUR_TICKS, 2 * DETOUR_TICKS]
+        );
+        // The same posts drifting at 1 cm/s still send it right, but carry.
+        let drifting: Vec<MovingBody> = wall_right_of_the_way()
+            .into_iter()
+            .map(|o| MovingBody {
+                velocity: Vector2::new(0.0, 0.01),
+                ..o
+            })
+            .collect();
+        let mut b = DeadlockBreaker::new();
+        let goals = blocked_on(&mut b, 40, across, &drifting);
+        assert!(turns_right(across(WINDOW as u64), goals[WINDOW]));
+        assert_eq!(detour_runs(&goals)[..2], [DETOUR_TICKS, cut]);
+    }
+
+    #[test]
+    fn a_robot_pinned_on_a_wall_turns_towards_its_shorter_end() {
+        let wall = wall_right_of_the_way();
+        let goal = STUCK_GOAL;
+        let detour = |bodies: &[MovingBody]| {
+            let mut b = DeadlockBreaker::new();
+            stuck(&mut b, WINDOW as u64 + 1, bodies)[WINDOW]
+        };
+        let g = detour(&wall);
+        assert!(g != goal && g.y < 0.0, "{g:?}");
+        // Mirrored, it turns left.
+        let mirrored: Vec<MovingBody> = wall
+            .iter()
+            .map(|o| MovingBody {
+                position: Vector2::new(o.position.x, -o.position.y),
+                ..*o
+            })
+            .collect();
+        let g = detour(&mirrored);
+        assert!(g != goal && g.y > 0.0, "{g:?}");
+    }
+
+    #[test]
+    fn a_detour_passes_behind_a_crossing_obstacle() {
+        // An obstacle just left of the robot's way ahead, crossing it to the
+        // right: by the time the robot gets there it is on the right, so
+        // the robot turns left, behind it. Standing still, it would send
+        // the robot right, across its path.
+        let crossing = |vy: f64| {
+            [MovingBody {
+                position: Vector2::new(0.6, 0.1),
+                velocity: Vector2::new(0.0, vy),
+                radius: 0.2,
+            }]
+        };
+        let detour = |bodies: &[MovingBody]| {
+            let mut b = DeadlockBreaker::new();
+            stuck(&mut b, WINDOW as u64 + 1, bodies)[WINDOW]
+        };
+        assert!(detour(&crossing(-0.1)).y > 0.0, "behind: left");
+        assert!(detour(&crossing(0.0)).y < 0.0, "standing: right");
+    }
+
+    #[test]
+    fn a_detour_does_not_race_a_slow_obstacle_across_the_way() {
+        // A slow obstacle just right of the way, moving left into it. When
+        // the robot could reach it, it is still on the right, but the robot
+        // would have to outrun it sideways at 0.146 - 0.07 m/s to pass in
+        // front (left); behind it (right) the two close at 0.146 + 0.07.
+        let closing = |vy: f64| {
+            [MovingBody {
+                position: Vector2::new(0.45, -0.2),
+                velocity: Vector2::new(0.0, vy),
+                radius: 0.2,
+            }]
+        };
+        let detour = |bodies: &[MovingBody]| {
+            let mut b = DeadlockBreaker::new();
+            stuck(&mut b, WINDOW as u64 + 1, bodies)[WINDOW]
+        };
+        assert!(detour(&closing(0.07)).y < 0.0, "behind: right");
+        assert!(detour(&closing(0.0)).y > 0.0, "standing: left");
+        // Where the robot reaches it, it has not crossed yet.
+        let reach_time = ((0.45f64.hypot(0.2) - 0.2) / R).min(CONFLICT_HORIZON_TICKS);
+        assert!(-0.2 + 0.07 * reach_time < 0.0);
+    }
+}
