@@ -1,13 +1,185 @@
-//! The stall detour: the way open again, and the side a detour takes.
+//! The stall detour: the detour a robot is on and how it ends (rule 1),
+//! and the side a new one takes (rule 5).
 
-use super::{DeadlockInputs, CONFLICT_HORIZON_TICKS, OBSTACLE_RANGE};
+use super::progress::Progress;
+use super::{
+    Aim, DeadlockInputs, CONFLICT_HORIZON_TICKS, DETOUR_ANGLE, OBSTACLE_RANGE, PROGRESS_FRACTION,
+    WINDOW,
+};
 use crate::step::straight_step;
 use nalgebra::Vector2;
+
+/// The detour a robot is on, or what the last one leaves to the next.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(super) enum Detour {
+    /// Straight at the goal.
+    #[default]
+    None,
+    /// On a detour: the goal direction turned by `turn` radians (negative
+    /// to the right), for `left` more ticks after this one (at least one).
+    Turning {
+        turn: f64,
+        left: u32,
+        chosen: Chosen,
+    },
+    /// Straight at the goal after a detour that ended pinned on a side
+    /// that bodies chose (its turn `turn`): the next detour takes the
+    /// mirror side (rule 4).
+    Blocked { turn: f64 },
+}
+
+/// What chose a detour's side, which decides how the detour may end and
+/// what the next one does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Chosen {
+    /// The bodies ahead (rule 5). `road`: none weighed, and the rule of the
+    /// road chose the right; `still`: bodies standing still weighed.
+    Weighed { road: bool, still: bool },
+    /// Backing away from a wedge (rule 3).
+    Wedge,
+    /// The mirror side of a detour that ended pinned (rule 4).
+    OtherSide,
+}
+
+impl Chosen {
+    /// Whether the detour goes along bodies standing still, so that it is
+    /// not cut for bringing the robot no closer. A retreat from a wedge and
+    /// the other side of a pinned detour count as such.
+    fn along_still(self) -> bool {
+        match self {
+            Chosen::Weighed { still, .. } => still,
+            Chosen::Wedge | Chosen::OtherSide => true,
+        }
+    }
+
+    /// Whether the rule of the road chose the side: one that ends pinned
+    /// does not send the next detour to the other side.
+    fn by_road(self) -> bool {
+        matches!(self, Chosen::Weighed { road: true, .. })
+    }
+}
+
+/// A detour a stalled robot starts (rules 3 to 5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct NewDetour {
+    /// Radians off the goal direction, negative to the right.
+    pub(super) turn: f64,
+    /// Ticks it lasts, this one included.
+    pub(super) ticks: u32,
+    pub(super) chosen: Chosen,
+}
+
+/// Why a detour ends before its time, besides the way opening.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum DetourStall {
+    /// The robot barely moves: the detour leads into bodies.
+    Pinned,
+    /// A detour that no standing body chose and that brings the robot
+    /// no closer.
+    Carried,
+}
+
+impl Detour {
+    /// The detour that `new` starts: this tick is its first.
+    pub(super) fn start(new: NewDetour) -> Self {
+        match new.ticks.saturating_sub(1) {
+            0 => Detour::None,
+            left => Detour::Turning {
+                turn: new.turn,
+                left,
+                chosen: new.chosen,
+            },
+        }
+    }
+
+    /// Rule 1: the aim of a robot on a detour, `distance` from its goal,
+    /// with its `progress`. `None` when there is no detour to follow, or
+    /// the way is open again and the detour is over.
+    pub(super) fn follow(
+        &mut self,
+        progress: &mut Progress,
+        inputs: &DeadlockInputs,
+        distance: f64,
+    ) -> Option<Aim> {
+        let Detour::Turning { turn, left, chosen } = *self else {
+            return None;
+        };
+        if way_open(inputs) {
+            *self = Detour::None;
+            progress.clear();
+            return None;
+        }
+        progress.remember(distance, inputs.position);
+        if let Some(stall) = detour_stall(progress, distance, inputs, chosen) {
+            // Back to the goal; a new stall, a window on, starts the next
+            // detour.
+            *self = if stall == DetourStall::Pinned && !chosen.by_road() {
+                Detour::Blocked { turn }
+            } else {
+                Detour::None
+            };
+            progress.clear();
+            progress.remember(distance, inputs.position);
+            return Some(Aim::Goal);
+        }
+        *self = if left > 1 {
+            Detour::Turning {
+                turn,
+                left: left - 1,
+                chosen,
+            }
+        } else {
+            // The straight run's window starts after the detour.
+            progress.clear();
+            Detour::None
+        };
+        Some(Aim::Turn(turn))
+    }
+}
+
+/// Whether, over the last window of the current detour (its `progress`,
+/// now `distance` from the goal), the detour stalled.
+fn detour_stall(
+    progress: &Progress,
+    distance: f64,
+    inputs: &DeadlockInputs,
+    chosen: Chosen,
+) -> Option<DetourStall> {
+    let (then_distance, then_position) = progress.window_ago()?;
+    let possible = WINDOW as f64 * inputs.step_radius;
+    if (inputs.position - then_position).norm() < PROGRESS_FRACTION * possible {
+        Some(DetourStall::Pinned)
+    } else if !chosen.along_still() && then_distance - distance <= 0.0 {
+        Some(DetourStall::Carried)
+    } else {
+        None
+    }
+}
+
+/// Rule 5: a detour of `ticks` ticks off the goal direction `to_goal` to
+/// the side with less body ahead ([`side_weights`]): left where more lies
+/// on the right, otherwise (more on the left, or none) right, by the rule
+/// of the road.
+pub(super) fn to_side(inputs: &DeadlockInputs, to_goal: Vector2<f64>, ticks: u32) -> NewDetour {
+    let weight = side_weights(inputs, to_goal);
+    NewDetour {
+        turn: if weight.all < 0.0 {
+            DETOUR_ANGLE
+        } else {
+            -DETOUR_ANGLE
+        },
+        ticks,
+        chosen: Chosen::Weighed {
+            road: weight.all == 0.0,
+            still: weight.still != 0.0,
+        },
+    }
+}
 
 /// Whether a full step (or the rest of the way) straight at the goal lies
 /// in the safe region: the step the planner offers beside EABC's point
 /// ([`straight_step`], a hair inside the step disk).
-pub(super) fn way_open(inputs: &DeadlockInputs) -> bool {
+fn way_open(inputs: &DeadlockInputs) -> bool {
     straight_step(inputs.position, inputs.goal, inputs.step_radius)
         .is_some_and(|step| inputs.region.contains_point(step))
 }
@@ -31,7 +203,7 @@ pub(super) fn clear_time(radius: f64, other: f64, margin: f64, speed: f64) -> f6
 /// (c - y) / (s + v); left is quicker exactly when y + v c / s < 0, when
 /// the body carried on for c / s is on the right. `still` is the part of
 /// that weight that bodies standing still make.
-pub(super) fn side_weights(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> SideWeights {
+fn side_weights(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> SideWeights {
     let speed = inputs.step_radius / inputs.dt;
     let horizon = CONFLICT_HORIZON_TICKS * inputs.dt;
     let weighed = inputs.bodies.iter().filter_map(|o| {
@@ -75,11 +247,11 @@ pub(super) fn side_weights(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> Si
 /// How much nearby body lies on the left minus on the right of the way
 /// ahead ([`side_weights`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub(super) struct SideWeights {
+struct SideWeights {
     /// Of every body: > 0 means more on the left.
-    pub(super) all: f64,
+    all: f64,
     /// Of the bodies standing still alone.
-    pub(super) still: f64,
+    still: f64,
 }
 
 #[cfg(test)]

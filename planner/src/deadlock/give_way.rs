@@ -1,5 +1,6 @@
-//! Giving way ahead of a conflict: keeping right, or passing behind a
-//! robot that stands on.
+//! Giving way ahead of a conflict (rule 6): keeping right, or passing
+//! behind a robot that stands on; and the courses of the others that a
+//! conflict is judged on.
 
 use super::{
     DeadlockInputs, MovingBody, MovingRobot, CONFLICT_HORIZON_TICKS, HEAD_ON_COS, KEEP_RIGHT_ANGLE,
@@ -52,6 +53,14 @@ pub fn lost(body: MovingBody) -> MovingRobot {
     }
 }
 
+/// Rule 6: how far off the goal direction `to_goal` (of length `distance`)
+/// a robot in conflict aims, in radians, positive to the left
+/// ([`conflict_side`], [`give_way_angle`]); `None`: no conflict.
+pub(super) fn turn(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> Option<f64> {
+    let side = conflict_side(inputs, to_goal, distance)?;
+    Some(give_way_angle(inputs, to_goal, distance, side))
+}
+
 /// Whether this robot should give way, and to which side: driving at
 /// full speed straight at its goal (`to_goal`, of length `distance`) would
 /// bring it into contact with a moving robot within the conflict horizon,
@@ -72,11 +81,7 @@ pub fn lost(body: MovingBody) -> MovingRobot {
 /// from home both keep right: one turning left and the other right would
 /// head them straight at each other. Otherwise, and for a robot met
 /// head-on, the right. `None`: no conflict.
-pub(super) fn conflict_side(
-    inputs: &DeadlockInputs,
-    to_goal: Vector2<f64>,
-    distance: f64,
-) -> Option<Side> {
+fn conflict_side(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> Option<Side> {
     let run = Run::new(inputs, to_goal, distance)?;
     let left_of = |v: Vector2<f64>| to_goal.perp(&v) > 0.0;
     let mut conflict = false;
@@ -249,7 +254,7 @@ impl Run {
 
 /// Which way a robot giving way turns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) enum Side {
+enum Side {
     /// Keep right: the rule of the road, and behind a robot crossing from
     /// the right.
     Right,
@@ -266,7 +271,7 @@ pub(super) enum Side {
 /// least angle does for that pair. The turn stops before its step would
 /// end on a standing body (an obstacle or an arrived robot, within the
 /// clearance): turning into bodies wedges robots among them.
-pub(super) fn give_way_angle(
+fn give_way_angle(
     inputs: &DeadlockInputs,
     to_goal: Vector2<f64>,
     distance: f64,

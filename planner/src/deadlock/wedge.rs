@@ -1,16 +1,35 @@
-//! Backing away from a wedge: a stalled robot held against a standing
-//! body by a robot with farther to go makes room.
+//! Backing away from a wedge (rule 3): a stalled robot held against a
+//! standing body by a robot with farther to go makes room.
 
-use super::DeadlockInputs;
+use super::detour::{Chosen, NewDetour};
+use super::{DeadlockInputs, RETREAT_TICKS};
 use nalgebra::Vector2;
 
+/// Rule 3: for a stalled robot wedged against another ([`wedged_against`]),
+/// a detour straight away from that robot, on the goal direction `to_goal`
+/// (of length `distance`), for [`RETREAT_TICKS`] or the `ticks` a detour
+/// would last, if that is shorter.
+pub(super) fn back_away(
+    inputs: &DeadlockInputs,
+    to_goal: Vector2<f64>,
+    distance: f64,
+    ticks: u32,
+) -> Option<NewDetour> {
+    let away = wedged_against(inputs, distance)?;
+    Some(NewDetour {
+        turn: to_goal.perp(&away).atan2(to_goal.dot(&away)),
+        ticks: ticks.min(RETREAT_TICKS),
+        chosen: Chosen::Wedge,
+    })
+}
+
 /// Whether this stalled robot is wedged against a moving robot and should
-/// back away from it (deadlock rule 4): the other is within a step of
+/// back away from it: the other is within a step of
 /// contact and farther from home (it gets the way), and a standing body
 /// (an obstacle or an arrived robot) is within a step of this robot's
 /// body, so that the two hold each other against it. The direction away
 /// from the nearest such robot, if any.
-pub(super) fn wedged_against(inputs: &DeadlockInputs, distance: f64) -> Option<Vector2<f64>> {
+fn wedged_against(inputs: &DeadlockInputs, distance: f64) -> Option<Vector2<f64>> {
     let position = inputs.position;
     let step_end = inputs.step_radius + inputs.radius + inputs.margin;
     let beside_body = inputs.bodies.iter().any(|b| {
