@@ -223,15 +223,17 @@ pub fn decode_plan(frame: &[u8], robot: u32) -> Result<Plan, FrameError> {
 mod tests {
     use super::*;
     use crate::grid::GridShape;
-    use crate::world_state::{Extents, PlannerSettings};
+    use crate::world_state::{DeadlockSettings, Extents, PlannerSettings};
 
     /// No padding: every byte of a frame is a byte of a field.
     #[test]
     fn frames_have_no_padding() {
         let grid = 3 * 8 + 2 * 4;
         let extents = 5 * 8;
-        let planner = 3 * 8 + 4 * 8 + 4 * 4 + 8 + 4 * 8 + 2 * 4;
+        let deadlock = 9 * 8 + 6 * 4;
+        let planner = 3 * 8 + 4 * 8 + 4 * 4 + 8 + 4 * 8 + 2 * 4 + deadlock;
         assert_eq!(size_of::<GridShape>(), grid);
+        assert_eq!(size_of::<DeadlockSettings>(), deadlock);
         assert_eq!(size_of::<Extents>(), extents);
         assert_eq!(size_of::<PlannerSettings>(), planner);
         assert_eq!(

@@ -115,6 +115,8 @@ pub struct PlannerConfig {
     pub generations: u32,
     pub similarity_threshold: f64,
     pub similarity_distance: f64,
+    /// Deadlock breaking's knobs (`[planner.deadlock]`), for `safety = "bvc"`.
+    pub deadlock: DeadlockConfig,
 }
 
 impl Default for PlannerConfig {
@@ -138,7 +140,176 @@ impl Default for PlannerConfig {
             generations: 20,
             similarity_threshold: 0.1,
             similarity_distance: 0.0292,
+            deadlock: DeadlockConfig::default(),
         }
+    }
+}
+
+/// Deadlock breaking's knobs, `[planner.deadlock]`: the numbers of the
+/// rules in `planner/src/deadlock/`, whose module doc says what each rule
+/// does. The defaults are the ones the benchmark suite runs with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DeadlockConfig {
+    /// Ticks over which progress is judged: a robot, or its detour, stalls
+    /// over this many.
+    pub window: u32,
+    /// Stalled: progress below this fraction (0 to 1) of what full steps
+    /// would make over the window.
+    pub progress_fraction: f64,
+    /// Step radii from its goal within which a robot neither detours nor
+    /// gives way: it is finishing.
+    pub far_steps: f64,
+    /// Ticks a first detour lasts.
+    pub detour_ticks: u32,
+    /// Degrees off the goal direction a detour heads (more than 0, at most
+    /// 180).
+    pub detour_degrees: f64,
+    /// Doublings, at most, of the length of a detour that keeps failing.
+    pub max_backoff: u32,
+    /// Ticks a robot wedged against another backs away.
+    pub retreat_ticks: u32,
+    /// Metres from the robot within which a body's surface (an obstacle's,
+    /// an arrived robot's) decides a detour's side.
+    pub body_range: f64,
+    /// Ticks ahead within which a predicted contact with a moving robot is
+    /// a conflict to give way in.
+    pub conflict_horizon_ticks: f64,
+    /// Two robots meet head-on when the cosine of the angle between their
+    /// velocities is at most this (-1 to 1; the default is cos 135°,
+    /// -1/√2, written as the cosine so that it is exact).
+    pub head_on_cos: f64,
+    /// Degrees off the goal direction a robot giving way aims at least.
+    pub keep_right_degrees: f64,
+    /// Degrees of each further turn while a crossing robot it gives way to
+    /// is still in its way.
+    pub keep_right_step_degrees: f64,
+    /// Further turns, at most (the whole turn stays within 180 degrees).
+    pub keep_right_steps: u32,
+    /// Step radii farther from its goal by which a crossing robot stands
+    /// on; within that, both robots give way.
+    pub priority_steps: f64,
+}
+
+impl Default for DeadlockConfig {
+    fn default() -> Self {
+        Self {
+            window: 3,
+            progress_fraction: 0.4,
+            far_steps: 2.0,
+            detour_ticks: 4,
+            detour_degrees: 60.0,
+            max_backoff: 3,
+            retreat_ticks: 2,
+            body_range: 1.0,
+            conflict_horizon_ticks: 5.0,
+            head_on_cos: -std::f64::consts::FRAC_1_SQRT_2,
+            keep_right_degrees: 15.0,
+            keep_right_step_degrees: 5.0,
+            keep_right_steps: 6,
+            priority_steps: 2.0,
+        }
+    }
+}
+
+impl DeadlockConfig {
+    /// The checks of [`Scenario::validate`] for `[planner.deadlock]`; an
+    /// error is (field, what is wrong, what to do).
+    fn validate(&self) -> Result<(), (String, String, String)> {
+        let bad = |key: &str, message: String, hint: &str| {
+            Err((format!("planner.deadlock.{key}"), message, hint.to_string()))
+        };
+        let numbers = [
+            ("progress_fraction", self.progress_fraction),
+            ("far_steps", self.far_steps),
+            ("detour_degrees", self.detour_degrees),
+            ("body_range", self.body_range),
+            ("conflict_horizon_ticks", self.conflict_horizon_ticks),
+            ("head_on_cos", self.head_on_cos),
+            ("keep_right_degrees", self.keep_right_degrees),
+            ("keep_right_step_degrees", self.keep_right_step_degrees),
+            ("priority_steps", self.priority_steps),
+        ];
+        if let Some((key, v)) = numbers.iter().find(|(_, v)| !v.is_finite()) {
+            return bad(
+                key,
+                format!("{v} is not a finite number"),
+                "write a finite number",
+            );
+        }
+        let counts = [
+            ("window", self.window),
+            ("detour_ticks", self.detour_ticks),
+            ("retreat_ticks", self.retreat_ticks),
+        ];
+        if let Some((key, _)) = counts.iter().find(|(_, n)| *n == 0) {
+            return bad(
+                key,
+                "must be at least 1".into(),
+                "use a tick count of 1 or more",
+            );
+        }
+        let non_negative = [
+            ("far_steps", self.far_steps),
+            ("body_range", self.body_range),
+            ("conflict_horizon_ticks", self.conflict_horizon_ticks),
+            ("keep_right_degrees", self.keep_right_degrees),
+            ("keep_right_step_degrees", self.keep_right_step_degrees),
+            ("priority_steps", self.priority_steps),
+        ];
+        if let Some((key, v)) = non_negative.iter().find(|(_, v)| *v < 0.0) {
+            return bad(
+                key,
+                format!("must not be negative, got {v}"),
+                "use a value >= 0",
+            );
+        }
+        if !(self.progress_fraction > 0.0 && self.progress_fraction <= 1.0) {
+            return bad(
+                "progress_fraction",
+                format!("must lie in (0, 1], got {}", self.progress_fraction),
+                "the default is 0.4",
+            );
+        }
+        if !(self.detour_degrees > 0.0 && self.detour_degrees <= 180.0) {
+            return bad(
+                "detour_degrees",
+                format!("must lie in (0, 180], got {}", self.detour_degrees),
+                "the default is 60",
+            );
+        }
+        if !(-1.0..=1.0).contains(&self.head_on_cos) {
+            return bad(
+                "head_on_cos",
+                format!("a cosine lies in [-1, 1], got {}", self.head_on_cos),
+                "the default is -0.7071067811865476 (cos 135°)",
+            );
+        }
+        let longest = (self.max_backoff < u32::BITS)
+            .then(|| u64::from(self.detour_ticks) << self.max_backoff);
+        if longest.is_none_or(|ticks| ticks > u64::from(u32::MAX)) {
+            return bad(
+                "max_backoff",
+                format!(
+                    "detour_ticks {} doubled {} times does not fit in a tick count",
+                    self.detour_ticks, self.max_backoff
+                ),
+                "the default is 3",
+            );
+        }
+        let most = self.keep_right_degrees
+            + f64::from(self.keep_right_steps) * self.keep_right_step_degrees;
+        if most > 180.0 {
+            return bad(
+                "keep_right_steps",
+                format!(
+                    "{} degrees and {} steps of {} turn {most} degrees, more than 180",
+                    self.keep_right_degrees, self.keep_right_steps, self.keep_right_step_degrees
+                ),
+                "use fewer or smaller steps (the default turns 15 to 45 degrees)",
+            );
+        }
+        Ok(())
     }
 }
 
@@ -451,6 +622,7 @@ impl Scenario {
                 "scale the weights so they sum to 1",
             );
         }
+        p.deadlock.validate()?;
         if self.robots.is_empty() {
             return bad(
                 "robots".into(),
@@ -566,9 +738,11 @@ fn line_of_offset(text: &str, offset: usize) -> usize {
 /// files use (table headers and `key = value` lines); returns `None` when
 /// the field is not written out (a default), which the message then says.
 fn locate_field(text: &str, field: &str) -> Option<usize> {
-    let mut parts = field.split('.');
-    let first = parts.next()?;
-    let key = parts.next();
+    // The last part is the key, the rest the table: `planner.deadlock.window`.
+    let (first, key) = match field.rsplit_once('.') {
+        Some((table, key)) => (table, Some(key)),
+        None => (field, None),
+    };
     let (table, index) = match first.split_once('[') {
         Some((t, rest)) => (t, rest.trim_end_matches(']').parse::<usize>().ok()),
         None => (first, None),
@@ -718,6 +892,61 @@ mod tests {
         assert_eq!(err(&goal_inside).field.as_deref(), Some("robots[0].goal"));
         let same_goal = "name = \"t\"\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n[[robots]]\nstart = [3.0, 0.0]\ngoal = [1.05, 1.0]\n";
         assert_eq!(err(same_goal).field.as_deref(), Some("robots[1].goal"));
+    }
+
+    #[test]
+    fn deadlock_knobs_default_and_parse() {
+        let s = Scenario::parse(MINIMAL, "t.toml").unwrap();
+        assert_eq!(s.planner.deadlock, DeadlockConfig::default());
+        // paper-2.toml writes every key out, with the default values.
+        let s = Scenario::parse(builtin("paper-2").unwrap(), "paper-2").unwrap();
+        assert_eq!(s.planner.deadlock, DeadlockConfig::default());
+        let text = format!("{MINIMAL}[planner.deadlock]\nwindow = 4\nhead_on_cos = -0.5\n");
+        let s = Scenario::parse(&text, "t.toml").unwrap();
+        assert_eq!(s.planner.deadlock.window, 4);
+        assert_eq!(s.planner.deadlock.head_on_cos, -0.5);
+        assert_eq!(s.planner.deadlock.detour_ticks, 4);
+        assert_eq!(Scenario::parse(&s.to_toml(), "again").unwrap(), s);
+        let e = err(&format!("{MINIMAL}[planner.deadlock]\nwindows = 4\n"));
+        assert!(e.message.contains("unknown field"), "{e}");
+        assert_eq!(e.line, Some(6), "{e}");
+    }
+
+    #[test]
+    fn bad_deadlock_knobs_name_the_field_and_line() {
+        for (line, key) in [
+            ("window = 0", "window"),
+            ("progress_fraction = 0.0", "progress_fraction"),
+            ("progress_fraction = 1.5", "progress_fraction"),
+            ("far_steps = -1.0", "far_steps"),
+            ("detour_ticks = 0", "detour_ticks"),
+            ("detour_degrees = 0.0", "detour_degrees"),
+            ("detour_degrees = 181.0", "detour_degrees"),
+            ("max_backoff = 32", "max_backoff"),
+            ("retreat_ticks = 0", "retreat_ticks"),
+            ("body_range = nan", "body_range"),
+            ("conflict_horizon_ticks = -5.0", "conflict_horizon_ticks"),
+            ("head_on_cos = -1.5", "head_on_cos"),
+            ("keep_right_degrees = -15.0", "keep_right_degrees"),
+            ("keep_right_step_degrees = inf", "keep_right_step_degrees"),
+            ("keep_right_steps = 34", "keep_right_steps"),
+            ("priority_steps = -2.0", "priority_steps"),
+        ] {
+            let e = err(&format!("{MINIMAL}[planner.deadlock]\n{line}\n"));
+            let field = format!("planner.deadlock.{key}");
+            assert_eq!(e.field.as_deref(), Some(field.as_str()), "{line}: {e}");
+            assert_eq!(e.line, Some(6), "{line}: {e}");
+        }
+        // The longest detour must fit in a tick count.
+        let e = err(&format!(
+            "{MINIMAL}[planner.deadlock]\ndetour_ticks = 1073741824\nmax_backoff = 2\n"
+        ));
+        assert_eq!(
+            e.field.as_deref(),
+            Some("planner.deadlock.max_backoff"),
+            "{e}"
+        );
+        assert_eq!(e.line, Some(7), "{e}");
     }
 
     #[test]

@@ -12,7 +12,7 @@
 //! robot id.
 
 use crate::grid::{GridError, GridRef, GridShape};
-use crate::scenario::{Algorithm, PlannerConfig, Safety};
+use crate::scenario::{Algorithm, DeadlockConfig, PlannerConfig, Safety};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Largest fleet one world can carry: a scenario with more is refused.
@@ -134,6 +134,64 @@ pub struct PlannerSettings {
     pub algorithm: u32,
     /// A [`SafetyLayer`].
     pub safety: u32,
+    /// Deadlock breaking's knobs.
+    pub deadlock: DeadlockSettings,
+}
+
+/// Deadlock breaking's knobs on the wire: the scenario's
+/// `[planner.deadlock]` ([`DeadlockConfig`] says what each is for), in its
+/// units.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+pub struct DeadlockSettings {
+    pub progress_fraction: f64,
+    /// Step radii.
+    pub far_steps: f64,
+    /// Degrees.
+    pub detour_degrees: f64,
+    /// Metres.
+    pub body_range: f64,
+    /// Ticks.
+    pub conflict_horizon_ticks: f64,
+    pub head_on_cos: f64,
+    /// Degrees.
+    pub keep_right_degrees: f64,
+    /// Degrees.
+    pub keep_right_step_degrees: f64,
+    /// Step radii.
+    pub priority_steps: f64,
+    /// Ticks.
+    pub window: u32,
+    /// Ticks.
+    pub detour_ticks: u32,
+    pub max_backoff: u32,
+    /// Ticks.
+    pub retreat_ticks: u32,
+    pub keep_right_steps: u32,
+    pub _reserved: u32,
+}
+
+impl DeadlockSettings {
+    /// The settings a scenario's `[planner.deadlock]` table gives.
+    pub fn of(d: &DeadlockConfig) -> Self {
+        Self {
+            progress_fraction: d.progress_fraction,
+            far_steps: d.far_steps,
+            detour_degrees: d.detour_degrees,
+            body_range: d.body_range,
+            conflict_horizon_ticks: d.conflict_horizon_ticks,
+            head_on_cos: d.head_on_cos,
+            keep_right_degrees: d.keep_right_degrees,
+            keep_right_step_degrees: d.keep_right_step_degrees,
+            priority_steps: d.priority_steps,
+            window: d.window,
+            detour_ticks: d.detour_ticks,
+            max_backoff: d.max_backoff,
+            retreat_ticks: d.retreat_ticks,
+            keep_right_steps: d.keep_right_steps,
+            _reserved: 0,
+        }
+    }
 }
 
 impl PlannerSettings {
@@ -164,6 +222,7 @@ impl PlannerSettings {
                 Safety::None => SafetyLayer::None,
                 Safety::Bvc => SafetyLayer::Bvc,
             } as u32,
+            deadlock: DeadlockSettings::of(&p.deadlock),
         }
     }
 }
