@@ -7,7 +7,9 @@
 //! one ORCA step. The only state kept between ticks is deadlock breaking's
 //! history and scratch buffers (so the tick path does not allocate).
 
-use crate::deadlock::{self, DeadlockBreaker, DeadlockInputs, MovingBody, MovingRobot};
+use crate::deadlock::{
+    self, DeadlockBreaker, DeadlockInputs, DeadlockParams, MovingBody, MovingRobot,
+};
 use crate::lookahead::{self, Lookahead};
 use crate::objective::{self, can_contribute, ObstacleTerm, PlanningObjective, Terms, Weights};
 use crate::orca::{self, orca_step, OrcaNeighbour, OrcaRequest};
@@ -122,6 +124,7 @@ impl Near {
             Method::Eabc { safe: true } => objective
                 .or(safety::sight(r, radius, margin, s.dt, s.turn_around, e))
                 .or(deadlock::sight(
+                    &DeadlockParams::from(s),
                     r,
                     s.dt,
                     radius,
@@ -403,6 +406,7 @@ impl Decider {
             robots: &self.moving_robots,
             bodies: &self.side_bodies,
             region,
+            params: DeadlockParams::from(s),
         });
         let detour = sub_goal != goal;
         let sub_goal = if detour {

@@ -3,7 +3,7 @@
 //! sends the next to the other side (rule 4).
 
 use super::detour::{Chosen, Detour, NewDetour};
-use super::{DETOUR_TICKS, MAX_BACKOFF};
+use super::DeadlockParams;
 
 /// The count of detours and of those in a row that failed.
 #[derive(Clone, Debug, Default)]
@@ -26,8 +26,8 @@ impl Backoff {
     /// Counts a detour that starts `distance` from the goal and says how
     /// many ticks it lasts: the first detour's, doubled for each detour in
     /// a row that started less than a step (`step_radius`) closer than the
-    /// one before it, at most [`MAX_BACKOFF`] times.
-    pub(super) fn start(&mut self, distance: f64, step_radius: f64) -> u32 {
+    /// one before it, at most `max_backoff` times.
+    pub(super) fn start(&mut self, distance: f64, step_radius: f64, p: &DeadlockParams) -> u32 {
         if self
             .last_start
             .is_some_and(|last| distance > last - step_radius)
@@ -38,8 +38,8 @@ impl Backoff {
         }
         self.detours += 1;
         self.last_start = Some(distance);
-        let doublings = self.failed.min(MAX_BACKOFF).min(u32::BITS - 1);
-        DETOUR_TICKS.saturating_mul(1 << doublings)
+        let doublings = self.failed.min(p.max_backoff).min(u32::BITS - 1);
+        p.detour_ticks.saturating_mul(1 << doublings)
     }
 }
 
@@ -59,7 +59,7 @@ pub(super) fn other_side(last: Detour, ticks: u32) -> Option<NewDetour> {
 #[cfg(test)]
 mod tests {
     use super::super::testing::*;
-    use super::super::{DeadlockBreaker, DETOUR_TICKS};
+    use super::super::DeadlockBreaker;
     use nalgebra::Vector2;
 
     #[test]
@@ -67,7 +67,7 @@ mod tests {
         let mut b = DeadlockBreaker::new();
         let goals = blocked_on(&mut b, 200, sliding, &[]);
         let runs = detour_runs(&goals);
-        let d = DETOUR_TICKS;
+        let d = D.detour_ticks;
         assert_eq!(runs[..5], [d, 2 * d, 4 * d, 8 * d, 8 * d], "{runs:?}");
     }
 

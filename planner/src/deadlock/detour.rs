@@ -2,10 +2,7 @@
 //! and the side a new one takes (rule 5).
 
 use super::progress::Progress;
-use super::{
-    Aim, DeadlockInputs, CONFLICT_HORIZON_TICKS, DETOUR_ANGLE, OBSTACLE_RANGE, PROGRESS_FRACTION,
-    WINDOW,
-};
+use super::{Aim, DeadlockInputs};
 use crate::step::straight_step;
 use nalgebra::Vector2;
 
@@ -109,7 +106,7 @@ impl Detour {
             progress.clear();
             return None;
         }
-        progress.remember(distance, inputs.position);
+        progress.remember(distance, inputs.position, &inputs.params);
         if let Some(stall) = detour_stall(progress, distance, inputs, chosen) {
             // Back to the goal; a new stall, a window on, starts the next
             // detour.
@@ -119,7 +116,7 @@ impl Detour {
                 Detour::None
             };
             progress.clear();
-            progress.remember(distance, inputs.position);
+            progress.remember(distance, inputs.position, &inputs.params);
             return Some(Aim::Goal);
         }
         *self = if left > 1 {
@@ -145,9 +142,10 @@ fn detour_stall(
     inputs: &DeadlockInputs,
     chosen: Chosen,
 ) -> Option<DetourStall> {
-    let (then_distance, then_position) = progress.window_ago()?;
-    let possible = WINDOW as f64 * inputs.step_radius;
-    if (inputs.position - then_position).norm() < PROGRESS_FRACTION * possible {
+    let p = &inputs.params;
+    let (then_distance, then_position) = progress.window_ago(p)?;
+    let possible = f64::from(p.window) * inputs.step_radius;
+    if (inputs.position - then_position).norm() < p.progress_fraction * possible {
         Some(DetourStall::Pinned)
     } else if !chosen.along_still() && then_distance - distance <= 0.0 {
         Some(DetourStall::Carried)
@@ -162,12 +160,9 @@ fn detour_stall(
 /// of the road.
 pub(super) fn to_side(inputs: &DeadlockInputs, to_goal: Vector2<f64>, ticks: u32) -> NewDetour {
     let weight = side_weights(inputs, to_goal);
+    let angle = inputs.params.detour_angle();
     NewDetour {
-        turn: if weight.all < 0.0 {
-            DETOUR_ANGLE
-        } else {
-            -DETOUR_ANGLE
-        },
+        turn: if weight.all < 0.0 { angle } else { -angle },
         ticks,
         chosen: Chosen::Weighed {
             road: weight.all == 0.0,
@@ -187,7 +182,7 @@ fn way_open(inputs: &DeadlockInputs) -> bool {
 /// The time a robot (body `radius`, keeping `margin`) at `speed` needs to
 /// move aside by its clearance from a body of radius `other`: how much
 /// longer [`side_weights`] carries a moving obstacle on, and so how much
-/// farther [`sight`] reaches.
+/// farther [`sight`](super::sight) reaches.
 pub(super) fn clear_time(radius: f64, other: f64, margin: f64, speed: f64) -> f64 {
     (other + radius + margin) / speed
 }
@@ -205,7 +200,8 @@ pub(super) fn clear_time(radius: f64, other: f64, margin: f64, speed: f64) -> f6
 /// that weight that bodies standing still make.
 fn side_weights(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> SideWeights {
     let speed = inputs.step_radius / inputs.dt;
-    let horizon = CONFLICT_HORIZON_TICKS * inputs.dt;
+    let range = inputs.params.body_range;
+    let horizon = inputs.params.conflict_horizon_ticks * inputs.dt;
     let weighed = inputs.bodies.iter().filter_map(|o| {
         let now = o.position - inputs.position;
         let reach_time = ((now.norm() - o.radius).max(0.0) / speed).min(horizon);
@@ -217,7 +213,7 @@ fn side_weights(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> SideWeights {
         };
         let surface = d.norm() - o.radius;
         let ahead = d.dot(&to_goal) > 0.0;
-        (ahead && surface < OBSTACLE_RANGE).then(|| {
+        (ahead && surface < range).then(|| {
             // > 0: left. Dead ahead (side 0, of either sign) favours
             // neither side.
             let side = to_goal.perp(&d);
@@ -229,7 +225,7 @@ fn side_weights(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> SideWeights {
                 0.0
             };
             (
-                sign * (OBSTACLE_RANGE - surface.max(0.0)),
+                sign * (range - surface.max(0.0)),
                 o.velocity == Vector2::zeros(),
             )
         })
@@ -257,18 +253,22 @@ struct SideWeights {
 #[cfg(test)]
 mod tests {
     use super::super::testing::*;
-    use super::super::{DeadlockBreaker, MovingBody, CONFLICT_HORIZON_TICKS, DETOUR_TICKS, WINDOW};
+    use super::super::{DeadlockBreaker, MovingBody};
     use nalgebra::Vector2;
 
     #[test]
     fn a_stalled_robot_detours_right_for_a_few_ticks_then_resumes() {
         let mut b = DeadlockBreaker::new();
-        let goals = stuck(&mut b, WINDOW as u64 + DETOUR_TICKS as u64 + 1, &[]);
+        let goals = stuck(
+            &mut b,
+            u64::from(D.window) + u64::from(D.detour_ticks) + 1,
+            &[],
+        );
         let goal = Vector2::new(10.0, 0.0);
         let detour: Vec<usize> = (0..goals.len()).filter(|&t| goals[t] != goal).collect();
         assert_eq!(
             detour,
-            (WINDOW..WINDOW + DETOUR_TICKS as usize).collect::<Vec<_>>()
+            (D.window as usize..D.window as usize + D.detour_ticks as usize).collect::<Vec<_>>()
         );
         for &t in &detour {
             // To the right of the goal direction: negative y here.
@@ -285,13 +285,13 @@ mod tests {
         let goal = Vector2::new(10.0, 0.0);
         let p = Vector2::zeros();
         let blocked = region(p, &[blocker_ahead(p)]);
-        for t in 0..=WINDOW as u64 {
+        for t in 0..=u64::from(D.window) {
             b.goal(&inputs(t, p, goal, &[], &[], &blocked));
         }
         assert!(b.on_detour());
         // The blocker has gone: the next tick heads for the goal again.
         let open = region(p, &[]);
-        let t = WINDOW as u64 + 1;
+        let t = u64::from(D.window) + 1;
         assert_eq!(b.goal(&inputs(t, p, goal, &[], &[], &open)), goal);
         assert!(!b.on_detour());
     }
@@ -305,8 +305,8 @@ mod tests {
         let goals = stuck(&mut b, 60, &[]);
         let runs = detour_runs(&goals);
         // The first detour is over before a window of it has passed.
-        let cut = WINDOW as u32 + 1;
-        assert_eq!(runs[..4], [DETOUR_TICKS, cut, cut, cut], "{runs:?}");
+        let cut = D.window + 1;
+        assert_eq!(runs[..4], [D.detour_ticks, cut, cut, cut], "{runs:?}");
         let p = Vector2::zeros();
         assert!(goals
             .iter()
@@ -321,17 +321,17 @@ mod tests {
     #[test]
     fn a_detour_that_brings_the_robot_no_closer_ends_unless_standing_bodies_chose_it() {
         // Along y, away from the wall's long side; the goal stays ahead.
-        let across = |t: u64| Vector2::new(0.0, -R * t.saturating_sub(WINDOW as u64) as f64);
+        let across = |t: u64| Vector2::new(0.0, -R * t.saturating_sub(u64::from(D.window)) as f64);
         let first_run = |bodies: &[MovingBody]| {
             let mut b = DeadlockBreaker::new();
             detour_runs(&blocked_on(&mut b, 40, across, bodies))[..2].to_vec()
         };
         // Before the first stall the robot stands still.
-        let cut = WINDOW as u32 + 1;
-        assert_eq!(first_run(&[]), [DETOUR_TICKS, cut]);
+        let cut = D.window + 1;
+        assert_eq!(first_run(&[]), [D.detour_ticks, cut]);
         assert_eq!(
             first_run(&wall_right_of_the_way()),
-            [DETOUR_TICKS, 2 * DETOUR_TICKS]
+            [D.detour_ticks, 2 * D.detour_ticks]
         );
         // The same posts drifting at 1 cm/s still send it right, but carry.
         let drifting: Vec<MovingBody> = wall_right_of_the_way()
@@ -343,8 +343,11 @@ mod tests {
             .collect();
         let mut b = DeadlockBreaker::new();
         let goals = blocked_on(&mut b, 40, across, &drifting);
-        assert!(turns_right(across(WINDOW as u64), goals[WINDOW]));
-        assert_eq!(detour_runs(&goals)[..2], [DETOUR_TICKS, cut]);
+        assert!(turns_right(
+            across(u64::from(D.window)),
+            goals[D.window as usize]
+        ));
+        assert_eq!(detour_runs(&goals)[..2], [D.detour_ticks, cut]);
     }
 
     #[test]
@@ -353,7 +356,7 @@ mod tests {
         let goal = STUCK_GOAL;
         let detour = |bodies: &[MovingBody]| {
             let mut b = DeadlockBreaker::new();
-            stuck(&mut b, WINDOW as u64 + 1, bodies)[WINDOW]
+            stuck(&mut b, u64::from(D.window) + 1, bodies)[D.window as usize]
         };
         let g = detour(&wall);
         assert!(g != goal && g.y < 0.0, "{g:?}");
@@ -384,7 +387,7 @@ mod tests {
         };
         let detour = |bodies: &[MovingBody]| {
             let mut b = DeadlockBreaker::new();
-            stuck(&mut b, WINDOW as u64 + 1, bodies)[WINDOW]
+            stuck(&mut b, u64::from(D.window) + 1, bodies)[D.window as usize]
         };
         assert!(detour(&crossing(-0.1)).y > 0.0, "behind: left");
         assert!(detour(&crossing(0.0)).y < 0.0, "standing: right");
@@ -405,12 +408,12 @@ mod tests {
         };
         let detour = |bodies: &[MovingBody]| {
             let mut b = DeadlockBreaker::new();
-            stuck(&mut b, WINDOW as u64 + 1, bodies)[WINDOW]
+            stuck(&mut b, u64::from(D.window) + 1, bodies)[D.window as usize]
         };
         assert!(detour(&closing(0.07)).y < 0.0, "behind: right");
         assert!(detour(&closing(0.0)).y > 0.0, "standing: left");
         // Where the robot reaches it, it has not crossed yet.
-        let reach_time = ((0.45f64.hypot(0.2) - 0.2) / R).min(CONFLICT_HORIZON_TICKS);
+        let reach_time = ((0.45f64.hypot(0.2) - 0.2) / R).min(D.conflict_horizon_ticks);
         assert!(-0.2 + 0.07 * reach_time < 0.0);
     }
 }

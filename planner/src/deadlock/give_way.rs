@@ -2,10 +2,7 @@
 //! behind a robot that stands on; and the courses of the others that a
 //! conflict is judged on.
 
-use super::{
-    DeadlockInputs, MovingBody, MovingRobot, CONFLICT_HORIZON_TICKS, HEAD_ON_COS, KEEP_RIGHT_ANGLE,
-    KEEP_RIGHT_STEP, KEEP_RIGHT_STEPS, PRIORITY_STEPS,
-};
+use super::{DeadlockInputs, MovingBody, MovingRobot};
 use crate::safety::nearest_on_sweep;
 use nalgebra::{Rotation2, Vector2};
 
@@ -66,7 +63,7 @@ pub(super) fn turn(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64
 /// bring it into contact with a moving robot within the conflict horizon,
 /// if that robot kept its course, and that robot is met head-on or is one
 /// this robot gives way to when crossing. Of two robots crossing, the one
-/// with farther to go to its goal (by more than [`PRIORITY_STEPS`] step
+/// with farther to go to its goal (by more than `priority_steps` step
 /// radii) stands on: both read the same two distances from the same
 /// snapshot, so they agree, and the robot that sets the makespan is the
 /// one furthest from home. About as far as each other, both give way,
@@ -167,6 +164,9 @@ pub(super) struct Run {
     /// Whether a moving obstacle's keep-out bars this robot's next step
     /// home ([`barred`]).
     barred: bool,
+    /// Head-on: the cosine of the angle between two velocities at most
+    /// this.
+    head_on_cos: f64,
 }
 
 impl Run {
@@ -182,16 +182,17 @@ impl Run {
         Some(Self {
             speed,
             preferred: to_goal * (speed / distance),
-            horizon: (CONFLICT_HORIZON_TICKS * inputs.dt).min(distance / speed),
+            horizon: (inputs.params.conflict_horizon_ticks * inputs.dt).min(distance / speed),
             distance,
-            priority: PRIORITY_STEPS * inputs.step_radius,
+            priority: inputs.params.priority_steps * inputs.step_radius,
+            head_on_cos: inputs.params.head_on_cos,
             barred: barred(inputs, inputs.position, home, inputs.radius),
         })
     }
 
     fn head_on(&self, robot: &MovingRobot) -> bool {
         let v = robot.course.velocity;
-        v.dot(&self.preferred) <= HEAD_ON_COS * v.norm() * self.speed
+        v.dot(&self.preferred) <= self.head_on_cos * v.norm() * self.speed
     }
 
     /// Which of this robot and `robot`, crossing, stands on. The one
@@ -264,7 +265,7 @@ enum Side {
 }
 
 /// How far off its goal direction a robot in conflict aims, in radians,
-/// positive to the left: [`KEEP_RIGHT_ANGLE`] to `side`, or further in
+/// positive to the left: `keep_right_degrees` to `side`, or further in
 /// steps while its straight run along the turned direction still meets a
 /// crossing robot it gives way to, so that it clears that robot rather
 /// than running into it. A robot met head-on keeps right too, so the
@@ -293,12 +294,14 @@ fn give_way_angle(
     // One run for every turn tried: its right of way reads the bodies.
     let run = Run::new(inputs, to_goal, distance);
     let meets = |aim: Vector2<f64>| run.as_ref().is_some_and(|r| r.meets_crossing(inputs, aim));
-    let (mut angle, mut aim) = (KEEP_RIGHT_ANGLE, turned(KEEP_RIGHT_ANGLE));
-    for _ in 0..KEEP_RIGHT_STEPS {
+    let p = &inputs.params;
+    let (least, step) = (p.keep_right_angle(), p.keep_right_step());
+    let (mut angle, mut aim) = (least, turned(least));
+    for _ in 0..p.keep_right_steps {
         if !meets(aim) {
             break;
         }
-        let next = angle + KEEP_RIGHT_STEP;
+        let next = angle + step;
         let next_aim = turned(next);
         if on_body(next_aim) {
             break;
@@ -332,7 +335,7 @@ mod tests {
         // Head-on, closing at 2r per tick: contact in about 3 ticks.
         let g = sub_goal(&[ahead(Vector2::new(-R, 0.0), 0.0)]);
         let angle = g.y.atan2(g.x);
-        assert!((angle + KEEP_RIGHT_ANGLE).abs() < 1e-9, "{g:?}");
+        assert!((angle + D.keep_right_angle()).abs() < 1e-9, "{g:?}");
         // Driving the same way at the same speed: no conflict.
         assert_eq!(sub_goal(&[ahead(Vector2::new(R, 0.0), 0.0)]), goal);
         // Oncoming in a lane beside it, wider than the two bodies: none.
@@ -379,18 +382,22 @@ mod tests {
         let from_right_even = moving(&from_right, goal.norm());
         let g = sub_goal(&from_right);
         let angle = -g.y.atan2(g.x);
-        let most = KEEP_RIGHT_ANGLE + f64::from(KEEP_RIGHT_STEPS) * KEEP_RIGHT_STEP;
-        assert!(angle > KEEP_RIGHT_ANGLE && angle < most, "{angle}");
+        let most = D.keep_right_angle() + f64::from(D.keep_right_steps) * D.keep_right_step();
+        assert!(angle > D.keep_right_angle() && angle < most, "{angle}");
         let meets = |angle: f64| {
             let aim = Rotation2::new(-angle) * goal;
             let i = inputs(0, p, goal, &from_right_even, &[], &open);
             let run = Run::new(&i, goal, goal.norm()).unwrap();
             run.meets_crossing(&i, aim)
         };
-        assert!(!meets(angle) && meets(angle - KEEP_RIGHT_STEP), "{angle}");
+        assert!(
+            !meets(angle) && meets(angle - D.keep_right_step()),
+            "{angle}"
+        );
         // A body where the next step of the turn would end holds it at the
         // least angle: turning into bodies wedges robots among them.
-        let next = Rotation2::new(-(KEEP_RIGHT_ANGLE + KEEP_RIGHT_STEP)) * Vector2::new(R, 0.0);
+        let next =
+            Rotation2::new(-(D.keep_right_angle() + D.keep_right_step())) * Vector2::new(R, 0.0);
         let body = [MovingBody {
             position: next + Vector2::new(0.0, -0.15),
             velocity: Vector2::zeros(),
@@ -398,11 +405,14 @@ mod tests {
         }];
         let i = inputs(0, p, goal, &from_right_even, &body, &open);
         let g = DeadlockBreaker::new().goal(&i);
-        assert!((g.y.atan2(g.x) + KEEP_RIGHT_ANGLE).abs() < 1e-9, "{g:?}");
+        assert!(
+            (g.y.atan2(g.x) + D.keep_right_angle()).abs() < 1e-9,
+            "{g:?}"
+        );
         // From the left: the other gives way, and so does this one,
         // keeping right (in front of it): the two share the avoidance.
         let g = sub_goal(&[crossing(0.6)]);
-        assert!(-g.y.atan2(g.x) >= KEEP_RIGHT_ANGLE - 1e-9, "{g:?}");
+        assert!(-g.y.atan2(g.x) >= D.keep_right_angle() - 1e-9, "{g:?}");
         // Head-on counts whichever side it is a hair off.
         let oncoming = MovingBody {
             position: Vector2::new(1.0, 0.05),
@@ -474,7 +484,7 @@ mod tests {
         };
         assert!(turns_right(p, sub_goal(&[standing])));
         // A lead of more than two step radii decides as before.
-        let nearer = moving(&[other], goal.norm() - PRIORITY_STEPS * R - 0.01);
+        let nearer = moving(&[other], goal.norm() - D.priority_steps * R - 0.01);
         let i = inputs(0, p, goal, &nearer, &under_mine, &open);
         assert_eq!(DeadlockBreaker::new().goal(&i), goal);
     }
@@ -495,7 +505,7 @@ mod tests {
             radius: 0.1,
         };
         let (from_right, from_left) = (crossing(-0.6), crossing(0.6));
-        let lead = PRIORITY_STEPS * R;
+        let lead = D.priority_steps * R;
         let mine = goal.norm();
         // Nearer home by more than the lead, from either side: it gives
         // way and this one stands on; within the lead, both give way.
@@ -516,9 +526,9 @@ mod tests {
             g.y.atan2(g.x)
         };
         let stands_on = mine + lead + 0.01;
-        assert!(turn(from_right, stands_on) <= -KEEP_RIGHT_ANGLE + 1e-9);
+        assert!(turn(from_right, stands_on) <= -D.keep_right_angle() + 1e-9);
         let left = turn(from_left, stands_on);
-        assert!(left >= KEEP_RIGHT_ANGLE - 1e-9, "{left}");
+        assert!(left >= D.keep_right_angle() - 1e-9, "{left}");
         // By the least angle in steps at which its run clears that robot.
         let robots = moving(&[from_left], stands_on);
         let clears = |angle: f64| {
@@ -528,8 +538,8 @@ mod tests {
             !run.meets_crossing(&i, aim)
         };
         assert!(clears(left), "{left}");
-        assert!(left < KEEP_RIGHT_ANGLE + 1e-9 || !clears(left - KEEP_RIGHT_STEP));
-        assert!(turn(from_left, mine + lead - 0.01) <= -KEEP_RIGHT_ANGLE + 1e-9);
+        assert!(left < D.keep_right_angle() + 1e-9 || !clears(left - D.keep_right_step()));
+        assert!(turn(from_left, mine + lead - 0.01) <= -D.keep_right_angle() + 1e-9);
         // Met head-on, both keep right, whichever has farther to go.
         let oncoming = MovingBody {
             position: Vector2::new(1.0, 0.0),

@@ -4,73 +4,88 @@
 //! each other each find the best point of their cell straight ahead, on the
 //! shared boundary, and neither may cross it. The rules below keep robots
 //! moving; each only bends the point the robot plans towards (its
-//! sub-goal), so EABC still chooses the step inside the safe region. They
-//! are tried in this order at every tick, and the first that applies
-//! decides ([`DeadlockBreaker::goal`] reads as this list):
+//! sub-goal), so EABC still chooses the step inside the safe region. At
+//! every tick they are tried in this order, and the first that applies
+//! decides ([`DeadlockBreaker::goal`] reads as this table):
 //!
-//! 1. **Follow the detour** (`detour.rs`). A robot on a detour plans
-//!    towards its goal direction turned by the detour's angle until the
-//!    detour's ticks are up. It heads for its goal again sooner once a
-//!    full step straight at the goal is inside the safe region (then the
-//!    rules below decide this tick), or at once when the detour stalls in
-//!    turn: the robot moves less than the stall fraction of what it could
-//!    over a window (the detour leads into bodies: pinned), or comes no
-//!    closer to its goal over a window (it is being carried along beside
-//!    the robots or moving obstacles it meant to pass). A detour that
-//!    bodies standing still (obstacles, arrived robots) sent to its side
-//!    is not cut for coming no closer: along a wall to its door a robot
-//!    comes no closer for a while.
-//! 2. **Finish straight.** A robot within a few step radii of its goal
-//!    heads straight for it: it is finishing, and a detour or a turn would
-//!    only delay it.
+//! | # | rule              | applies when                  | plans towards          | in            |
+//! |---|-------------------|-------------------------------|------------------------|---------------|
+//! | 1 | follow the detour | on a detour, the way shut     | the detour's direction | `detour.rs`   |
+//! | 2 | finish straight   | within `far_steps` of goal    | the goal               |               |
+//! | 3 | back away         | stalled, wedged               | away from the wedge    | `wedge.rs`    |
+//! | 4 | other side        | stalled, last detour blocked  | its mirror side        | `backoff.rs`  |
+//! | 5 | detour            | stalled                       | the freer side         | `detour.rs`   |
+//! | 6 | give way          | a conflict ahead              | right, or behind left  | `give_way.rs` |
+//! | 7 | straight          | otherwise                     | the goal               |               |
 //!
-//! A robot that has come almost no closer to its goal over a window of
-//! ticks has *stalled*, and starts a detour by the first of rules 3 to 5
-//! that applies. The detour lasts a few ticks, twice as long after a
-//! detour that did not help (it started less than a step closer to the
-//! goal than the one before), and so on up to eight times
-//! (`backoff.rs`): three robots wedged in a gap between obstacles, each
-//! detouring into the others, need one of them to get through and free
-//! the rest. A long detour still ends early by rule 1; the count of
-//! failures stays, so the next one is as long again.
+//! The names in code font are the knobs, [`DeadlockParams`], which a
+//! scenario sets in `[planner.deadlock]`.
 //!
-//! 3. **Back away from a wedge** (`wedge.rs`). A stalled robot within a
-//!    step of contact with a moving robot that has farther to go, while a
-//!    standing body is within a step of its own body, backs straight away
-//!    from that robot for two ticks. Two robots crossing in a gap between
-//!    obstacles hold each other there otherwise: each on the edge of an
-//!    obstacle's security circle (the paper's penalty), each one's way
-//!    home leading into the other, and each detour into a penalty. The one
-//!    nearer home makes room; the other, with farther to go, is the one
-//!    that sets the makespan.
-//! 4. **Take the other side** (`backoff.rs`). After a detour that ended
-//!    pinned on a side that bodies chose (rules 3 to 5, not the rule of
-//!    the road), the next detour takes the mirror side: that end is
-//!    blocked. Among robots alone the side stays the right, so that all
-//!    keep the same rule of the road.
-//! 5. **Detour** (`detour.rs`). Otherwise the stalled robot plans towards
-//!    its goal direction turned well to one side. Among robots the side is
-//!    the right. A robot pinned against obstacles or parked robots (a wall
-//!    between it and its goal, say) turns to the side with less of them
-//!    ahead nearby, the way round the shorter end: the right-hand rule
-//!    would send half the robots along a wall away from its door. A moving
-//!    obstacle counts where it will be once the robot could have reached
-//!    it and moved aside, so the detour passes behind it rather than
-//!    racing it across the way.
-//! 6. **Give way** (`give_way.rs`). A robot whose straight run at its goal
-//!    would bring it into contact with a moving robot within a few ticks
+//! 1. **Follow the detour.** A robot on a detour plans towards its goal
+//!    direction turned by the detour's angle until the detour's ticks are
+//!    up. It heads for its goal again sooner once a full step straight at
+//!    the goal is inside the safe region (then the rules below decide this
+//!    tick), or at once when the detour stalls in turn: the robot moves
+//!    less than `progress_fraction` of what it could over a `window` (the
+//!    detour leads into bodies: pinned), or comes no closer to its goal
+//!    over a window (it is being carried along beside the robots or moving
+//!    obstacles it meant to pass). A detour that bodies standing still
+//!    (obstacles, arrived robots) sent to its side is not cut for coming
+//!    no closer: along a wall to its door a robot comes no closer for a
+//!    while.
+//! 2. **Finish straight.** A robot within `far_steps` step radii of its
+//!    goal heads straight for it: it is finishing, and a detour or a turn
+//!    would only delay it.
+//!
+//! A robot that has come less than `progress_fraction` of full steps closer
+//! to its goal over the last `window` ticks has *stalled*, and starts a
+//! detour by the first of rules 3 to 5 that applies. The detour lasts
+//! `detour_ticks`, twice as long after a detour that did not help (it
+//! started less than a step closer to the goal than the one before), and
+//! so on up to `max_backoff` doublings (`backoff.rs`): three robots wedged
+//! in a gap between obstacles, each detouring into the others, need one of
+//! them to get through and free the rest. A long detour still ends early
+//! by rule 1; the count of failures stays, so the next one is as long
+//! again.
+//!
+//! 3. **Back away from a wedge.** A stalled robot within a step of contact
+//!    with a moving robot that has farther to go, while a standing body is
+//!    within a step of its own body, backs straight away from that robot
+//!    for `retreat_ticks`. Two robots crossing in a gap between obstacles
+//!    hold each other there otherwise: each on the edge of an obstacle's
+//!    security circle (the paper's penalty), each one's way home leading
+//!    into the other, and each detour into a penalty. The one nearer home
+//!    makes room; the other, with farther to go, is the one that sets the
+//!    makespan.
+//! 4. **Take the other side.** After a detour that ended pinned on a side
+//!    that bodies chose (rules 3 to 5, not the rule of the road), the next
+//!    detour takes the mirror side: that end is blocked. Among robots
+//!    alone the side stays the right, so that all keep the same rule of
+//!    the road.
+//! 5. **Detour.** Otherwise the stalled robot plans towards its goal
+//!    direction turned `detour_degrees` to one side. Among robots the side
+//!    is the right. A robot pinned against obstacles or parked robots (a
+//!    wall between it and its goal, say) turns to the side with less of
+//!    them ahead within `body_range`, the way round the shorter end: the
+//!    right-hand rule would send half the robots along a wall away from
+//!    its door. A moving obstacle counts where it will be once the robot
+//!    could have reached it and moved aside, so the detour passes behind
+//!    it rather than racing it across the way.
+//! 6. **Give way.** A robot whose straight run at its goal would bring it
+//!    into contact with a moving robot within `conflict_horizon_ticks`
 //!    (that robot keeping its velocity, or heading straight at its own
 //!    goal: a robot keeping right for a tick turns its velocity away and
 //!    back, where it heads does not; one whose planner is lost holds, so
-//!    only its velocity counts) aims a little to the right of its goal, if
-//!    it meets that robot head-on or gives way to it crossing (below; one
-//!    whose planner is lost cannot give way). Two robots meeting head-on
-//!    both keep right and pass, and a ring converging on one point turns
-//!    into a roundabout before it jams: the rule of the road, applied
-//!    before the cells force it. Of two robots crossing, the one with
-//!    farther to go to its goal stands on and the other gives way by
-//!    keeping right, behind it: the one furthest from home is the one that
-//!    sets the makespan. Both read the two distances from the same
+//!    only its velocity counts) aims `keep_right_degrees` to the right of
+//!    its goal, if it meets that robot head-on (`head_on_cos`) or gives
+//!    way to it crossing (below; one whose planner is lost cannot give
+//!    way). Two robots meeting head-on both keep right and pass, and a
+//!    ring converging on one point turns into a roundabout before it jams:
+//!    the rule of the road, applied before the cells force it. Of two
+//!    robots crossing, the one with farther to go to its goal (by more
+//!    than `priority_steps` step radii) stands on and the other gives way
+//!    by keeping right, behind it: the one furthest from home is the one
+//!    that sets the makespan. Both read the two distances from the same
 //!    snapshot, so they agree. When they are about as far from home, both
 //!    give way and keep right, sharing the avoidance (as ORCA shares it):
 //!    one passes behind the other and the other in front. But where a
@@ -81,19 +96,22 @@
 //!    to one that stands on and crosses from its left passes behind it by
 //!    turning left instead: keeping right in front of it runs alongside
 //!    it. The one giving way turns as far as it takes to clear the other
-//!    (up to a limit), but not onto an obstacle or a parked robot. Robots
-//!    that have arrived are not conflicts; they are parked bodies to go
-//!    round (rules 3 to 5).
-//! 7. Otherwise the robot plans straight at its goal.
+//!    (`keep_right_steps` further turns of `keep_right_step_degrees` at
+//!    most), but not onto an obstacle or a parked robot. Robots that have
+//!    arrived are not conflicts; they are parked bodies to go round (rules
+//!    3 to 5).
+//! 7. **Straight.** Otherwise the robot plans straight at its goal.
 //!
 //! The rules only read the snapshot and the robot's own history, so they
 //! are deterministic: the same snapshots give the same sub-goals. A
 //! restarted planner starts with an empty history and needs a full window
-//! before it detects a stall.
+//! before it detects a stall. How far the rules see, and so which bodies a
+//! planner must read, is [`sight`].
 
 mod backoff;
 mod detour;
 mod give_way;
+mod params;
 mod progress;
 mod sight;
 #[cfg(test)]
@@ -101,6 +119,7 @@ mod testing;
 mod wedge;
 
 pub use give_way::{courses, lost};
+pub use params::{DeadlockParams, DeadlockParamsError};
 pub use sight::sight;
 
 use crate::safety::SafeRegion;
@@ -108,44 +127,6 @@ use backoff::Backoff;
 use detour::Detour;
 use nalgebra::{Rotation2, Vector2};
 use progress::Progress;
-
-/// Ticks a robot wedged against another backs away (rule 3).
-const RETREAT_TICKS: u32 = 2;
-/// Ticks over which progress is judged.
-const WINDOW: usize = 3;
-/// Stalled: less than this fraction of the possible progress over the window.
-const PROGRESS_FRACTION: f64 = 0.4;
-/// Only robots farther than this many step radii from their goal detour or
-/// give way; closer ones are finishing (rule 2).
-const FAR_STEPS: f64 = 2.0;
-/// Ticks a first detour lasts.
-const DETOUR_TICKS: u32 = 4;
-/// How far off the goal direction a detour heads.
-const DETOUR_ANGLE: f64 = std::f64::consts::FRAC_PI_3;
-/// At most this many doublings of a detour that keeps failing.
-const MAX_BACKOFF: u32 = 3;
-/// Bodies whose surface is within this many metres of the robot decide the
-/// side of a detour (rule 5).
-const OBSTACLE_RANGE: f64 = 1.0;
-/// Ticks ahead in which a predicted contact with a moving robot counts as
-/// a conflict.
-const CONFLICT_HORIZON_TICKS: f64 = 5.0;
-/// Head-on: the other robot's velocity is at least 135 degrees off this
-/// robot's (the cosine of that angle).
-const HEAD_ON_COS: f64 = -std::f64::consts::FRAC_1_SQRT_2;
-/// How far off the goal direction a robot in conflict aims at least: to
-/// the right, or to the left behind a robot crossing from there that
-/// stands on.
-const KEEP_RIGHT_ANGLE: f64 = 15.0 * std::f64::consts::PI / 180.0;
-/// The steps by which it turns further, while a robot crossing that it
-/// gives way to is still in its way.
-const KEEP_RIGHT_STEP: f64 = 5.0 * std::f64::consts::PI / 180.0;
-/// At most this many of them (so at most 45 degrees).
-const KEEP_RIGHT_STEPS: u32 = 6;
-/// Of two robots crossing, the one with more than this many step radii
-/// farther to go to its goal stands on; closer than that, the rule of the
-/// road decides.
-const PRIORITY_STEPS: f64 = 2.0;
 
 /// A robot or obstacle as the world last saw it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -188,10 +169,12 @@ pub struct DeadlockInputs<'a> {
     pub robots: &'a [MovingRobot],
     /// Obstacles and robots that have arrived: they decide the side of a
     /// detour (far ones are ignored), and moving obstacles the right of
-    /// way of two robots about as far from home ([`barred`]).
+    /// way of two robots about as far from home (`give_way.rs`).
     pub bodies: &'a [MovingBody],
     /// This tick's safe region: a detour ends once the way is open.
     pub region: &'a SafeRegion,
+    /// The rules' knobs.
+    pub params: DeadlockParams,
 }
 
 /// One robot's progress history and current detour.
@@ -264,14 +247,15 @@ impl DeadlockBreaker {
         if let Some(aim) = self.detour.follow(&mut self.progress, inputs, distance) {
             return aim;
         }
-        self.progress.remember(distance, inputs.position);
+        self.progress
+            .remember(distance, inputs.position, &inputs.params);
         // 2. Finish straight.
-        if distance <= FAR_STEPS * r {
+        if distance <= inputs.params.far_steps * r {
             return Aim::Goal;
         }
         // 3.-5. Stalled: a new detour, as long as the back-off makes it.
-        if self.progress.stalled(distance, r) {
-            let ticks = self.backoff.start(distance, r);
+        if self.progress.stalled(distance, r, &inputs.params) {
+            let ticks = self.backoff.start(distance, r, &inputs.params);
             self.progress.clear();
             let last = std::mem::take(&mut self.detour);
             let new = wedge::back_away(inputs, to_goal, distance, ticks) // 3. back away
@@ -289,6 +273,7 @@ impl DeadlockBreaker {
 mod tests {
     use super::testing::*;
     use super::*;
+    use crate::sight::Extents;
 
     #[test]
     fn a_robot_making_progress_keeps_its_goal() {
@@ -322,13 +307,79 @@ mod tests {
         }
     }
 
+    /// The knobs are read: a longer window makes a stalled robot detour a
+    /// tick later, a wider least turn gives way further, a shorter horizon
+    /// sees no conflict, and a wider range for bodies sees farther.
+    #[test]
+    fn the_knobs_change_the_decision() {
+        let (p, goal) = (Vector2::zeros(), STUCK_GOAL);
+        let blocked = region(p, &[blocker_ahead(p)]);
+        let first_detour = |params: DeadlockParams| {
+            let mut b = DeadlockBreaker::new();
+            (0..10).find(|&t| {
+                let i = inputs(t, p, goal, &[], &[], &blocked);
+                b.goal(&DeadlockInputs { params, ..i }) != goal
+            })
+        };
+        assert_eq!(first_detour(*D), Some(3));
+        assert_eq!(first_detour(DeadlockParams { window: 4, ..*D }), Some(4));
+
+        let open = region(p, &[]);
+        let oncoming = moving(
+            &[MovingBody {
+                position: Vector2::new(1.0, 0.0),
+                velocity: Vector2::new(-R, 0.0),
+                radius: 0.1,
+            }],
+            goal.norm(),
+        );
+        let angle = |params: DeadlockParams| {
+            let i = inputs(0, p, goal, &oncoming, &[], &open);
+            let g = DeadlockBreaker::new().goal(&DeadlockInputs { params, ..i });
+            g.y.atan2(g.x)
+        };
+        assert!((angle(*D) + 15f64.to_radians()).abs() < 1e-9);
+        let wider = DeadlockParams {
+            keep_right_degrees: 25.0,
+            ..*D
+        };
+        assert!((angle(wider) + 25f64.to_radians()).abs() < 1e-9);
+        let short = DeadlockParams {
+            conflict_horizon_ticks: 1.0,
+            ..*D
+        };
+        assert_eq!(angle(short), 0.0, "contact is about 3 ticks away");
+
+        let e = Extents {
+            robot_radius: 0.1,
+            robot_speed: 0.0,
+            obstacle_radius: 0.2,
+            obstacle_safety: 0.3,
+            obstacle_speed: 0.0,
+        };
+        let near = sight(&D, R, 1.0, 0.1, 0.01, 3.0, &e);
+        let far = sight(
+            &DeadlockParams {
+                body_range: 2.0,
+                ..*D
+            },
+            R,
+            1.0,
+            0.1,
+            0.01,
+            3.0,
+            &e,
+        );
+        assert!(far.obstacles > near.obstacles, "{near:?} {far:?}");
+    }
+
     #[test]
     fn a_gap_in_ticks_restarts_the_window() {
         let mut b = DeadlockBreaker::new();
         let goal = Vector2::new(10.0, 0.0);
         let p = Vector2::zeros();
         let blocked = region(p, &[blocker_ahead(p)]);
-        let w = WINDOW as u64;
+        let w = u64::from(D.window);
         // Without the gap tick w would detour; with it the window refills
         // from tick w + 1 and is full at tick 2w + 1.
         for t in (0..w).chain(w + 1..=2 * w) {

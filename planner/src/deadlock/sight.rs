@@ -2,21 +2,23 @@
 //! centre can lie and still change a sub-goal.
 
 use super::detour::clear_time;
-use super::{CONFLICT_HORIZON_TICKS, OBSTACLE_RANGE};
+use super::DeadlockParams;
 use crate::sight::{Extents, Sight};
 
 /// How far from the robot a centre can lie and still matter to deadlock
-/// breaking. A robot matters as a conflict (contact within the horizon,
-/// on its velocity or on its way home at full speed, [`courses`]) or,
-/// arrived, as a body beside a detour; an obstacle where it will be
-/// within the horizon and the time to move aside by the clearance (see
-/// [`side_weights`]), and only within [`OBSTACLE_RANGE`] of its surface.
-/// Either also matters as a body under the end of a step turned to give
-/// way ([`give_way_angle`]). A moving obstacle matters as well where it
-/// bars a robot in sight, or this one, from its course (the right of way
-/// of two robots about as far from home, [`barring_reach`]). The
-/// arguments are as in [`DeadlockInputs`].
+/// breaking with these knobs. A robot matters as a conflict (contact
+/// within the horizon, on its velocity or on its way home at full speed,
+/// [`courses`](super::courses)) or, arrived, as a body beside a detour;
+/// an obstacle where it will be within the horizon and the time to move
+/// aside by the clearance (see `side_weights` in `detour.rs`), and only
+/// within `body_range` of its surface. Either also matters as a body under
+/// the end of a step turned to give way (`give_way_angle`). A moving
+/// obstacle matters as well where it bars a robot in sight, or this one,
+/// from its course (the right of way of two robots about as far from home,
+/// `barring_reach`). The other arguments are as in
+/// [`DeadlockInputs`](super::DeadlockInputs).
 pub fn sight(
+    params: &DeadlockParams,
     step_radius: f64,
     dt: f64,
     radius: f64,
@@ -24,7 +26,7 @@ pub fn sight(
     keep_out: f64,
     e: &Extents,
 ) -> Sight {
-    let near = conflict_sight(step_radius, dt, radius, margin, e);
+    let near = conflict_sight(params, step_radius, dt, radius, margin, e);
     let tick = step_radius.max(e.robot_speed * dt);
     Sight {
         obstacles: near
@@ -37,13 +39,14 @@ pub fn sight(
 /// [`sight`] for conflicts, detours and turns: everything but the bodies
 /// that bar a robot in sight from its course.
 pub(super) fn conflict_sight(
+    params: &DeadlockParams,
     step_radius: f64,
     dt: f64,
     radius: f64,
     margin: f64,
     e: &Extents,
 ) -> Sight {
-    let horizon = CONFLICT_HORIZON_TICKS * dt;
+    let (range, horizon) = (params.body_range, params.conflict_horizon_ticks * dt);
     let speed = step_radius / dt;
     // The others' courses: their velocity, and home at full speed however
     // slowly they move now ([`courses`]; at the start, every robot stands).
@@ -53,17 +56,16 @@ pub(super) fn conflict_sight(
     // Where a turned step could end on a body (give_way_angle).
     let step_end = step_radius + radius + margin;
     let robots = conflict
-        .max(OBSTACLE_RANGE + e.robot_radius)
+        .max(range + e.robot_radius)
         .max(step_end + e.robot_radius);
-    let obstacles =
-        (OBSTACLE_RANGE + e.obstacle_radius + e.obstacle_speed * (horizon + clear_time))
-            .max(step_end + e.obstacle_radius);
+    let obstacles = (range + e.obstacle_radius + e.obstacle_speed * (horizon + clear_time))
+        .max(step_end + e.obstacle_radius);
     Sight { robots, obstacles }
 }
 
 /// How far from the robot a moving obstacle's centre can lie and still
 /// bar a robot in sight (its centre within `robots`) from a tick along
-/// its course (at most `tick` long; [`barred_course`]), or this robot
+/// its course (at most `tick` long; [`barred_course`](super::give_way::barred_course)), or this robot
 /// from its step home: the obstacle's body, its travel over the keep-out
 /// horizon, the margin and the robot's body beyond the tick's end. Zero
 /// where no obstacle moves.
@@ -85,7 +87,6 @@ pub(super) fn barring_reach(
 mod tests {
     use super::super::give_way::barred_course;
     use super::super::testing::*;
-    use super::super::WINDOW;
     use super::super::{courses, DeadlockBreaker, DeadlockInputs, MovingBody, MovingRobot};
     use super::*;
     use nalgebra::Vector2;
@@ -127,7 +128,7 @@ mod tests {
             let detours_left = |body: MovingBody| {
                 let mut b = DeadlockBreaker::new();
                 let mut sub_goal = goal;
-                for t in 0..=WINDOW as u64 {
+                for t in 0..=u64::from(D.window) {
                     sub_goal = b.goal(&DeadlockInputs {
                         dt,
                         ..inputs(t, p, goal, &[], &[body], &blocked)
@@ -136,8 +137,8 @@ mod tests {
                 assert_ne!(sub_goal, goal, "stalled, so detouring");
                 sub_goal.y > 0.0
             };
-            let range = OBSTACLE_RANGE + e.robot_radius;
-            let reach = conflict_sight(R, dt, 0.1, 0.01, &e);
+            let range = D.body_range + e.robot_radius;
+            let reach = conflict_sight(&D, R, dt, 0.1, 0.01, &e);
             // A robot's way home, at full speed, reaches farther than an
             // arrived robot matters to a detour's side.
             assert!(reach.robots > range, "{reach:?}, dt {dt}");
@@ -189,7 +190,7 @@ mod tests {
                 obstacle_speed: rng.gen_range(0.01..0.5),
             };
             let margin = 0.01;
-            let reach = sight(R, dt, 0.1, margin, keep_out, &e);
+            let reach = sight(&D, R, dt, 0.1, margin, keep_out, &e);
             let away = Vector2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)).normalize();
             // The longest tick along a course: home at full speed, or
             // the fastest robot's velocity.

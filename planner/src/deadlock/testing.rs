@@ -5,6 +5,10 @@
 
 use super::*;
 use crate::safety::{Body, SafetyInputs};
+use std::sync::LazyLock;
+
+/// The default knobs, which the tests' inputs decide with.
+pub(super) static D: LazyLock<DeadlockParams> = LazyLock::new(DeadlockParams::default);
 
 pub(super) const R: f64 = 0.146;
 
@@ -48,6 +52,7 @@ pub(super) fn inputs<'a>(
         robots,
         bodies,
         region,
+        params: *D,
     }
 }
 

@@ -2,12 +2,12 @@
 //! standing body by a robot with farther to go makes room.
 
 use super::detour::{Chosen, NewDetour};
-use super::{DeadlockInputs, RETREAT_TICKS};
+use super::DeadlockInputs;
 use nalgebra::Vector2;
 
 /// Rule 3: for a stalled robot wedged against another ([`wedged_against`]),
 /// a detour straight away from that robot, on the goal direction `to_goal`
-/// (of length `distance`), for [`RETREAT_TICKS`] or the `ticks` a detour
+/// (of length `distance`), for `retreat_ticks` or the `ticks` a detour
 /// would last, if that is shorter.
 pub(super) fn back_away(
     inputs: &DeadlockInputs,
@@ -18,7 +18,7 @@ pub(super) fn back_away(
     let away = wedged_against(inputs, distance)?;
     Some(NewDetour {
         turn: to_goal.perp(&away).atan2(to_goal.dot(&away)),
-        ticks: ticks.min(RETREAT_TICKS),
+        ticks: ticks.min(inputs.params.retreat_ticks),
         chosen: Chosen::Wedge,
     })
 }
@@ -54,7 +54,7 @@ fn wedged_against(inputs: &DeadlockInputs, distance: f64) -> Option<Vector2<f64>
 #[cfg(test)]
 mod tests {
     use super::super::testing::*;
-    use super::super::{DeadlockBreaker, MovingBody, DETOUR_ANGLE, RETREAT_TICKS, WINDOW};
+    use super::super::{DeadlockBreaker, MovingBody};
     use super::*;
 
     #[test]
@@ -77,22 +77,22 @@ mod tests {
             let mut b = DeadlockBreaker::new();
             let p = Vector2::zeros();
             let held = region(p, &[blocker_ahead(p)]);
-            let goals: Vec<_> = (0..=WINDOW as u64 + RETREAT_TICKS as u64)
+            let goals: Vec<_> = (0..=u64::from(D.window) + u64::from(D.retreat_ticks))
                 .map(|t| b.goal(&inputs(t, p, STUCK_GOAL, &robots, bodies, &held)))
                 .collect();
-            goals[WINDOW..].to_vec()
+            goals[D.window as usize..].to_vec()
         };
         let mine = STUCK_GOAL.norm();
         // The other is farther from home: back straight away from it for
-        // RETREAT_TICKS ticks, then homewards again (keeping right of the
+        // D.retreat_ticks ticks, then homewards again (keeping right of the
         // robot, which stands still in its way).
         let away = -other.position.normalize();
         let g = first_detour(mine + 0.01, &[obstacle]);
-        for sub_goal in &g[..RETREAT_TICKS as usize] {
+        for sub_goal in &g[..D.retreat_ticks as usize] {
             assert!((sub_goal.normalize() - away).norm() < 1e-9, "{g:?}");
         }
-        let home = g[RETREAT_TICKS as usize];
-        assert!(home.y.atan2(home.x).abs() < DETOUR_ANGLE, "{g:?}");
+        let home = g[D.retreat_ticks as usize];
+        assert!(home.y.atan2(home.x).abs() < D.detour_angle(), "{g:?}");
         // Nearer home, or with no standing body beside: the usual detour,
         // a fixed angle off the goal direction.
         for g in [
@@ -100,7 +100,7 @@ mod tests {
             first_detour(mine + 0.01, &[]),
         ] {
             let angle = g[0].y.atan2(g[0].x).abs();
-            assert!((angle - DETOUR_ANGLE).abs() < 1e-9, "{g:?}");
+            assert!((angle - D.detour_angle()).abs() < 1e-9, "{g:?}");
         }
     }
 }
