@@ -24,9 +24,10 @@ impl Backoff {
     }
 
     /// Counts a detour that starts `distance` from the goal and says how
-    /// many ticks it lasts: the first detour's, doubled for each detour in
-    /// a row that started less than a step (`step_radius`) closer than the
-    /// one before it, at most `max_backoff` times.
+    /// many ticks it lasts: `detour_ticks`, doubled for each detour in a
+    /// row that started less than a step (`step_radius`) closer than the
+    /// one before it, at most `max_backoff` times. Knobs that validate
+    /// never reach the saturation; it keeps others from panicking.
     pub(super) fn start(&mut self, distance: f64, step_radius: f64, p: &DeadlockParams) -> u32 {
         if self
             .last_start

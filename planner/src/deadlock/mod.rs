@@ -242,20 +242,19 @@ impl DeadlockBreaker {
     /// The rules of the module doc, in its order: the first that applies
     /// decides. `to_goal` is the way to the goal, `distance` its length.
     fn aim(&mut self, inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> Aim {
-        let r = inputs.step_radius;
+        let (p, r) = (&inputs.params, inputs.step_radius);
         // 1. Follow the detour; past its end (the way open), go on below.
         if let Some(aim) = self.detour.follow(&mut self.progress, inputs, distance) {
             return aim;
         }
-        self.progress
-            .remember(distance, inputs.position, &inputs.params);
+        self.progress.remember(distance, inputs.position, p);
         // 2. Finish straight.
-        if distance <= inputs.params.far_steps * r {
+        if distance <= p.far_steps * r {
             return Aim::Goal;
         }
         // 3.-5. Stalled: a new detour, as long as the back-off makes it.
-        if self.progress.stalled(distance, r, &inputs.params) {
-            let ticks = self.backoff.start(distance, r, &inputs.params);
+        if self.progress.stalled(distance, r, p) {
+            let ticks = self.backoff.start(distance, r, p);
             self.progress.clear();
             let last = std::mem::take(&mut self.detour);
             let new = wedge::back_away(inputs, to_goal, distance, ticks) // 3. back away

@@ -84,7 +84,7 @@ mod tests {
         };
         let mine = STUCK_GOAL.norm();
         // The other is farther from home: back straight away from it for
-        // D.retreat_ticks ticks, then homewards again (keeping right of the
+        // `retreat_ticks` ticks, then homewards again (keeping right of the
         // robot, which stands still in its way).
         let away = -other.position.normalize();
         let g = first_detour(mine + 0.01, &[obstacle]);
