@@ -278,60 +278,56 @@ mod tests {
     fn each_bad_knob_is_refused() {
         use DeadlockParamsError as E;
         let d = DeadlockParams::default();
-        let with = |f: &dyn Fn(&mut DeadlockParams)| {
+        let with = |f: fn(&mut DeadlockParams)| {
             let mut p = d;
             f(&mut p);
             p.validate()
         };
-        let cases: Vec<(Box<dyn Fn(&mut DeadlockParams)>, &str)> = vec![
-            (Box::new(|p| p.window = 0), "window"),
-            (Box::new(|p| p.progress_fraction = 0.0), "progress_fraction"),
-            (Box::new(|p| p.progress_fraction = 1.5), "progress_fraction"),
+        // A change that breaks one knob, and the knob's name.
+        type Break = fn(&mut DeadlockParams);
+        let cases: [(Break, &str); 19] = [
+            (|p| p.window = 0, "window"),
+            (|p| p.progress_fraction = 0.0, "progress_fraction"),
+            (|p| p.progress_fraction = 1.5, "progress_fraction"),
+            (|p| p.progress_fraction = f64::NAN, "progress_fraction"),
+            (|p| p.far_steps = -1.0, "far_steps"),
+            (|p| p.detour_ticks = 0, "detour_ticks"),
+            (|p| p.detour_degrees = 0.0, "detour_degrees"),
+            (|p| p.detour_degrees = 181.0, "detour_degrees"),
+            (|p| p.max_backoff = 32, "max_backoff"),
+            (|p| p.detour_ticks = 1 << 30, "max_backoff"),
+            (|p| p.retreat_ticks = 0, "retreat_ticks"),
+            (|p| p.body_range = f64::INFINITY, "body_range"),
+            (|p| p.body_range = -0.5, "body_range"),
             (
-                Box::new(|p| p.progress_fraction = f64::NAN),
-                "progress_fraction",
-            ),
-            (Box::new(|p| p.far_steps = -1.0), "far_steps"),
-            (Box::new(|p| p.detour_ticks = 0), "detour_ticks"),
-            (Box::new(|p| p.detour_degrees = 0.0), "detour_degrees"),
-            (Box::new(|p| p.detour_degrees = 181.0), "detour_degrees"),
-            (Box::new(|p| p.max_backoff = 32), "max_backoff"),
-            (Box::new(|p| p.detour_ticks = 1 << 30), "max_backoff"),
-            (Box::new(|p| p.retreat_ticks = 0), "retreat_ticks"),
-            (Box::new(|p| p.body_range = f64::INFINITY), "body_range"),
-            (Box::new(|p| p.body_range = -0.5), "body_range"),
-            (
-                Box::new(|p| p.conflict_horizon_ticks = -5.0),
+                |p| p.conflict_horizon_ticks = -5.0,
                 "conflict_horizon_ticks",
             ),
-            (Box::new(|p| p.head_on_cos = -1.5), "head_on_cos"),
+            (|p| p.head_on_cos = -1.5, "head_on_cos"),
+            (|p| p.keep_right_degrees = -15.0, "keep_right_degrees"),
             (
-                Box::new(|p| p.keep_right_degrees = -15.0),
-                "keep_right_degrees",
-            ),
-            (
-                Box::new(|p| p.keep_right_step_degrees = -5.0),
+                |p| p.keep_right_step_degrees = -5.0,
                 "keep_right_step_degrees",
             ),
-            (Box::new(|p| p.keep_right_steps = 34), "keep_right_steps"),
-            (Box::new(|p| p.priority_steps = -2.0), "priority_steps"),
+            (|p| p.keep_right_steps = 34, "keep_right_steps"),
+            (|p| p.priority_steps = -2.0, "priority_steps"),
         ];
-        for (bad, key) in &cases {
-            let e = with(bad.as_ref()).expect_err(key);
+        for (bad, key) in cases {
+            let e = with(bad).expect_err(key);
             let named = match &e {
                 E::NotFinite { name, .. } | E::Negative { name, .. } | E::NoTicks(name) => {
-                    name == key
+                    *name == key
                 }
-                E::ProgressFraction(_) => *key == "progress_fraction",
-                E::DetourDegrees(_) => *key == "detour_degrees",
-                E::HeadOnCos(_) => *key == "head_on_cos",
-                E::Backoff { .. } => *key == "max_backoff",
-                E::KeepRightTurn(_) => *key == "keep_right_steps",
+                E::ProgressFraction(_) => key == "progress_fraction",
+                E::DetourDegrees(_) => key == "detour_degrees",
+                E::HeadOnCos(_) => key == "head_on_cos",
+                E::Backoff { .. } => key == "max_backoff",
+                E::KeepRightTurn(_) => key == "keep_right_steps",
             };
             assert!(named, "{key}: {e}");
         }
         assert_eq!(
-            with(&|p| p.keep_right_steps = 33),
+            with(|p| p.keep_right_steps = 33),
             Ok(()),
             "15 + 33 x 5 = 180 degrees is the widest turn"
         );
