@@ -291,7 +291,7 @@ fn give_way_angle(
             .iter()
             .any(|b| (b.position - end).norm() < b.radius + inputs.radius + inputs.margin)
     };
-    // One run for every turn tried: its right of way reads the bodies.
+    // One run for every turn weighed: its right of way reads the bodies.
     let run = Run::new(inputs, to_goal, distance);
     let meets = |aim: Vector2<f64>| run.as_ref().is_some_and(|r| r.meets_crossing(inputs, aim));
     let p = &inputs.params;

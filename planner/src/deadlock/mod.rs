@@ -5,7 +5,7 @@
 //! shared boundary, and neither may cross it. The rules below keep robots
 //! moving; each only bends the point the robot plans towards (its
 //! sub-goal), so EABC still chooses the step inside the safe region. At
-//! every tick they are tried in this order, and the first that applies
+//! every tick they are checked in this order, and the first that applies
 //! decides ([`DeadlockBreaker::goal`] reads as this table):
 //!
 //! | # | rule              | applies when                  | plans towards          | in            |
