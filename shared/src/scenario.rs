@@ -184,7 +184,8 @@ pub struct DeadlockConfig {
     /// Degrees of each further turn while a crossing robot it gives way to
     /// is still in its way.
     pub keep_right_step_degrees: f64,
-    /// Further turns, at most (the whole turn stays within 180 degrees).
+    /// Further turns, at most: 180 or fewer, and the whole turn within 180
+    /// degrees (each is checked against the robots in sight every tick).
     pub keep_right_steps: u32,
     /// Step radii farther from its goal by which a crossing robot stands
     /// on; within that, both robots give way.
@@ -211,6 +212,9 @@ impl Default for DeadlockConfig {
         }
     }
 }
+
+/// The most further turns giving way may take, [`DeadlockConfig::keep_right_steps`].
+pub const MAX_KEEP_RIGHT_STEPS: u32 = 180;
 
 impl DeadlockConfig {
     /// The checks of [`Scenario::validate`] for `[planner.deadlock]`; an
@@ -295,6 +299,16 @@ impl DeadlockConfig {
                     self.detour_ticks, self.max_backoff
                 ),
                 "the default is 3",
+            );
+        }
+        if self.keep_right_steps > MAX_KEEP_RIGHT_STEPS {
+            return bad(
+                "keep_right_steps",
+                format!(
+                    "{} further turns, more than {MAX_KEEP_RIGHT_STEPS}",
+                    self.keep_right_steps
+                ),
+                "use fewer, larger steps (the default is 6 of 5 degrees)",
             );
         }
         let most = self.keep_right_degrees
@@ -930,6 +944,10 @@ mod tests {
             ("keep_right_degrees = -15.0", "keep_right_degrees"),
             ("keep_right_step_degrees = inf", "keep_right_step_degrees"),
             ("keep_right_steps = 34", "keep_right_steps"),
+            (
+                "keep_right_steps = 181\nkeep_right_step_degrees = 0.0",
+                "keep_right_steps",
+            ),
             ("priority_steps = -2.0", "priority_steps"),
         ] {
             let e = err(&format!("{MINIMAL}[planner.deadlock]\n{line}\n"));

@@ -1,7 +1,7 @@
 //! Deadlock breaking's knobs, with the defaults the benchmark suite runs
 //! with (the scenario schema's, `[planner.deadlock]`).
 
-use shared::scenario::DeadlockConfig;
+use shared::scenario::{DeadlockConfig, MAX_KEEP_RIGHT_STEPS};
 use shared::world_state::DeadlockSettings;
 use std::f64::consts::{FRAC_PI_3, PI};
 use thiserror::Error;
@@ -136,6 +136,10 @@ pub enum DeadlockParamsError {
         /// `max_backoff` as given.
         max_backoff: u32,
     },
+    /// `keep_right_steps` is over [`MAX_KEEP_RIGHT_STEPS`]: each further
+    /// turn is checked against the robots in sight, every tick.
+    #[error("keep_right_steps {0} is more than {MAX_KEEP_RIGHT_STEPS}")]
+    KeepRightSteps(u32),
     /// The widest turn to give way, `keep_right_degrees` and
     /// `keep_right_steps` steps of `keep_right_step_degrees`, is over 180°.
     #[error("giving way turns up to {0} degrees, more than 180")]
@@ -197,6 +201,9 @@ impl DeadlockParams {
                 detour_ticks: self.detour_ticks,
                 max_backoff: self.max_backoff,
             });
+        }
+        if self.keep_right_steps > MAX_KEEP_RIGHT_STEPS {
+            return Err(E::KeepRightSteps(self.keep_right_steps));
         }
         let most = self.keep_right_degrees
             + f64::from(self.keep_right_steps) * self.keep_right_step_degrees;
@@ -285,7 +292,7 @@ mod tests {
         };
         // A change that breaks one knob, and the knob's name.
         type Break = fn(&mut DeadlockParams);
-        let cases: [(Break, &str); 19] = [
+        let cases: [(Break, &str); 20] = [
             (|p| p.window = 0, "window"),
             (|p| p.progress_fraction = 0.0, "progress_fraction"),
             (|p| p.progress_fraction = 1.5, "progress_fraction"),
@@ -310,6 +317,10 @@ mod tests {
                 "keep_right_step_degrees",
             ),
             (|p| p.keep_right_steps = 34, "keep_right_steps"),
+            (
+                |p| (p.keep_right_steps, p.keep_right_step_degrees) = (181, 0.0),
+                "keep_right_steps",
+            ),
             (|p| p.priority_steps = -2.0, "priority_steps"),
         ];
         for (bad, key) in cases {
@@ -322,7 +333,7 @@ mod tests {
                 E::DetourDegrees(_) => key == "detour_degrees",
                 E::HeadOnCos(_) => key == "head_on_cos",
                 E::Backoff { .. } => key == "max_backoff",
-                E::KeepRightTurn(_) => key == "keep_right_steps",
+                E::KeepRightSteps(_) | E::KeepRightTurn(_) => key == "keep_right_steps",
             };
             assert!(named, "{key}: {e}");
         }
