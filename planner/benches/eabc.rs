@@ -226,7 +226,7 @@ fn nearest(fleet: &[RobotState], n: usize) -> Vec<RobotState> {
 fn culling(c: &mut Criterion) {
     let settings = PlannerSettings {
         weights: [0.4, 0.3, 0.3],
-        ..PlannerSettings::of(&PlannerConfig::default(), 5, 1.0, 1.0)
+        ..PlannerConfig::default().settings(5, 1.0, 1.0)
     };
     let fleet = fleet_of(1000);
     let mut g = c.benchmark_group("decision_in_a_fleet");

@@ -507,7 +507,7 @@ mod tests {
         PlannerSettings {
             algorithm: algorithm as u32,
             safety: safety as u32,
-            ..PlannerSettings::of(&PlannerConfig::default(), 7, 1.0, 0.0)
+            ..PlannerConfig::default().settings(7, 1.0, 0.0)
         }
     }
 

@@ -22,8 +22,7 @@ fn settings(
     algorithm: PlannerAlgorithm,
     safety: SafetyLayer,
 ) -> PlannerSettings {
-    let mut s = PlannerSettings::of(
-        &PlannerConfig::default(),
+    let mut s = PlannerConfig::default().settings(
         rng.gen(),
         [1.0, 0.5][rng.gen_range(0..2)],
         [0.0, 2.0, 5.0][rng.gen_range(0..3)],

@@ -2,7 +2,9 @@
 //! files. Every error names the file, the line when it can be found, and the
 //! field, and says what to do.
 
-use crate::world_state::{MAX_OBSTACLES, MAX_ROBOTS};
+use crate::world_state::{
+    DeadlockSettings, PlannerAlgorithm, PlannerSettings, SafetyLayer, MAX_OBSTACLES, MAX_ROBOTS,
+};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;
@@ -145,6 +147,40 @@ impl Default for PlannerConfig {
     }
 }
 
+impl PlannerConfig {
+    /// The settings the world publishes to its planners for this
+    /// `[planner]` table, with the run's seed, tick length and the time a
+    /// robot takes to turn around (0 for point robots).
+    pub fn settings(&self, seed: u64, dt: f64, turn_around: f64) -> PlannerSettings {
+        let p = self;
+        PlannerSettings {
+            weights: p.weights,
+            robot_safety: p.robot_safety,
+            step_radius: p.step_radius,
+            similarity_threshold: p.similarity_threshold,
+            similarity_distance: p.similarity_distance,
+            population: p.population,
+            min_population: p.min_population,
+            max_population: p.max_population,
+            generations: p.generations,
+            seed,
+            dt,
+            safety_margin: p.safety_margin,
+            orca_time_horizon: p.orca_time_horizon,
+            turn_around,
+            algorithm: match p.algorithm {
+                Algorithm::Eabc => PlannerAlgorithm::Eabc,
+                Algorithm::Orca => PlannerAlgorithm::Orca,
+            } as u32,
+            safety: match p.safety {
+                Safety::None => SafetyLayer::None,
+                Safety::Bvc => SafetyLayer::Bvc,
+            } as u32,
+            deadlock: p.deadlock.settings(),
+        }
+    }
+}
+
 /// Deadlock breaking's knobs, `[planner.deadlock]`: the numbers of the
 /// rules in `planner/src/deadlock/`, whose module doc says what each rule
 /// does. The defaults are the ones the benchmark suite runs with.
@@ -209,6 +245,30 @@ impl Default for DeadlockConfig {
             keep_right_step_degrees: 5.0,
             keep_right_steps: 6,
             priority_steps: 2.0,
+        }
+    }
+}
+
+impl DeadlockConfig {
+    /// These knobs as the world publishes them to its planners.
+    pub fn settings(&self) -> DeadlockSettings {
+        let d = self;
+        DeadlockSettings {
+            progress_fraction: d.progress_fraction,
+            far_steps: d.far_steps,
+            detour_degrees: d.detour_degrees,
+            body_range: d.body_range,
+            conflict_horizon_ticks: d.conflict_horizon_ticks,
+            head_on_cos: d.head_on_cos,
+            keep_right_degrees: d.keep_right_degrees,
+            keep_right_step_degrees: d.keep_right_step_degrees,
+            priority_steps: d.priority_steps,
+            window: d.window,
+            detour_ticks: d.detour_ticks,
+            max_backoff: d.max_backoff,
+            retreat_ticks: d.retreat_ticks,
+            keep_right_steps: d.keep_right_steps,
+            _reserved: 0,
         }
     }
 }

@@ -12,7 +12,6 @@
 //! robot id.
 
 use crate::grid::{GridError, GridRef, GridShape};
-use crate::scenario::{Algorithm, DeadlockConfig, PlannerConfig, Safety};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Largest fleet one world can carry: a scenario with more is refused.
@@ -139,7 +138,7 @@ pub struct PlannerSettings {
 }
 
 /// Deadlock breaking's knobs on the wire: the scenario's
-/// `[planner.deadlock]` ([`DeadlockConfig`] says what each is for), in its
+/// `[planner.deadlock]` (`scenario::DeadlockConfig` says what each is for), in its
 /// units.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
@@ -169,62 +168,6 @@ pub struct DeadlockSettings {
     pub retreat_ticks: u32,
     pub keep_right_steps: u32,
     pub _reserved: u32,
-}
-
-impl DeadlockSettings {
-    /// The settings a scenario's `[planner.deadlock]` table gives.
-    pub fn of(d: &DeadlockConfig) -> Self {
-        Self {
-            progress_fraction: d.progress_fraction,
-            far_steps: d.far_steps,
-            detour_degrees: d.detour_degrees,
-            body_range: d.body_range,
-            conflict_horizon_ticks: d.conflict_horizon_ticks,
-            head_on_cos: d.head_on_cos,
-            keep_right_degrees: d.keep_right_degrees,
-            keep_right_step_degrees: d.keep_right_step_degrees,
-            priority_steps: d.priority_steps,
-            window: d.window,
-            detour_ticks: d.detour_ticks,
-            max_backoff: d.max_backoff,
-            retreat_ticks: d.retreat_ticks,
-            keep_right_steps: d.keep_right_steps,
-            _reserved: 0,
-        }
-    }
-}
-
-impl PlannerSettings {
-    /// The settings a scenario's `[planner]` table gives, with the run's
-    /// seed, tick length and the time a robot takes to turn around (0 for
-    /// point robots).
-    pub fn of(p: &PlannerConfig, seed: u64, dt: f64, turn_around: f64) -> Self {
-        Self {
-            weights: p.weights,
-            robot_safety: p.robot_safety,
-            step_radius: p.step_radius,
-            similarity_threshold: p.similarity_threshold,
-            similarity_distance: p.similarity_distance,
-            population: p.population,
-            min_population: p.min_population,
-            max_population: p.max_population,
-            generations: p.generations,
-            seed,
-            dt,
-            safety_margin: p.safety_margin,
-            orca_time_horizon: p.orca_time_horizon,
-            turn_around,
-            algorithm: match p.algorithm {
-                Algorithm::Eabc => PlannerAlgorithm::Eabc,
-                Algorithm::Orca => PlannerAlgorithm::Orca,
-            } as u32,
-            safety: match p.safety {
-                Safety::None => SafetyLayer::None,
-                Safety::Bvc => SafetyLayer::Bvc,
-            } as u32,
-            deadlock: DeadlockSettings::of(&p.deadlock),
-        }
-    }
 }
 
 /// The decision a planner makes, on the wire.

@@ -4,9 +4,7 @@
 
 use crate::kinematics::{follow, Limits, Pose};
 use shared::scenario::{Kinematics, ObstacleSpec, Scenario};
-use shared::{
-    ObstacleState, Phase, Plan, PlannerSettings, RobotState, RobotStatus, WorldHeader, NO_TICK,
-};
+use shared::{ObstacleState, Phase, Plan, RobotState, RobotStatus, WorldHeader, NO_TICK};
 
 /// Why a plan from a planner process was not trusted.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -233,8 +231,7 @@ impl Sim {
             robot_count: self.robot_count() as u32,
             obstacle_count: self.scenario.obstacles.len() as u32,
             _reserved: 0,
-            planner: PlannerSettings::of(
-                p,
+            planner: p.settings(
                 self.scenario.seed,
                 self.scenario.world.dt,
                 match self.scenario.world.kinematics {

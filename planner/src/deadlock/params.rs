@@ -62,7 +62,7 @@ pub struct DeadlockParams {
 /// The scenario schema's defaults, so they are written down once.
 impl Default for DeadlockParams {
     fn default() -> Self {
-        Self::from(&DeadlockSettings::of(&DeadlockConfig::default()))
+        Self::from(&DeadlockConfig::default().settings())
     }
 }
 
@@ -381,7 +381,7 @@ mod tests {
                 "far_steps" => config.far_steps = value.parse().unwrap(),
                 _ => unreachable!("{key}"),
             }
-            let params = DeadlockParams::from(&DeadlockSettings::of(&config));
+            let params = DeadlockParams::from(&config.settings());
             assert_eq!(params.validate().is_ok(), ok, "{line}");
             if let Err(e) = parsed {
                 let field = format!("planner.deadlock.{key}");
@@ -400,7 +400,7 @@ mod tests {
         let scenario = Scenario::parse(text, "t.toml").unwrap();
         let again = Scenario::parse(&scenario.to_toml(), "again").unwrap();
         assert_eq!(again, scenario);
-        let settings = shared::PlannerSettings::of(&again.planner, 1, 1.0, 0.0);
+        let settings = again.planner.settings(1, 1.0, 0.0);
         let p = DeadlockParams::from(&settings);
         let expected = DeadlockParams {
             window: 5,
@@ -417,7 +417,7 @@ mod tests {
             "t.toml",
         )
         .unwrap();
-        let settings = shared::PlannerSettings::of(&plain.planner, 1, 1.0, 0.0);
+        let settings = plain.planner.settings(1, 1.0, 0.0);
         assert_eq!(DeadlockParams::from(&settings), DeadlockParams::default());
     }
 }
