@@ -3,7 +3,7 @@
 //! sends the next to the other side (rule 4).
 
 use super::detour::{Chosen, Detour, NewDetour};
-use super::DeadlockParams;
+use super::params::DeadlockParams;
 
 /// The count of detours and of those in a row that failed.
 #[derive(Clone, Debug, Default)]

@@ -1,8 +1,8 @@
 //! The stall detour: the detour a robot is on and how it ends (rule 1),
 //! and the side a new one takes (rule 5).
 
+use super::inputs::{Aim, DeadlockInputs};
 use super::progress::Progress;
-use super::{Aim, DeadlockInputs};
 use crate::step::straight_step;
 use nalgebra::Vector2;
 

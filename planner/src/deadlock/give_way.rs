@@ -2,7 +2,7 @@
 //! behind a robot that stands on; and the courses of the others that a
 //! conflict is judged on.
 
-use super::{DeadlockInputs, MovingBody, MovingRobot};
+use super::inputs::{DeadlockInputs, MovingBody, MovingRobot};
 use crate::safety::nearest_on_sweep;
 use nalgebra::{Rotation2, Vector2};
 

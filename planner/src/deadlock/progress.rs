@@ -1,7 +1,7 @@
 //! A robot's progress over the last window of ticks: whether its straight
 //! run stalled, and (read by the detour) whether a detour did.
 
-use super::DeadlockParams;
+use super::params::DeadlockParams;
 use nalgebra::Vector2;
 use std::collections::VecDeque;
 

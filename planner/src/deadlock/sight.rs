@@ -2,7 +2,7 @@
 //! centre can lie and still change a sub-goal.
 
 use super::detour::clear_time;
-use super::DeadlockParams;
+use super::params::DeadlockParams;
 use crate::sight::{Extents, Sight};
 
 /// How far from the robot a centre can lie and still matter to deadlock

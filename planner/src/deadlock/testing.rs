@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use super::*;
-use crate::safety::{Body, SafetyInputs};
+use crate::safety::{Body, SafeRegion, SafetyInputs};
 use std::sync::LazyLock;
 
 /// The default knobs, which the tests' inputs decide with.

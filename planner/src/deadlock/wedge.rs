@@ -2,7 +2,7 @@
 //! standing body by a robot with farther to go makes room.
 
 use super::detour::{Chosen, NewDetour};
-use super::DeadlockInputs;
+use super::inputs::DeadlockInputs;
 use nalgebra::Vector2;
 
 /// Rule 3: for a stalled robot wedged against another ([`wedged_against`]),
