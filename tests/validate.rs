@@ -157,3 +157,30 @@ fn a_good_scenario_validates() {
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("5 robots"));
 }
+
+/// A start beyond the planners' precision (1e308 m) is refused up front,
+/// naming the field, instead of running with every plan rejected.
+#[test]
+fn a_start_too_far_away() {
+    let e = refused(
+        "name = \"t\"\n[[robots]]\nstart = [1e308, 0.0]\ngoal = [1.0, 1.0]\n",
+        "robots[0].start",
+    );
+    assert!(e.contains(":3:") && e.contains("1e6"), "{e}");
+}
+
+/// A directory named like a built-in scenario (a run directory, say)
+/// does not hide the built-in from a command run beside it.
+#[test]
+fn a_directory_does_not_hide_a_builtin() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("paper-4")).unwrap();
+    let out = Command::new(FLEET)
+        .args(["validate", "paper-4"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    assert!(stdout.contains("ok: paper-4 (5 robots"), "{stdout}");
+}

@@ -181,6 +181,38 @@ impl PlannerConfig {
     }
 }
 
+/// The largest magnitude a coordinate, length or speed of a scenario may
+/// have (metres, m/s). The planners' geometry keeps its precision up to
+/// here (a step of a few centimetres is still resolved to well under a
+/// micrometre at 1e6 m); beyond it a robot's every plan would be refused.
+pub const MAX_MAGNITUDE: f64 = 1e6;
+
+impl ObstacleSpec {
+    /// An obstacle standing still, of body `radius` and security radius
+    /// `safety` (from its centre).
+    pub fn standing(center: [f64; 2], radius: f64, safety: f64) -> Self {
+        Self {
+            center,
+            radius,
+            safety,
+            velocity: [0.0, 0.0],
+            waypoints: Vec::new(),
+            speed: 0.0,
+        }
+    }
+}
+
+/// A value the schema accepts but a run cannot use.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InvalidField {
+    /// The key, as a scenario file writes it: `robots[0].start`.
+    pub field: String,
+    /// What is wrong with its value.
+    pub message: String,
+    /// What to do about it.
+    pub hint: String,
+}
+
 /// Deadlock breaking's knobs, `[planner.deadlock]`: the numbers of the
 /// rules in `planner/src/deadlock/`, whose module doc says what each rule
 /// does. The defaults are the ones the benchmark suite runs with.
@@ -279,9 +311,13 @@ pub const MAX_KEEP_RIGHT_STEPS: u32 = 180;
 impl DeadlockConfig {
     /// The checks of [`Scenario::validate`] for `[planner.deadlock]`; an
     /// error is (field, what is wrong, what to do).
-    fn validate(&self) -> Result<(), (String, String, String)> {
+    fn validate(&self) -> Result<(), InvalidField> {
         let bad = |key: &str, message: String, hint: &str| {
-            Err((format!("planner.deadlock.{key}"), message, hint.to_string()))
+            Err(InvalidField {
+                field: format!("planner.deadlock.{key}"),
+                message,
+                hint: hint.to_string(),
+            })
         };
         let numbers = [
             ("progress_fraction", self.progress_fraction),
@@ -402,6 +438,18 @@ fn default_robot_radius() -> f64 {
     0.1
 }
 
+impl RobotSpec {
+    /// A robot of the default body radius, facing east.
+    pub fn new(start: [f64; 2], goal: [f64; 2]) -> Self {
+        Self {
+            start,
+            goal,
+            heading: 0.0,
+            radius: default_robot_radius(),
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObstacleSpec {
@@ -486,7 +534,10 @@ impl Scenario {
     /// Loads `spec`: an existing file path, else a built-in name.
     pub fn load(spec: &str) -> Result<Self, ScenarioError> {
         let path = Path::new(spec);
-        if path.exists() {
+        // A file is read; a built-in name is the built-in even where a
+        // directory of that name (a run directory `paper-4/`, say) exists.
+        let builtin_text = builtin(spec);
+        if path.is_file() || (path.exists() && builtin_text.is_none()) {
             let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
                 origin: spec.to_string(),
                 line: None,
@@ -496,7 +547,7 @@ impl Scenario {
             })?;
             return Self::parse(&text, spec);
         }
-        match builtin(spec) {
+        match builtin_text {
             Some(text) => Self::parse(text, &format!("builtin:{spec}")),
             None => Err(ScenarioError {
                 origin: spec.to_string(),
@@ -532,15 +583,13 @@ impl Scenario {
                 hint: "see scenarios/paper-2.toml for every key with its type".into(),
             }
         })?;
-        scenario
-            .validate()
-            .map_err(|(field, message, hint)| ScenarioError {
-                origin: origin.to_string(),
-                line: locate_field(text, &field),
-                field: Some(field),
-                message,
-                hint,
-            })?;
+        scenario.validate().map_err(|bad| ScenarioError {
+            origin: origin.to_string(),
+            line: locate_field(text, &bad.field),
+            field: Some(bad.field),
+            message: bad.message,
+            hint: bad.hint,
+        })?;
         Ok(scenario)
     }
 
@@ -549,17 +598,18 @@ impl Scenario {
         toml::to_string(self).expect("a scenario always serialises")
     }
 
-    /// Semantic checks; an error is (field, what is wrong, what to do).
-    fn validate(&self) -> Result<(), (String, String, String)> {
-        let bad =
-            |field: String, message: String, hint: &str| Err((field, message, hint.to_string()));
+    /// Semantic checks: the first field the scenario cannot use.
+    fn validate(&self) -> Result<(), InvalidField> {
+        let bad = |field: String, message: String, hint: &str| {
+            Err(InvalidField {
+                field,
+                message,
+                hint: hint.to_string(),
+            })
+        };
         let mut numbers: Vec<(String, f64)> = vec![
             ("world.dt".into(), self.world.dt),
-            ("world.goal_tolerance".into(), self.world.goal_tolerance),
             ("world.max_turn_rate".into(), self.world.max_turn_rate),
-            ("planner.robot_safety".into(), self.planner.robot_safety),
-            ("planner.step_radius".into(), self.planner.step_radius),
-            ("planner.safety_margin".into(), self.planner.safety_margin),
             (
                 "planner.orca_time_horizon".into(),
                 self.planner.orca_time_horizon,
@@ -576,34 +626,44 @@ impl Scenario {
         for (i, w) in self.planner.weights.iter().enumerate() {
             numbers.push((format!("planner.weights[{i}]"), *w));
         }
+        // Lengths, coordinates and speeds: besides finite, within
+        // MAX_MAGNITUDE.
+        let mut lengths: Vec<(String, f64)> = vec![
+            ("world.goal_tolerance".into(), self.world.goal_tolerance),
+            ("planner.robot_safety".into(), self.planner.robot_safety),
+            ("planner.step_radius".into(), self.planner.step_radius),
+            ("planner.safety_margin".into(), self.planner.safety_margin),
+        ];
+        let pair = |field: String, p: [f64; 2]| [(field.clone(), p[0]), (field, p[1])];
         for (i, r) in self.robots.iter().enumerate() {
-            numbers.extend([
-                (format!("robots[{i}].start"), r.start[0] + r.start[1]),
-                (format!("robots[{i}].goal"), r.goal[0] + r.goal[1]),
-                (format!("robots[{i}].heading"), r.heading),
-                (format!("robots[{i}].radius"), r.radius),
-            ]);
+            numbers.push((format!("robots[{i}].heading"), r.heading));
+            lengths.extend(pair(format!("robots[{i}].start"), r.start));
+            lengths.extend(pair(format!("robots[{i}].goal"), r.goal));
+            lengths.push((format!("robots[{i}].radius"), r.radius));
         }
         for (i, o) in self.obstacles.iter().enumerate() {
-            numbers.extend([
-                (format!("obstacles[{i}].center"), o.center[0] + o.center[1]),
-                (format!("obstacles[{i}].radius"), o.radius),
-                (format!("obstacles[{i}].safety"), o.safety),
-                (
-                    format!("obstacles[{i}].velocity"),
-                    o.velocity[0] + o.velocity[1],
-                ),
-                (format!("obstacles[{i}].speed"), o.speed),
-            ]);
+            lengths.extend(pair(format!("obstacles[{i}].center"), o.center));
+            lengths.push((format!("obstacles[{i}].radius"), o.radius));
+            lengths.push((format!("obstacles[{i}].safety"), o.safety));
+            lengths.extend(pair(format!("obstacles[{i}].velocity"), o.velocity));
+            lengths.push((format!("obstacles[{i}].speed"), o.speed));
             for w in &o.waypoints {
-                numbers.push((format!("obstacles[{i}].waypoints"), w[0] + w[1]));
+                lengths.extend(pair(format!("obstacles[{i}].waypoints"), *w));
             }
         }
-        if let Some((field, v)) = numbers.iter().find(|(_, v)| !v.is_finite()) {
+        if let Some((field, v)) = numbers.iter().chain(&lengths).find(|(_, v)| !v.is_finite()) {
             return bad(
                 field.clone(),
                 format!("{v} is not a finite number"),
                 "write a finite number",
+            );
+        }
+        if let Some((field, v)) = lengths.iter().find(|(_, v)| v.abs() > MAX_MAGNITUDE) {
+            return bad(
+                field.clone(),
+                format!("{v} is beyond the {MAX_MAGNITUDE:e} (m or m/s) a scenario may hold"),
+                "the planners keep their precision within 1e6 m of the origin and 1e6 m/s; \
+                 move the scenario nearer the origin",
             );
         }
         let positive = [
@@ -918,6 +978,36 @@ mod tests {
             "name = \"t\"\n[world]\ndt = inf\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n",
         );
         assert_eq!(e.field.as_deref(), Some("world.dt"));
+    }
+
+    /// Coordinates, lengths and speeds beyond the planners' precision are
+    /// refused up front, each component on its own (1e308 + 0 is finite).
+    #[test]
+    fn far_coordinates_lengths_and_speeds_are_refused() {
+        let e = err("name = \"t\"\n[[robots]]\nstart = [1e308, 0.0]\ngoal = [1.0, 1.0]\n");
+        assert_eq!(e.field.as_deref(), Some("robots[0].start"), "{e}");
+        assert_eq!(e.line, Some(3), "{e}");
+        assert!(e.message.contains("1e6"), "{e}");
+        let e = err(&format!(
+            "{MINIMAL}[[obstacles]]\ncenter = [3.0, 3.0]\nradius = 0.1\nsafety = 0.2\nvelocity = [0.0, -2e6]\n"
+        ));
+        assert_eq!(e.field.as_deref(), Some("obstacles[0].velocity"), "{e}");
+        let e = err("name = \"t\"\n[planner]\nstep_radius = 1e7\n[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n");
+        assert_eq!(e.field.as_deref(), Some("planner.step_radius"), "{e}");
+        let edge = "name = \"t\"\n[[robots]]\nstart = [1e6, -1e6]\ngoal = [999999.0, -1e6]\n";
+        assert!(
+            Scenario::parse(edge, "t.toml").is_ok(),
+            "1e6 itself is allowed"
+        );
+    }
+
+    /// A directory given as a scenario is an error that says why (a
+    /// directory named like a built-in does not hide it: tests/validate.rs).
+    #[test]
+    fn a_directory_is_no_scenario() {
+        let dir = tempfile::tempdir().unwrap();
+        let e = Scenario::load(&dir.path().display().to_string()).unwrap_err();
+        assert!(e.message.contains("cannot read"), "{e}");
     }
 
     #[test]
