@@ -157,6 +157,36 @@ fn a_recording_replays_to_the_live_report() {
     let o = fleet(&["replay", junk.to_str().unwrap()]);
     assert!(!o.status.success());
     assert!(text(&o.stderr).contains("junk.mcap"), "{}", text(&o.stderr));
+
+    // --out a directory: its report.json.
+    let into = dir.path().join("into");
+    std::fs::create_dir(&into).unwrap();
+    let o = fleet(&[
+        "replay",
+        run.out.join("run.mcap").to_str().unwrap(),
+        "--out",
+        into.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert_eq!(
+        std::fs::read_to_string(into.join("report.json")).unwrap(),
+        std::fs::read_to_string(run.out.join("report.json")).unwrap()
+    );
+
+    // A bad scenario.toml beside the recording is bad input (exit 2) for
+    // every reader of the run, naming the file and the line.
+    let scenario = run.out.join("scenario.toml");
+    let good = std::fs::read_to_string(&scenario).unwrap();
+    std::fs::write(&scenario, good.replacen("dt = 1.0", "dt = -1.0", 1)).unwrap();
+    for command in ["replay", "plot", "gap"] {
+        let o = fleet(&[command, run.out.to_str().unwrap()]);
+        let stderr = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "fleet {command}: {stderr}");
+        assert!(
+            stderr.contains("scenario.toml:") && stderr.contains("world.dt"),
+            "fleet {command}: {stderr}"
+        );
+    }
 }
 
 /// In real time the latencies come from the clock, and still replay
