@@ -12,6 +12,7 @@ use launch::RunArgs;
 use serde::{Deserialize, Serialize};
 use shared::clock::monotonic_ns;
 use shared::run_dir::{MemorySample, Outcome, Percentiles, Report, RunDir};
+use shared::scenario::{Kinematics, PlannerConfig, RobotSpec, Scenario, WorldConfig};
 use shared::FleetName;
 use std::path::{Path, PathBuf};
 use world::run::Mode;
@@ -170,21 +171,30 @@ fn stopped(signal: i32, rows: &[BenchRow]) -> i32 {
     runtime::signals::exit_code(signal)
 }
 
-/// A grid of robots 1 m apart driving toward goals 1 km away: every
+/// A grid of robots 0.5 m apart driving toward goals 1 km away: every
 /// planner plans every tick for the whole run, with a few neighbours.
-fn synthetic_scenario(robots: u32, ticks: u64) -> String {
+fn synthetic_scenario(robots: u32, ticks: u64) -> Scenario {
     let side = (robots as f64).sqrt().ceil() as u32;
-    let mut s = format!(
-        "name = \"bench-{robots}\"\nseed = 1\n[world]\nmax_ticks = {ticks}\nkinematics = \"point\"\n[planner]\nweights = [0.4, 0.3, 0.3]\n"
-    );
-    for i in 0..robots {
-        let (x, y) = ((i % side) as f64 * 0.5, (i / side) as f64 * 0.5);
-        s += &format!(
-            "[[robots]]\nstart = [{x}, {y}]\ngoal = [{}, {y}]\n",
-            x + 1000.0
-        );
+    Scenario {
+        name: format!("bench-{robots}"),
+        seed: 1,
+        world: WorldConfig {
+            max_ticks: ticks,
+            kinematics: Kinematics::Point,
+            ..WorldConfig::default()
+        },
+        planner: PlannerConfig {
+            weights: [0.4, 0.3, 0.3],
+            ..PlannerConfig::default()
+        },
+        robots: (0..robots)
+            .map(|i| {
+                let (x, y) = ((i % side) as f64 * 0.5, (i / side) as f64 * 0.5);
+                RobotSpec::new([x, y], [x + 1000.0, y])
+            })
+            .collect(),
+        obstacles: Vec::new(),
     }
-    s
 }
 
 /// What one size's fleet run gave.
@@ -202,7 +212,7 @@ enum SizeRun {
 
 fn run_size(args: &BenchArgs, robots: u32, dir: &Path) -> anyhow::Result<SizeRun> {
     let scenario = dir.join("scenario-in.toml");
-    std::fs::write(&scenario, synthetic_scenario(robots, args.ticks))?;
+    std::fs::write(&scenario, synthetic_scenario(robots, args.ticks).to_toml())?;
     let fleet = FleetName::new(&format!("bench-{}-{robots}", std::process::id()))?;
     let run = RunDir::new(dir.join("run"));
     let run_args = RunArgs {

@@ -40,7 +40,12 @@ pub fn run(args: SoakArgs) -> anyhow::Result<i32> {
         Some(s) => s.clone(),
         None => {
             let path = out.join("flows.toml");
-            std::fs::write(&path, flows::scenario(args.robots))
+            let text = format!(
+                "# Written by `fleet soak`: {} robots in two opposing flows, shuttling.\n{}",
+                args.robots,
+                flows::scenario(args.robots).to_toml()
+            );
+            std::fs::write(&path, text)
                 .with_context(|| format!("cannot write {}", path.display()))?;
             path.display().to_string()
         }

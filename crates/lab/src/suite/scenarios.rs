@@ -1,10 +1,13 @@
 //! The generator of `scenarios/bench/`: pure functions from a few numbers
-//! to scenario TOML, so the benchmark files are reproducible and a unit test
-//! can check that the committed files are exactly what this code writes.
-//! `fleet suite --write-scenarios scenarios/bench` writes them.
+//! to scenarios, written as a comment that describes them and the
+//! scenario serialised, so the benchmark files are reproducible and a unit
+//! test can check that the committed files are exactly what this code
+//! writes. `fleet suite --write-scenarios scenarios/bench` writes them.
 
+use shared::scenario::{
+    Kinematics, ObstacleSpec, PlannerConfig, RobotSpec, Safety, Scenario, WorldConfig,
+};
 use std::f64::consts::PI;
-use std::fmt::Write as _;
 
 /// Metres per tick, the paper's step radius and the scenario default.
 const STEP: f64 = 0.146;
@@ -16,46 +19,114 @@ const SECURITY: f64 = 0.15;
 
 /// Every benchmark scenario as (name, TOML text), in the suite's order.
 pub fn all() -> Vec<(String, String)> {
-    let mut out: Vec<(String, String)> = [8, 16, 32, 64, 128]
-        .into_iter()
-        .map(|n| (format!("circle-{n}"), circle(n)))
-        .collect();
-    out.push(("crossing-16".into(), crossing(16, 14, 16)));
-    out.push(("crossing-32".into(), crossing(32, 48, 32)));
-    out.push(("doorway".into(), doorway()));
-    out.push(("moving-crossing".into(), moving_crossing()));
-    out.push(("formation-6".into(), formation(6)));
-    out.push(("dense-16".into(), field("dense", 16, 22, 116)));
-    out.push(("dense-32".into(), field("dense", 32, 64, 132)));
-    out.push(("lanes-20".into(), counterflow(20)));
+    let mut out: Vec<Draft> = [8, 16, 32, 64, 128].into_iter().map(circle).collect();
+    out.push(crossing(16, 14, 16));
+    out.push(crossing(32, 48, 32));
+    out.push(doorway());
+    out.push(moving_crossing());
+    out.push(formation(6));
+    out.push(field("dense", 16, 22, 116));
+    out.push(field("dense", 32, 64, 132));
+    out.push(counterflow(20));
     // Point kinematics, as ORCA assumes: the same scenarios, turning free.
-    let point: Vec<(String, String)> = ["circle-8", "formation-6", "dense-16", "lanes-20"]
+    let point: Vec<Draft> = ["circle-8", "formation-6", "dense-16", "lanes-20"]
         .iter()
         .map(|name| {
-            let text = &out.iter().find(|(n, _)| n == name).expect("listed above").1;
-            point_kinematics(name, text)
+            let draft = out.iter().find(|d| d.scenario.name == *name);
+            draft.expect("listed above").with_point_kinematics()
         })
         .collect();
     out.extend(point);
-    out
+    out.into_iter()
+        .map(|d| (d.scenario.name.clone(), d.text(SUITE_NOTE)))
+        .collect()
 }
 
-/// `text` (scenario `name`) with point kinematics, as `<name>-point`.
-fn point_kinematics(name: &str, text: &str) -> (String, String) {
-    let renamed = format!("{name}-point");
-    let text = text
-        .replace("kinematics = \"unicycle\"", "kinematics = \"point\"")
-        .replace(
-            &format!("name = \"{name}\""),
-            &format!("name = \"{renamed}\""),
-        );
-    (renamed, text)
+/// A scenario being generated: the comment that describes it, and what it
+/// is.
+#[derive(Debug, Clone)]
+pub struct Draft {
+    comment: Vec<String>,
+    pub scenario: Scenario,
+}
+
+impl Draft {
+    /// The settings every file shares: its name, seed and tick budget,
+    /// unicycle robots at the paper's step radius, the safety layer.
+    fn new(comment: &[String], name: &str, seed: u64, max_ticks: u64) -> Self {
+        Self {
+            comment: comment.to_vec(),
+            scenario: Scenario {
+                name: name.to_string(),
+                seed,
+                world: WorldConfig {
+                    dt: 1.0,
+                    max_ticks,
+                    goal_tolerance: 0.1,
+                    kinematics: Kinematics::Unicycle,
+                    ..WorldConfig::default()
+                },
+                planner: PlannerConfig {
+                    safety: Safety::Bvc,
+                    step_radius: micrometres(STEP),
+                    ..PlannerConfig::default()
+                },
+                robots: Vec::new(),
+                obstacles: Vec::new(),
+            },
+        }
+    }
+
+    /// A robot facing its goal.
+    fn robot(&mut self, start: [f64; 2], goal: [f64; 2]) {
+        let heading = (goal[1] - start[1]).atan2(goal[0] - start[0]);
+        self.scenario.robots.push(RobotSpec {
+            start: start.map(micrometres),
+            goal: goal.map(micrometres),
+            heading: micrometres(heading),
+            radius: micrometres(ROBOT_RADIUS),
+        });
+    }
+
+    /// A static obstacle; its security radius is the body plus `SECURITY`.
+    fn obstacle(&mut self, center: [f64; 2], radius: f64) -> &mut ObstacleSpec {
+        self.scenario.obstacles.push(ObstacleSpec::standing(
+            center.map(micrometres),
+            micrometres(radius),
+            micrometres(radius + SECURITY),
+        ));
+        self.scenario.obstacles.last_mut().expect("just pushed")
+    }
+
+    /// The same scenario with point kinematics, as `<name>-point`.
+    fn with_point_kinematics(&self) -> Self {
+        let mut point = self.clone();
+        point.scenario.name = format!("{}-point", self.scenario.name);
+        point.scenario.world.kinematics = Kinematics::Point;
+        point
+    }
+
+    /// The file: the comment, what wrote it, `note`, then the scenario.
+    fn text(&self, note: &str) -> String {
+        let mut s = String::new();
+        for line in &self.comment {
+            if line.is_empty() {
+                s += "#\n";
+            } else {
+                s += &format!("# {line}\n");
+            }
+        }
+        s += "#\n# Generated by `fleet suite --write-scenarios scenarios/bench`\n";
+        s += "# (crates/lab/src/suite/scenarios.rs); change the generator, not this file.\n";
+        s += note;
+        s + &self.scenario.to_toml()
+    }
 }
 
 /// A tight formation: `n` robots on a circle of radius 2.5 m drive to the
 /// corners of a regular polygon whose sides are 0.3 m, less than two body
 /// widths (0.4 m), with four obstacles on the way in.
-pub fn formation(n: usize) -> String {
+pub fn formation(n: usize) -> Draft {
     let side = 0.3;
     let ring = side / (2.0 * (PI / n as f64).sin());
     let comment = [
@@ -68,7 +139,7 @@ pub fn formation(n: usize) -> String {
         "radius 1.3 m between the robots' paths.".into(),
         "max_ticks: 3 × the straight path / 0.146 + 100.".into(),
     ];
-    let mut s = header(
+    let mut d = Draft::new(
         &comment,
         &format!("formation-{n}"),
         6,
@@ -78,23 +149,22 @@ pub fn formation(n: usize) -> String {
         let a = 2.0 * PI * i as f64 / n as f64;
         // The goal opposite the start: every path crosses the formation.
         let g = a + PI;
-        robot(
-            &mut s,
+        d.robot(
             rounded([2.5 * a.cos(), 2.5 * a.sin()]),
             rounded([ring * g.cos(), ring * g.sin()]),
         );
     }
     for k in 0..4 {
         let a = PI / 4.0 + k as f64 * PI / 2.0;
-        obstacle(&mut s, rounded([1.3 * a.cos(), 1.3 * a.sin()]), 0.15);
+        d.obstacle(rounded([1.3 * a.cos(), 1.3 * a.sin()]), 0.15);
     }
-    s
+    d
 }
 
 /// Opposing lane flows: `n / 2` robots drive east and `n / 2` west in the
 /// same two lanes 0.6 m apart, five per lane and direction 0.6 m apart, so
 /// the flows meet head on in the middle.
-pub fn counterflow(n: usize) -> String {
+pub fn counterflow(n: usize) -> Draft {
     let per_lane = n / 4;
     let comment = [
         format!(
@@ -106,18 +176,18 @@ pub fn counterflow(n: usize) -> String {
         "travels 9 m and the flows meet head on around x = 0.".into(),
         "max_ticks: 3 × the straight path / 0.146 + 100.".into(),
     ];
-    let mut s = header(&comment, &format!("lanes-{n}"), 20, generous_ticks(9.0));
+    let mut d = Draft::new(&comment, &format!("lanes-{n}"), 20, generous_ticks(9.0));
     for &y in &lanes(2, 0.6) {
         for k in 0..per_lane {
             let x = -3.0 - 0.6 * k as f64;
-            robot(&mut s, rounded([x, y]), rounded([x + 9.0, y]));
+            d.robot(rounded([x, y]), rounded([x + 9.0, y]));
         }
         for k in 0..per_lane {
             let x = 3.0 + 0.6 * k as f64;
-            robot(&mut s, rounded([x, y]), rounded([x - 9.0, y]));
+            d.robot(rounded([x, y]), rounded([x - 9.0, y]));
         }
     }
-    s
+    d
 }
 
 /// The large scenarios built into every binary (`fleet run circle-256`),
@@ -128,12 +198,12 @@ pub fn built_in() -> Vec<(String, String)> {
         .into_iter()
         .map(|n| {
             let name = format!("circle-{n}");
-            let text = circle(n).replace(SUITE_NOTE, &note(&name));
+            let text = circle(n).text(&note(&name));
             (name, text)
         })
         .collect();
     let name = "warehouse-1024".to_string();
-    let text = warehouse(WAREHOUSE_SEED).replace(SUITE_NOTE, &note(&name));
+    let text = warehouse(WAREHOUSE_SEED).text(&note(&name));
     out.push((name, text));
     out
 }
@@ -149,12 +219,21 @@ fn generous_ticks(longest: f64) -> u64 {
     (3.0 * longest / STEP).ceil() as u64 + 100
 }
 
-/// A number as TOML writes it: rounded to a micrometre (so the files read
-/// well and are stable), always with a decimal point, never `-0.0`.
-fn num(x: f64) -> String {
+/// `x` rounded to a micrometre (so the files read well and are stable),
+/// never `-0.0`: every number a generated scenario holds.
+fn micrometres(x: f64) -> f64 {
     let r = (x * 1e6).round() / 1e6;
-    let r = if r == 0.0 { 0.0 } else { r };
-    let s = format!("{r}");
+    if r == 0.0 {
+        0.0
+    } else {
+        r
+    }
+}
+
+/// A number in a scenario's comment, as the scenario holds it: to a
+/// micrometre, always with a decimal point.
+fn num(x: f64) -> String {
+    let s = format!("{}", micrometres(x));
     if s.contains('.') {
         s
     } else {
@@ -162,70 +241,19 @@ fn num(x: f64) -> String {
     }
 }
 
-fn point(p: [f64; 2]) -> String {
-    format!("[{}, {}]", num(p[0]), num(p[1]))
-}
-
-/// Rounds a point the way `num` writes it, so derived values (a goal as
+/// A point rounded as the scenario holds it, so derived values (a goal as
 /// the negated start) are exact in the file too.
 fn rounded(p: [f64; 2]) -> [f64; 2] {
-    // `+ 0.0` turns -0.0 into 0.0.
-    p.map(|v| (v * 1e6).round() / 1e6 + 0.0)
+    p.map(micrometres)
 }
 
 /// The last line of a suite scenario's header.
 const SUITE_NOTE: &str = "# `fleet suite` sets `planner.algorithm` per run.\n";
 
-/// The header every file shares: its comment, name, seed, world, planner.
-fn header(comment: &[String], name: &str, seed: u64, max_ticks: u64) -> String {
-    let mut s = String::new();
-    for line in comment {
-        if line.is_empty() {
-            s += "#\n";
-        } else {
-            let _ = writeln!(s, "# {line}");
-        }
-    }
-    s += "#\n# Generated by `fleet suite --write-scenarios scenarios/bench`\n";
-    s += "# (src/suite/scenarios.rs); change the generator, not this file.\n";
-    s += SUITE_NOTE;
-    let _ = write!(
-        s,
-        "name = \"{name}\"\nseed = {seed}\n\n[world]\ndt = 1.0\nmax_ticks = {max_ticks}\n\
-         goal_tolerance = 0.1\nkinematics = \"unicycle\"\n\n[planner]\nsafety = \"bvc\"\n\
-         step_radius = {}\n",
-        num(STEP)
-    );
-    s
-}
-
-fn robot(s: &mut String, start: [f64; 2], goal: [f64; 2]) {
-    let heading = (goal[1] - start[1]).atan2(goal[0] - start[0]);
-    let _ = write!(
-        s,
-        "\n[[robots]]\nstart = {}\ngoal = {}\nheading = {}\nradius = {}\n",
-        point(start),
-        point(goal),
-        num(heading),
-        num(ROBOT_RADIUS)
-    );
-}
-
-/// A static obstacle; its security radius is the body plus `SECURITY`.
-fn obstacle(s: &mut String, center: [f64; 2], radius: f64) {
-    let _ = write!(
-        s,
-        "\n[[obstacles]]\ncenter = {}\nradius = {}\nsafety = {}\n",
-        point(center),
-        num(radius),
-        num(radius + SECURITY)
-    );
-}
-
 /// Antipodal circle swap: `n` robots evenly on a circle of radius
 /// n·0.05 + 1 m, each driving to the diametrically opposite point, so all
 /// paths meet in the centre.
-pub fn circle(n: usize) -> String {
+pub fn circle(n: usize) -> Draft {
     let r = circle_radius(n);
     let comment = [
         format!("Antipodal circle swap: {n} robots (radius 0.1 m) evenly on a circle"),
@@ -236,13 +264,13 @@ pub fn circle(n: usize) -> String {
         "heading for the diametrically opposite point, so every straight path".into(),
         "crosses the centre. max_ticks: 3 × diameter / 0.146 + 100.".into(),
     ];
-    let mut s = header(&comment, &format!("circle-{n}"), 1, generous_ticks(2.0 * r));
+    let mut d = Draft::new(&comment, &format!("circle-{n}"), 1, generous_ticks(2.0 * r));
     for i in 0..n {
         let a = 2.0 * PI * i as f64 / n as f64;
         let start = rounded([r * a.cos(), r * a.sin()]);
-        robot(&mut s, start, rounded([-start[0], -start[1]]));
+        d.robot(start, rounded([-start[0], -start[1]]));
     }
-    s
+    d
 }
 
 /// SplitMix64 (Steele et al. 2014): the field's random numbers. Written out
@@ -312,13 +340,13 @@ fn random_field(seed: u64, count: usize, half: f64) -> Vec<([f64; 2], f64)> {
 /// Two crossing flows through a random obstacle field: `robots / 2` drive
 /// west to east in lanes 0.5 m apart, as many south to north, and the lanes
 /// cross over a square field of `obstacles` random discs (seeded by `seed`).
-pub fn crossing(robots: usize, obstacles: usize, seed: u64) -> String {
+pub fn crossing(robots: usize, obstacles: usize, seed: u64) -> Draft {
     field("crossing", robots, obstacles, seed)
 }
 
 /// [`crossing`] under the name `<kind>-<robots>`: `dense-16` is the same
 /// layout with a denser field.
-pub fn field(kind: &str, robots: usize, obstacles: usize, seed: u64) -> String {
+pub fn field(kind: &str, robots: usize, obstacles: usize, seed: u64) -> Draft {
     let per_flow = robots / 2;
     let lane = lanes(per_flow, 0.5);
     let span = lane[per_flow - 1];
@@ -345,22 +373,22 @@ pub fn field(kind: &str, robots: usize, obstacles: usize, seed: u64) -> String {
         format!("SplitMix64 seed {seed}; security radius = body + 0.15 m."),
         "max_ticks: 3 × the straight path / 0.146 + 100.".into(),
     ];
-    let mut s = header(
+    let mut d = Draft::new(
         &comment,
         &format!("{kind}-{robots}"),
         seed,
         generous_ticks(2.0 * reach),
     );
     for &y in &lane {
-        robot(&mut s, [-reach, y], [reach, y]);
+        d.robot([-reach, y], [reach, y]);
     }
     for &x in &lane {
-        robot(&mut s, [x, -reach], [x, reach]);
+        d.robot([x, -reach], [x, reach]);
     }
     for (c, r) in random_field(seed, obstacles, field_half) {
-        obstacle(&mut s, c, r);
+        d.obstacle(c, r);
     }
-    s
+    d
 }
 
 /// The warehouse: `AISLES` aisles `AISLE_PITCH` apart, each with
@@ -383,7 +411,7 @@ const WAREHOUSE_SEED: u64 = 1024;
 
 /// 1024 robots in the aisles of a warehouse, each sent to another robot's
 /// cell at least `FAR` away (a seeded permutation, so no two share a goal).
-pub fn warehouse(seed: u64) -> String {
+pub fn warehouse(seed: u64) -> Draft {
     let robots = AISLES * PER_AISLE;
     let cells: Vec<[f64; 2]> = (0..AISLES)
         .flat_map(|a| (0..PER_AISLE).map(move |c| [c as f64 * ROBOT_PITCH, a as f64 * AISLE_PITCH]))
@@ -411,14 +439,14 @@ pub fn warehouse(seed: u64) -> String {
         format!("permutation drawn with SplitMix64 seed {seed}."),
         "max_ticks: 3 × the longest straight path / 0.146 + 100.".into(),
     ];
-    let mut s = header(&comment, "warehouse-1024", seed, generous_ticks(longest));
+    let mut d = Draft::new(&comment, "warehouse-1024", seed, generous_ticks(longest));
     for (start, &goal) in cells.iter().zip(&goals) {
-        robot(&mut s, *start, cells[goal]);
+        d.robot(*start, cells[goal]);
     }
     for c in shelves {
-        obstacle(&mut s, c, SHELF_RADIUS);
+        d.obstacle(c, SHELF_RADIUS);
     }
-    s
+    d
 }
 
 /// A permutation of `cells` sending each cell to one at least `far` away:
@@ -454,7 +482,7 @@ const DOOR: f64 = 0.55;
 
 /// A wall of overlapping posts along x = 0 with one door in the middle;
 /// eight robots west of it, each with its mirror image east of it as goal.
-pub fn doorway() -> String {
+pub fn doorway() -> Draft {
     // Posts 0.28 m apart overlap (radius 0.15): the wall has no other gap.
     let spacing = 0.28;
     let first = DOOR / 2.0 + POST_RADIUS;
@@ -483,18 +511,18 @@ pub fn doorway() -> String {
         "max_ticks: 3 × the straight path / 0.146 + 100, plus 25 per robot for".into(),
         "the queue at the door.".into(),
     ];
-    let mut s = header(&comment, "doorway", 1, max_ticks);
+    let mut d = Draft::new(&comment, "doorway", 1, max_ticks);
     for &x in &columns {
         for &y in &rows {
-            robot(&mut s, [x, y], [-x, y]);
+            d.robot([x, y], [-x, y]);
         }
     }
     for k in 0..per_side {
         let y = first + k as f64 * spacing;
-        obstacle(&mut s, [0.0, y], POST_RADIUS);
-        obstacle(&mut s, [0.0, -y], POST_RADIUS);
+        d.obstacle([0.0, y], POST_RADIUS);
+        d.obstacle([0.0, -y], POST_RADIUS);
     }
-    s
+    d
 }
 
 /// A moving obstacle: either a constant velocity or a waypoint loop.
@@ -503,27 +531,20 @@ enum Motion {
     Waypoints(Vec<[f64; 2]>, f64),
 }
 
-fn moving_obstacle(s: &mut String, center: [f64; 2], radius: f64, motion: &Motion) {
-    obstacle(s, center, radius);
+fn moving_obstacle(d: &mut Draft, center: [f64; 2], radius: f64, motion: &Motion) {
+    let obstacle = d.obstacle(center, radius);
     match motion {
-        Motion::Velocity(v) => {
-            let _ = writeln!(s, "velocity = {}", point(*v));
-        }
+        Motion::Velocity(v) => obstacle.velocity = v.map(micrometres),
         Motion::Waypoints(points, speed) => {
-            let list: Vec<String> = points.iter().map(|p| point(*p)).collect();
-            let _ = writeln!(
-                s,
-                "waypoints = [{}]\nspeed = {}",
-                list.join(", "),
-                num(*speed)
-            );
+            obstacle.waypoints = points.iter().map(|p| p.map(micrometres)).collect();
+            obstacle.speed = micrometres(*speed);
         }
     }
 }
 
 /// Two crossing flows of six robots with four obstacles moving through
 /// the crossing, all slower than the robots (0.146 m/s).
-pub fn moving_crossing() -> String {
+pub fn moving_crossing() -> Draft {
     let lane = lanes(6, 0.6);
     let reach = 3.5;
     // Paths chosen so the obstacles never meet each other: the shuttles
@@ -558,17 +579,17 @@ pub fn moving_crossing() -> String {
         "between waypoints (0.08 and 0.1 m/s), two move in straight lines".into(),
         "(0.071 and 0.07 m/s). max_ticks: 3 × the straight path / 0.146 + 100.".into(),
     ];
-    let mut s = header(&comment, "moving-crossing", 1, generous_ticks(2.0 * reach));
+    let mut d = Draft::new(&comment, "moving-crossing", 1, generous_ticks(2.0 * reach));
     for &y in &lane {
-        robot(&mut s, [-reach, y], [reach, y]);
+        d.robot([-reach, y], [reach, y]);
     }
     for &x in &lane {
-        robot(&mut s, [x, -reach], [x, reach]);
+        d.robot([x, -reach], [x, reach]);
     }
     for (center, radius, motion) in &movers {
-        moving_obstacle(&mut s, *center, *radius, motion);
+        moving_obstacle(&mut d, *center, *radius, motion);
     }
-    s
+    d
 }
 
 #[cfg(test)]
@@ -618,7 +639,10 @@ mod tests {
     /// are convex one by one).
     #[test]
     fn the_warehouse_follows_its_description() {
-        let s = parse("warehouse-1024", &warehouse(WAREHOUSE_SEED));
+        let s = parse(
+            "warehouse-1024",
+            &warehouse(WAREHOUSE_SEED).text(SUITE_NOTE),
+        );
         assert_eq!(s.robots.len(), 1024);
         assert!(s.obstacles.len() <= shared::world_state::MAX_OBSTACLES);
         let starts: Vec<[f64; 2]> = s.robots.iter().map(|r| r.start).collect();
@@ -659,8 +683,8 @@ mod tests {
             assert_eq!(s.planner.safety, Safety::Bvc, "{name}");
             assert!(text.contains("safety = \"bvc\""), "{name}: written out");
             assert!(
-                !text.lines().any(|l| l.starts_with("algorithm")),
-                "{name}: the suite sets it"
+                text.contains(SUITE_NOTE),
+                "{name}: says the suite sets the planner"
             );
             assert!(s.obstacles.len() <= 64, "{name}");
             for o in &s.obstacles {
@@ -674,7 +698,7 @@ mod tests {
     fn circles_follow_the_spec() {
         for n in [8, 16, 32, 64, 128] {
             let name = format!("circle-{n}");
-            let s = parse(&name, &circle(n));
+            let s = parse(&name, &circle(n).text(SUITE_NOTE));
             let r = n as f64 * 0.05 + 1.0;
             assert_eq!(s.robots.len(), n);
             assert!(s.obstacles.is_empty());
@@ -706,7 +730,10 @@ mod tests {
     fn crossing_fields_are_clear_and_bodies_apart() {
         for (robots, obstacles) in [(16, 14), (32, 48)] {
             let name = format!("crossing-{robots}");
-            let s = parse(&name, &crossing(robots, obstacles, robots as u64));
+            let s = parse(
+                &name,
+                &crossing(robots, obstacles, robots as u64).text(SUITE_NOTE),
+            );
             assert_eq!(s.robots.len(), robots);
             assert_eq!(s.obstacles.len(), obstacles);
             for (i, a) in s.obstacles.iter().enumerate() {
@@ -730,7 +757,7 @@ mod tests {
 
     #[test]
     fn the_doorway_wall_has_one_gap() {
-        let s = parse("doorway", &doorway());
+        let s = parse("doorway", &doorway().text(SUITE_NOTE));
         let mut posts: Vec<f64> = s.obstacles.iter().map(|o| o.center[1]).collect();
         posts.sort_by(f64::total_cmp);
         let gaps: Vec<f64> = posts
@@ -746,7 +773,7 @@ mod tests {
 
     #[test]
     fn moving_obstacles_are_slower_than_robots() {
-        let s = parse("moving-crossing", &moving_crossing());
+        let s = parse("moving-crossing", &moving_crossing().text(SUITE_NOTE));
         assert!((2..=4).contains(&s.obstacles.len()));
         assert!(s.obstacles.iter().any(|o| !o.waypoints.is_empty()));
         assert!(s.obstacles.iter().any(|o| o.velocity != [0.0, 0.0]));
