@@ -32,7 +32,7 @@ pub enum FrameError {
     StateShape(usize),
     #[error("a world-state frame of {words} words is larger than this fleet's {capacity}")]
     StateTooLarge { words: usize, capacity: usize },
-    #[error("a plan frame of {0} bytes is not one plan ({} bytes)", size_of::<Plan>())]
+    #[error("a plan frame of {0} bytes is not one plan ({plan} bytes)", plan = size_of::<Plan>())]
     PlanShape(usize),
     #[error("a plan for robot {got} came on robot {key}'s key")]
     PlanRobot { key: u32, got: u32 },

@@ -570,18 +570,18 @@ impl Scenario {
     pub fn parse(text: &str, origin: &str) -> Result<Self, ScenarioError> {
         // serde_path_to_error names the field (`robots[0].start[1]`) that
         // toml's own message leaves out for type errors.
-        let deserializer = toml::Deserializer::new(text);
+        let toml_error = |e: toml::de::Error, path: String| ScenarioError {
+            origin: origin.to_string(),
+            line: e.span().map(|s| line_of_offset(text, s.start)),
+            field: (!path.is_empty() && path != ".").then_some(path),
+            message: e.message().trim().to_string(),
+            hint: "see scenarios/paper-2.toml for every key with its type".into(),
+        };
+        let deserializer =
+            toml::Deserializer::parse(text).map_err(|e| toml_error(e, String::new()))?;
         let scenario: Scenario = serde_path_to_error::deserialize(deserializer).map_err(|e| {
             let path = e.path().to_string();
-            let inner = e.into_inner();
-            let line = inner.span().map(|s| line_of_offset(text, s.start));
-            ScenarioError {
-                origin: origin.to_string(),
-                line,
-                field: (!path.is_empty() && path != ".").then_some(path),
-                message: inner.message().trim().to_string(),
-                hint: "see scenarios/paper-2.toml for every key with its type".into(),
-            }
+            toml_error(e.into_inner(), path)
         })?;
         scenario.validate().map_err(|bad| ScenarioError {
             origin: origin.to_string(),
