@@ -5,28 +5,38 @@
 use crate::world_state::{
     DeadlockSettings, PlannerAlgorithm, PlannerSettings, SafetyLayer, MAX_OBSTACLES, MAX_ROBOTS,
 };
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;
 
 /// A whole scenario file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
+    /// The scenario's name: in reports, and the start of the default fleet
+    /// name and run directory.
     pub name: String,
+    /// The seed every random draw of the run derives from (the planners'
+    /// streams, random kills): the same seed, the same lockstep run.
     #[serde(default)]
     pub seed: u64,
+    /// How the world runs (`[world]`).
     #[serde(default)]
     pub world: WorldConfig,
+    /// How every robot plans (`[planner]`).
     #[serde(default)]
     pub planner: PlannerConfig,
+    /// The robots (`[[robots]]`, one table each), 1 to 4096; robot ids are
+    /// their order, from 0.
     pub robots: Vec<RobotSpec>,
+    /// The obstacles (`[[obstacles]]`, one table each), at most 1024.
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
 }
 
 /// How robots follow their planned points.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Kinematics {
     /// Differential drive: turn toward the point, then drive, with bounded
@@ -37,16 +47,21 @@ pub enum Kinematics {
     Point,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// How the world runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct WorldConfig {
-    /// Seconds per tick.
+    /// Seconds of simulated time per tick (> 0): a robot moves at most
+    /// `step_radius` per tick, an obstacle `velocity × dt`.
     pub dt: f64,
+    /// Ticks after which the run ends, whether or not every robot arrived
+    /// (at least 1).
     pub max_ticks: u64,
-    /// Metres; a robot within this of its goal has arrived.
+    /// Metres (> 0): a robot within this of its goal has arrived.
     pub goal_tolerance: f64,
+    /// How robots follow their planned points: `unicycle` or `point`.
     pub kinematics: Kinematics,
-    /// rad/s, for `unicycle`.
+    /// Radians per second (> 0) a `unicycle` robot turns at most.
     pub max_turn_rate: f64,
     /// Robots go back and forth: one that reaches its goal turns round for
     /// its start, and so on until `max_ticks`. Its first arrival is its
@@ -68,7 +83,7 @@ impl Default for WorldConfig {
 }
 
 /// Which decision the planner process makes each tick.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Algorithm {
     /// The paper's: minimise the hybrid objective with EABC.
@@ -80,7 +95,7 @@ pub enum Algorithm {
 }
 
 /// The hard safety layer of the EABC planner.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Safety {
     /// The paper's planner as written: only the objective's penalties keep
@@ -94,28 +109,41 @@ pub enum Safety {
 }
 
 /// Planner settings; the EABC values default to the paper's (SPEC §2).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlannerConfig {
-    /// `eabc` (the paper's) or `orca` (the baseline).
+    /// The decision each planner makes: `eabc` (the paper's) or `orca` (the
+    /// baseline).
     pub algorithm: Algorithm,
-    /// `bvc` or `none` (the paper's planner exactly); EABC only.
+    /// EABC's safety layer: `bvc` (on) or `none` (the paper's planner
+    /// exactly).
     pub safety: Safety,
-    /// Metres of clearance the safety layer keeps beyond the bodies.
+    /// Metres (>= 0) of clearance the safety layer keeps beyond the bodies.
     pub safety_margin: f64,
-    /// ORCA's time horizon in seconds, for robots and obstacles.
+    /// Seconds (> 0) ORCA looks ahead, for robots and obstacles.
     pub orca_time_horizon: f64,
-    /// c1 (goal), c2 (obstacles), c3 (robots); non-negative, summing to 1.
+    /// The objective's weights c1 (goal), c2 (obstacles), c3 (robots):
+    /// non-negative, summing to 1.
     pub weights: [f64; 3],
-    /// drobot: centre-to-centre distance the robot term keeps.
+    /// drobot, metres (> 0): the centre-to-centre distance the robot term
+    /// keeps.
     pub robot_safety: f64,
-    /// r: metres per tick.
+    /// r, metres per tick (> 0): the radius of the disk a robot's next point
+    /// lies in.
     pub step_radius: f64,
+    /// EABC's initial population PS (between `min_population` and
+    /// `max_population`).
     pub population: u32,
+    /// EABC's smallest population PS_min (at least 2).
     pub min_population: u32,
+    /// EABC's largest population PS_max.
     pub max_population: u32,
+    /// EABC's generations G per step (at least 1).
     pub generations: u32,
+    /// dm (>= 0): two bees are similar when their objectives differ by less
+    /// than this fraction.
     pub similarity_threshold: f64,
+    /// rm, metres (> 0): and when they lie closer than this.
     pub similarity_distance: f64,
     /// Deadlock breaking's knobs (`[planner.deadlock]`), for `safety = "bvc"`.
     pub deadlock: DeadlockConfig,
@@ -125,13 +153,13 @@ impl Default for PlannerConfig {
     fn default() -> Self {
         Self {
             algorithm: Algorithm::Eabc,
-            // Measured (issue 7): the paper examples arrive in the same
-            // ticks with it, while without it the 8-robot circle swap
-            // collides 18 times and the 32-robot one deadlocks.
+            // Not the paper's: with it the paper examples arrive as
+            // without, and the circle swaps neither collide nor deadlock
+            // (docs/benchmarks.md, the safety layer on and off).
             safety: Safety::Bvc,
             safety_margin: 0.01,
             // RVO2's own circle example uses 10 s; with 5 s ORCA freezes in
-            // the 8-robot swap (measured, issue 7).
+            // the 8-robot swap.
             orca_time_horizon: 10.0,
             weights: [0.5, 0.25, 0.25],
             robot_safety: 0.25,
@@ -216,7 +244,7 @@ pub struct InvalidField {
 /// Deadlock breaking's knobs, `[planner.deadlock]`: the numbers of the
 /// rules in `planner/src/deadlock/`, whose module doc says what each rule
 /// does. The defaults are the ones the benchmark suite runs with.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct DeadlockConfig {
     /// Ticks over which progress is judged: a robot, or its detour, stalls
@@ -423,13 +451,18 @@ impl DeadlockConfig {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// One robot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
+    /// Where it starts, [x, y] in metres.
     pub start: [f64; 2],
+    /// Where it drives to, [x, y] in metres.
     pub goal: [f64; 2],
+    /// Radians: the way it faces at the start (0 is +x).
     #[serde(default)]
     pub heading: f64,
+    /// Metres (> 0): its body's radius.
     #[serde(default = "default_robot_radius")]
     pub radius: f64,
 }
@@ -450,22 +483,26 @@ impl RobotSpec {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// One obstacle, standing or moving.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ObstacleSpec {
+    /// Where it is at tick 0, [x, y] in metres.
     pub center: [f64; 2],
-    /// Body radius.
+    /// Metres (> 0): its body's radius.
     pub radius: f64,
-    /// dobs: centre to security boundary.
+    /// dobs, metres (>= `radius`): from its centre to the security circle
+    /// the objective keeps robots out of.
     pub safety: f64,
-    /// m/s, for an obstacle moving in a straight line.
+    /// [vx, vy] in m/s, for an obstacle moving in a straight line.
     #[serde(default)]
     pub velocity: [f64; 2],
-    /// Points an obstacle visits in turn at `speed`, from `center` to the
-    /// first and after the last back to the first; instead of `velocity`.
+    /// [[x, y], ...] in metres: points it visits in turn at `speed`, from
+    /// `center` to the first and after the last back to the first; instead
+    /// of `velocity`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub waypoints: Vec<[f64; 2]>,
-    /// m/s along `waypoints`.
+    /// m/s (> 0 with `waypoints`) along the waypoints.
     #[serde(default)]
     pub speed: f64,
 }

@@ -2,6 +2,7 @@
 //! execute themselves ([`Execute`]).
 
 mod bench;
+mod completions;
 mod execute;
 mod floor_publisher;
 mod floor_subscriber;
@@ -11,9 +12,11 @@ mod join;
 mod link;
 #[cfg(feature = "remote")]
 mod link_floor;
+mod man;
 mod monitor;
 mod planner;
 mod plot;
+mod reference;
 mod replay;
 mod run;
 mod scenarios;
@@ -25,7 +28,7 @@ mod world;
 
 pub use execute::Execute;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 /// Launch a fleet of robots, each planned by its own EABC planner process,
 /// over iceoryx2 shared memory (Liang & Lee 2015).
@@ -42,8 +45,12 @@ use clap::{Parser, Subcommand};
 ///   fleet run paper-4 --remote hostb=3,4 --listen tcp/0.0.0.0:7447   # --features remote
 ///   fleet join tcp/192.168.1.10:7447 --fleet NAME --robots 3,4       # on hostb
 ///
-/// Exit codes: 0 all robots arrived without collision, 1 collision or a
-/// failed run, 2 bad input, 130 Ctrl-C, 143 SIGTERM.
+/// Every command answers --help; `fleet man COMMAND | man -l -` is its
+/// manual page.
+///
+/// Exit codes: 0 success, 1 failure (for `fleet run`: a collision or a
+/// robot that did not arrive), 2 bad input, 130 Ctrl-C, 143 SIGTERM;
+/// each command's --help says what success is for it.
 #[derive(Parser, Debug)]
 #[command(version, about, long_about, verbatim_doc_comment)]
 pub struct Cli {
@@ -77,6 +84,10 @@ pub enum Command {
     World(world::World),
     Planner(planner::Planner),
     Monitor(monitor::Monitor),
+    Completions(completions::Completions),
+    Man(man::Man),
+    #[command(hide = true)]
+    Reference(reference::Reference),
 }
 
 impl Execute for Command {
@@ -102,6 +113,10 @@ impl Execute for Command {
             Self::World(c) => c.execute(),
             Self::Planner(c) => c.execute(),
             Self::Monitor(c) => c.execute(),
+            // These describe the command line itself, so they are given it.
+            Self::Completions(c) => c.execute(Cli::command()),
+            Self::Man(c) => c.execute(Cli::command()),
+            Self::Reference(c) => c.execute(Cli::command()),
         }
     }
 }
@@ -124,7 +139,13 @@ impl Command {
     fn stops_in_order(&self) -> bool {
         !matches!(
             self,
-            Self::Scenarios(_) | Self::Plot(_) | Self::Validate(_) | Self::Replay(_)
+            Self::Scenarios(_)
+                | Self::Plot(_)
+                | Self::Validate(_)
+                | Self::Replay(_)
+                | Self::Completions(_)
+                | Self::Man(_)
+                | Self::Reference(_)
         )
     }
 }
@@ -144,7 +165,6 @@ pub fn main(cli: Cli) -> i32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use clap::CommandFactory;
 
     #[test]
     fn cli_is_well_formed() {

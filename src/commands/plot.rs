@@ -6,7 +6,11 @@ use std::path::PathBuf;
 /// Draw a run's plots (SVG): trajectories, objective, distance, latency.
 ///
 /// Example: fleet plot runs/paper-2-20261214-101500
+///
+/// Exit codes: 0 drawn, 1 the run directory could not be read or a figure
+/// not written, 2 its scenario.toml is not a scenario.
 #[derive(clap::Args, Debug)]
+#[command(verbatim_doc_comment)]
 pub struct Plot {
     /// Run directory written by `fleet run`.
     pub run_dir: PathBuf,

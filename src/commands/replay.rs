@@ -23,6 +23,11 @@ use std::path::PathBuf;
 ///   fleet replay runs/paper-4-20261217-101500
 ///   fleet replay runs/demo --out /tmp/demo.html
 ///   fleet replay runs/demo/run.mcap --out /tmp
+///
+/// Exit codes: 0 the page was written, or the recording replayed to the
+/// live report beside it (or there is none); 1 the page could not be
+/// written, or the replayed report differs from the live one; 2 no such
+/// run directory or recording, or its scenario.toml is not a scenario.
 #[derive(clap::Args, Debug)]
 #[command(verbatim_doc_comment)]
 pub struct Replay {

@@ -7,7 +7,12 @@ use shared::run_dir::RunDir;
 /// Launch a fleet: a world, one planner per robot and a monitor.
 ///
 /// Example: fleet run paper-4 --out runs/demo
+///
+/// Exit codes: 0 every robot arrived without a collision, 1 a collision,
+/// a robot that did not arrive or a failed run, 2 bad input, 130 Ctrl-C,
+/// 143 SIGTERM.
 #[derive(clap::Args, Debug)]
+#[command(verbatim_doc_comment)]
 pub struct Run {
     #[command(flatten)]
     pub args: RunArgs,

@@ -5,7 +5,10 @@ use crate::commands::execute::Execute;
 /// List the built-in scenarios (they run with no file).
 ///
 /// Example: fleet scenarios
+///
+/// Exit codes: 0 listed.
 #[derive(clap::Args, Debug)]
+#[command(verbatim_doc_comment)]
 pub struct Scenarios {}
 
 impl Execute for Scenarios {

@@ -16,52 +16,131 @@ mod table;
 pub use error::RunDirError;
 pub use report::*;
 pub use table::{
-    header, parse_table, read_table, read_whole_rows, Cells, HostLatencyRow, LatencyRow,
+    header, parse_table, read_table, read_whole_rows, Cells, Column, HostLatencyRow, LatencyRow,
     RobotLatencyRow, Row, TableWriter, TrajectoryRow,
 };
 
 use crate::scenario::Scenario;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// The monitor's account of the run ([`Report`]).
+// The files' names; [`FILES`] says what each holds and who writes it.
 pub const REPORT: &str = "report.json";
-/// One row per robot per tick ([`TrajectoryRow`]), written by the world.
 pub const TRAJECTORY: &str = "trajectory.csv";
-/// One row per tick ([`LatencyRow`]), written by the monitor.
 pub const LATENCY: &str = "latency.csv";
-/// With planners on joined hosts: one row per host per tick
-/// ([`HostLatencyRow`]), written by the monitor.
 pub const LATENCY_BY_HOST: &str = "latency-by-host.csv";
-/// The fleet's process ids ([`Pids`]), written by the launcher.
-pub const PIDS: &str = "pids.json";
-/// The scenario as the world ran it, overrides applied.
-pub const SCENARIO: &str = "scenario.toml";
-/// Every process's memory at one tick ([`MemorySample`]), written by the
-/// world when asked (`--sample-memory-at`).
-pub const MEMORY: &str = "memory.json";
-/// One row per plan accepted ([`RobotLatencyRow`]), written by the
-/// monitor.
 pub const LATENCY_BY_ROBOT: &str = "latency-by-robot.csv";
-/// The run as a page to play in a browser (`fleet replay`), written by
-/// the launcher.
+pub const PIDS: &str = "pids.json";
+pub const SCENARIO: &str = "scenario.toml";
+pub const MEMORY: &str = "memory.json";
 pub const REPLAY_PAGE: &str = "replay.html";
-/// The run as an MCAP recording (`fleet run --record`), written by the
-/// monitor as [`RECORDING_PART`] and renamed when whole.
 pub const RECORDING: &str = "run.mcap";
 pub const RECORDING_PART: &str = "run.mcap.part";
-/// The run's figures (`fleet plot`), written by the launcher: paths,
-/// objective per tick, the closest pair per tick, the round-trip CDF.
 pub const TRAJECTORIES_FIGURE: &str = "trajectories.svg";
 pub const OBJECTIVE_FIGURE: &str = "objective.svg";
 pub const DISTANCE_FIGURE: &str = "distance.svg";
 pub const LATENCY_FIGURE: &str = "latency.svg";
 
+/// A file of the run directory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunFile {
+    pub name: &'static str,
+    /// The process that writes it.
+    pub writer: &'static str,
+    /// What it holds.
+    pub holds: &'static str,
+}
+
+/// Every file a run directory may hold.
+pub const FILES: &[RunFile] = &[
+    RunFile {
+        name: REPORT,
+        writer: "monitor",
+        holds: "the monitor's account of the run ([`Report`]): outcome, arrivals, \
+                collisions, clearances, plans missing, latency, outages; brought up \
+                to date every second while the run goes on",
+    },
+    RunFile {
+        name: TRAJECTORY,
+        writer: "world",
+        holds: "one row per robot per tick ([`TrajectoryRow`]): position, heading, \
+                the plan's objective terms, status",
+    },
+    RunFile {
+        name: LATENCY,
+        writer: "monitor",
+        holds: "one row per tick ([`LatencyRow`]): the round trip and the slowest \
+                planner's hops",
+    },
+    RunFile {
+        name: LATENCY_BY_ROBOT,
+        writer: "monitor",
+        holds: "one row per plan accepted ([`RobotLatencyRow`]): each robot's hops",
+    },
+    RunFile {
+        name: LATENCY_BY_HOST,
+        writer: "monitor",
+        holds: "with planners on joined hosts (`--remote`): one row per host per \
+                tick ([`HostLatencyRow`])",
+    },
+    RunFile {
+        name: PIDS,
+        writer: "launcher",
+        holds: "the fleet's process ids ([`Pids`]), rewritten when a planner is \
+                restarted",
+    },
+    RunFile {
+        name: SCENARIO,
+        writer: "launcher",
+        holds: "the scenario as the world ran it, `--seed` and `--max-ticks` applied",
+    },
+    RunFile {
+        name: MEMORY,
+        writer: "world",
+        holds: "with `--sample-memory-at TICK`: every process's memory at that tick \
+                ([`MemorySample`])",
+    },
+    RunFile {
+        name: RECORDING,
+        writer: "monitor",
+        holds: "with `--record`: every world state, plan and finding, as MCAP \
+                (written as run.mcap.part and renamed when whole)",
+    },
+    RunFile {
+        name: REPLAY_PAGE,
+        writer: "launcher",
+        holds: "the run to play in a browser, one self-contained file (`fleet replay`)",
+    },
+    RunFile {
+        name: TRAJECTORIES_FIGURE,
+        writer: "launcher",
+        holds: "the paths, bodies and obstacles (`fleet plot`)",
+    },
+    RunFile {
+        name: OBJECTIVE_FIGURE,
+        writer: "launcher",
+        holds: "each robot's objective g per tick",
+    },
+    RunFile {
+        name: DISTANCE_FIGURE,
+        writer: "launcher",
+        holds: "the closest pair of robots per tick, against `robot_safety` and contact",
+    },
+    RunFile {
+        name: LATENCY_FIGURE,
+        writer: "launcher",
+        holds: "the round trip's distribution (CDF)",
+    },
+];
+
 /// `pids.json`: the processes of a running fleet.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 pub struct Pids {
+    /// The world's pid.
     pub world: u32,
+    /// The monitor's pid.
     pub monitor: u32,
     /// Robot id → pid of its current planner (keys are strings in JSON);
     /// robots planned on joined hosts are not here.
@@ -84,17 +163,20 @@ impl Pids {
 
 /// `memory.json`: the memory of every live process of the fleet, taken by
 /// the world just before it published `tick`.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 pub struct MemorySample {
+    /// The tick before which the sample was taken.
     pub tick: u64,
+    /// Every live process of the fleet.
     pub processes: Vec<ProcessMemory>,
 }
 
 /// One process's memory.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 pub struct ProcessMemory {
     /// Its iceoryx2 node name: `world`, `monitor`, `launcher`, `planner-<id>`.
     pub node: String,
+    /// Its process id.
     pub pid: u32,
     /// Resident set, KiB.
     pub rss_kib: u64,
@@ -187,22 +269,8 @@ impl RunDir {
     /// Removes the files a run writes (not the scenario), so that a
     /// directory used again holds nothing of an earlier run.
     pub fn clear(&self) -> Result<(), RunDirError> {
-        for name in [
-            REPORT,
-            TRAJECTORY,
-            LATENCY,
-            LATENCY_BY_HOST,
-            LATENCY_BY_ROBOT,
-            PIDS,
-            MEMORY,
-            REPLAY_PAGE,
-            RECORDING,
-            RECORDING_PART,
-            TRAJECTORIES_FIGURE,
-            OBJECTIVE_FIGURE,
-            DISTANCE_FIGURE,
-            LATENCY_FIGURE,
-        ] {
+        let names = FILES.iter().map(|f| f.name).chain([RECORDING_PART]);
+        for name in names.filter(|&n| n != SCENARIO) {
             let path = self.file(name);
             match std::fs::remove_file(&path) {
                 Err(e) if e.kind() != std::io::ErrorKind::NotFound => {

@@ -1,10 +1,11 @@
 //! `report.json`: the monitor's account of a run. Scripts read these keys:
 //! renaming a field here breaks the build of every reader, not a script.
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Why the report ends where it does.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Outcome {
     /// The run is still going: the monitor writes the report now and then
@@ -41,17 +42,22 @@ impl std::fmt::Display for Outcome {
 }
 
 /// A latency distribution in microseconds.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Percentiles {
+    /// The median, µs.
     pub p50: f64,
+    /// The 90th percentile, µs.
     pub p90: f64,
+    /// The 99th percentile, µs.
     pub p99: f64,
+    /// The 99.9th percentile, µs.
     pub p999: f64,
+    /// The largest, µs.
     pub max: f64,
 }
 
 /// `latency_us`: one distribution per hop.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Latency {
     /// World publish → planner receive.
     pub down: Percentiles,
@@ -64,28 +70,34 @@ pub struct Latency {
 }
 
 /// One entry of `per_robot`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct RobotReport {
+    /// The robot's id.
     pub id: u32,
+    /// The tick it first arrived at (null: it did not).
     pub arrived_tick: Option<u64>,
+    /// Metres it travelled.
     pub path_length: f64,
+    /// Metres from its start to its goal.
     pub straight_line: f64,
-    /// This robot's share of the report's `plans_missing`,
-    /// `plans_rejected` and `plans_late` (absent from older reports: 0).
+    /// This robot's share of the report's `plans_missing` (absent from
+    /// older reports, as the two below: 0).
     #[serde(default)]
     pub plans_missing: u64,
+    /// Its share of `plans_rejected`.
     #[serde(default)]
     pub plans_rejected: u64,
+    /// Its share of `plans_late`.
     #[serde(default)]
     pub plans_late: u64,
     /// Ticks published while the world held its planner stopped (`--stop`).
     #[serde(default)]
     pub stopped_ticks: u64,
-    /// World publish to this robot's accepted plan, µs, over the ticks it
-    /// had one: the mean and the largest (0 when it had none). A slow
-    /// planner shows here.
+    /// World publish to this robot's accepted plan, µs, the mean over the
+    /// ticks it had one (0 when it had none). A slow planner shows here.
     #[serde(default)]
     pub round_trip_mean_us: f64,
+    /// The same, the largest.
     #[serde(default)]
     pub round_trip_max_us: f64,
     /// With `world.shuttle`: how many times it reached the end it was
@@ -114,7 +126,7 @@ impl RobotReport {
 }
 
 /// What two bodies were when they touched.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum ContactKind {
     RobotRobot,
@@ -122,12 +134,15 @@ pub enum ContactKind {
 }
 
 /// One entry of `collision_events`: the onset of a contact.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct ContactEvent {
+    /// The tick the contact began.
     pub tick: u64,
+    /// `robot-robot` or `robot-obstacle`.
     pub kind: ContactKind,
-    /// The robot, and the other robot or the obstacle index.
+    /// The robot.
     pub a: u32,
+    /// The other robot, or the obstacle index.
     pub b: u32,
     /// Centre-to-centre distance at onset.
     pub distance: f64,
@@ -135,25 +150,33 @@ pub struct ContactEvent {
 
 /// One planner outage: killed (or first silent) at `killed_tick`, declared
 /// lost by the world at `detected_tick`, back at `restarted_tick`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Outage {
+    /// The robot whose planner was lost.
     pub robot: u32,
     /// Where the robot's planner ran: `local`, or the joined host's name.
     #[serde(default = "local_host")]
     pub host: String,
+    /// The tick before which it was killed (or first went silent).
     pub killed_tick: u64,
+    /// The tick at which the world declared it lost.
     pub detected_tick: u64,
+    /// The tick at which a new planner was back (null: never).
     pub restarted_tick: Option<u64>,
 }
 
 /// One hung planner (`--stop`): stopped by the world before
 /// `stopped_tick`, continued before `continued_tick`, and taken back at
 /// `answered_tick`, the first tick after that whose plan was accepted.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct PlannerStop {
+    /// The robot whose planner was stopped.
     pub robot: u32,
+    /// The tick before which the world stopped it (SIGSTOP).
     pub stopped_tick: u64,
+    /// The tick before which it was continued (SIGCONT; null: never).
     pub continued_tick: Option<u64>,
+    /// The first tick after that whose plan was accepted (null: none).
     pub answered_tick: Option<u64>,
 }
 
@@ -166,27 +189,39 @@ fn local_host() -> String {
 
 /// One entry of `latency_by_host`: the latency of the robots planned on
 /// one host (`round_trip` to the last of their plans each tick).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct HostLatency {
+    /// `local`, or a joined host's name.
     pub host: String,
+    /// The robots planned on it.
     pub robots: Vec<u32>,
+    /// Their hops' distributions, as `latency_us`.
     pub latency_us: Latency,
 }
 
 /// The whole of `report.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Report {
+    /// The scenario's name.
     pub scenario: String,
+    /// The fleet's name.
     pub fleet: String,
+    /// How the report ends: `running` (a checkpoint while the run goes on),
+    /// `finished`, `aborted` (a signal), `world-lost` or `monitor-lost`.
     pub outcome: Outcome,
+    /// Robots in the scenario.
     pub robots: usize,
     /// The last tick observed.
     pub ticks: u64,
+    /// Whether every robot arrived.
     pub all_arrived: bool,
+    /// Robots that arrived.
     pub arrived: usize,
     /// Contact episodes (bodies overlap), robot–robot plus robot–obstacle.
     pub collisions: u64,
+    /// Robot–robot contact episodes.
     pub robot_collisions: u64,
+    /// Robot–obstacle contact episodes.
     pub obstacle_collisions: u64,
     /// Episodes of a robot inside `robot_safety` of another or inside an
     /// obstacle's security radius.
@@ -199,9 +234,15 @@ pub struct Report {
     pub min_obstacle_clearance: Option<f64>,
     /// Tick at which the last robot arrived (null unless all arrived).
     pub makespan_ticks: Option<u64>,
+    /// Each robot's account, by id.
     pub per_robot: Vec<RobotReport>,
+    /// Plans that did not reach the world in time for their tick (the robot
+    /// held).
     pub plans_missing: u64,
+    /// Plans the world refused (not finite, beyond the step, the wrong robot or
+    /// tick); the robot held.
     pub plans_rejected: u64,
+    /// Of the missing plans, those that came after their tick had closed.
     pub plans_late: u64,
     /// Episodes of a robot making no progress for a while far from its goal.
     pub stalls: u64,
@@ -216,11 +257,14 @@ pub struct Report {
     /// a launcher that noted its own start gets the start-up time.
     #[serde(default)]
     pub tick0_publish_ns: Option<u64>,
+    /// The hops of every plan accepted, µs: `down`, `compute`, `up`,
+    /// `round_trip`.
     pub latency_us: Latency,
     /// With planners on joined hosts, `latency_us` per host (local first);
     /// empty for a fleet on one machine.
     #[serde(default)]
     pub latency_by_host: Vec<HostLatency>,
+    /// Planners lost (killed, crashed), in order.
     pub planner_outages: Vec<Outage>,
     /// Planners the world held stopped (`--stop`), in order.
     #[serde(default)]

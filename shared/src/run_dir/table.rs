@@ -12,9 +12,21 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 /// One row type of a CSV file of the run directory.
+/// A column of a CSV file of the run directory: its name in the header,
+/// and what its cells hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Column {
+    pub name: &'static str,
+    pub meaning: &'static str,
+}
+
+const fn column(name: &'static str, meaning: &'static str) -> Column {
+    Column { name, meaning }
+}
+
 pub trait Row: Sized {
-    /// The header's column names, in the order rows are written.
-    const COLUMNS: &'static [&'static str];
+    /// The header's columns, in the order rows are written.
+    const COLUMNS: &'static [Column];
     /// The columns from this index on were added later: a file written
     /// before them still reads, their cells empty.
     const REQUIRED: usize = Self::COLUMNS.len();
@@ -27,7 +39,7 @@ pub trait Row: Sized {
 /// The cells of one line, looked up by column (an index into
 /// [`Row::COLUMNS`]) whatever order the file's header has them in.
 pub struct Cells<'a> {
-    columns: &'static [&'static str],
+    columns: &'static [Column],
     positions: &'a [usize],
     cells: Vec<&'a str>,
 }
@@ -47,7 +59,7 @@ impl Cells<'_> {
                 format!(
                     "row has {} cells, no `{}` column",
                     self.cells.len(),
-                    self.columns[column]
+                    self.columns[column].name
                 )
             })
     }
@@ -58,7 +70,7 @@ impl Cells<'_> {
         cell.parse().map_err(|_| {
             format!(
                 "`{}`: cannot read {cell:?} as a number",
-                self.columns[column]
+                self.columns[column].name
             )
         })
     }
@@ -69,7 +81,10 @@ impl Cells<'_> {
         if v.is_finite() {
             Ok(v)
         } else {
-            Err(format!("`{}`: {v} is not finite", self.columns[column]))
+            Err(format!(
+                "`{}`: {v} is not finite",
+                self.columns[column].name
+            ))
         }
     }
 
@@ -112,8 +127,24 @@ pub struct TrajectoryRow {
 }
 
 impl Row for TrajectoryRow {
-    const COLUMNS: &'static [&'static str] = &[
-        "tick", "robot", "x", "y", "theta", "g", "g1", "g2", "g3", "status",
+    const COLUMNS: &'static [Column] = &[
+        column("tick", "the tick"),
+        column("robot", "the robot's id"),
+        column("x", "its position at the tick, m"),
+        column("y", "its position at the tick, m"),
+        column("theta", "its heading, radians"),
+        column(
+            "g",
+            "the objective of the plan made at the tick (empty: no plan, as when \
+             arrived, lost, or at the last tick)",
+        ),
+        column("g1", "the plan's goal term"),
+        column("g2", "the plan's obstacle term"),
+        column("g3", "the plan's robot term"),
+        column(
+            "status",
+            "moving, holding (its plan missing or refused), planner-lost or arrived",
+        ),
     ];
     const REQUIRED: usize = 9;
 
@@ -175,13 +206,22 @@ pub struct LatencyRow {
 }
 
 impl Row for LatencyRow {
-    const COLUMNS: &'static [&'static str] = &[
-        "tick",
-        "plans",
-        "round_trip_us",
-        "down_max_us",
-        "compute_max_us",
-        "up_max_us",
+    const COLUMNS: &'static [Column] = &[
+        column("tick", "the tick"),
+        column("plans", "plans that came for the tick"),
+        column(
+            "round_trip_us",
+            "the tick's publish to its last plan's arrival at the world, µs",
+        ),
+        column(
+            "down_max_us",
+            "the slowest planner's publish-to-receive of the state, µs",
+        ),
+        column("compute_max_us", "the slowest planner's planning, µs"),
+        column(
+            "up_max_us",
+            "the slowest planner's send-to-arrival of the plan, µs",
+        ),
     ];
 
     fn write_line(&self, out: &mut String) {
@@ -236,14 +276,20 @@ pub struct HostLatencyRow {
 }
 
 impl Row for HostLatencyRow {
-    const COLUMNS: &'static [&'static str] = &[
-        "tick",
-        "host",
-        "plans",
-        "round_trip_us",
-        "down_max_us",
-        "compute_max_us",
-        "up_max_us",
+    const COLUMNS: &'static [Column] = &[
+        column("tick", "the tick"),
+        column("host", "`local`, or a joined host's name"),
+        column("plans", "plans of the host's robots that came for the tick"),
+        column(
+            "round_trip_us",
+            "the tick's publish to the arrival of the host's last plan, µs",
+        ),
+        column("down_max_us", "as in latency.csv, over the host's robots"),
+        column(
+            "compute_max_us",
+            "as in latency.csv, over the host's robots",
+        ),
+        column("up_max_us", "as in latency.csv, over the host's robots"),
     ];
 
     fn write_line(&self, out: &mut String) {
@@ -273,13 +319,19 @@ pub struct RobotLatencyRow {
 }
 
 impl Row for RobotLatencyRow {
-    const COLUMNS: &'static [&'static str] = &[
-        "tick",
-        "robot",
-        "down_us",
-        "compute_us",
-        "up_us",
-        "round_trip_us",
+    const COLUMNS: &'static [Column] = &[
+        column("tick", "the tick the plan answered"),
+        column("robot", "the robot's id"),
+        column(
+            "down_us",
+            "the tick's publish to the planner's receive of the state, µs",
+        ),
+        column("compute_us", "the planner's planning, µs"),
+        column("up_us", "the plan's send to its arrival at the world, µs"),
+        column(
+            "round_trip_us",
+            "the tick's publish to this plan's arrival at the world, µs",
+        ),
     ];
 
     fn write_line(&self, out: &mut String) {
@@ -304,7 +356,8 @@ impl Row for RobotLatencyRow {
 
 /// The header line of `R`'s file, with its end of line.
 pub fn header<R: Row>() -> String {
-    R::COLUMNS.join(",") + "\n"
+    let names: Vec<&str> = R::COLUMNS.iter().map(|c| c.name).collect();
+    names.join(",") + "\n"
 }
 
 /// Writes a CSV file of the run directory so that it always ends on a row
@@ -399,8 +452,8 @@ pub fn parse_table<R: Row>(text: &str, path: &Path) -> Result<Vec<R>, RunDirErro
     };
     let names: Vec<&str> = first.trim_end().split(',').map(str::trim).collect();
     let mut positions = Vec::with_capacity(R::COLUMNS.len());
-    for (k, want) in R::COLUMNS.iter().enumerate() {
-        match names.iter().position(|n| n == want) {
+    for (k, want) in R::COLUMNS.iter().map(|c| c.name).enumerate() {
+        match names.iter().position(|n| *n == want) {
             Some(p) => positions.push(p),
             None if k >= R::REQUIRED => positions.push(ABSENT),
             None => {
