@@ -5,6 +5,7 @@ mod common;
 
 use common::*;
 use shared::run_dir::{Outcome, Report};
+use shared::scenario::{Algorithm, Scenario};
 use std::collections::HashMap;
 
 fn tmp() -> tempfile::TempDir {
@@ -101,19 +102,15 @@ fn robots_cross_moving_obstacles_without_a_collision() {
 #[test]
 fn orca_plans_in_the_same_fleet() {
     let dir = tmp();
-    let text = std::fs::read_to_string(bench_scenario("circle-8"))
-        .unwrap()
-        .replacen("[planner]\n", "[planner]\nalgorithm = \"orca\"\n", 1);
-    assert!(text.contains("algorithm = \"orca\""));
+    let mut orca = Scenario::load(&bench_scenario("circle-8")).unwrap();
+    orca.planner.algorithm = Algorithm::Orca;
     let scenario = dir.path().join("circle-8-orca.toml");
-    std::fs::write(&scenario, text).unwrap();
+    std::fs::write(&scenario, orca.to_toml()).unwrap();
     let run = run_fleet("orca", scenario.to_str().unwrap(), &[], dir.path());
     let r = run.report();
-    assert!(
-        matches!(run.status.code(), Some(0 | 1)),
-        "{r:#?}\n{}",
-        run.stderr
-    );
+    // The launcher's verdict is the report's: 0 only without a collision.
+    let verdict = if r.passed() { 0 } else { 1 };
+    assert_eq!(run.status.code(), Some(verdict), "{r:#?}\n{}", run.stderr);
     assert_eq!(r.outcome, Outcome::Finished, "{r:#?}");
     assert!(r.all_arrived, "{r:#?}");
     assert_eq!(r.plans_rejected, 0, "{r:#?}");

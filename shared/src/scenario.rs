@@ -612,7 +612,7 @@ impl Scenario {
             line: e.span().map(|s| line_of_offset(text, s.start)),
             field: (!path.is_empty() && path != ".").then_some(path),
             message: e.message().trim().to_string(),
-            hint: "see scenarios/paper-2.toml for every key with its type".into(),
+            hint: "docs/reference/scenario.md has every key, its type and default".into(),
         };
         let deserializer =
             toml::Deserializer::parse(text).map_err(|e| toml_error(e, String::new()))?;

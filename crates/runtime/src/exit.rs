@@ -1,6 +1,7 @@
 //! Exit codes, the same for every binary of the project (see the README).
 
 use crate::lifecycle::{ClaimError, FleetInUse};
+use shared::run_dir::RunDirError;
 use shared::scenario::ScenarioError;
 use shared::services::FleetNameError;
 
@@ -35,6 +36,10 @@ pub fn code_of(result: anyhow::Result<i32>) -> i32 {
                         || c.is::<FleetNameError>()
                         || c.is::<BadInput>()
                         || c.is::<FleetInUse>()
+                        || matches!(
+                            c.downcast_ref::<RunDirError>(),
+                            Some(RunDirError::Scenario(_))
+                        )
                         || matches!(c.downcast_ref::<ClaimError>(), Some(ClaimError::InUse(_)))
                 });
             if bad_input {
@@ -63,4 +68,26 @@ pub fn install_panic_hook(role: &'static str) {
             .unwrap_or_else(|| "unknown panic".into());
         eprintln!("error: internal error in {role}{place}: {what}\n  this is a bug; please report it with the command you ran");
     }));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use anyhow::Context;
+
+    /// Bad input is exit 2 however deep it sits: a scenario error inside
+    /// a run-directory error (a bad scenario.toml beside a recording),
+    /// under context, and BadInput given as context.
+    #[test]
+    fn bad_input_is_two_wherever_it_is() {
+        let scenario = shared::scenario::Scenario::parse("name = 1", "s.toml").unwrap_err();
+        let wrapped: anyhow::Result<i32> =
+            Err(RunDirError::Scenario(scenario)).context("cannot read the run");
+        assert_eq!(code_of(wrapped), BAD_INPUT);
+        let context: anyhow::Result<i32> =
+            Err(anyhow::anyhow!("boom")).context(BadInput("bad".into()));
+        assert_eq!(code_of(context), BAD_INPUT);
+        assert_eq!(code_of(Err(anyhow::anyhow!("disk full"))), FAILED);
+        assert_eq!(code_of(Ok(OK)), OK);
+    }
 }
