@@ -250,6 +250,15 @@ pub fn run_fleet_with_limits(
     run
 }
 
+/// Waits until process `pid` (not a child of the test) is gone.
+pub fn wait_gone(pid: u32) {
+    let until = Instant::now() + Duration::from_secs(30);
+    while alive(pid) {
+        assert!(Instant::now() < until, "process {pid} did not end");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 fn alive(pid: u32) -> bool {
     // A zombie is dead for our purposes; its parent reaps it.
     runtime::lifecycle::pid_alive(pid as i32)
@@ -347,6 +356,15 @@ pub fn wait_for_ticks(out: &Path, ticks: u64) {
     }
 }
 
+/// The last tick trajectory.csv in `out` has rows of (0 before the first).
+pub fn last_tick(out: &Path) -> u64 {
+    RunDir::new(out)
+        .trajectory()
+        .ok()
+        .and_then(|rows| rows.last().map(|r| r.tick))
+        .unwrap_or(0)
+}
+
 /// Waits until process `pid` has its handler for SIGINT and SIGTERM in
 /// place (`SigCgt` in /proc): a signal sent before would kill it by the
 /// default action, which is not what a test of its shutdown means.
@@ -414,16 +432,19 @@ pub fn assert_whole_ticks(rows: &[TrajectoryRow], robots: u32) -> u64 {
     rows.last().unwrap().tick
 }
 
-/// The hard limit on open files here, to skip (loudly) a test this
-/// machine cannot run rather than fail it.
-pub fn hard_limit_allows(robots: usize) -> bool {
+/// Fails the test, saying why and what to do, when this machine's hard
+/// limit on open files is too low for a fleet of `robots`: a test that
+/// cannot run what it is for must not pass. (`.ci/run` raises the limit.)
+pub fn require_open_files_for(robots: usize) {
     let limits = std::fs::read_to_string("/proc/self/limits").unwrap();
     let hard = soft_and_hard(&limits).1;
     let need = runtime::open_files::needed(robots);
-    if hard < need {
-        eprintln!("skipped: {robots} robots need {need} open files, the hard limit is {hard}");
-    }
-    hard >= need
+    assert!(
+        hard >= need,
+        "a fleet of {robots} robots needs {need} open files, but the hard limit here is \
+         {hard}: raise it (`ulimit -Hn {need}` as root, or `nofile` in \
+         /etc/security/limits.conf) and run the tests again"
+    );
 }
 
 /// The soft and hard "Max open files" of a /proc/PID/limits text.

@@ -2,9 +2,7 @@
 //! blocks in their order (the binary is the one under test, the fleet name
 //! this test's own), the demo, and every subcommand its table names.
 
-mod common;
-
-use common::FLEET;
+use crate::common::FLEET;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -46,7 +44,7 @@ fn as_run(command: &str, fleet: &str) -> String {
 }
 
 /// Starts `command` under `sh -c` in `dir`, its output in `log`.
-fn start(command: &str, dir: &Path, log: &str) -> common::Guard {
+fn start(command: &str, dir: &Path, log: &str) -> crate::common::Guard {
     let file = std::fs::File::create(dir.join(log)).unwrap();
     let child = Command::new("sh")
         .args(["-c", &format!("exec {command}")])
@@ -56,7 +54,7 @@ fn start(command: &str, dir: &Path, log: &str) -> common::Guard {
         .stderr(file)
         .spawn()
         .unwrap();
-    common::Guard(Some(child))
+    crate::common::Guard(Some(child))
 }
 
 /// pids.json of the run in `out`, once the launcher has written it.
@@ -98,13 +96,13 @@ fn the_walkthrough_works_as_written() {
         assert!(command.starts_with(shape), "{command} is not `{shape} ...`");
     }
     let dir = tempfile::tempdir().unwrap();
-    let fleet = common::fleet_name("readme");
+    let fleet = crate::common::fleet_name("readme");
     let out = dir.path().join("runs/demo");
 
     // 1. The run, and 2. the live view of it, side by side.
     let mut fleet_run = start(&as_run(&commands[0], &fleet), dir.path(), "run.log");
     let pids = wait_for_pids(&out);
-    common::wait_for_ticks(&out, 3);
+    crate::common::wait_for_ticks(&out, 3);
     let mut top = start(&as_run(&commands[1], &fleet), dir.path(), "top.log");
 
     // 3. Robot 3's planner killed by hand, and brought back by hand once
@@ -113,16 +111,19 @@ fn the_walkthrough_works_as_written() {
     let o = run(&as_run(&commands[2], &fleet), dir.path());
     assert!(o.status.success(), "{o:?}");
     let until = Instant::now() + Duration::from_secs(60);
-    while !common::report_of(&out, "the run")
+    while !crate::common::report_of(&out, "the run")
         .planner_outages
         .iter()
         .any(|o| o.robot == 3)
     {
-        assert!(common::is_alive(fleet_run.id()), "the run ended first");
+        assert!(
+            crate::common::is_alive(fleet_run.id()),
+            "the run ended first"
+        );
         assert!(Instant::now() < until, "the world never noticed the kill");
         std::thread::sleep(Duration::from_millis(100));
     }
-    assert!(!common::is_alive(killed));
+    assert!(!crate::common::is_alive(killed));
     let mut by_hand = start(&as_run(&commands[3], &fleet), dir.path(), "planner.log");
 
     let status = fleet_run
@@ -132,7 +133,7 @@ fn the_walkthrough_works_as_written() {
         .expect("the run goes on to its end");
     let log = std::fs::read_to_string(dir.path().join("run.log")).unwrap();
     assert_eq!(status.code(), Some(0), "{log}");
-    let report = common::report_of(&out, "the walkthrough's run");
+    let report = crate::common::report_of(&out, "the walkthrough's run");
     let outage = report
         .planner_outages
         .iter()
@@ -155,7 +156,7 @@ fn the_walkthrough_works_as_written() {
         top_log.contains("planner-lost") || top_log.contains("lost"),
         "top showed the lost planner: {top_log}"
     );
-    common::assert_nothing_left(&fleet, &[]);
+    crate::common::assert_nothing_left(&fleet, &[]);
 
     // The scheduled kill: reproducible, restarted three ticks later.
     let o = run(
@@ -166,7 +167,7 @@ fn the_walkthrough_works_as_written() {
         dir.path(),
     );
     assert_eq!(o.status.code(), Some(0), "{o:?}");
-    let report = common::report_of(&dir.path().join("runs/scheduled"), "the scheduled kill");
+    let report = crate::common::report_of(&dir.path().join("runs/scheduled"), "the scheduled kill");
     assert_eq!(report.planner_outages.len(), 1);
     assert_eq!(report.planner_outages[0].restarted_tick, Some(13));
 

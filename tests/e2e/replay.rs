@@ -2,13 +2,11 @@
 //! (`--record`) checked again to the live monitor's report, byte for byte.
 //! The page is opened in a real browser by tests/browser.rs.
 
-mod common;
-
 use std::path::Path;
 use std::process::{Command, Output};
 
 fn fleet(args: &[&str]) -> Output {
-    Command::new(common::FLEET)
+    Command::new(crate::common::FLEET)
         .args(args)
         .output()
         .expect("fleet starts")
@@ -35,7 +33,7 @@ fn page_meta(page: &str) -> serde_json::Value {
 #[test]
 fn a_run_leaves_its_replay_page() {
     let dir = tempfile::tempdir().unwrap();
-    let run = common::run_fleet("replay-page", "paper-4", &[], dir.path());
+    let run = crate::common::run_fleet("replay-page", "paper-4", &[], dir.path());
     assert!(run.status.success(), "{}", run.stderr);
     let page_path = run.out.join("replay.html");
     let page = std::fs::read_to_string(&page_path).expect("fleet run wrote replay.html");
@@ -118,7 +116,7 @@ fn assert_replays_to_the_live_report(out: &Path, dir: &Path) {
 #[test]
 fn a_recording_replays_to_the_live_report() {
     let dir = tempfile::tempdir().unwrap();
-    let run = common::run_fleet(
+    let run = crate::common::run_fleet(
         "replay-mcap",
         "crowd-20",
         &[
@@ -194,7 +192,7 @@ fn a_recording_replays_to_the_live_report() {
 #[test]
 fn a_real_time_recording_replays_to_the_live_report() {
     let dir = tempfile::tempdir().unwrap();
-    let run = common::run_fleet(
+    let run = crate::common::run_fleet(
         "replay-mcap-rt",
         "crowd-20",
         &["--record", "--rate", "20"],

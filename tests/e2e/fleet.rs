@@ -1,8 +1,6 @@
 //! End-to-end: real fleets of real processes over real iceoryx2 shared memory.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use shared::run_dir::Outcome;
 use std::time::{Duration, Instant};
 

@@ -2,9 +2,7 @@
 //! open-file limit such a fleet needs (about eight descriptors per robot in
 //! the world), raised or named before anything starts.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use std::time::Duration;
 
 fn tmp() -> tempfile::TempDir {
@@ -15,9 +13,7 @@ fn tmp() -> tempfile::TempDir {
 /// circle's centre, and none touches another.
 #[test]
 fn circle_256_arrives_without_a_collision() {
-    if !hard_limit_allows(256) {
-        return;
-    }
+    require_open_files_for(256);
     let dir = tmp();
     let run = run_fleet("circle-256", "circle-256", &["--no-plot"], dir.path());
     let report = run.report();

@@ -2,9 +2,7 @@
 //! would run it: what it prints, how it ends, and that it leaves nothing
 //! behind, in the fleet or in shared memory.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};

@@ -1,9 +1,7 @@
 //! End-to-end: every kind of bad scenario, tried as a new user would, ends
 //! in a one- or two-line error naming the file, line or field, exit code 2.
 
-mod common;
-
-use common::FLEET;
+use crate::common::FLEET;
 use std::process::Command;
 
 const ROBOT: &str = "[[robots]]\nstart = [0.0, 0.0]\ngoal = [1.0, 1.0]\n";

@@ -2,7 +2,7 @@
 //! starts 1026 processes and every robot arrives without a collision. In
 //! a test binary of its own, so that it runs when no other test does
 //! (cargo runs test binaries one after another): a thousand processes on
-//! two cores would slow every timing another test measures.
+//! two cores would slow every real-time run beside it.
 
 mod common;
 
@@ -10,11 +10,7 @@ use common::*;
 
 #[test]
 fn warehouse_1024_arrives_without_a_collision() {
-    // A machine whose hard limit on open files is too low cannot run it:
-    // say so rather than fail (`fleet run` would exit 2 and say which).
-    if !hard_limit_allows(1024) {
-        return;
-    }
+    require_open_files_for(1024);
     let dir = tempfile::tempdir().expect("temp dir");
     let run = run_fleet("warehouse", "warehouse-1024", &["--no-plot"], dir.path());
     let report = run.report();

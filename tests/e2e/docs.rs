@@ -3,9 +3,7 @@
 //! `--help` shows and every key a scenario takes, and the completions and
 //! the manual page cover every command.
 
-mod common;
-
-use common::FLEET;
+use crate::common::FLEET;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

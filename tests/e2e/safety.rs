@@ -1,9 +1,7 @@
 //! End-to-end: the safety layer (buffered Voronoi cells, obstacle
 //! half-planes, deadlock breaking) in real fleets of real processes.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use shared::run_dir::{Outcome, Report};
 use shared::scenario::{Algorithm, Scenario};
 use std::collections::HashMap;

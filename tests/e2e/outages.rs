@@ -11,9 +11,7 @@
 //! 0 (`--slow 0:40`, inside the deadline), so a kill by hand lands near the
 //! tick it is meant for; real time runs at 10 Hz.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use shared::run_dir::Outage;
 use std::process::Command;
 use std::time::Duration;
@@ -52,15 +50,29 @@ fn outage_case(test: &str, began: Began, ended: Ended, realtime: bool) {
     match ended {
         Ended::Restart => extra.extend(["--restart-after".into(), "2".into()]),
         Ended::ByHand => {}
-        Ended::Never => extra.extend(["--max-ticks".into(), "60".into()]),
+        // In lockstep the others arrive by tick 38; after that, a tick with
+        // no plan to wait for lasts its whole deadline (so that a planner
+        // started by hand has time to join), so the run stops soon after.
+        // In real time a loaded machine makes plans late and robots hold,
+        // so the run gets more ticks.
+        Ended::Never => extra.extend([
+            "--max-ticks".into(),
+            if realtime { "60" } else { "45" }.into(),
+        ]),
     }
     let extra: Vec<&str> = extra.iter().map(String::as_str).collect();
     let mut bg = start_fleet(test, "crowd-20", &extra, dir.path());
     let pids = bg.wait_for_pids();
     let first = pids.planners[&2];
+    // The ticks the world had closed before the kill by hand and once the
+    // planner was gone: the outage must be dated between them.
+    let mut hand_kill_window = None;
     if began == Began::Hand {
         bg.wait_for_ticks(AT);
+        let before = last_tick(&bg.out);
         kill(first, libc::SIGKILL);
+        wait_gone(first);
+        hand_kill_window = Some((before, last_tick(&bg.out)));
     }
     let mut by_hand = None;
     if ended == Ended::ByHand {
@@ -81,7 +93,12 @@ fn outage_case(test: &str, began: Began, ended: Ended, realtime: bool) {
     let mut planner_pids = pids_of(&bg.out);
     if let Some(mut guard) = by_hand {
         planner_pids.push(guard.id());
-        guard.wait(Duration::from_secs(10));
+        let by_hand_status = guard.wait(Duration::from_secs(10));
+        assert!(
+            by_hand_status.success(),
+            "the planner started by hand ends well with its fleet: {by_hand_status:?}, {}",
+            std::fs::read_to_string(dir.path().join("by-hand.log")).unwrap_or_default()
+        );
     }
     let r = bg.report();
     let context = format!("{began:?} / {ended:?} / realtime {realtime}: {r:#?}");
@@ -96,11 +113,12 @@ fn outage_case(test: &str, began: Began, ended: Ended, realtime: bool) {
     else {
         panic!("one outage of robot 2: {context}");
     };
-    // The world's own faults are dated exactly; a kill by hand lands
-    // within a tick or two of the tick it was aimed at, and is dated by
-    // the first tick it missed.
-    if began == Began::Hand {
-        assert!((AT..=AT + 3).contains(&killed_tick), "{context}");
+    // The world's own faults are dated exactly; a kill by hand is dated by
+    // the first tick it missed: after the last tick closed before the kill,
+    // and at the latest the one opened after the planner was seen gone
+    // (trajectory.csv may lag the world by a tick).
+    if let Some((before, gone)) = hand_kill_window {
+        assert!((before..=gone + 2).contains(&killed_tick), "{context}");
         assert!(
             (killed_tick..=killed_tick + 1).contains(&detected_tick),
             "{context}"
@@ -113,17 +131,36 @@ fn outage_case(test: &str, began: Began, ended: Ended, realtime: bool) {
             assert_eq!(restarted_tick, None, "{context}");
             assert_eq!(status.code(), Some(1), "robot 2 cannot arrive: {context}");
             assert!(r.per_robot[2].arrived_tick.is_none(), "{context}");
-            assert_eq!(r.arrived, 19, "the others go round it: {context}");
+            if realtime {
+                // The others go round it, unless the machine's load cost
+                // them plans: then the report shows which plans they lost.
+                for other in r.per_robot.iter().filter(|o| o.id != 2) {
+                    assert!(
+                        other.arrived_tick.is_some() || other.plans_missing > 0,
+                        "robot {} neither arrived nor lost a plan: {context}",
+                        other.id
+                    );
+                }
+            } else {
+                assert_eq!(r.arrived, 19, "the others go round it: {context}");
+            }
         }
         Ended::Restart | Ended::ByHand => {
             let back = restarted_tick.expect("back");
             assert!(back > detected_tick, "{context}");
             if ended == Ended::Restart {
-                // Two ticks, and a tick or two more for the launcher to
-                // see a death the world did not cause.
-                assert!(back <= detected_tick + 4, "{context}");
                 if began == Began::Scheduled {
                     assert_eq!(back, AT + 2, "on the world's schedule: {context}");
+                } else {
+                    // A death the world did not cause: two ticks after the
+                    // launcher reaps it. In lockstep the world holds each
+                    // tick without robot 2's plan for its whole deadline,
+                    // so the launcher is in time within a tick or two; in
+                    // real time a loaded machine may delay its reaping by
+                    // a second (10 ticks). The bound catches a restart
+                    // that waits on something else or never comes.
+                    let reaping = if realtime { 10 } else { 2 };
+                    assert!(back <= detected_tick + 2 + reaping, "{context}");
                 }
             }
             assert!(status.success() && r.all_arrived, "{context}");

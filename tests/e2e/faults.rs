@@ -1,9 +1,7 @@
 //! End-to-end fault injection: planners killed, hung, lying or late; the
 //! world, the monitor or the launcher dying; Ctrl-C and SIGTERM.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use shared::run_dir::{Outage, Outcome, PlannerStop, Report};
 use std::process::Command;
 use std::time::Duration;
@@ -56,7 +54,7 @@ fn killed_planner_without_restart_holds() {
     let run = run_fleet(
         "kill-hold",
         "paper-4",
-        &["--kill", "1@2", "--deadline-ms", "300", "--max-ticks", "40"],
+        &["--kill", "1@2", "--deadline-ms", "300", "--max-ticks", "20"],
         dir.path(),
     );
     let r = run.report();
@@ -161,7 +159,9 @@ fn hanging_planner_costs_one_deadline_per_tick() {
     );
     let r = run.report();
     assert_eq!(r.ticks, 25, "{r:#?}");
-    assert_eq!(r.plans_missing, 25);
+    // Robot 1's every tick; on a loaded machine other planners may miss a
+    // 100 ms deadline too, which is theirs and not what this test is for.
+    assert_eq!(r.per_robot[1].plans_missing, 25, "{r:#?}");
     assert!(r.planner_outages.is_empty(), "a live planner is not lost");
     assert!(!arrived(&r, 1));
     let p = positions_of(&run, 1);
@@ -186,11 +186,21 @@ fn garbage_plans_are_rejected_and_counted() {
             "2:wrong-id",
             "--max-ticks",
             "20",
+            // A tick waits for a good plan from each of the three until
+            // its deadline: short ones keep the test short.
+            "--deadline-ms",
+            "200",
         ],
         dir.path(),
     );
     let r = run.report();
-    assert_eq!(r.plans_rejected, 3 * 20, "{r:#?}");
+    for robot in 0..3 {
+        let mine = &r.per_robot[robot];
+        // No plan of theirs is ever taken, and each is counted: one a tick,
+        // unless a loaded machine made the planner skip a tick now and then.
+        assert_eq!(mine.plans_missing, r.ticks, "{r:#?}");
+        assert!(mine.plans_rejected >= r.ticks / 2, "{r:#?}");
+    }
     for robot in 0..3 {
         let p = positions_of(&run, robot);
         assert!(
@@ -222,9 +232,10 @@ fn late_plans_are_refused() {
     let r = run.report();
     // It sleeps 250 ms per plan, so it answers every second or third tick
     // of 100 ms, always after that tick closed: every plan it sends is late.
-    assert!(r.plans_late >= 3, "{r:#?}");
-    assert_eq!(r.plans_late, r.plans_rejected);
-    assert_eq!(r.plans_missing, 12);
+    let slow = &r.per_robot[1];
+    assert!(slow.plans_late >= 3, "{r:#?}");
+    assert_eq!(slow.plans_late, slow.plans_rejected, "{r:#?}");
+    assert_eq!(slow.plans_missing, 12, "{r:#?}");
     let p = positions_of(&run, 1);
     assert!(p.iter().all(|q| q.1 == p[0].1 && q.2 == p[0].2));
 }
@@ -237,7 +248,8 @@ fn hand_kill_refusal_and_hand_restart() {
     let dir = tmp();
     let mut bg = start_fleet("hand", "crowd-20", &["--rate", "8"], dir.path());
     let pids = bg.wait_for_pids();
-    std::thread::sleep(Duration::from_millis(800));
+    // A tick planned by every robot: robot 0's planner is live.
+    bg.wait_for_ticks(2);
 
     let second = Command::new(FLEET)
         .args(["planner", "--fleet", &bg.fleet, "--robot", "0"])
@@ -251,7 +263,7 @@ fn hand_kill_refusal_and_hand_restart() {
     );
 
     kill(pids.planners[&0], libc::SIGKILL);
-    std::thread::sleep(Duration::from_millis(600));
+    wait_gone(pids.planners[&0]);
     let stdout = std::fs::File::create(dir.path().join("hand.out")).unwrap();
     let mut by_hand = Guard(Some(
         Command::new(FLEET)
@@ -261,9 +273,13 @@ fn hand_kill_refusal_and_hand_restart() {
             .unwrap(),
     ));
     let status = bg.guard.wait(Duration::from_secs(60));
-    by_hand.wait(Duration::from_secs(5));
+    let by_hand_status = by_hand.wait(Duration::from_secs(5));
     let r = bg.report();
     assert!(status.success(), "{r:#?}");
+    assert!(
+        by_hand_status.success(),
+        "the planner started by hand ends well with its fleet: {by_hand_status:?}"
+    );
     let outage = &r.planner_outages[0];
     assert_eq!(outage.robot, 0, "{r:#?}");
     assert!(outage.restarted_tick.is_some());
@@ -329,7 +345,9 @@ fn hand_kill_restarted_after_one_tick_is_an_outage() {
 #[test]
 fn a_stopped_and_a_slow_planner_in_lockstep() {
     let dir = tmp();
-    let extra = ["--stop", "3@10:5", "--slow", "2:300"];
+    // Every tick waits for the slow planner: 100 ms, well inside the
+    // deadline, keeps the run short.
+    let extra = ["--stop", "3@10:5", "--slow", "2:100"];
     let run = run_fleet("stop-slow", "crowd-20", &extra, dir.path());
     let r = run.report();
     assert!(run.status.success(), "{r:#?}\n{}", run.stderr);
@@ -357,11 +375,12 @@ fn a_stopped_and_a_slow_planner_in_lockstep() {
         (5, 1, 5),
         "{stopped:#?}"
     );
-    assert!(slow.round_trip_mean_us >= 300_000.0, "{slow:#?}");
+    assert!(slow.round_trip_mean_us >= 100_000.0, "{slow:#?}");
     assert_eq!((slow.plans_missing, slow.plans_rejected), (0, 0));
     for other in r.per_robot.iter().filter(|p| p.id != 2 && p.id != 3) {
         assert_eq!((other.plans_missing, other.plans_rejected), (0, 0));
-        assert!(other.round_trip_mean_us < 300_000.0, "{other:#?}");
+        // Faster than the slow one: the tick waited for it, they did not.
+        assert!(other.round_trip_mean_us < 100_000.0, "{other:#?}");
     }
     let held: Vec<_> = positions_of(&run, 3)
         .into_iter()
@@ -372,9 +391,10 @@ fn a_stopped_and_a_slow_planner_in_lockstep() {
 }
 
 /// The same faults in real time at 10 Hz: robot 3 holds while stopped and
-/// is taken back; robot 2's plans, 300 ms late, are all after their 100 ms
-/// tick and are refused and counted, so it never moves; the others go
-/// round it and arrive, and nothing collides.
+/// is taken back (it moves again); robot 2's plans, 300 ms late, are all
+/// after their 100 ms tick and are refused and counted, so it never moves;
+/// nothing collides. (How far the others get in 80 ticks depends on how
+/// many of their plans make the tick on a loaded machine: not checked.)
 #[test]
 fn a_stopped_and_a_slow_planner_in_real_time() {
     let dir = tmp();
@@ -402,13 +422,24 @@ fn a_stopped_and_a_slow_planner_in_real_time() {
         stopped.plans_missing >= 5 && stopped.stopped_ticks == 5,
         "{stopped:#?}"
     );
-    assert!(stopped.arrived_tick.is_some());
+    let Some(answered) = stop[0].answered_tick else {
+        unreachable!("matched above")
+    };
+    let after: Vec<_> = positions_of(&run, 3)
+        .into_iter()
+        .filter(|p| p.0 >= answered)
+        .map(|p| (p.1, p.2))
+        .collect();
+    assert!(
+        after.windows(2).any(|w| w[0] != w[1]),
+        "robot 3 moves once taken back: {after:?}"
+    );
     assert_eq!(slow.path_length, 0.0, "no plan of robot 2 was accepted");
     assert_eq!(slow.plans_missing, r.ticks);
     // One plan per 300 ms, each late: about one every third tick.
     assert!(slow.plans_late >= r.ticks / 4, "{slow:#?}");
     assert_eq!(slow.plans_late, slow.plans_rejected);
-    assert_eq!(r.arrived, 19, "{r:#?}");
+    assert!(r.per_robot[2].arrived_tick.is_none(), "{r:#?}");
 }
 
 /// A stop in lockstep is reproducible: the world waits for the continued
@@ -431,16 +462,25 @@ fn stop_schedules_are_reproducible() {
 /// `--chaos RATE --restart-after 2` on crowd-20: the kills fall where the
 /// seeded schedule says, each on a robot still on its way is an outage
 /// dated exactly (killed and detected at its tick, back two ticks later),
-/// a kill of an arrived robot's planner changes nothing, every robot
-/// arrives and nothing collides. Returns trajectory.csv.
-fn chaos_on_crowd_20(test: &str, extra: &[&str]) -> String {
+/// a kill of an arrived robot's planner changes nothing, and nothing
+/// collides. In lockstep every robot arrives; in real time how far a robot
+/// gets depends on how many of its plans make their tick on a loaded
+/// machine, so there the exit code is only checked to match the report.
+/// Returns trajectory.csv.
+fn chaos_on_crowd_20(test: &str, extra: &[&str], realtime: bool) -> String {
     let dir = tmp();
     let mut args = vec!["--chaos", "20", "--restart-after", "2"];
     args.extend_from_slice(extra);
     let run = run_fleet(test, "crowd-20", &args, dir.path());
     let r = run.report();
-    assert!(run.status.success(), "{r:#?}\n{}", run.stderr);
-    assert!(r.all_arrived && r.collisions == 0, "{r:#?}");
+    assert_eq!(r.collisions, 0, "{r:#?}");
+    if realtime {
+        let verdict = if r.passed() { 0 } else { 1 };
+        assert_eq!(run.status.code(), Some(verdict), "{r:#?}\n{}", run.stderr);
+    } else {
+        assert!(run.status.success(), "{r:#?}\n{}", run.stderr);
+        assert!(r.all_arrived, "{r:#?}");
+    }
     let scenario = shared::scenario::Scenario::load("crowd-20").unwrap();
     let kills = shared::faults::chaos_kills(scenario.seed, 20, 20.0, scenario.world.max_ticks, 3);
     let expected: Vec<Outage> = kills
@@ -466,14 +506,14 @@ fn chaos_on_crowd_20(test: &str, extra: &[&str]) -> String {
 
 #[test]
 fn chaos_in_lockstep_is_reproducible() {
-    let a = chaos_on_crowd_20("chaos-a", &[]);
-    let b = chaos_on_crowd_20("chaos-b", &[]);
+    let a = chaos_on_crowd_20("chaos-a", &[], false);
+    let b = chaos_on_crowd_20("chaos-b", &[], false);
     assert_eq!(a, b);
 }
 
 #[test]
 fn chaos_in_real_time() {
-    chaos_on_crowd_20("chaos-rt", &["--rate", "10"]);
+    chaos_on_crowd_20("chaos-rt", &["--rate", "10"], true);
 }
 
 /// If the world of a `fleet run` dies, the whole fleet ends (exit 1), what

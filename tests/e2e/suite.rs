@@ -1,9 +1,7 @@
 //! End-to-end: `fleet suite` runs real fleets through `fleet run` and
 //! tabulates their reports; bad names are refused before anything starts.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -294,8 +292,8 @@ fn ctrl_c_stops_the_running_fleet_and_exits_130() {
 
 /// A run in which a planner misses its deadline is flagged: the row counts
 /// the lost plans and the suite warns that the row depends on the machine's
-/// load. The planner is frozen with SIGSTOP for longer than two deadlines
-/// (1 s each), the way a starved machine would hold it.
+/// load. The planner is frozen with SIGSTOP for three ticks (1 s deadline
+/// each), the way a starved machine would hold it.
 #[test]
 fn a_run_that_lost_plans_is_flagged() {
     let dir = tempfile::tempdir().unwrap();
@@ -306,7 +304,10 @@ fn a_run_that_lost_plans_is_flagged() {
         .expect("pids.json");
     let planner = pids.planners[&0];
     kill(planner, libc::SIGSTOP);
-    std::thread::sleep(Duration::from_millis(2500));
+    // Frozen until the world has closed three more ticks: at least two of
+    // them wholly without robot 0's plan, however slow the machine is.
+    let frozen_at = last_tick(&run);
+    wait_for_ticks(&run, frozen_at + 3);
     kill(planner, libc::SIGCONT);
     let status = suite.wait(Duration::from_secs(300));
     let stderr = std::fs::read_to_string(dir.path().join("fleet.stderr")).unwrap();
