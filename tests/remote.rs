@@ -177,8 +177,9 @@ fn both_succeed(
     let join_err = log(join_dir, &format!("{join_log}.stderr"));
     assert!(
         status.success(),
-        "run: {}\njoin: {join_err}",
-        log(run_dir, "fleet.stderr")
+        "run: {status:?}, {}\n{:#?}\njoin: {join_err}",
+        log(run_dir, "fleet.stderr"),
+        run.report()
     );
     assert!(join_status.success(), "join: {join_err}");
     run.report()
@@ -262,11 +263,18 @@ fn a_cut_link_is_an_outage_that_ends_when_the_network_returns() {
     );
     let mut join = host.join(&["--fleet", &fleet, "--robots", "3,4"], tmp.path(), "join");
     run.wait_for_ticks(10);
+    // The ticks the world had closed when the link went down and when it
+    // came back (trajectory.csv may lag the world, never lead it).
+    let closed_at_cut = last_tick(&run.out);
     host.set_link(false);
     let cut_at = Instant::now();
     std::thread::sleep(Duration::from_secs(3));
+    let closed_at_return = last_tick(&run.out);
     host.set_link(true);
-    eprintln!("link down for {:?}", cut_at.elapsed());
+    eprintln!(
+        "link down for {:?}, ticks {closed_at_cut} to {closed_at_return}",
+        cut_at.elapsed()
+    );
     let r = both_succeed(&mut run, &mut join, tmp.path(), "join");
     assert!(r.all_arrived, "{r:#?}");
     assert_eq!(r.collisions, 0);
@@ -285,10 +293,21 @@ fn a_cut_link_is_an_outage_that_ends_when_the_network_returns() {
     );
     for o in &r.planner_outages {
         let back = o.restarted_tick.expect("the outage ended");
-        // 3 s at 10 Hz: about 30 ticks held, less the lease it took to notice.
-        assert!(back - o.detected_tick >= 15, "{o:?}");
-        assert!(o.detected_tick >= 10, "{o:?}");
+        // Lost after the cut, back only once the link was.
+        assert!(o.detected_tick >= closed_at_cut, "{o:?}");
+        assert!(back > closed_at_return, "{o:?}");
     }
+    // The fleet's own planners kept their ticks: the world did not fall
+    // behind its schedule and close ticks before their plans could come
+    // (it once did, and 29% of them were late). On a loaded machine a few
+    // may miss one.
+    let local = r.per_robot.iter().filter(|p| p.id != 3 && p.id != 4);
+    let late: u64 = local.map(|p| p.plans_late).sum();
+    assert!(
+        late * 20 < r.ticks * 18,
+        "{late} late plans of the local robots in {} ticks",
+        r.ticks
+    );
     assert_nothing_left(&fleet, &pids_of(&run.out));
 }
 

@@ -196,14 +196,24 @@ struct TickClock {
 }
 
 impl TickClock {
-    /// When the tick published now closes.
+    /// When the tick published now closes: in real time one period after
+    /// the last tick closed, on a fixed schedule. A world that fell behind
+    /// that schedule (its own work, or the machine, held it up) by more than
+    /// half a period gives the tick a whole period from now instead: closing
+    /// it early would leave most plans missing, and the world's work on
+    /// missing plans (looking for dead planners) would keep it behind for
+    /// good.
     fn close_at(&mut self) -> Instant {
+        let now = Instant::now();
         match self.period {
             Some(period) => {
                 self.next_tick_at += period;
+                if self.next_tick_at < now + period / 2 {
+                    self.next_tick_at = now + period;
+                }
                 self.next_tick_at
             }
-            None => Instant::now() + self.deadline,
+            None => now + self.deadline,
         }
     }
 }
