@@ -32,8 +32,25 @@ mod tests {
         }
     }
 
+    /// The derivation is pinned: these values were computed once from
+    /// the current mixer and written down. Any change to it changes every
+    /// seeded run (recorded trajectories, the determinism tests' baselines),
+    /// so it must be a deliberate change of this table too.
     #[test]
-    fn is_a_pure_function() {
-        assert_eq!(step_seed(7, 3, 11), step_seed(7, 3, 11));
+    fn derivation_is_pinned_to_known_values() {
+        let known: [((u64, u32, u64), u64); 5] = [
+            ((0, 0, 0), 0x33fe_8bd4_f9c5_7863),
+            ((7, 3, 11), 0x0157_ae6f_245c_d3a4),
+            ((42, 0, 1), 0x3f7f_0627_a5a9_c991),
+            ((42, 1, 0), 0x74dc_7851_ea78_d0fd),
+            ((u64::MAX, 1023, 1 << 40), 0x3d10_2f5a_6587_1a50),
+        ];
+        for ((seed, robot, tick), want) in known {
+            assert_eq!(
+                step_seed(seed, robot, tick),
+                want,
+                "step_seed({seed}, {robot}, {tick})"
+            );
+        }
     }
 }
