@@ -240,7 +240,14 @@ fn one_planner_process_per_robot() {
     assert_eq!(process_name(pids.world).as_deref(), Some("world"));
     assert_eq!(process_name(pids.monitor).as_deref(), Some("monitor"));
     let status = guard.wait(Duration::from_secs(60));
-    assert!(status.code().is_some());
+    // Cut at 10 ticks, long before the crowd is across (its first robot
+    // arrives at about tick 34): the run finishes with robots short of
+    // their goals, which `fleet run` reports as a failure, exit 1.
+    let r = report_of(&out, "");
+    assert_eq!(r.outcome, Outcome::Finished, "{r:#?}");
+    assert_eq!(r.ticks, 10, "{r:#?}");
+    assert!(!r.all_arrived, "{r:#?}");
+    assert_eq!(status.code(), Some(runtime::exit::FAILED), "{r:#?}");
     assert_nothing_left(&fleet, &pids_of(&out));
 }
 
