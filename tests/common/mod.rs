@@ -269,6 +269,51 @@ pub fn leftovers(fleet: &str) -> Vec<PathBuf> {
     runtime::lifecycle::fleet_files(&shared::FleetName::new(fleet).expect("a fleet name"))
 }
 
+/// Whether `path` is iceoryx2's global management file of a fleet, the
+/// one file that processes started by hand leave when they end cleanly.
+fn is_management_file(path: &Path) -> bool {
+    path.file_name()
+        .is_some_and(|n| n.to_string_lossy().ends_with(".global_mgmt"))
+}
+
+/// Waits (up to 30 s) until [`leftovers`] finds files of the running
+/// `fleet` besides its management file (its nodes', its services'), and
+/// returns every file found. A test that checks nothing is left first shows
+/// with this that the lookup finds a live fleet's files: a lookup that
+/// found nothing would pass it otherwise.
+pub fn wait_for_fleet_files(fleet: &str) -> Vec<PathBuf> {
+    let until = Instant::now() + Duration::from_secs(30);
+    loop {
+        let files = leftovers(fleet);
+        if files.iter().any(|f| !is_management_file(f)) {
+            return files;
+        }
+        assert!(
+            Instant::now() < until,
+            "the lookup found no file of the running fleet {fleet} but {files:?}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Processes of `fleet` started by hand that all ended cleanly leave
+/// exactly one file, iceoryx2's management file (a `fleet run` of the name,
+/// or `reset_stale_fleet`, removes it): waits up to 3 s for the rest to go.
+pub fn assert_only_management_file_left(fleet: &str) {
+    let until = Instant::now() + Duration::from_secs(3);
+    loop {
+        let files = leftovers(fleet);
+        if files.len() == 1 && is_management_file(&files[0]) {
+            return;
+        }
+        assert!(
+            Instant::now() < until,
+            "fleet {fleet} left {files:?}, not its management file alone"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 /// No process of the run alive and no file of its fleet left, within 3 s.
 pub fn assert_nothing_left(fleet: &str, pids: &[u32]) {
     let until = Instant::now() + Duration::from_secs(3);

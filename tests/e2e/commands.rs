@@ -435,6 +435,9 @@ fn the_three_roles_started_by_hand_run_a_fleet() {
             "--expect-monitor",
         ],
     );
+    // The world waits for the rest with its services made: the lookup of
+    // what is left finds them (it would pass below if it found nothing).
+    wait_for_fleet_files(&fleet_name);
     let mut monitor = start_role(
         env!("CARGO_BIN_EXE_monitor"),
         &["--fleet", &fleet_name, "--out", out_s],
@@ -466,15 +469,7 @@ fn the_three_roles_started_by_hand_run_a_fleet() {
     assert_whole_ticks(&rows_of(&out), 5);
     // Processes started by hand leave only iceoryx2's management file,
     // which the next `fleet run` of this name clears.
-    let until = Instant::now() + Duration::from_secs(3);
-    while leftovers(&fleet_name).len() > 1 && Instant::now() < until {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert!(
-        leftovers(&fleet_name).len() <= 1,
-        "{:?}",
-        leftovers(&fleet_name)
-    );
+    assert_only_management_file_left(&fleet_name);
     runtime::lifecycle::reset_stale_fleet(&shared::FleetName::new(&fleet_name).unwrap()).unwrap();
     assert_nothing_left(&fleet_name, &pids);
 }

@@ -690,6 +690,9 @@ fn stopped_by(signal: i32, code: i32, test: &str, ticks: Option<u64>) {
     bg.wait_for_pids();
     if let Some(ticks) = ticks {
         bg.wait_for_ticks(ticks);
+        // Mid-run the fleet's files are there: "nothing left" below is
+        // the lookup finding none of them any more.
+        wait_for_fleet_files(&bg.fleet);
     }
     let pids = pids_of(&bg.out);
     let stage = if ticks.is_some() {
@@ -776,6 +779,10 @@ fn processes_waiting_for_each_other_stop_at_once() {
     for p in planners.iter().chain([&monitor, &world]) {
         wait_for_signal_handler(p.id());
     }
+    // While they wait, their nodes (and the world's services) are there
+    // for the lookup of what is left to find.
+    wait_for_fleet_files(&fleet);
+    wait_for_fleet_files(&lonely);
     std::thread::sleep(Duration::from_millis(100));
     for (k, p) in planners.iter_mut().enumerate() {
         let (signal, code) = if k % 2 == 0 {
@@ -811,7 +818,7 @@ fn processes_waiting_for_each_other_stop_at_once() {
     );
     for name in [&fleet, &lonely] {
         // Clean exits leave iceoryx2's management file only.
-        assert!(leftovers(name).len() <= 1, "{:?}", leftovers(name));
+        assert_only_management_file_left(name);
         runtime::lifecycle::reset_stale_fleet(&shared::FleetName::new(name).unwrap()).unwrap();
         assert_nothing_left(name, &[]);
     }
@@ -938,6 +945,11 @@ fn twenty_rounds_of_kill_minus_nine() {
             fleet: fleet.clone(),
         };
         bg.wait_for_pids();
+        if round == 0 {
+            // What the rounds count below is what this lookup finds: a
+            // running fleet's files.
+            wait_for_fleet_files(&fleet);
+        }
         std::thread::sleep(Duration::from_millis(250));
         let mut pids = pids_of(&out);
         pids.push(g.id());

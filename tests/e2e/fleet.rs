@@ -136,7 +136,9 @@ fn resetting_a_fleet_spares_the_fleet_whose_name_it_starts() {
     );
     let pids = long.wait_for_pids();
     long.wait_for_ticks(2);
-    let mut files = leftovers(&long.fleet);
+    // The lookup finds the running fleet's files: equal lists before and
+    // after would prove nothing if both were empty.
+    let mut files = wait_for_fleet_files(&long.fleet);
     files.sort();
     let out = short_dir.path().join("run");
     let mut g = start(
@@ -159,7 +161,7 @@ fn resetting_a_fleet_spares_the_fleet_whose_name_it_starts() {
     after.sort();
     assert_eq!(after, files, "fleet {short} touched {}", long.fleet);
     kill(pids.planners[&3], libc::SIGKILL);
-    std::thread::sleep(Duration::from_millis(500));
+    wait_gone(pids.planners[&3]);
     let mut by_hand = Guard(Some(
         std::process::Command::new(FLEET)
             .args(["planner", "--fleet", &long.fleet, "--robot", "3"])
