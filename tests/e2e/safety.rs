@@ -95,8 +95,10 @@ fn robots_cross_moving_obstacles_without_a_collision() {
 
 /// The same swap planned by ORCA in the same planner processes: only the
 /// decision differs, so plans arrive, are checked and applied alike. ORCA
-/// lets bodies overlap here (that is what the safety layer is for), so the
-/// launcher's verdict may be a failure; the run itself must be sound.
+/// lets bodies overlap here (that is what the safety layer is for): the
+/// lockstep run is the same every time, every robot arrives with 10
+/// contacts on the way (docs/benchmarks.md), and the launcher's verdict is
+/// a failure, exit 1; the run itself must be sound.
 #[test]
 fn orca_plans_in_the_same_fleet() {
     let dir = tmp();
@@ -106,11 +108,17 @@ fn orca_plans_in_the_same_fleet() {
     std::fs::write(&scenario, orca.to_toml()).unwrap();
     let run = run_fleet("orca", scenario.to_str().unwrap(), &[], dir.path());
     let r = run.report();
-    // The launcher's verdict is the report's: 0 only without a collision.
-    let verdict = if r.passed() { 0 } else { 1 };
-    assert_eq!(run.status.code(), Some(verdict), "{r:#?}\n{}", run.stderr);
     assert_eq!(r.outcome, Outcome::Finished, "{r:#?}");
     assert!(r.all_arrived, "{r:#?}");
     assert_eq!(r.plans_rejected, 0, "{r:#?}");
+    // Every plan in time: the run is the deterministic one.
     assert_eq!(r.plans_missing, 0, "{r:#?}");
+    assert!(r.robot_collisions > 0, "ORCA's swap touched nobody: {r:#?}");
+    assert!(!r.passed(), "{r:#?}");
+    assert_eq!(
+        run.status.code(),
+        Some(runtime::exit::FAILED),
+        "{r:#?}\n{}",
+        run.stderr
+    );
 }

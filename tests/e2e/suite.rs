@@ -50,7 +50,21 @@ fn circle_8_with_both_planners_gives_two_rows() {
         assert_eq!(r["scenario"], "circle-8");
         assert_eq!(r["robots"], 8);
         let success = r["success"].as_bool().unwrap();
-        assert!(r["collisions"].as_u64().is_some(), "{r}");
+        let collisions = r["collisions"].as_u64().unwrap();
+        assert_eq!(
+            collisions,
+            r["robot_collisions"].as_u64().unwrap() + r["obstacle_collisions"].as_u64().unwrap(),
+            "{r}"
+        );
+        if r["planner"] == "eabc" {
+            // The suite's promise: with the safety layer, no collision.
+            assert_eq!(collisions, 0, "{r}");
+        } else {
+            // ORCA's plans are not kept inside the cells: this swap's
+            // lockstep run is the same each time, with 10 contacts
+            // (docs/benchmarks.md).
+            assert!(collisions > 0, "{r}");
+        }
         // Surface to surface: below the circle's spacing, above a deep overlap.
         let clearance = r["min_clearance"].as_f64().unwrap();
         assert!((-0.2..1.0).contains(&clearance), "{r}");
