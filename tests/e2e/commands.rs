@@ -537,27 +537,24 @@ fn remote_commands_need_the_feature_and_the_default_build_has_no_zenoh() {
         assert_eq!(out.status.code(), Some(2), "{argv:?}: {stderr}");
         assert!(stderr.contains("--features remote"), "{argv:?}: {stderr}");
     }
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let tree = Command::new(cargo)
-        .args([
-            "tree",
-            "-p",
-            "fleet",
-            "-e",
-            "normal,build",
-            "--prefix",
-            "none",
-        ])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    assert!(
-        tree.status.success(),
-        "{}",
-        String::from_utf8_lossy(&tree.stderr)
-    );
-    let tree = String::from_utf8_lossy(&tree.stdout);
-    assert!(tree.lines().count() > 20, "{tree}");
-    let zenoh: Vec<&str> = tree.lines().filter(|l| l.starts_with("zenoh")).collect();
-    assert!(zenoh.is_empty(), "the default build pulls in {zenoh:?}");
+    // What is in the build, read from the binary itself rather than from
+    // `cargo tree` (which needs the registry index): every crate linked
+    // into it leaves its name there, in its symbols and in the line
+    // tables' source paths (`.../iceoryx2-0.10.0/src/...`).
+    let binary = std::fs::read(FLEET).unwrap();
+    let names = |crate_name: &str| {
+        binary
+            .windows(crate_name.len())
+            .filter(|w| *w == crate_name.as_bytes())
+            .count()
+    };
+    // The lookup finds the crates that are linked: were the binary
+    // stripped, it would find no zenoh either, and prove nothing.
+    for linked in ["iceoryx2", "serde_json", "clap_builder"] {
+        assert!(
+            names(linked) > 0,
+            "{FLEET} has no trace of {linked}, which it links: cannot tell what it holds"
+        );
+    }
+    assert_eq!(names("zenoh"), 0, "the default build links zenoh");
 }
