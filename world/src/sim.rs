@@ -10,8 +10,12 @@ use shared::{ObstacleState, Phase, Plan, RobotState, RobotStatus, WorldHeader, N
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum PlanRejection {
     /// A coordinate or objective value is NaN or infinite.
-    #[error("target is not finite")]
+    #[error("a coordinate of the target or a term of the objective is not finite")]
     NotFinite,
+    /// An objective term is below 0: each is a distance or a penalty (and
+    /// g their sum with weights that are not negative), never negative.
+    #[error("a term of the objective is negative")]
+    NegativeTerm,
     /// The target is outside the step disk.
     #[error("target is {distance:.4} m away, the step radius is {step_radius} m")]
     TooFar { distance: f64, step_radius: f64 },
@@ -56,6 +60,11 @@ pub fn check_plan(
         .all(|v| v.is_finite());
     if !finite {
         return Err(PlanRejection::NotFinite);
+    }
+    // The terms go into the trajectory, the objective plot and the replay
+    // as the robot's objective: a planner's word, checked like its target.
+    if [plan.g, plan.g1, plan.g2, plan.g3].iter().any(|v| *v < 0.0) {
+        return Err(PlanRejection::NegativeTerm);
     }
     let distance = (plan.target[0] - robot.position[0]).hypot(plan.target[1] - robot.position[1]);
     // A planner projects onto the disk in floating point; allow its rounding.
@@ -446,6 +455,19 @@ mod tests {
             check_plan(&inf_g, r, 0, 0.146),
             Err(PlanRejection::NotFinite)
         );
+        for term in 0..4 {
+            let mut bad = plan(0, 0, [0.1, 0.0]);
+            *[&mut bad.g, &mut bad.g1, &mut bad.g2, &mut bad.g3][term] = -0.5;
+            assert_eq!(
+                check_plan(&bad, r, 0, 0.146),
+                Err(PlanRejection::NegativeTerm),
+                "term {term}"
+            );
+        }
+        // Zero is in range (no penalty, or a robot on its goal).
+        let mut zero = plan(0, 0, [0.1, 0.0]);
+        (zero.g, zero.g1) = (0.0, -0.0);
+        assert_eq!(check_plan(&zero, r, 0, 0.146), Ok(()));
     }
 
     #[test]
