@@ -22,6 +22,14 @@ pub enum Fault {
     Far,
     /// Answer on our service in another robot's name.
     WrongId,
+    /// Answer for a tick far ahead of the one asked for (never one the
+    /// world could have open by the time the plan arrives).
+    WrongTick,
+    /// Answer with a good target but an infinite g and a NaN g2.
+    NonFiniteTerms,
+    /// Answer with a good target but a negative g3: every term is a
+    /// distance or a penalty, never below 0.
+    NegativeTerm,
     /// Answer this many milliseconds late.
     LateMs(u64),
 }
@@ -43,6 +51,9 @@ impl std::str::FromStr for Fault {
             "nan" => Self::Nan,
             "far" => Self::Far,
             "wrong-id" => Self::WrongId,
+            "wrong-tick" => Self::WrongTick,
+            "non-finite-terms" => Self::NonFiniteTerms,
+            "negative-term" => Self::NegativeTerm,
             "late-ms" => Self::LateMs(number()?),
             _ => return Err(format!("unknown fault {s:?}")),
         })
@@ -58,6 +69,9 @@ impl fmt::Display for Fault {
             Self::Nan => f.write_str("nan"),
             Self::Far => f.write_str("far"),
             Self::WrongId => f.write_str("wrong-id"),
+            Self::WrongTick => f.write_str("wrong-tick"),
+            Self::NonFiniteTerms => f.write_str("non-finite-terms"),
+            Self::NegativeTerm => f.write_str("negative-term"),
             Self::LateMs(ms) => write!(f, "late-ms={ms}"),
         }
     }
@@ -92,10 +106,18 @@ pub fn spoil(fault: Option<Fault>, plan: &mut Plan, position: [f64; 2], step_rad
         Some(Fault::Nan) => plan.target = [f64::NAN, f64::NAN],
         Some(Fault::Far) => plan.target = [position[0] + 10.0 * step_radius, position[1]],
         Some(Fault::WrongId) => plan.robot_id += 1,
+        Some(Fault::WrongTick) => plan.tick += WRONG_TICK_AHEAD,
+        Some(Fault::NonFiniteTerms) => (plan.g, plan.g2) = (f64::INFINITY, f64::NAN),
+        Some(Fault::NegativeTerm) => plan.g3 = -1.0,
         Some(Fault::LateMs(ms)) => std::thread::sleep(Duration::from_millis(ms)),
         _ => {}
     }
 }
+
+/// How far ahead of the asked-for tick a `wrong-tick` plan says it is:
+/// more than any run lasts, so it is wrong for whatever tick is open when
+/// it arrives, however late that is.
+const WRONG_TICK_AHEAD: u64 = 1 << 40;
 
 #[cfg(test)]
 mod tests {
@@ -111,12 +133,44 @@ mod tests {
             ("nan", Fault::Nan),
             ("far", Fault::Far),
             ("wrong-id", Fault::WrongId),
+            ("wrong-tick", Fault::WrongTick),
+            ("non-finite-terms", Fault::NonFiniteTerms),
+            ("negative-term", Fault::NegativeTerm),
         ] {
             assert_eq!(text.parse(), Ok(fault));
             assert_eq!(fault.to_string(), text);
         }
         assert!("crash-at".parse::<Fault>().is_err());
         assert!("explode".parse::<Fault>().is_err());
+    }
+
+    /// Each malformed kind spoils exactly the field it names and leaves
+    /// the rest of a good plan as it was.
+    #[test]
+    fn malformed_plans_spoil_their_field() {
+        let good = Plan {
+            g: 1.0,
+            g1: 2.0,
+            g2: 0.5,
+            g3: 0.25,
+            ..Plan::to(3, 7, [1.0, 2.0])
+        };
+        let spoilt = |fault| {
+            let mut plan = good;
+            spoil(Some(fault), &mut plan, [1.0, 2.0], 0.1);
+            plan
+        };
+        assert_eq!(
+            spoilt(Fault::WrongTick),
+            Plan {
+                tick: 7 + WRONG_TICK_AHEAD,
+                ..good
+            }
+        );
+        let p = spoilt(Fault::NonFiniteTerms);
+        assert!(p.g.is_infinite() && p.g2.is_nan());
+        assert_eq!((p.tick, p.target, p.g1, p.g3), (7, good.target, 2.0, 0.25));
+        assert_eq!(spoilt(Fault::NegativeTerm), Plan { g3: -1.0, ..good });
     }
 
     #[test]

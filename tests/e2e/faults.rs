@@ -169,47 +169,65 @@ fn hanging_planner_costs_one_deadline_per_tick() {
     assert_eq!(r.collisions, 0);
 }
 
+/// Robots 0, 1 and 2 of paper-4 get planners that send malformed plans
+/// of the kinds `faults` names, through the real transport, every tick:
+/// the world rejects every one and counts it against its robot, none of
+/// the three moves, and the other two arrive around them.
+fn malformed_plans_are_rejected_and_counted(test: &str, faults: [&str; 3]) {
+    let dir = tmp();
+    let faults: Vec<String> = faults
+        .iter()
+        .enumerate()
+        .map(|(robot, kind)| format!("{robot}:{kind}"))
+        .collect();
+    let mut args: Vec<&str> = faults
+        .iter()
+        .flat_map(|f| ["--planner-fault", f.as_str()])
+        .collect();
+    args.extend([
+        "--max-ticks",
+        "20",
+        // A tick waits for a good plan from each of the three until
+        // its deadline: short ones keep the test short.
+        "--deadline-ms",
+        "200",
+    ]);
+    let run = run_fleet(test, "paper-4", &args, dir.path());
+    let r = run.report();
+    assert_eq!(r.ticks, 20, "{r:#?}");
+    for (robot, fault) in faults.iter().enumerate() {
+        let mine = &r.per_robot[robot];
+        // No plan of theirs is ever taken, and each is counted: one a tick,
+        // unless a loaded machine made the planner skip a tick now and then.
+        assert_eq!(mine.plans_missing, r.ticks, "{fault}: {r:#?}");
+        assert!(mine.plans_rejected >= r.ticks / 2, "{fault}: {r:#?}");
+        let p = positions_of(&run, robot as u32);
+        assert!(
+            p.iter().all(|q| q.1 == p[0].1 && q.2 == p[0].2),
+            "robot {robot} ({fault}) moved on a rejected plan"
+        );
+    }
+    assert!(arrived(&r, 3) && arrived(&r, 4), "{r:#?}");
+    assert_eq!(r.collisions, 0);
+    assert_eq!(run.status.code(), Some(1), "three robots cannot arrive");
+}
+
 /// NaN targets, targets beyond the step radius, and plans in another
 /// robot's name are all rejected and counted; those robots hold.
 #[test]
 fn garbage_plans_are_rejected_and_counted() {
-    let dir = tmp();
-    let run = run_fleet(
-        "garbage",
-        "paper-4",
-        &[
-            "--planner-fault",
-            "0:nan",
-            "--planner-fault",
-            "1:far",
-            "--planner-fault",
-            "2:wrong-id",
-            "--max-ticks",
-            "20",
-            // A tick waits for a good plan from each of the three until
-            // its deadline: short ones keep the test short.
-            "--deadline-ms",
-            "200",
-        ],
-        dir.path(),
+    malformed_plans_are_rejected_and_counted("garbage", ["nan", "far", "wrong-id"]);
+}
+
+/// Plans with a good target but for another tick, with an infinite g
+/// and a NaN g2, or with a negative g3 (every term is a distance or a
+/// penalty) are all rejected and counted; those robots hold.
+#[test]
+fn plans_with_a_wrong_tick_or_bad_terms_are_rejected_and_counted() {
+    malformed_plans_are_rejected_and_counted(
+        "malformed",
+        ["wrong-tick", "non-finite-terms", "negative-term"],
     );
-    let r = run.report();
-    for robot in 0..3 {
-        let mine = &r.per_robot[robot];
-        // No plan of theirs is ever taken, and each is counted: one a tick,
-        // unless a loaded machine made the planner skip a tick now and then.
-        assert_eq!(mine.plans_missing, r.ticks, "{r:#?}");
-        assert!(mine.plans_rejected >= r.ticks / 2, "{r:#?}");
-    }
-    for robot in 0..3 {
-        let p = positions_of(&run, robot);
-        assert!(
-            p.iter().all(|q| q.1 == p[0].1 && q.2 == p[0].2),
-            "robot {robot} moved on a rejected plan"
-        );
-    }
-    assert!(arrived(&r, 3) && arrived(&r, 4));
-    assert_eq!(r.collisions, 0);
 }
 
 /// A plan that arrives after its tick closed is refused as late.
