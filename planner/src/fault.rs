@@ -32,6 +32,11 @@ pub enum Fault {
     NegativeTerm,
     /// Answer this many milliseconds late.
     LateMs(u64),
+    /// Plan well, but keep, every tick, 256 KiB of memory it has written
+    /// and an open descriptor of a file of its own in /dev/shm under the
+    /// fleet's prefix (which the launcher removes with the fleet's other
+    /// files): a planner that leaks, for `fleet soak`'s growth check.
+    Leak,
 }
 
 impl std::str::FromStr for Fault {
@@ -55,6 +60,7 @@ impl std::str::FromStr for Fault {
             "non-finite-terms" => Self::NonFiniteTerms,
             "negative-term" => Self::NegativeTerm,
             "late-ms" => Self::LateMs(number()?),
+            "leak" => Self::Leak,
             _ => return Err(format!("unknown fault {s:?}")),
         })
     }
@@ -73,6 +79,7 @@ impl fmt::Display for Fault {
             Self::NonFiniteTerms => f.write_str("non-finite-terms"),
             Self::NegativeTerm => f.write_str("negative-term"),
             Self::LateMs(ms) => write!(f, "late-ms={ms}"),
+            Self::Leak => f.write_str("leak"),
         }
     }
 }
@@ -119,6 +126,45 @@ pub fn spoil(fault: Option<Fault>, plan: &mut Plan, position: [f64; 2], step_rad
 /// it arrives, however late that is.
 const WRONG_TICK_AHEAD: u64 = 1 << 40;
 
+/// What a leaking planner has kept so far ([`Fault::Leak`]).
+#[derive(Debug, Default)]
+pub struct Leaks {
+    memory: Vec<Vec<u8>>,
+    files: Vec<std::fs::File>,
+}
+
+/// Memory a leaking planner keeps per tick.
+const LEAK_BYTES: usize = 256 * 1024;
+
+impl Leaks {
+    /// Under `fault` [`Fault::Leak`], keeps this tick's memory, file and
+    /// descriptor; does nothing under any other. The file is
+    /// `/dev/shm/<fleet prefix>leak-<robot>-<tick>`, so that the fleet's
+    /// clean-up finds it.
+    pub fn grow(
+        &mut self,
+        fault: Option<Fault>,
+        fleet: &shared::FleetName,
+        robot: u32,
+        tick: u64,
+    ) -> std::io::Result<()> {
+        if fault != Some(Fault::Leak) {
+            return Ok(());
+        }
+        // Written, not only allocated: untouched pages are not resident.
+        self.memory
+            .push(std::hint::black_box(vec![0xa5; LEAK_BYTES]));
+        let path = format!("/dev/shm/{}leak-{robot}-{tick}", fleet.prefix());
+        self.files.push(std::fs::File::create(path)?);
+        Ok(())
+    }
+
+    /// Bytes of memory kept so far.
+    pub fn bytes(&self) -> usize {
+        self.memory.iter().map(Vec::len).sum()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -136,6 +182,7 @@ mod tests {
             ("wrong-tick", Fault::WrongTick),
             ("non-finite-terms", Fault::NonFiniteTerms),
             ("negative-term", Fault::NegativeTerm),
+            ("leak", Fault::Leak),
         ] {
             assert_eq!(text.parse(), Ok(fault));
             assert_eq!(fault.to_string(), text);
@@ -171,6 +218,32 @@ mod tests {
         assert!(p.g.is_infinite() && p.g2.is_nan());
         assert_eq!((p.tick, p.target, p.g1, p.g3), (7, good.target, 2.0, 0.25));
         assert_eq!(spoilt(Fault::NegativeTerm), Plan { g3: -1.0, ..good });
+        assert_eq!(spoilt(Fault::Leak), good, "a leaking planner plans well");
+    }
+
+    /// A leaking planner keeps what it leaks, a file in /dev/shm under the
+    /// fleet's prefix among it; another fault keeps nothing.
+    #[test]
+    fn a_leak_keeps_memory_files_and_descriptors() {
+        let fleet = shared::FleetName::new(&format!("leak-unit-{}", std::process::id())).unwrap();
+        let mut other = Leaks::default();
+        other.grow(Some(Fault::Hang), &fleet, 0, 1).unwrap();
+        let mut leaks = Leaks::default();
+        for tick in 0..3 {
+            leaks.grow(Some(Fault::Leak), &fleet, 2, tick).unwrap();
+        }
+        let paths: Vec<String> = (0..3)
+            .map(|t| format!("/dev/shm/{}leak-2-{t}", fleet.prefix()))
+            .collect();
+        let found = paths.iter().all(|p| std::path::Path::new(p).is_file());
+        // Removed before anything is asserted: a failure leaves nothing.
+        for p in &paths {
+            let _ = std::fs::remove_file(p);
+        }
+        assert!(found, "{paths:?}");
+        assert_eq!((other.bytes(), other.files.len()), (0, 0));
+        assert_eq!(leaks.bytes(), 3 * LEAK_BYTES);
+        assert_eq!(leaks.files.len(), 3);
     }
 
     #[test]

@@ -98,8 +98,10 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<i32> {
     info!(fleet = %fleet, "planner connected");
 
     let mut planner = Planner {
+        fleet: fleet.clone(),
         robot: args.robot,
         fault: args.fault,
+        leaks: fault::Leaks::default(),
         decider: Decider::default(),
         last_tick: None,
         rejected_states: 0,
@@ -226,8 +228,11 @@ impl Ports {
 
 /// One robot's planner between ticks.
 struct Planner {
+    fleet: FleetName,
     robot: u32,
     fault: Option<Fault>,
+    /// What a leaking planner (a test fixture) has kept.
+    leaks: fault::Leaks,
     decider: Decider,
     last_tick: Option<u64>,
     /// World states not trusted (counts out of range, unknown values).
@@ -324,7 +329,7 @@ impl Planner {
             send_ns: 0,
             compute_ns,
         };
-        let (position, step_radius) = (me.position, header.planner.step_radius);
+        let (position, step_radius, tick) = (me.position, header.planner.step_radius, header.tick);
         // The world may write the next state into this sample's memory
         // once it is released: everything needed is copied out by now.
         drop(sample);
@@ -338,6 +343,9 @@ impl Planner {
             .send()
             .context("cannot send the plan")?;
         let _ = ports.ready.notify_with_custom_event_id(ports.ready_id);
+        self.leaks
+            .grow(self.fault, &self.fleet, self.robot, tick)
+            .context("the leak fault cannot create its file")?;
         Ok(None)
     }
 

@@ -258,6 +258,7 @@ fn gap_measures_each_step_of_a_run_against_the_exact_minimum() {
 /// and every kill was an outage that ended; nothing is left behind.
 #[test]
 fn soak_watches_a_fleet_with_chaos_for_growth() {
+    let _alone = soak_alone();
     let dir = tmp();
     let fleet_name = crate::common::fleet_name("soak");
     let out = dir.path().join("soak");
@@ -318,6 +319,78 @@ fn soak_watches_a_fleet_with_chaos_for_growth() {
 
     let bad = fleet(&["soak", "--minutes", "0"], dir.path());
     assert_eq!(bad.status.code(), Some(2), "{}", text(&bad.stderr));
+}
+
+/// A soak counts every file in /dev/shm, not only its fleet's, and the
+/// leaking soak below makes some: two soaks of this binary never overlap.
+fn soak_alone() -> std::sync::MutexGuard<'static, ()> {
+    static SOAKS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    SOAKS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A soak whose planner leaks fails: robot 0's planner keeps 256 KiB, a
+/// descriptor and a file in /dev/shm every tick (`--planner-fault
+/// 0:leak`), so the real samples of a few seconds' run grow, the verdict
+/// says GREW for its memory and its descriptors, and `fleet soak` exits 1
+/// although the run itself passed. The leaked files go with the fleet's.
+#[test]
+fn soak_finds_a_planner_that_leaks() {
+    let _alone = soak_alone();
+    let dir = tmp();
+    let fleet_name = crate::common::fleet_name("soak-leak");
+    let out = dir.path().join("soak");
+    let args = [
+        "soak",
+        "paper-4",
+        "--minutes",
+        "0.1",
+        "--every-s",
+        "0.5",
+        "--chaos",
+        "0",
+        "--planner-fault",
+        "0:leak",
+        "--fleet",
+        &fleet_name,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let run = fleet(&args, dir.path());
+    let printed = text(&run.stdout);
+    let context = format!("{printed}\n{}", text(&run.stderr));
+    assert_eq!(run.status.code(), Some(1), "{context}");
+    assert!(printed.contains("FAIL  soak of paper-4"), "{context}");
+    let soak: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("soak.json")).unwrap()).unwrap();
+    assert_eq!(soak["passed"], false, "{soak:#}");
+    // The run itself passed: growth alone failed the soak.
+    assert_eq!(soak["run_exit_code"], 0, "{soak:#}");
+    assert_eq!(soak["collisions"], 0, "{soak:#}");
+    let trend = |name: &str| {
+        soak["trends"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["name"] == name)
+            .unwrap_or_else(|| panic!("no trend {name}: {soak:#}"))
+            .clone()
+    };
+    // Its memory and its descriptors are its own; /dev/shm is shared with
+    // every other test running, whose fleets come and go, so its count is
+    // not asserted.
+    for name in ["planner_rss_max_kib", "planner_files_max"] {
+        assert_eq!(trend(name)["grew"], true, "{name}: {soak:#}");
+        let line = printed
+            .lines()
+            .find(|l| l.trim_start().starts_with(name))
+            .unwrap_or_else(|| panic!("no row {name}: {printed}"));
+        assert!(line.ends_with("GREW"), "{line}");
+    }
+    // What was not leaked did not grow.
+    for name in ["world_rss_kib", "world_files", "monitor_files"] {
+        assert_eq!(trend(name)["grew"], false, "{name}: {soak:#}");
+    }
+    crate::common::assert_nothing_left(&fleet_name, &crate::common::pids_of(&out.join("run")));
 }
 
 /// `fleet bench --json`: a row per size with every documented key, a

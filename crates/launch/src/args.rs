@@ -84,7 +84,7 @@ pub struct RunArgs {
     pub restart_after: Option<u64>,
     /// Test fixture: start robot ROBOT's planner misbehaving (ROBOT:FAULT,
     /// FAULT one of crash-at=N, exit-at=N, hang, nan, far, wrong-id,
-    /// wrong-tick, non-finite-terms, negative-term, late-ms=N).
+    /// wrong-tick, non-finite-terms, negative-term, late-ms=N, leak).
     #[arg(long, value_name = "ROBOT:FAULT", hide = true)]
     pub planner_fault: Vec<PlannerFault>,
     /// Write memory.json: the RSS and PSS of every process of the fleet,

@@ -34,4 +34,9 @@ pub struct SoakArgs {
     /// Fleet name (default soak-<pid>).
     #[arg(long)]
     pub fleet: Option<String>,
+    /// Test fixture: `fleet run --planner-fault ROBOT:FAULT` for the run
+    /// (e.g. 0:leak, a planner that leaks memory, descriptors and files
+    /// every tick), so that a test can give the soak real growth to find.
+    #[arg(long, value_name = "ROBOT:FAULT", hide = true)]
+    pub planner_fault: Vec<launch::PlannerFault>,
 }

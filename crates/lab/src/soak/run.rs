@@ -70,6 +70,7 @@ pub fn run(args: SoakArgs) -> anyhow::Result<i32> {
         fleet: Some(fleet.to_string()),
         quiet: true,
         no_plot: true,
+        planner_fault: args.planner_fault.clone(),
         ..RunArgs::new(&scenario)
     };
     println!(

@@ -191,6 +191,7 @@ mod tests {
             every_s: 1.0,
             out: None,
             fleet: None,
+            planner_fault: Vec::new(),
         }
     }
 
