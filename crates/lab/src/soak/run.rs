@@ -99,6 +99,7 @@ pub fn run(args: SoakArgs) -> anyhow::Result<i32> {
     let every = Duration::from_secs_f64(args.every_s);
     let mut samples = Vec::new();
     let mut next = started + every;
+    let mut ended = false;
     let (status, signal) = loop {
         let wait = next.saturating_duration_since(Instant::now());
         if let Some(status) = child.wait_unless_signalled(wait)? {
@@ -108,11 +109,21 @@ pub fn run(args: SoakArgs) -> anyhow::Result<i32> {
             break child.wait_passing_signals(launch::timing::RUN_STOP)?;
         }
         if Instant::now() >= next {
-            let sample = sampler.take(started.elapsed().as_secs_f64());
-            // One whole row per write: a crash leaves whole rows.
-            csv.write_all(sample.csv_row().as_bytes())?;
-            print_progress(&sample, max_ticks);
-            samples.push(sample);
+            // Only the running fleet is sampled: once the run has ended,
+            // its processes are leaving, and samples of that (a second's
+            // worth is several in a short soak) would pull the late median
+            // down and hide growth. A sample during which it ended is
+            // dropped too; it may have seen part of the fleet gone.
+            if !ended {
+                let sample = sampler.take(started.elapsed().as_secs_f64());
+                ended = sampler.run_ended();
+                if !ended {
+                    // One whole row per write: a crash leaves whole rows.
+                    csv.write_all(sample.csv_row().as_bytes())?;
+                    print_progress(&sample, max_ticks);
+                    samples.push(sample);
+                }
+            }
             next += every;
         }
     };

@@ -136,6 +136,21 @@ impl Sampler {
         }
     }
 
+    /// Whether the run is over: report.json says it ended, or the world
+    /// of pids.json is gone. The fleet is being stopped then, its
+    /// processes leaving one by one: what a sample sees is not the run.
+    pub fn run_ended(&self) -> bool {
+        let ended = self
+            .run
+            .report()
+            .is_ok_and(|r| r.outcome != shared::run_dir::Outcome::Running);
+        let world_gone = self
+            .run
+            .pids()
+            .is_ok_and(|p| proc_kib(p.world, "status", "VmRSS:").is_none());
+        ended || world_gone
+    }
+
     pub fn take(&mut self, t_s: f64) -> Sample {
         let mut s = Sample {
             t_s,
@@ -289,6 +304,37 @@ mod tests {
         assert_eq!((second.tick, second.round_trip_p50_us), (6, 100.0));
         assert_eq!(second.round_trip_p99_us, 200.0);
         assert_eq!(second.ticks_per_s, 2.0);
+    }
+
+    /// A run is over once its report says so or its world is gone; before
+    /// pids.json and report.json, and while both say it runs, it is not.
+    #[test]
+    fn a_run_ends_with_its_report_or_its_world() {
+        use shared::run_dir::{Outcome, Pids, Report};
+        let dir = tempfile::tempdir().unwrap();
+        let run = RunDir::new(dir.path().to_path_buf());
+        let sampler = Sampler::new(std::process::id(), run.clone());
+        assert!(!sampler.run_ended(), "nothing written yet");
+        let me = std::process::id();
+        let pids = |world| Pids {
+            world,
+            monitor: me,
+            planners: [(0, me)].into(),
+            link: None,
+        };
+        run.write_pids(&pids(me)).unwrap();
+        let report = |outcome| Report::nothing_seen("s", "f", outcome);
+        run.write_report(&report(Outcome::Running)).unwrap();
+        assert!(!sampler.run_ended(), "a live world, a running report");
+        run.write_report(&report(Outcome::Finished)).unwrap();
+        assert!(sampler.run_ended(), "the report says it finished");
+        run.write_report(&report(Outcome::Running)).unwrap();
+        // A child that has exited and been reaped: its pid is free.
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let gone = child.id();
+        child.wait().unwrap();
+        run.write_pids(&pids(gone)).unwrap();
+        assert!(sampler.run_ended(), "the world is gone");
     }
 
     #[test]
