@@ -254,10 +254,12 @@ fn gap_measures_each_step_of_a_run_against_the_exact_minimum() {
 
 /// `fleet soak`, briefly: robots shuttling in real time with planners
 /// killed throughout. Every sample is a whole row of soak.csv, soak.json
-/// judges each quantity, the run kept moving (every robot turned round)
-/// and every kill was an outage that ended; nothing is left behind.
+/// judges each quantity, nothing of the fleet's own grew, the run kept
+/// moving (every robot turned round) and every kill was an outage that
+/// ended; nothing is left behind.
 #[test]
 fn soak_watches_a_fleet_with_chaos_for_growth() {
+    let _alone = soak_alone();
     let dir = tmp();
     let fleet_name = crate::common::fleet_name("soak");
     let out = dir.path().join("soak");
@@ -277,17 +279,58 @@ fn soak_watches_a_fleet_with_chaos_for_growth() {
     ];
     let run = fleet(&args, dir.path());
     let printed = text(&run.stdout);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{printed}\n{}",
-        text(&run.stderr)
-    );
-    assert!(printed.contains("PASS  soak of crowd-20"), "{printed}");
-    let soak: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("soak.json")).unwrap()).unwrap();
-    assert_eq!(soak["passed"], true, "{soak:#}");
+    let context = format!("{printed}\n{}", text(&run.stderr));
+    let soak: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("soak.json"))
+            .unwrap_or_else(|e| panic!("soak.json: {e}\n{context}")),
+    )
+    .unwrap();
+    assert_eq!(soak["run_exit_code"], 0, "{soak:#}\n{context}");
     assert_eq!(soak["collisions"], 0);
+    // What the fleet's own processes hold, their memory and descriptors,
+    // must not grow. Four quantities are the machine's as much as the
+    // fleet's: PSS divides shared pages (the binaries, libc) among every
+    // process that maps them, the other tests' too; /dev/shm and
+    // /tmp/iceoryx2 hold every fleet's files; and when a killed planner
+    // goes silent the world lists the nodes of every fleet on the machine,
+    // so a large fleet started beside it raises the world's memory once
+    // (docs/guide.md: "Run a soak alone on its machine"). The tests beside
+    // this one start and end fleets all the time: the verdict is PASS
+    // unless one of those four moved, and then FAIL with exit 1 (the soak
+    // is right to say so: it cannot tell).
+    const MACHINE_WIDE: [&str; 4] = [
+        "total_pss_kib",
+        "dev_shm_files",
+        "iceoryx2_files",
+        "world_rss_kib",
+    ];
+    let grew: Vec<&str> = soak["trends"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|t| t["grew"] == true)
+        .map(|t| t["name"].as_str().unwrap())
+        .collect();
+    let own: Vec<&str> = grew
+        .iter()
+        .copied()
+        .filter(|n| !MACHINE_WIDE.contains(n))
+        .collect();
+    assert!(own.is_empty(), "the fleet's own {own:?} grew\n{context}");
+    if !grew.is_empty() {
+        eprintln!("soak: {grew:?} grew with what ran beside it");
+    }
+    let (verdict, code) = if grew.is_empty() {
+        ("PASS", 0)
+    } else {
+        ("FAIL", 1)
+    };
+    assert_eq!(run.status.code(), Some(code), "{context}");
+    assert!(
+        printed.contains(&format!("{verdict}  soak of crowd-20")),
+        "{context}"
+    );
+    assert_eq!(soak["passed"], grew.is_empty(), "{soak:#}");
     assert!(soak["outages"].as_u64().unwrap() >= 3, "{soak:#}");
     assert_eq!(soak["outages_not_back"], 0, "{soak:#}");
     let trends = soak["trends"].as_array().unwrap();
@@ -318,6 +361,77 @@ fn soak_watches_a_fleet_with_chaos_for_growth() {
 
     let bad = fleet(&["soak", "--minutes", "0"], dir.path());
     assert_eq!(bad.status.code(), Some(2), "{}", text(&bad.stderr));
+}
+
+/// A soak counts every file in /dev/shm, not only its fleet's, and the
+/// leaking soak below makes some: two soaks of this binary never overlap.
+fn soak_alone() -> std::sync::MutexGuard<'static, ()> {
+    static SOAKS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    SOAKS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A soak whose planner leaks fails: robot 0's planner keeps 256 KiB, a
+/// descriptor and a file in /dev/shm every tick (`--planner-fault
+/// 0:leak`), so the real samples of a few seconds' run grow, the verdict
+/// says GREW for its memory and its descriptors, and `fleet soak` exits 1
+/// although the run itself passed. The leaked files go with the fleet's.
+/// (That flat quantities are not called grown is the flat soak's test and
+/// the verdict's unit tests: a soak this short has its start-up, which
+/// may take seconds on a loaded machine, in its early samples.)
+#[test]
+fn soak_finds_a_planner_that_leaks() {
+    let _alone = soak_alone();
+    let dir = tmp();
+    let fleet_name = crate::common::fleet_name("soak-leak");
+    let out = dir.path().join("soak");
+    let args = [
+        "soak",
+        "paper-4",
+        "--minutes",
+        "0.1",
+        "--every-s",
+        "0.5",
+        "--chaos",
+        "0",
+        "--planner-fault",
+        "0:leak",
+        "--fleet",
+        &fleet_name,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let run = fleet(&args, dir.path());
+    let printed = text(&run.stdout);
+    let context = format!("{printed}\n{}", text(&run.stderr));
+    assert_eq!(run.status.code(), Some(1), "{context}");
+    assert!(printed.contains("FAIL  soak of paper-4"), "{context}");
+    let soak: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("soak.json")).unwrap()).unwrap();
+    assert_eq!(soak["passed"], false, "{soak:#}");
+    // The run itself passed: growth alone failed the soak.
+    assert_eq!(soak["run_exit_code"], 0, "{soak:#}");
+    assert_eq!(soak["collisions"], 0, "{soak:#}");
+    let trend = |name: &str| {
+        soak["trends"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["name"] == name)
+            .unwrap_or_else(|| panic!("no trend {name}: {soak:#}"))
+            .clone()
+    };
+    // Its memory and its descriptors are its own; /dev/shm is shared with
+    // every other test running, whose fleets come and go, so its count is
+    // not asserted.
+    for name in ["planner_rss_max_kib", "planner_files_max"] {
+        assert_eq!(trend(name)["grew"], true, "{name}: {soak:#}");
+        let line = printed
+            .lines()
+            .find(|l| l.trim_start().starts_with(name))
+            .unwrap_or_else(|| panic!("no row {name}: {printed}"));
+        assert!(line.ends_with("GREW"), "{line}");
+    }
+    crate::common::assert_nothing_left(&fleet_name, &crate::common::pids_of(&out.join("run")));
 }
 
 /// `fleet bench --json`: a row per size with every documented key, a
@@ -435,6 +549,9 @@ fn the_three_roles_started_by_hand_run_a_fleet() {
             "--expect-monitor",
         ],
     );
+    // The world waits for the rest with its services made: the lookup of
+    // what is left finds them (it would pass below if it found nothing).
+    wait_for_fleet_files(&fleet_name);
     let mut monitor = start_role(
         env!("CARGO_BIN_EXE_monitor"),
         &["--fleet", &fleet_name, "--out", out_s],
@@ -466,15 +583,7 @@ fn the_three_roles_started_by_hand_run_a_fleet() {
     assert_whole_ticks(&rows_of(&out), 5);
     // Processes started by hand leave only iceoryx2's management file,
     // which the next `fleet run` of this name clears.
-    let until = Instant::now() + Duration::from_secs(3);
-    while leftovers(&fleet_name).len() > 1 && Instant::now() < until {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert!(
-        leftovers(&fleet_name).len() <= 1,
-        "{:?}",
-        leftovers(&fleet_name)
-    );
+    assert_only_management_file_left(&fleet_name);
     runtime::lifecycle::reset_stale_fleet(&shared::FleetName::new(&fleet_name).unwrap()).unwrap();
     assert_nothing_left(&fleet_name, &pids);
 }
@@ -542,27 +651,24 @@ fn remote_commands_need_the_feature_and_the_default_build_has_no_zenoh() {
         assert_eq!(out.status.code(), Some(2), "{argv:?}: {stderr}");
         assert!(stderr.contains("--features remote"), "{argv:?}: {stderr}");
     }
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let tree = Command::new(cargo)
-        .args([
-            "tree",
-            "-p",
-            "fleet",
-            "-e",
-            "normal,build",
-            "--prefix",
-            "none",
-        ])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    assert!(
-        tree.status.success(),
-        "{}",
-        String::from_utf8_lossy(&tree.stderr)
-    );
-    let tree = String::from_utf8_lossy(&tree.stdout);
-    assert!(tree.lines().count() > 20, "{tree}");
-    let zenoh: Vec<&str> = tree.lines().filter(|l| l.starts_with("zenoh")).collect();
-    assert!(zenoh.is_empty(), "the default build pulls in {zenoh:?}");
+    // What is in the build, read from the binary itself rather than from
+    // `cargo tree` (which needs the registry index): every crate linked
+    // into it leaves its name there, in its symbols and in the line
+    // tables' source paths (`.../iceoryx2-0.10.0/src/...`).
+    let binary = std::fs::read(FLEET).unwrap();
+    let names = |crate_name: &str| {
+        binary
+            .windows(crate_name.len())
+            .filter(|w| *w == crate_name.as_bytes())
+            .count()
+    };
+    // The lookup finds the crates that are linked: were the binary
+    // stripped, it would find no zenoh either, and prove nothing.
+    for linked in ["iceoryx2", "serde_json", "clap_builder"] {
+        assert!(
+            names(linked) > 0,
+            "{FLEET} has no trace of {linked}, which it links: cannot tell what it holds"
+        );
+    }
+    assert_eq!(names("zenoh"), 0, "the default build links zenoh");
 }

@@ -136,7 +136,9 @@ fn resetting_a_fleet_spares_the_fleet_whose_name_it_starts() {
     );
     let pids = long.wait_for_pids();
     long.wait_for_ticks(2);
-    let mut files = leftovers(&long.fleet);
+    // The lookup finds the running fleet's files: equal lists before and
+    // after would prove nothing if both were empty.
+    let mut files = wait_for_fleet_files(&long.fleet);
     files.sort();
     let out = short_dir.path().join("run");
     let mut g = start(
@@ -159,7 +161,7 @@ fn resetting_a_fleet_spares_the_fleet_whose_name_it_starts() {
     after.sort();
     assert_eq!(after, files, "fleet {short} touched {}", long.fleet);
     kill(pids.planners[&3], libc::SIGKILL);
-    std::thread::sleep(Duration::from_millis(500));
+    wait_gone(pids.planners[&3]);
     let mut by_hand = Guard(Some(
         std::process::Command::new(FLEET)
             .args(["planner", "--fleet", &long.fleet, "--robot", "3"])
@@ -240,7 +242,14 @@ fn one_planner_process_per_robot() {
     assert_eq!(process_name(pids.world).as_deref(), Some("world"));
     assert_eq!(process_name(pids.monitor).as_deref(), Some("monitor"));
     let status = guard.wait(Duration::from_secs(60));
-    assert!(status.code().is_some());
+    // Cut at 10 ticks, long before the crowd is across (its first robot
+    // arrives at about tick 34): the run finishes with robots short of
+    // their goals, which `fleet run` reports as a failure, exit 1.
+    let r = report_of(&out, "");
+    assert_eq!(r.outcome, Outcome::Finished, "{r:#?}");
+    assert_eq!(r.ticks, 10, "{r:#?}");
+    assert!(!r.all_arrived, "{r:#?}");
+    assert_eq!(status.code(), Some(runtime::exit::FAILED), "{r:#?}");
     assert_nothing_left(&fleet, &pids_of(&out));
 }
 
