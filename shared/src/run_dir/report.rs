@@ -239,8 +239,8 @@ pub struct Report {
     /// Plans that did not reach the world in time for their tick (the robot
     /// held).
     pub plans_missing: u64,
-    /// Plans the world refused (not finite, beyond the step, the wrong robot or
-    /// tick); the robot held.
+    /// Plans the world refused (not finite, a negative objective term, beyond
+    /// the step, the wrong robot or tick); the robot held.
     pub plans_rejected: u64,
     /// Of the missing plans, those that came after their tick had closed.
     pub plans_late: u64,
