@@ -40,19 +40,49 @@ fn ip(args: &[&str]) -> Result<(), String> {
     }
 }
 
+/// Whether a route of this machine other than the default one covers
+/// `address` (an address of its own, or of a network it reaches directly).
+fn routed(address: &str) -> bool {
+    let out = Command::new("ip")
+        .args([
+            "-o", "route", "show", "table", "all", "to", "match", address,
+        ])
+        .output()
+        .expect("cannot run ip (iproute2)");
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .any(|route| !route.starts_with("default") && !route.contains(" default "))
+}
+
 impl Host {
     fn new() -> Self {
         static NEXT: AtomicU32 = AtomicU32::new(0);
         let n = NEXT.fetch_add(1, Ordering::SeqCst);
         let tag = format!("{}{n}", std::process::id() % 100_000);
-        // A /30 of 10.0.0.0/8 per host, from the pid and the counter, so
-        // parallel tests and test processes do not share addresses.
-        let subnet = (std::process::id() * 8 + n) % (1 << 22);
-        let base = subnet * 4;
-        let addr = |k: u32| {
-            let a = base + k;
-            format!("10.{}.{}.{}", (a >> 16) & 255, (a >> 8) & 255, a & 255)
+        // A /30 of 198.18.0.0/15, the block reserved for testing network
+        // equipment (RFC 2544), which no real network routes: from the pid
+        // and the counter, so parallel tests and test processes do not
+        // share addresses, and skipping any /30 this machine routes already.
+        let mut subnet = (std::process::id() * 8 + n) % (1 << 15);
+        let addr = |subnet: u32, k: u32| {
+            let a = subnet * 4 + k;
+            format!(
+                "198.{}.{}.{}",
+                18 + ((a >> 16) & 1),
+                (a >> 8) & 255,
+                a & 255
+            )
         };
+        let mut tried = 0;
+        while routed(&addr(subnet, 1)) || routed(&addr(subnet, 2)) {
+            tried += 1;
+            assert!(
+                tried < 64,
+                "every /30 tried in 198.18.0.0/15 is in use here"
+            );
+            subnet = (subnet + 1) % (1 << 15);
+        }
+        let addr = |k: u32| addr(subnet, k);
         let host = Self {
             netns: format!("fleet-t{tag}"),
             near: format!("vf{tag}a"),
@@ -156,10 +186,22 @@ fn start_remote_fleet(
     start_named_fleet(fleet, scenario, &args, dir)
 }
 
-/// A loopback endpoint on a port free at this moment.
+/// A loopback endpoint of this test's own: an address of 127.0.0.0/8
+/// (all of which is loopback) from the pid and a counter, which no other
+/// process binds, on a fixed port. Checked free by binding it: a wildcard
+/// listener on that port elsewhere would clash.
 fn loopback_endpoint() -> String {
-    let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    format!("tcp/{}", probe.local_addr().unwrap())
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    let n = std::process::id() * 16 + NEXT.fetch_add(1, Ordering::SeqCst);
+    let address = format!(
+        "127.{}.{}.{}:7557",
+        100 + (n >> 15) % 100,
+        (n >> 7) & 255,
+        (n & 127) * 2 + 1
+    );
+    std::net::TcpListener::bind(&address)
+        .unwrap_or_else(|e| panic!("the test's loopback endpoint {address} is taken: {e}"));
+    format!("tcp/{address}")
 }
 
 /// Waits for the run, then its join (whose output is `<join_log>.stdout`

@@ -542,7 +542,8 @@ fn world_death_ends_planners_and_monitor() {
     let dir = tmp();
     let mut bg = start_fleet("world-dies", "crowd-20", &["--rate", "5"], dir.path());
     let pids = bg.wait_for_pids();
-    std::thread::sleep(Duration::from_millis(800));
+    // It has published ticks, and recorded them.
+    bg.wait_for_ticks(2);
     let mut others: Vec<u32> = pids.planners.values().copied().collect();
     others.push(pids.monitor);
     kill(pids.world, libc::SIGKILL);
@@ -651,7 +652,8 @@ fn launcher_death_leaves_no_orphan() {
     let dir = tmp();
     let mut bg = start_fleet("launcher-dies", "crowd-20", &["--rate", "5"], dir.path());
     bg.wait_for_pids();
-    std::thread::sleep(Duration::from_millis(500));
+    // The fleet runs: every child started and the world ticks.
+    bg.wait_for_ticks(1);
     kill(bg.guard.id(), libc::SIGKILL);
     bg.guard.wait(Duration::from_secs(5));
     wait_all_dead(&pids_of(&bg.out), Duration::from_secs(3));

@@ -371,6 +371,13 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let mut quick = sh("exit 0", &dir.path().join("q")).unwrap();
         let mut slow = sh("exec sleep 30", &dir.path().join("s")).unwrap();
+        // The quick one has ended before the reaping starts, however long
+        // a loaded machine took to run it: only the straggler is killed.
+        let until = Instant::now() + Duration::from_secs(30);
+        while quick.try_wait().unwrap().is_none() {
+            assert!(Instant::now() < until, "sh -c 'exit 0' did not end");
+            std::thread::sleep(POLL);
+        }
         let killed = reap_together([&mut quick, &mut slow], Duration::from_millis(300)).unwrap();
         assert_eq!(killed, 1);
         assert!(quick.try_wait().unwrap().unwrap().success());
