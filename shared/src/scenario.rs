@@ -1039,7 +1039,7 @@ mod tests {
     }
 
     /// A directory given as a scenario is an error that says why (a
-    /// directory named like a built-in does not hide it: tests/validate.rs).
+    /// directory named like a built-in does not hide it: tests/e2e/validate.rs).
     #[test]
     fn a_directory_is_no_scenario() {
         let dir = tempfile::tempdir().unwrap();

@@ -215,9 +215,8 @@ fn the_manual_pages_cover_every_command_and_flag() {
     assert!(stderr.contains("run, scenarios"), "{stderr}");
 }
 
-/// Every relative link in the README and docs/ leads to a file that exists.
-#[test]
-fn every_link_in_the_docs_resolves() {
+/// The README and every Markdown file under docs/.
+fn markdown_files() -> Vec<PathBuf> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let mut files = vec![root.join("README.md")];
     let mut dirs = vec![root.join("docs")];
@@ -231,6 +230,13 @@ fn every_link_in_the_docs_resolves() {
             }
         }
     }
+    files
+}
+
+/// Every relative link in the README and docs/ leads to a file that exists.
+#[test]
+fn every_link_in_the_docs_resolves() {
+    let files = markdown_files();
     let mut broken = Vec::new();
     for file in &files {
         let text = std::fs::read_to_string(file).unwrap();
@@ -247,6 +253,48 @@ fn every_link_in_the_docs_resolves() {
         }
     }
     assert!(broken.is_empty(), "broken links:\n{}", broken.join("\n"));
+}
+
+/// Every `cargo test --test NAME` the docs show names a test target that
+/// exists (`tests/NAME.rs` or `tests/NAME/main.rs`): the end-to-end files
+/// were once binaries of their own, and a command naming one would now
+/// fail. The dated notes are a record, left as they were written.
+#[test]
+fn every_test_target_the_docs_name_exists() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut named = 0;
+    let mut missing = Vec::new();
+    for file in markdown_files() {
+        if file.components().any(|c| c.as_os_str() == "notes") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&file).unwrap();
+        for command in text.split("cargo test").skip(1) {
+            let command = command.split(['`', '\n']).next().unwrap_or("");
+            let mut words = command.split_whitespace();
+            while let Some(word) = words.next() {
+                if word != "--test" {
+                    continue;
+                }
+                let Some(name) = words.next() else { continue };
+                named += 1;
+                let single = root.join("tests").join(format!("{name}.rs"));
+                let folder = root.join("tests").join(name).join("main.rs");
+                if !single.exists() && !folder.exists() {
+                    missing.push(format!("{}: --test {name}", file.display()));
+                }
+            }
+        }
+    }
+    assert!(
+        named > 0,
+        "the docs name no test target: is the search right?"
+    );
+    assert!(
+        missing.is_empty(),
+        "no such test target:\n{}",
+        missing.join("\n")
+    );
 }
 
 /// The guide names every key of a `fleet bench --json` row, the bench's
