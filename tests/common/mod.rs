@@ -479,7 +479,8 @@ pub fn assert_whole_ticks(rows: &[TrajectoryRow], robots: u32) -> u64 {
 
 /// Fails the test, saying why and what to do, when this machine's hard
 /// limit on open files is too low for a fleet of `robots`: a test that
-/// cannot run what it is for must not pass. (`.ci/run` raises the limit.)
+/// cannot run what it is for must not pass. (The fleet raises its soft
+/// limit itself, up to the hard one, which only the machine's owner can.)
 pub fn require_open_files_for(robots: usize) {
     let limits = std::fs::read_to_string("/proc/self/limits").unwrap();
     let hard = soft_and_hard(&limits).1;
