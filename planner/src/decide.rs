@@ -187,7 +187,7 @@ pub struct Decider {
     deadlock: DeadlockBreaker,
     lookahead: Lookahead,
     near: Near,
-    /// `None`: steps are not kept. `Some(step)`: they are (see
+    /// `None`: steps are not recorded. `Some(step)`: they are (see
     /// [`Decider::keep_steps`]), with the last EABC step's problem if the
     /// last decision was one and it has not been taken.
     kept: Option<Option<OwnedStep>>,

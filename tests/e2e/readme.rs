@@ -224,6 +224,24 @@ fn the_demo_prints_what_the_readme_shows() {
     assert_eq!(shown, printed, "{stdout}");
 }
 
+/// The README's two commands are its first two lines of shell, and
+/// `.ci/run` runs the second, the test command, as it is written.
+#[test]
+fn ci_runs_the_readme_test_command() {
+    let commands = commands_of("Two commands");
+    assert_eq!(
+        commands,
+        ["cargo run --release -- run paper-4", "cargo test --workspace"],
+        "{commands:#?}"
+    );
+    let ci = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/.ci/run")).unwrap();
+    assert!(
+        ci.lines().any(|line| line.trim() == commands[1]),
+        ".ci/run does not run `{}`",
+        commands[1]
+    );
+}
+
 /// Every command the README's table names answers `--help`.
 #[test]
 fn every_command_the_readme_names_exists() {
