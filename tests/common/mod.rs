@@ -250,15 +250,6 @@ pub fn run_fleet_with_limits(
     run
 }
 
-/// Waits until process `pid` (not a child of the test) is gone.
-pub fn wait_gone(pid: u32) {
-    let until = Instant::now() + Duration::from_secs(30);
-    while alive(pid) {
-        assert!(Instant::now() < until, "process {pid} did not end");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
 fn alive(pid: u32) -> bool {
     // A zombie is dead for our purposes; its parent reaps it.
     runtime::lifecycle::pid_alive(pid as i32)
@@ -365,14 +356,7 @@ pub fn start_named_fleet(fleet: &str, scenario: &str, extra: &[&str], tmp: &Path
 impl Background {
     /// pids.json once it is there (it is written whole, by a rename).
     pub fn wait_for_pids(&self) -> Pids {
-        let until = Instant::now() + Duration::from_secs(30);
-        loop {
-            if let Ok(pids) = RunDir::new(&self.out).pids() {
-                return pids;
-            }
-            assert!(Instant::now() < until, "no pids.json");
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        wait_for_pids(&self.out, Duration::from_secs(30))
     }
 
     /// Waits until trajectory.csv has rows of tick `ticks`.
@@ -385,14 +369,24 @@ impl Background {
     }
 }
 
+/// pids.json of the run in `out`, once the launcher has written it
+/// (waiting up to `timeout`).
+pub fn wait_for_pids(out: &Path, timeout: Duration) -> Pids {
+    let until = Instant::now() + timeout;
+    loop {
+        if let Ok(pids) = RunDir::new(out).pids() {
+            return pids;
+        }
+        assert!(Instant::now() < until, "no pids.json in {}", out.display());
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 /// Waits until the trajectory.csv in `out` has rows of tick `ticks`: the
 /// world has got that far.
 pub fn wait_for_ticks(out: &Path, ticks: u64) {
     let until = Instant::now() + Duration::from_secs(60);
-    while RunDir::new(out)
-        .trajectory()
-        .map_or(true, |rows| rows.last().is_none_or(|r| r.tick < ticks))
-    {
+    while newest_tick(out).is_none_or(|tick| tick < ticks) {
         assert!(
             Instant::now() < until,
             "the fleet did not reach tick {ticks}"
@@ -401,13 +395,17 @@ pub fn wait_for_ticks(out: &Path, ticks: u64) {
     }
 }
 
-/// The last tick trajectory.csv in `out` has rows of (0 before the first).
-pub fn last_tick(out: &Path) -> u64 {
+/// The last tick trajectory.csv in `out` has rows of, if it has any.
+fn newest_tick(out: &Path) -> Option<u64> {
     RunDir::new(out)
         .trajectory()
         .ok()
         .and_then(|rows| rows.last().map(|r| r.tick))
-        .unwrap_or(0)
+}
+
+/// The last tick trajectory.csv in `out` has rows of (0 before the first).
+pub fn last_tick(out: &Path) -> u64 {
+    newest_tick(out).unwrap_or(0)
 }
 
 /// Waits until process `pid` has its handler for SIGINT and SIGTERM in

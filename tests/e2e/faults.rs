@@ -281,7 +281,7 @@ fn hand_kill_refusal_and_hand_restart() {
     );
 
     kill(pids.planners[&0], libc::SIGKILL);
-    wait_gone(pids.planners[&0]);
+    wait_all_dead(&[pids.planners[&0]], Duration::from_secs(30));
     let stdout = std::fs::File::create(dir.path().join("hand.out")).unwrap();
     let mut by_hand = Guard(Some(
         Command::new(FLEET)

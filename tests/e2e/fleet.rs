@@ -161,7 +161,7 @@ fn resetting_a_fleet_spares_the_fleet_whose_name_it_starts() {
     after.sort();
     assert_eq!(after, files, "fleet {short} touched {}", long.fleet);
     kill(pids.planners[&3], libc::SIGKILL);
-    wait_gone(pids.planners[&3]);
+    wait_all_dead(&[pids.planners[&3]], Duration::from_secs(30));
     let mut by_hand = Guard(Some(
         std::process::Command::new(FLEET)
             .args(["planner", "--fleet", &long.fleet, "--robot", "3"])

@@ -71,7 +71,7 @@ fn outage_case(test: &str, began: Began, ended: Ended, realtime: bool) {
         bg.wait_for_ticks(AT);
         let before = last_tick(&bg.out);
         kill(first, libc::SIGKILL);
-        wait_gone(first);
+        wait_all_dead(&[first], Duration::from_secs(30));
         hand_kill_window = Some((before, last_tick(&bg.out)));
     }
     let mut by_hand = None;

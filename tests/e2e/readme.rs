@@ -57,18 +57,6 @@ fn start(command: &str, dir: &Path, log: &str) -> crate::common::Guard {
     crate::common::Guard(Some(child))
 }
 
-/// pids.json of the run in `out`, once the launcher has written it.
-fn wait_for_pids(out: &Path) -> shared::run_dir::Pids {
-    let until = Instant::now() + Duration::from_secs(60);
-    loop {
-        if let Ok(pids) = shared::run_dir::RunDir::new(out).pids() {
-            return pids;
-        }
-        assert!(Instant::now() < until, "no pids.json in {}", out.display());
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
 fn run(command: &str, dir: &Path) -> std::process::Output {
     Command::new("sh")
         .args(["-c", command])
@@ -101,7 +89,7 @@ fn the_walkthrough_works_as_written() {
 
     // 1. The run, and 2. the live view of it, side by side.
     let mut fleet_run = start(&as_run(&commands[0], &fleet), dir.path(), "run.log");
-    let pids = wait_for_pids(&out);
+    let pids = crate::common::wait_for_pids(&out, Duration::from_secs(60));
     crate::common::wait_for_ticks(&out, 3);
     let mut top = start(&as_run(&commands[1], &fleet), dir.path(), "top.log");
 
@@ -231,7 +219,10 @@ fn ci_runs_the_readme_test_command() {
     let commands = commands_of("Two commands");
     assert_eq!(
         commands,
-        ["cargo run --release -- run paper-4", "cargo test --workspace"],
+        [
+            "cargo run --release -- run paper-4",
+            "cargo test --workspace"
+        ],
         "{commands:#?}"
     );
     let ci = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/.ci/run")).unwrap();
