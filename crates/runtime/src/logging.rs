@@ -1,5 +1,7 @@
 //! Logging through `tracing`, filtered by `RUST_LOG` (default: warnings),
-//! to stderr so stdout stays for results.
+//! to stderr so stdout stays for results. A span that the filter lets
+//! through is logged when it closes, with the time it took
+//! (`RUST_LOG=tick=debug` times each step of the world's tick).
 
 /// Installs the subscriber for a process; `role` names it on every line.
 pub fn init(role: &'static str) {
@@ -10,6 +12,7 @@ pub fn init(role: &'static str) {
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .with_target(false)
+        .with_span_events(tracing_subscriber::fmt::format::FmtSpan::CLOSE)
         .try_init();
     tracing::debug!(role, "logging ready");
 }

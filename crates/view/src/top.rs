@@ -90,15 +90,9 @@ pub fn run(args: TopArgs) -> anyhow::Result<i32> {
 /// how many); the fleet never waits for it. Unprivileged; if the kernel
 /// refuses, top runs as it is.
 fn yield_to_the_fleet() {
-    let param = libc::sched_param { sched_priority: 0 };
-    // SAFETY: sched_setscheduler reads the one sched_param given. Pid 0
-    // is the calling thread, top's only one so far; threads made later
-    // inherit the class.
-    if unsafe { libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) } != 0 {
-        warn!(
-            "cannot lower top's priority: {}",
-            io::Error::last_os_error()
-        );
+    // Top's only thread so far: the threads made later inherit the class.
+    if let Err(e) = runtime::process::enter_idle_class() {
+        warn!("cannot lower top's priority: {e}");
     }
 }
 
