@@ -13,11 +13,16 @@ use runtime::lifecycle::{self, WorldWatch};
 use runtime::signals;
 use shared::clock::monotonic_ns;
 use shared::services::{
-    self, node_names, Access, Ipc, PlanPublisher, WorldStateService, WorldStateSubscriber,
+    self, node_names, Access, Ipc, PlanPublisher, PlanService, WorldStateService,
+    WorldStateSubscriber,
 };
 use shared::{FleetName, Phase, Plan, RobotState, RobotStatus, WorldView};
 use std::time::{Duration, Instant};
 use tracing::{info, info_span, warn};
+
+/// How long a starting planner waits for the world's reaper to remove what
+/// a dead predecessor left, and then for its own removal of it.
+const DEAD_PREDECESSOR_CLEANUP: Duration = Duration::from_secs(2);
 
 /// `planner`: plans for one robot of a running fleet.
 #[derive(Debug, Clone, PartialEq, clap::Args)]
@@ -197,21 +202,12 @@ impl Ports {
             .context("cannot create the plan notifier")?;
         // The publisher comes last: the world takes it as "this planner is
         // ready", so by then the subscriber and listener must exist.
-        // A dead predecessor the world has not cleaned up yet still holds the
-        // one publisher slot: clean once, then try again.
-        let plans = match plan_service.publisher_builder().create() {
-            Ok(p) => p,
-            Err(_) => {
-                node.try_cleanup_dead_nodes();
-                plan_service
-                    .publisher_builder()
-                    .create()
-                    .context(BadInput(format!(
-                        "robot {robot} of fleet {fleet} already has a live planner; \
-                     one robot takes exactly one planner: stop the other one first"
-                    )))?
-            }
-        };
+        let plans = plan_publisher(node, &plan_service).with_context(|| {
+            BadInput(format!(
+                "robot {robot} of fleet {fleet} already has a live planner; \
+                 one robot takes exactly one planner: stop the other one first"
+            ))
+        })?;
         let ready_id = EventId::new(robot as usize);
         // Say hello, so a world waiting for its fleet looks again at once.
         let _ = ready.notify_with_custom_event_id(ready_id);
@@ -224,6 +220,37 @@ impl Ports {
             ready_id,
         }))
     }
+}
+
+/// The robot's plan publisher, in the service's one publisher slot. A dead
+/// predecessor holds the slot until what it left is removed, which the
+/// world's reaper does within a few hundred milliseconds in a fleet of a
+/// thousand (in the idle class): wait for that, then do it here. Removing
+/// it here first would take a scan of every node of the machine at normal
+/// priority, CPU the other planners need mid-tick. A live holder is a
+/// second planner for the robot: an error at once.
+fn plan_publisher(node: &Node<Ipc>, service: &PlanService) -> anyhow::Result<PlanPublisher> {
+    let until = Instant::now() + DEAD_PREDECESSOR_CLEANUP;
+    loop {
+        let err = match service.publisher_builder().create() {
+            Ok(publisher) => return Ok(publisher),
+            Err(e) => e,
+        };
+        let mut holder = None;
+        service.dynamic_config().list_publishers(|d| {
+            holder = d.node_id.pid::<Ipc>().ok().map(|p| p.value());
+            CallbackProgression::Stop
+        });
+        if holder.is_some_and(lifecycle::pid_alive) {
+            return Err(err.into());
+        }
+        if Instant::now() >= until || signals::received().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    node.blocking_cleanup_dead_nodes(DEAD_PREDECESSOR_CLEANUP);
+    Ok(service.publisher_builder().create()?)
 }
 
 /// One robot's planner between ticks.

@@ -149,8 +149,13 @@ fn outage_case(test: &str, began: Began, ended: Ended, realtime: bool) {
             let back = restarted_tick.expect("back");
             assert!(back > detected_tick, "{context}");
             if ended == Ended::Restart {
-                if began == Began::Scheduled {
+                if began == Began::Scheduled && !realtime {
                     assert_eq!(back, AT + 2, "on the world's schedule: {context}");
+                } else if began == Began::Scheduled {
+                    // The launcher starts the successor a tick early, and
+                    // the real-time world does not wait for it: back on
+                    // schedule unless the start took over a tick.
+                    assert!((AT + 2..=AT + 4).contains(&back), "{context}");
                 } else {
                     // A death the world did not cause: two ticks after the
                     // launcher reaps it. In lockstep the world holds each

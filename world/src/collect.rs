@@ -6,10 +6,10 @@ use crate::ports::Ports;
 use crate::sim::{check_plan, AcceptedPlan, PlanRejection, Sim};
 use anyhow::Context;
 use iceoryx2::identifiers::UniquePublisherId;
-use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
+use runtime::lifecycle;
 use shared::clock::monotonic_ns;
-use shared::services::{node_names, Ipc, PlanSubscriber};
+use shared::services::{Ipc, PlanSubscriber};
 use shared::RobotStatus;
 use std::time::Instant;
 use tracing::{debug, warn};
@@ -237,48 +237,35 @@ impl Collector {
     }
 }
 
-/// A planner that missed its deadline may be dead: ask iceoryx2. A dead
-/// planner's robot is marked lost and its stale resources are removed so a
-/// new planner can take the robot's plan service.
-pub fn detect_lost_planners(node: &Node<Ipc>, sim: &mut Sim, ports: &Ports, missing: &[usize]) {
-    let mut dead = Vec::new();
-    let listed = Node::<Ipc>::list(node.config(), |state| {
-        if let NodeState::Dead(view) = state {
-            let robot = view
-                .details()
-                .as_ref()
-                .and_then(|d| node_names::planner_robot(d.name().as_str()));
-            if let Some(robot) = robot {
-                dead.push((robot as usize, view));
-            }
+/// A planner that missed its tick may be dead. Its plan publisher's node
+/// names its process, so telling costs a read of `/proc` per missing plan,
+/// not the scan of every node of the machine that took 67 ms at 512 robots.
+/// A dead planner's robot is marked lost; what the planner left behind is
+/// the [`crate::reaper::Reaper`]'s to remove. True if a planner was found
+/// dead or gone.
+pub fn detect_lost_planners(sim: &mut Sim, ports: &Ports, missing: &[usize]) -> bool {
+    let mut found = false;
+    for &i in missing {
+        if sim.status(i) == RobotStatus::PlannerLost {
+            continue;
         }
-        CallbackProgression::Continue
-    });
-    if let Err(e) = listed {
-        warn!("cannot list the fleet's nodes: {e}");
-    }
-    for (robot, view) in dead {
-        if robot < sim.robot_count() && missing.contains(&robot) {
-            warn!(
-                robot,
+        match ports.planner_pid(i) {
+            // Late, or stopped: not lost.
+            Some(pid) if lifecycle::pid_alive(pid) => continue,
+            Some(_) => warn!(
+                robot = i,
                 tick = sim.tick,
                 "planner process is dead; robot holds until a planner rejoins"
-            );
-            sim.mark_lost(robot);
-        }
-        if let Err(e) = view.try_remove_stale_resources() {
-            warn!(robot, "cannot remove a dead planner's resources yet: {e}");
-        }
-    }
-    // A planner that exited on its own left no dead node but no publisher.
-    for &i in missing {
-        if !ports.has_planner(i) && sim.status(i) != RobotStatus::PlannerLost {
-            warn!(
+            ),
+            // A planner that exited on its own left no publisher.
+            None => warn!(
                 robot = i,
                 tick = sim.tick,
                 "planner is gone; robot holds until a planner rejoins"
-            );
-            sim.mark_lost(i);
+            ),
         }
+        sim.mark_lost(i);
+        found = true;
     }
+    found
 }

@@ -3,11 +3,13 @@
 //!
 //! [`sim`] is the deterministic simulation with no I/O; [`run`] is the loop
 //! around it, over [`ports`] (the fleet's services), [`collect`] (one
-//! tick's plans) and [`schedule`] (kills and restarts on a schedule).
+//! tick's plans), [`schedule`] (kills and restarts on a schedule) and
+//! [`reaper`] (what dead planners left, removed off the tick path).
 
 pub mod collect;
 pub mod kinematics;
 pub mod ports;
+pub mod reaper;
 pub mod run;
 pub mod schedule;
 pub mod sim;

@@ -7,6 +7,7 @@ use anyhow::Context;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
+use runtime::lifecycle;
 use shared::clock::monotonic_ns;
 use shared::scenario::Scenario;
 use shared::services::{
@@ -119,12 +120,34 @@ impl Ports {
         &self.plan_services[robot]
     }
 
-    /// Whether robot `robot`'s plan service has a publisher: a planner.
+    /// Whether robot `robot`'s plan service has a publisher: a planner, or
+    /// a dead one whose resources are not removed yet.
     pub fn has_planner(&self, robot: usize) -> bool {
         self.plan_services[robot]
             .dynamic_config()
             .number_of_publishers()
             > 0
+    }
+
+    /// The pid of the process that publishes robot `robot`'s plans, from
+    /// the publisher's node id: O(1), where the node list reads the files
+    /// of every node of the machine.
+    pub fn planner_pid(&self, robot: usize) -> Option<i32> {
+        let mut pid = None;
+        self.plan_services[robot]
+            .dynamic_config()
+            .list_publishers(|d| {
+                pid = d.node_id.pid::<Ipc>().ok().map(|p| p.value());
+                CallbackProgression::Stop
+            });
+        pid
+    }
+
+    /// Whether robot `robot` has a planner whose process runs. A dead
+    /// planner's publisher stays until the [`crate::reaper::Reaper`] has
+    /// removed it, so a publisher alone does not say.
+    pub fn has_live_planner(&self, robot: usize) -> bool {
+        self.planner_pid(robot).is_some_and(lifecycle::pid_alive)
     }
 
     /// Waits until every planner has a publisher (and the monitor
@@ -211,7 +234,7 @@ impl Ports {
     /// A lost robot whose plan service has a publisher again has a planner.
     pub fn rejoin_planners(&self, sim: &mut Sim) {
         for i in 0..sim.robot_count() {
-            if sim.status(i) == RobotStatus::PlannerLost && self.has_planner(i) {
+            if sim.status(i) == RobotStatus::PlannerLost && self.has_live_planner(i) {
                 info!(robot = i, tick = sim.tick, "a planner rejoined");
                 sim.set_status(i, RobotStatus::Holding);
             }

@@ -5,6 +5,7 @@
 
 use crate::collect::{detect_lost_planners, Closed, Collector};
 use crate::ports::Ports;
+use crate::reaper::Reaper;
 use crate::schedule::FaultSchedule;
 use crate::sim::{AcceptedPlan, Sim};
 use anyhow::Context;
@@ -17,7 +18,7 @@ use shared::world_state::WorldWriter;
 use shared::{FleetName, Phase, RobotStatus};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
-use tracing::{info, warn};
+use tracing::{debug_span, info, warn};
 
 /// How ticks advance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -79,8 +80,8 @@ pub struct WorldArgs {
     #[arg(long = "stop", value_name = "ROBOT@TICK:TICKS")]
     pub stops: Vec<shared::faults::Stop>,
     /// A killed planner is restarted (by the launcher) this many ticks
-    /// later; the world holds that tick until it has joined, at most one
-    /// deadline long, so seeded runs stay reproducible.
+    /// later; in lockstep the world holds that tick until it has joined,
+    /// at most one deadline long, so seeded runs stay reproducible.
     #[arg(long, value_name = "TICKS")]
     pub restart_after: Option<u64>,
     /// Write memory.json into --out: the RSS and PSS of every process of
@@ -182,6 +183,7 @@ impl WorldArgs {
                 Duration::from_millis(self.deadline_ms)
             },
             next_tick_at: Instant::now(),
+            behind: false,
         }
     }
 }
@@ -193,6 +195,8 @@ struct TickClock {
     /// How long a tick waits for its plans (a restarted planner, to join).
     deadline: Duration,
     next_tick_at: Instant,
+    /// The last tick fell behind the schedule: say so once per streak.
+    behind: bool,
 }
 
 impl TickClock {
@@ -201,16 +205,34 @@ impl TickClock {
     /// that schedule (its own work, or the machine, held it up) by more than
     /// half a period gives the tick a whole period from now instead: closing
     /// it early would leave most plans missing, and the world's work on
-    /// missing plans (looking for dead planners) would keep it behind for
-    /// good.
-    fn close_at(&mut self) -> Instant {
+    /// missing plans would keep it behind for good. The first tick of a
+    /// streak behind is a warning, with tick `tick` and how far behind.
+    fn close_at(&mut self, tick: u64) -> Instant {
         let now = Instant::now();
         match self.period {
             Some(period) => {
-                self.next_tick_at += period;
-                if self.next_tick_at < now + period / 2 {
-                    self.next_tick_at = now + period;
+                if tick == 0 {
+                    // The schedule starts once tick 0 is out: its publish
+                    // is the first to touch the shared memory (55 ms at
+                    // 256 robots), which is no slip.
+                    self.next_tick_at = now;
                 }
+                let due = self.next_tick_at;
+                self.next_tick_at += period;
+                let behind = self.next_tick_at < now + period / 2;
+                if behind {
+                    self.next_tick_at = now + period;
+                    if !self.behind {
+                        let late_ms = now.saturating_duration_since(due).as_secs_f64() * 1e3;
+                        warn!(
+                            tick,
+                            late_ms = format_args!("{late_ms:.1}"),
+                            "the world fell behind its real-time schedule by over half a \
+                             period; the tick gets a whole period from now"
+                        );
+                    }
+                }
+                self.behind = behind;
                 self.next_tick_at
             }
             None => now + self.deadline,
@@ -280,6 +302,7 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         services::DeadNodeCleanup::Explicit,
     )?;
     node.try_cleanup_dead_nodes();
+    let reaper = Reaper::start(node.config()).context("cannot start the reaper thread")?;
     let n = scenario.robots.len();
     let Some(ports) = Ports::create(&node, &fleet, &scenario)? else {
         let signal = signals::received().expect("creation stops only for a signal");
@@ -303,13 +326,13 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
     let startup = Duration::from_millis(args.startup_timeout_ms);
     let mut stop = !ports.wait_for_fleet(&waitset, args.expect_monitor, startup)?;
     info!(fleet = %fleet, robots = n, realtime = args.realtime(), "world starts ticking");
-    clock.next_tick_at = Instant::now();
     let mut recorded = None;
     loop {
         stop |= signals::received().is_some();
         if !stop {
             let lockstep = clock.period.is_none();
-            schedule.before_publish(&node, &waitset, &ports, &mut sim, clock.deadline, lockstep);
+            let _span = debug_span!(target: "tick", "faults", tick = sim.tick).entered();
+            schedule.before_publish(&waitset, &ports, &mut sim, clock.deadline, lockstep);
             if let (Some(dir), true) = (&run_dir, args.sample_memory_at == Some(sim.tick)) {
                 // Between ticks: the sample's cost lands in no round trip.
                 dir.write_memory(&MemorySample {
@@ -326,7 +349,10 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         } else {
             Phase::Running
         };
-        let publish_ns = ports.publish(&mut writer, &sim, phase)?;
+        let publish_ns = {
+            let _span = debug_span!(target: "tick", "publish", tick = sim.tick).entered();
+            ports.publish(&mut writer, &sim, phase)?
+        };
         if phase != Phase::Running {
             // A run stopped mid-tick has recorded this tick already.
             if let (Some(t), false) = (trajectory.as_mut(), recorded == Some(sim.tick)) {
@@ -341,14 +367,20 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
                 _ => WorldExit::Finished,
             });
         }
-        let close_at = clock.close_at();
+        let close_at = clock.close_at(sim.tick);
         let realtime = clock.period.is_some();
-        let closed =
-            collector.collect(&waitset, &ready_guard, &ports, &mut sim, close_at, realtime)?;
+        let closed = {
+            let _span = debug_span!(target: "tick", "collect", tick = sim.tick).entered();
+            collector.collect(&waitset, &ready_guard, &ports, &mut sim, close_at, realtime)?
+        };
         stop |= closed == Closed::BySignal;
         if !stop {
-            if !collector.missing().is_empty() {
-                detect_lost_planners(&node, &mut sim, &ports, collector.missing());
+            let lost = {
+                let _span = debug_span!(target: "tick", "detect_lost", tick = sim.tick).entered();
+                detect_lost_planners(&mut sim, &ports, collector.missing())
+            };
+            if lost {
+                reaper.request();
             }
             for i in collector.replaced_planners(&ports, &sim) {
                 warn!(

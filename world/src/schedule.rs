@@ -1,7 +1,8 @@
 //! Fault injection on a schedule: the world SIGKILLs planners just before
 //! the ticks the user named (`--kill ROBOT@TICK`), and with
-//! `--restart-after T` holds tick `TICK + T` until the restarted planner
-//! has joined. It stops planners (`--stop ROBOT@TICK:TICKS`, SIGSTOP) and
+//! `--restart-after T` in lockstep holds tick `TICK + T` until the
+//! restarted planner has joined (in real time the fleet never waits for
+//! it). It stops planners (`--stop ROBOT@TICK:TICKS`, SIGSTOP) and
 //! continues them (SIGCONT) the same way. The world does all of it itself,
 //! so a seeded lockstep run with a fault schedule is reproducible whatever
 //! the scheduling.
@@ -11,9 +12,9 @@ use crate::sim::Sim;
 use iceoryx2::prelude::*;
 use runtime::lifecycle;
 use shared::faults::{Kill, Stop};
-use shared::services::{node_names, Ipc};
+use shared::services::Ipc;
 use std::time::{Duration, Instant};
-use tracing::{info, warn};
+use tracing::{debug_span, info, warn};
 
 /// The kills, restarts and stops of a run.
 #[derive(Debug, PartialEq)]
@@ -83,12 +84,11 @@ impl FaultSchedule {
     }
 
     /// Does what is due before the open tick of `sim` is published: kills,
-    /// continues and stops, then waits (at most `deadline` each) for the
-    /// planners due back. `lockstep` also waits for a continued planner's
-    /// answer to the tick it woke up to (see [`await_stale_answer`]).
+    /// continues and stops. `lockstep` then waits (at most `deadline` each)
+    /// for the planners due back, and for a continued planner's answer to
+    /// the tick it woke up to (see [`await_stale_answer`]).
     pub fn before_publish(
         &mut self,
-        node: &Node<Ipc>,
         waitset: &WaitSet<Ipc>,
         ports: &Ports,
         sim: &mut Sim,
@@ -97,7 +97,7 @@ impl FaultSchedule {
     ) {
         let tick = sim.tick;
         for robot in self.kills_at(tick) {
-            kill_planner(node, sim, robot);
+            kill_planner(ports, sim, robot);
         }
         let continues: Vec<usize> = self.continues_at(tick).collect();
         for robot in continues {
@@ -108,17 +108,22 @@ impl FaultSchedule {
         }
         let stops: Vec<usize> = self.stops_at(tick).collect();
         for robot in stops {
-            self.stop_planner(node, sim, robot);
+            self.stop_planner(ports, sim, robot);
         }
-        for robot in self.rejoins_at(tick) {
-            await_rejoin(waitset, ports, robot, deadline);
+        // A real-time fleet does not wait for a restarted planner's start
+        // (a process to exec, services to open): its robot is taken back
+        // at the first tick its planner is there.
+        if lockstep {
+            for robot in self.rejoins_at(tick) {
+                await_rejoin(waitset, ports, robot, deadline);
+            }
         }
     }
 
     /// SIGSTOPs robot `robot`'s planner and makes sure it has stopped, so
     /// it cannot answer the tick about to be published.
-    fn stop_planner(&mut self, node: &Node<Ipc>, sim: &mut Sim, robot: usize) {
-        let Some(pid) = signal_planner(node, sim, robot, libc::SIGSTOP, "stop") else {
+    fn stop_planner(&mut self, ports: &Ports, sim: &mut Sim, robot: usize) {
+        let Some(pid) = signal_planner(ports, sim, robot, libc::SIGSTOP, "stop") else {
             return;
         };
         self.stopped.push((robot, pid));
@@ -174,8 +179,9 @@ fn await_stale_answer(waitset: &WaitSet<Ipc>, ports: &Ports, robot: usize, deadl
 /// SIGKILLs robot `robot`'s planner before the tick is published, and makes
 /// sure it is dead, so it cannot answer this tick: the outcome does not
 /// depend on how fast the kill lands.
-fn kill_planner(node: &Node<Ipc>, sim: &mut Sim, robot: usize) {
-    let Some(pid) = signal_planner(node, sim, robot, libc::SIGKILL, "kill") else {
+fn kill_planner(ports: &Ports, sim: &mut Sim, robot: usize) {
+    let _span = debug_span!(target: "tick", "kill_planner", robot).entered();
+    let Some(pid) = signal_planner(ports, sim, robot, libc::SIGKILL, "kill") else {
         return;
     };
     sim.mark_killed(robot);
@@ -188,14 +194,11 @@ fn kill_planner(node: &Node<Ipc>, sim: &mut Sim, robot: usize) {
 /// Sends `signal` to robot `robot`'s live planner for a scheduled `fault`
 /// (`kill`, `stop`); its pid, or None (said in a warning) if the robot
 /// has no live planner.
-fn signal_planner(
-    node: &Node<Ipc>,
-    sim: &Sim,
-    robot: usize,
-    signal: i32,
-    fault: &str,
-) -> Option<i32> {
-    let Some(pid) = lifecycle::live_node_pid(node, &node_names::planner(robot as u32)) else {
+fn signal_planner(ports: &Ports, sim: &Sim, robot: usize, signal: i32, fault: &str) -> Option<i32> {
+    let pid = ports
+        .planner_pid(robot)
+        .filter(|&pid| lifecycle::pid_alive(pid));
+    let Some(pid) = pid else {
         warn!(
             robot,
             tick = sim.tick,
@@ -210,7 +213,8 @@ fn signal_planner(
         signal,
         "fault injection: {fault} the planner"
     );
-    // SAFETY: kill(2) with a pid iceoryx2 reported for this fleet's node.
+    // SAFETY: kill(2) with the pid of the process iceoryx2 names as the
+    // publisher of this fleet's robot's plans.
     unsafe { libc::kill(pid, signal) };
     Some(pid)
 }
@@ -218,7 +222,8 @@ fn signal_planner(
 /// Holds the tick until robot `robot`'s restarted planner has a publisher,
 /// at most `deadline` (or until a signal).
 fn await_rejoin(waitset: &WaitSet<Ipc>, ports: &Ports, robot: usize, deadline: Duration) {
-    if !await_planner(waitset, ports, deadline, || ports.has_planner(robot)) {
+    let _span = debug_span!(target: "tick", "await_rejoin", robot).entered();
+    if !await_planner(waitset, ports, deadline, || ports.has_live_planner(robot)) {
         warn!(
             robot,
             "the restarted planner did not join within the deadline"

@@ -22,8 +22,8 @@ impl Restarts {
     }
 
     /// A planner died. A scheduled kill is restarted on the world's schedule
-    /// (the world holds that tick for it); any other death `after` ticks
-    /// from the last tick seen.
+    /// (a lockstep world holds that tick for it); any other death `after`
+    /// ticks from the last tick seen.
     pub fn planner_died(&mut self, robot: usize, latest: Option<u64>) {
         let Some(after) = self.after else { return };
         let tick_now = latest.unwrap_or(0);
