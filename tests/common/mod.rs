@@ -395,12 +395,23 @@ pub fn wait_for_ticks(out: &Path, ticks: u64) {
     }
 }
 
-/// The last tick trajectory.csv in `out` has rows of, if it has any.
+/// The last tick trajectory.csv in `out` has rows of, if it has any. It
+/// reads the file's last few kilobytes only: tests poll this every 20 ms,
+/// and parsing the whole file of a 256-robot run each time took CPU from
+/// the fleet whose late plans the test counts.
 fn newest_tick(out: &Path) -> Option<u64> {
-    RunDir::new(out)
-        .trajectory()
-        .ok()
-        .and_then(|rows| rows.last().map(|r| r.tick))
+    use std::io::{Read, Seek, SeekFrom};
+    let mut file = std::fs::File::open(RunDir::new(out).file(shared::run_dir::TRAJECTORY)).ok()?;
+    let len = file.metadata().ok()?.len();
+    file.seek(SeekFrom::Start(len.saturating_sub(4096))).ok()?;
+    let mut tail = Vec::new();
+    file.read_to_end(&mut tail).ok()?;
+    // Rows are written whole, a tick at a time; the text after the last
+    // newline may be a row still being written.
+    let text = String::from_utf8_lossy(&tail);
+    let whole = &text[..text.rfind('\n')?];
+    let last_row = whole.rsplit('\n').next()?;
+    last_row.split(',').next()?.parse().ok()
 }
 
 /// The last tick trajectory.csv in `out` has rows of (0 before the first).
