@@ -8,7 +8,6 @@ mod common;
 
 use common::*;
 use shared::run_dir::Report;
-use std::process::Command;
 use std::sync::{Mutex, MutexGuard};
 use std::time::Duration;
 
@@ -41,6 +40,15 @@ fn warehouse_1024_arrives_without_a_collision() {
 /// between two ticks) put it more than half a period behind.
 const FAULT_FLEET: [&str; 5] = ["--rate", "10", "--max-ticks", "36", "--no-plot"];
 
+/// The fault fleet's arguments with `faults` added, once this machine is
+/// found to allow the fleet's open files.
+fn fault_fleet<'a>(faults: &[&'a str]) -> Vec<&'a str> {
+    require_open_files_for(256);
+    let mut args = FAULT_FLEET.to_vec();
+    args.extend_from_slice(faults);
+    args
+}
+
 /// What a fault must not do to the rest of the fleet: no plan of a robot
 /// other than `faulted` late or missing on any tick, and the world never
 /// behind its schedule (it says so on stderr when it is).
@@ -65,10 +73,8 @@ fn assert_fault_stayed_with(faulted: &[u32], r: &Report, stderr: &str) {
 #[test]
 fn a_killed_and_restarted_planner_makes_no_other_plan_late() {
     let _alone = one_at_a_time();
-    require_open_files_for(256);
+    let extra = fault_fleet(&["--kill", "3@10", "--kill", "7@20", "--restart-after", "2"]);
     let dir = tempfile::tempdir().expect("temp dir");
-    let mut extra = FAULT_FLEET.to_vec();
-    extra.extend(["--kill", "3@10", "--kill", "7@20", "--restart-after", "2"]);
     let run = run_fleet("death-256-restart", "circle-256", &extra, dir.path());
     let r = run.report();
     assert_fault_stayed_with(&[3, 7], &r, &run.stderr);
@@ -86,21 +92,11 @@ fn a_killed_and_restarted_planner_makes_no_other_plan_late() {
 #[test]
 fn a_killed_planner_and_one_started_by_hand_make_no_other_plan_late() {
     let _alone = one_at_a_time();
-    require_open_files_for(256);
+    let extra = fault_fleet(&["--kill", "3@10"]);
     let dir = tempfile::tempdir().expect("temp dir");
-    let mut extra = FAULT_FLEET.to_vec();
-    extra.extend(["--kill", "3@10"]);
     let mut bg = start_fleet("death-256-hand", "circle-256", &extra, dir.path());
     bg.wait_for_ticks(14);
-    let log = std::fs::File::create(dir.path().join("by-hand.log")).unwrap();
-    let mut by_hand = Guard(Some(
-        Command::new(FLEET)
-            .args(["planner", "--fleet", &bg.fleet, "--robot", "3"])
-            .stdout(log.try_clone().unwrap())
-            .stderr(log)
-            .spawn()
-            .unwrap(),
-    ));
+    let mut by_hand = start_planner_by_hand(&bg.fleet, 3, &dir.path().join("by-hand.log"));
     let by_hand_pid = by_hand.id();
     bg.guard.wait(Duration::from_secs(60));
     let by_hand_status = by_hand.wait(Duration::from_secs(10));

@@ -255,6 +255,21 @@ fn alive(pid: u32) -> bool {
     runtime::lifecycle::pid_alive(pid as i32)
 }
 
+/// Starts `fleet planner --fleet FLEET --robot ROBOT` by hand, its stdout
+/// and stderr into `log`.
+pub fn start_planner_by_hand(fleet: &str, robot: u32, log: &Path) -> Guard {
+    let log = std::fs::File::create(log).unwrap();
+    let robot = robot.to_string();
+    Guard(Some(
+        Command::new(FLEET)
+            .args(["planner", "--fleet", fleet, "--robot", &robot])
+            .stdout(log.try_clone().unwrap())
+            .stderr(log)
+            .spawn()
+            .unwrap(),
+    ))
+}
+
 /// Files of this fleet's iceoryx2 prefix under /dev/shm and /tmp/iceoryx2.
 pub fn leftovers(fleet: &str) -> Vec<PathBuf> {
     runtime::lifecycle::fleet_files(&shared::FleetName::new(fleet).expect("a fleet name"))

@@ -13,7 +13,6 @@
 
 use crate::common::*;
 use shared::run_dir::Outage;
-use std::process::Command;
 use std::time::Duration;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -79,15 +78,11 @@ fn outage_case(test: &str, began: Began, ended: Ended, realtime: bool) {
         // Late enough that the world has noticed the loss, wherever the
         // planner went.
         bg.wait_for_ticks(AT + 4);
-        let log = std::fs::File::create(dir.path().join("by-hand.log")).unwrap();
-        by_hand = Some(Guard(Some(
-            Command::new(FLEET)
-                .args(["planner", "--fleet", &bg.fleet, "--robot", "2"])
-                .stdout(log.try_clone().unwrap())
-                .stderr(log)
-                .spawn()
-                .unwrap(),
-        )));
+        by_hand = Some(start_planner_by_hand(
+            &bg.fleet,
+            2,
+            &dir.path().join("by-hand.log"),
+        ));
     }
     let status = bg.guard.wait(Duration::from_secs(90));
     let mut planner_pids = pids_of(&bg.out);
