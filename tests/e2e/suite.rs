@@ -225,6 +225,89 @@ fn seeds_run_in_parallel_and_are_summarised() {
     assert_eq!(alone[0]["flowtime_ticks"], rows[0]["flowtime_ticks"]);
 }
 
+/// `--family corridor --seeds 3,4`: one scene per seed in each kinematics,
+/// drawn from the seed (the same rows twice: lockstep runs of the same
+/// seed), and each row's scene is the one the family draws for its seed.
+#[test]
+fn a_family_draws_one_scene_per_seed_in_both_kinematics() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str| {
+        let json = dir.path().join(name);
+        let json_s = json.display().to_string();
+        let args = [
+            "suite", "--family", "corridor", "--seeds", "3,4", "--json", &json_s,
+        ];
+        let out = Command::new(FLEET).args(args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{stderr}");
+        let rows: Vec<Value> =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        rows
+    };
+    let rows = run("a.json");
+    let keys: Vec<(String, String, u64)> = rows
+        .iter()
+        .map(|r| {
+            (
+                r["scenario"].as_str().unwrap().to_string(),
+                r["planner"].as_str().unwrap().to_string(),
+                r["seed"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    let mut expected = Vec::new();
+    for seed in [3, 4] {
+        for scenario in ["corridor", "corridor-point"] {
+            for planner in ["eabc", "orca"] {
+                expected.push((scenario.to_string(), planner.to_string(), seed));
+            }
+        }
+    }
+    assert_eq!(keys, expected);
+    for r in &rows {
+        let family = lab::suite::families::Family::Corridor;
+        let point = r["scenario"] == "corridor-point";
+        let seed = r["seed"].as_u64().unwrap();
+        let scene = shared::scenario::Scenario::parse(&family.text(seed, point), "family").unwrap();
+        assert_eq!(
+            r["robots"].as_u64().unwrap(),
+            scene.robots.len() as u64,
+            "{r}"
+        );
+        if r["planner"] == "eabc" {
+            assert_eq!(r["collisions"], 0, "{r}");
+        }
+    }
+    let strip = |rows: &[Value]| -> Vec<Value> {
+        rows.iter()
+            .map(|r| {
+                let mut r = r.clone();
+                r.as_object_mut()
+                    .unwrap()
+                    .retain(|k, _| !k.contains("compute"));
+                r
+            })
+            .collect()
+    };
+    assert_eq!(
+        strip(&rows),
+        strip(&run("b.json")),
+        "a seed draws the same runs"
+    );
+}
+
+/// A family needs seeds: without --seeds it is refused before anything runs.
+#[test]
+fn a_family_without_seeds_exits_2() {
+    let out = Command::new(FLEET)
+        .args(["suite", "--family", "corridor"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--seeds"), "{stderr}");
+}
+
 /// An unknown planner is refused with exit code 2, naming the valid ones.
 #[test]
 fn an_unknown_planner_exits_2_naming_the_valid_ones() {

@@ -1,6 +1,7 @@
 //! `fleet suite`'s arguments.
 
 use crate::suite::catalogue::{planner_name, PLANNERS, SCENARIOS};
+use crate::suite::families::{Family, FAMILIES};
 use crate::suite::setting::Setting;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use shared::scenario::Algorithm;
@@ -13,6 +14,11 @@ fn planner_parser() -> impl TypedValueParser<Value = Algorithm> {
             .find(|a| planner_name(**a) == name)
             .expect("a possible value")
     })
+}
+
+fn family_parser() -> impl TypedValueParser<Value = Family> {
+    PossibleValuesParser::new(FAMILIES.map(Family::name))
+        .map(|name| Family::named(&name).expect("a possible value"))
 }
 
 fn scenario_parser() -> PossibleValuesParser {
@@ -31,6 +37,13 @@ pub struct SuiteArgs {
     /// Run only these scenarios, comma separated (default: all).
     #[arg(long, value_delimiter = ',', value_parser = scenario_parser(), value_name = "NAME,...")]
     pub only: Vec<String>,
+    /// Instead of the benchmark scenarios, scenes drawn from these families
+    /// (comma separated), one per seed of --seeds, each in unicycle and
+    /// point kinematics (rows NAME and NAME-point). The seed draws the scene
+    /// and is the run's seed. Seeds 1-20 are for looking at while tuning;
+    /// 1001-1100 are held out, for reporting.
+    #[arg(long, value_delimiter = ',', value_parser = family_parser(), value_name = "NAME,...", requires = "seeds", conflicts_with = "only")]
+    pub family: Vec<Family>,
     /// Keep each run's directory here, as DIR/<scenario>-<planner>/ (with
     /// --seeds, DIR/<scenario>-<planner>-seed<N>/; default: a temp dir,
     /// removed at the end).

@@ -5,6 +5,7 @@
 
 pub mod args;
 pub mod catalogue;
+pub mod families;
 pub mod figure;
 pub mod row;
 pub mod run;

@@ -4,6 +4,7 @@
 
 use crate::suite::args::SuiteArgs;
 use crate::suite::catalogue::{for_run, planner_name, PLANNERS, SCENARIOS};
+use crate::suite::families::{self, Family};
 use crate::suite::row::{csv, table_header, table_row, Row};
 use crate::suite::setting::Setting;
 use crate::suite::{figure, scenarios, summary};
@@ -41,15 +42,12 @@ fn run_one(job: &Job, settings: &[Setting], dir: &Path, fleet: &str) -> anyhow::
         name,
         planner,
         seed,
+        ..
     } = *job;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let input = dir.join("scenario.toml");
-    let text = SCENARIOS
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map(|(_, t)| *t)
-        .expect("a known scenario");
-    std::fs::write(&input, for_run(name, text, planner, settings)?)
+    let text = job.scenario_text();
+    std::fs::write(&input, for_run(name, &text, planner, settings)?)
         .with_context(|| format!("cannot write {}", input.display()))?;
     let run = RunDir::new(dir.join("run"));
     let log = dir.join("fleet-run.log");
@@ -142,28 +140,43 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
             for_run(name, text, planner, &args.settings)?;
         }
     }
+    for &family in args.family.iter().filter(|_| !args.settings.is_empty()) {
+        let name = families::run_name(family, false);
+        for_run(name, &family.text(1, false), planners[0], &args.settings)?;
+    }
     if !args.quiet && !args.settings.is_empty() {
         let shown: Vec<String> = args.settings.iter().map(Setting::to_string).collect();
         println!("every run with {}", shown.join(", "));
     }
     let only = dedup(&args.only);
-    let selected: Vec<&str> = SCENARIOS
-        .iter()
-        .map(|(n, _)| *n)
-        .filter(|n| only.is_empty() || only.iter().any(|o| o == n))
-        .collect();
+    // A family runs in both kinematics, as `NAME` and `NAME-point`.
+    let selected: Vec<(&str, Option<(Family, bool)>)> = if args.family.is_empty() {
+        SCENARIOS
+            .iter()
+            .map(|(n, _)| (*n, None))
+            .filter(|(n, _)| only.is_empty() || only.iter().any(|o| o == n))
+            .collect()
+    } else {
+        dedup(&args.family)
+            .into_iter()
+            .flat_map(|f| {
+                [false, true].map(|point| (families::run_name(f, point), Some((f, point))))
+            })
+            .collect()
+    };
     let seeds: Vec<Option<u64>> = match &args.seeds {
         Some(list) => list.0.iter().map(|&s| Some(u64::from(s))).collect(),
         None => vec![args.seed],
     };
     let mut jobs_list = Vec::new();
     for &seed in &seeds {
-        for &name in &selected {
+        for &(name, family) in &selected {
             for &planner in &planners {
                 jobs_list.push(Job {
                     seed,
                     name,
                     planner,
+                    family,
                 });
             }
         }
@@ -261,6 +274,24 @@ struct Job<'a> {
     seed: Option<u64>,
     name: &'a str,
     planner: Algorithm,
+    /// A family's scene (point kinematics when true), drawn from `seed`,
+    /// instead of the benchmark file `name`.
+    family: Option<(Family, bool)>,
+}
+
+impl Job<'_> {
+    /// The scenario file the run starts from.
+    fn scenario_text(&self) -> String {
+        match (self.family, self.seed) {
+            (Some((family, point)), Some(seed)) => family.text(seed, point),
+            (Some(_), None) => unreachable!("--family requires --seeds"),
+            (None, _) => SCENARIOS
+                .iter()
+                .find(|(n, _)| *n == self.name)
+                .map(|(_, t)| t.to_string())
+                .expect("a known scenario"),
+        }
+    }
 }
 
 enum JobsEnd {
