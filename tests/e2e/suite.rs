@@ -296,27 +296,30 @@ fn a_family_draws_one_scene_per_seed_in_both_kinematics() {
     );
 }
 
-/// A family needs seeds: without --seeds it is refused before anything runs.
-#[test]
-fn a_family_without_seeds_exits_2() {
+/// Runs `fleet suite ARGS`, which must be refused with exit code 2 before
+/// anything starts; its stderr.
+fn refused(args: &[&str]) -> String {
     let out = Command::new(FLEET)
-        .args(["suite", "--family", "corridor"])
+        .arg("suite")
+        .args(args)
         .output()
         .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     assert_eq!(out.status.code(), Some(2), "{stderr}");
+    stderr
+}
+
+/// A family needs seeds: without --seeds it is refused.
+#[test]
+fn a_family_without_seeds_exits_2() {
+    let stderr = refused(&["--family", "corridor"]);
     assert!(stderr.contains("--seeds"), "{stderr}");
 }
 
 /// An unknown planner is refused with exit code 2, naming the valid ones.
 #[test]
 fn an_unknown_planner_exits_2_naming_the_valid_ones() {
-    let out = Command::new(FLEET)
-        .args(["suite", "--planners", "eabc,rrt"])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let stderr = refused(&["--planners", "eabc,rrt"]);
     assert!(stderr.contains("rrt"), "{stderr}");
     assert!(
         stderr.contains("eabc") && stderr.contains("orca"),
@@ -327,12 +330,7 @@ fn an_unknown_planner_exits_2_naming_the_valid_ones() {
 /// An unknown scenario is refused the same way, listing the suite's.
 #[test]
 fn an_unknown_scenario_exits_2_naming_the_valid_ones() {
-    let out = Command::new(FLEET)
-        .args(["suite", "--only", "circle-9"])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let stderr = refused(&["--only", "circle-9"]);
     assert!(
         stderr.contains("circle-8") && stderr.contains("doorway"),
         "{stderr}"
