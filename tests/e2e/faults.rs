@@ -1002,7 +1002,9 @@ fn twenty_rounds_of_kill_minus_nine() {
         ],
         dir.path(),
     );
-    assert!(g.wait(Duration::from_secs(60)).success());
+    let status = g.wait(Duration::from_secs(60));
+    let stderr = std::fs::read_to_string(dir.path().join("fleet.stderr")).unwrap_or_default();
+    assert!(status.success(), "{status:?}: {stderr}");
     assert_nothing_left(&fleet, &pids_of(&out));
 }
 

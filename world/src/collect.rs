@@ -239,7 +239,8 @@ impl Collector {
 
 /// A planner that missed its tick may be dead. Its plan publisher's node
 /// names its process, so telling costs a read of `/proc` per missing plan,
-/// not the scan of every node of the machine that took 67 ms at 512 robots.
+/// not the scan of every node of the machine that took 80-120 ms at 512
+/// robots.
 /// A dead planner's robot is marked lost; what the planner left behind is
 /// the [`crate::reaper::Reaper`]'s to remove. True if a planner was found
 /// dead or gone.

@@ -1,10 +1,10 @@
 //! What a dead process of the fleet left behind (its node, its ports in
-//! every service it used) is removed on a thread of the world's own, in
-//! the idle scheduling class, never on the tick path. iceoryx2 finds dead
-//! nodes by listing every node of the machine, and removes one by going
-//! through every service: at 512 robots the list took 67 ms and the
-//! removal 65 ms, and done between two ticks they made the next tick's
-//! plans late for the whole fleet.
+//! every service it used) is removed on a thread of the world's own, at a
+//! low priority, never on the tick path. iceoryx2 finds dead nodes by
+//! listing every node of the machine (reading each one's details), and
+//! then removes the dead one from each service it used: at 512 robots
+//! 80-120 ms and 65-90 ms, which between two ticks put the world behind
+//! its schedule.
 //!
 //! Until it is removed, a dead planner's publisher is still counted on its
 //! robot's plan service: the world asks whether the publisher's process
@@ -17,57 +17,99 @@ use iceoryx2::config::Config;
 use iceoryx2::node::{NodeCleanupFailure, NodeView};
 use iceoryx2::prelude::*;
 use shared::services::Ipc;
-use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use tracing::{debug, debug_span, warn};
 
-/// The thread that removes dead nodes' resources when asked.
+/// Removes dead nodes' resources when asked, on a thread that lives only
+/// while there is work. A low-priority thread that sat waiting for the
+/// whole run would be the last of the world to go when the world is
+/// SIGKILLed on a busy machine (a killed process ends once each of its
+/// threads has run), and until then its node counts as alive: in the idle
+/// class, the next run of the fleet name was refused as still running.
 pub struct Reaper {
-    requests: Option<mpsc::Sender<()>>,
+    config: Config,
+    work: Arc<Mutex<Work>>,
     thread: Option<JoinHandle<()>>,
 }
 
+/// The reaper thread's nice value. Not the idle class: a starved reaper
+/// would hold iceoryx2's lock on the dead node it is removing, and a
+/// successor planner waits for that lock (and a SIGKILLed world would not
+/// end before every one of its threads has run).
+const REAPER_NICE: i32 = 10;
+
+/// What the thread has been asked.
+#[derive(Default)]
+struct Work {
+    /// A removal is asked for that has not started.
+    asked: bool,
+    /// The thread runs (and will look at `asked` again before it ends).
+    running: bool,
+}
+
 impl Reaper {
-    /// Starts the thread, for the nodes of `config` (the fleet's prefix).
-    pub fn start(config: &Config) -> std::io::Result<Self> {
-        let (requests, asked) = mpsc::channel();
-        let config = config.clone();
-        let thread = std::thread::Builder::new()
-            .name("reaper".into())
-            .spawn(move || reap_when_asked(&config, &asked))?;
-        Ok(Self {
-            requests: Some(requests),
-            thread: Some(thread),
-        })
+    /// A reaper for the nodes of `config` (the fleet's prefix).
+    pub fn new(config: &Config) -> Self {
+        Self {
+            config: config.clone(),
+            work: Arc::default(),
+            thread: None,
+        }
     }
 
     /// Asks for one removal of every dead node's resources, soon; it does
     /// not wait. Requests made while one removal runs make one more.
-    pub fn request(&self) {
-        if let Some(requests) = &self.requests {
-            let _ = requests.send(());
+    pub fn request(&mut self) {
+        let mut work = self.work.lock().unwrap_or_else(|e| e.into_inner());
+        work.asked = true;
+        if work.running {
+            return;
+        }
+        work.running = true;
+        drop(work);
+        if let Some(done) = self.thread.take() {
+            let _ = done.join();
+        }
+        let (config, work) = (self.config.clone(), Arc::clone(&self.work));
+        let spawned = std::thread::Builder::new()
+            .name("reaper".into())
+            .spawn(move || reap_while_asked(&config, &work));
+        match spawned {
+            Ok(thread) => self.thread = Some(thread),
+            Err(e) => {
+                warn!("cannot start the reaper thread ({e}): removing on the tick path");
+                self.work.lock().unwrap_or_else(|e| e.into_inner()).running = false;
+                remove_dead_nodes(&self.config);
+            }
         }
     }
 }
 
 impl Drop for Reaper {
     /// Lets the thread finish what it was asked (so no dead planner's
-    /// files outlive the world), then joins it.
+    /// files outlive the world).
     fn drop(&mut self) {
-        drop(self.requests.take());
         if let Some(thread) = self.thread.take() {
             let _ = thread.join();
         }
     }
 }
 
-fn reap_when_asked(config: &Config, asked: &mpsc::Receiver<()>) {
-    if let Err(e) = runtime::process::enter_idle_class() {
+fn reap_while_asked(config: &Config, work: &Mutex<Work>) {
+    if let Err(e) = runtime::process::lower_thread_priority(REAPER_NICE) {
         debug!("the reaper runs at normal priority: {e}");
     }
-    while asked.recv().is_ok() {
-        // One removal answers every request made so far.
-        while asked.try_recv().is_ok() {}
+    loop {
+        {
+            let mut w = work.lock().unwrap_or_else(|e| e.into_inner());
+            if !w.asked {
+                w.running = false;
+                return;
+            }
+            // One removal answers every request made so far.
+            w.asked = false;
+        }
         remove_dead_nodes(config);
     }
 }

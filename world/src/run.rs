@@ -302,7 +302,7 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         services::DeadNodeCleanup::Explicit,
     )?;
     node.try_cleanup_dead_nodes();
-    let reaper = Reaper::start(node.config()).context("cannot start the reaper thread")?;
+    let mut reaper = Reaper::new(node.config());
     let n = scenario.robots.len();
     let Some(ports) = Ports::create(&node, &fleet, &scenario)? else {
         let signal = signals::received().expect("creation stops only for a signal");

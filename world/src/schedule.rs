@@ -197,7 +197,7 @@ fn kill_planner(ports: &Ports, sim: &mut Sim, robot: usize) {
 fn signal_planner(ports: &Ports, sim: &Sim, robot: usize, signal: i32, fault: &str) -> Option<i32> {
     let pid = ports
         .planner_pid(robot)
-        .filter(|&pid| lifecycle::pid_alive(pid));
+        .filter(|&pid| lifecycle::pid_alive(pid) && plans_for(pid, robot));
     let Some(pid) = pid else {
         warn!(
             robot,
@@ -217,6 +217,23 @@ fn signal_planner(ports: &Ports, sim: &Sim, robot: usize, signal: i32, fault: &s
     // publisher of this fleet's robot's plans.
     unsafe { libc::kill(pid, signal) };
     Some(pid)
+}
+
+/// Whether process `pid` was started as robot `robot`'s planner: its
+/// arguments hold `--robot ROBOT` (a planner's, whether the launcher or a
+/// user started it). The process that publishes a robot's plans may be
+/// another: a remote robot's come through the link to its host, which a
+/// fault meant for a planner must not hit.
+fn plans_for(pid: i32, robot: usize) -> bool {
+    let Ok(cmdline) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
+        return false;
+    };
+    let args: Vec<&[u8]> = cmdline.split(|&b| b == 0).collect();
+    let (robot, joined) = (robot.to_string(), format!("--robot={robot}"));
+    args.contains(&joined.as_bytes())
+        || args
+            .windows(2)
+            .any(|w| w[0] == b"--robot" && w[1] == robot.as_bytes())
 }
 
 /// Holds the tick until robot `robot`'s restarted planner has a publisher,
@@ -260,6 +277,30 @@ fn await_planner(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A process is robot 3's planner by its `--robot 3` (either form),
+    /// not robot 4's; a process without one (this test) is nobody's.
+    #[test]
+    fn a_planner_is_told_by_its_robot_argument() {
+        for args in [["--robot", "3"].as_slice(), ["--robot=3"].as_slice()] {
+            let mut child = std::process::Command::new("sh")
+                .args(["-c", "sleep 5", "planner"])
+                .args(args)
+                .spawn()
+                .unwrap();
+            let pid = child.id() as i32;
+            // The cmdline is there once sh has been exec'ed.
+            let until = Instant::now() + Duration::from_secs(5);
+            while !plans_for(pid, 3) && Instant::now() < until {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            assert!(plans_for(pid, 3), "{args:?}");
+            assert!(!plans_for(pid, 4), "{args:?}");
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+        assert!(!plans_for(std::process::id() as i32, 3));
+    }
 
     #[test]
     fn kills_and_rejoins_fall_on_their_ticks() {
