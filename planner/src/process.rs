@@ -225,7 +225,7 @@ impl Ports {
 /// The robot's plan publisher, in the service's one publisher slot. A dead
 /// predecessor holds the slot until what it left is removed, which the
 /// world's reaper does within a few hundred milliseconds in a fleet of a
-/// thousand (at a low priority): wait for that, then do it here. Removing
+/// thousand (in the idle class): wait for that, then do it here. Removing
 /// it here first would take a scan of every node of the machine at normal
 /// priority, CPU the other planners need mid-tick. A live holder is a
 /// second planner for the robot: an error at once.

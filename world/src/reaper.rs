@@ -1,6 +1,6 @@
 //! What a dead process of the fleet left behind (its node, its ports in
-//! every service it used) is removed on a thread of the world's own, at a
-//! low priority, never on the tick path. iceoryx2 finds dead nodes by
+//! every service it used) is removed on a thread of the world's own, in
+//! the idle scheduling class, never on the tick path. iceoryx2 finds dead nodes by
 //! listing every node of the machine (reading each one's details), and
 //! then removes the dead one from each service it used: at 512 robots
 //! 80-120 ms and 65-90 ms, which between two ticks put the world behind
@@ -22,22 +22,16 @@ use std::thread::JoinHandle;
 use tracing::{debug, debug_span, warn};
 
 /// Removes dead nodes' resources when asked, on a thread that lives only
-/// while there is work. A low-priority thread that sat waiting for the
-/// whole run would be the last of the world to go when the world is
-/// SIGKILLed on a busy machine (a killed process ends once each of its
-/// threads has run), and until then its node counts as alive: in the idle
-/// class, the next run of the fleet name was refused as still running.
+/// while there is work. An idle-class thread that sat waiting for the
+/// whole run was the last of the world to go when the world was SIGKILLed
+/// on a busy machine (a killed process ends once each of its threads has
+/// run), and until then its node counted as alive: the next run of the
+/// fleet name was refused as still running.
 pub struct Reaper {
     config: Config,
     work: Arc<Mutex<Work>>,
     thread: Option<JoinHandle<()>>,
 }
-
-/// The reaper thread's nice value. Not the idle class: a starved reaper
-/// would hold iceoryx2's lock on the dead node it is removing, and a
-/// successor planner waits for that lock (and a SIGKILLed world would not
-/// end before every one of its threads has run).
-const REAPER_NICE: i32 = 10;
 
 /// What the thread has been asked.
 #[derive(Default)]
@@ -97,7 +91,12 @@ impl Drop for Reaper {
 }
 
 fn reap_while_asked(config: &Config, work: &Mutex<Work>) {
-    if let Err(e) = runtime::process::lower_thread_priority(REAPER_NICE) {
+    // The idle class: at nice 10 or 19 the removal's 200-450 ms at 512
+    // robots took enough from the world's own thread to add 8-20 ms to a
+    // tick's round trip; in the idle class, 0-5 ms. On a machine with no
+    // idle time it waits; a successor planner waits for it, at most
+    // `planner`'s 2 s, then removes the dead node itself.
+    if let Err(e) = runtime::process::enter_idle_class() {
         debug!("the reaper runs at normal priority: {e}");
     }
     loop {

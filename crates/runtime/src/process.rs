@@ -8,21 +8,6 @@ pub fn init(role: &'static str) {
     shared::services::quiet_iceoryx2_logs();
 }
 
-/// Lowers the calling thread's priority to nice `nice` (up to 19): it
-/// takes a small share of a busy CPU, and all of an idle one. For work
-/// that must not delay the fleet but must not starve either, as a thread
-/// in the idle class can while it holds something another process waits
-/// for.
-pub fn lower_thread_priority(nice: i32) -> std::io::Result<()> {
-    // SAFETY: gettid has no arguments; setpriority with PRIO_PROCESS and a
-    // thread id sets that one thread's nice value on Linux.
-    let tid = unsafe { libc::syscall(libc::SYS_gettid) } as libc::id_t;
-    if unsafe { libc::setpriority(libc::PRIO_PROCESS, tid, nice) } != 0 {
-        return Err(std::io::Error::last_os_error());
-    }
-    Ok(())
-}
-
 /// Puts the calling thread in SCHED_IDLE: a CPU runs it only when nothing
 /// else wants that CPU, so work that must not delay the fleet (a live
 /// view, clean-up after a dead process) waits for idle time instead of
