@@ -1,10 +1,10 @@
 //! What a dead process of the fleet left behind (its node, its ports in
 //! every service it used) is removed on a thread of the world's own, in
-//! the idle scheduling class, never on the tick path. iceoryx2 finds dead nodes by
-//! listing every node of the machine (reading each one's details), and
-//! then removes the dead one from each service it used: at 512 robots
-//! 80-120 ms and 65-90 ms, which between two ticks put the world behind
-//! its schedule.
+//! the idle scheduling class, never on the tick path. iceoryx2 finds dead
+//! nodes by listing every node of the machine (reading each one's
+//! details), and then removes the dead one from each service it used: at
+//! 512 robots 80-120 ms and 65-90 ms, which between two ticks put the
+//! world behind its schedule.
 //!
 //! Until it is removed, a dead planner's publisher is still counted on its
 //! robot's plan service: the world asks whether the publisher's process
