@@ -236,12 +236,7 @@ fn plan_publisher(node: &Node<Ipc>, service: &PlanService) -> anyhow::Result<Pla
             Ok(publisher) => return Ok(publisher),
             Err(e) => e,
         };
-        let mut holder = None;
-        service.dynamic_config().list_publishers(|d| {
-            holder = d.node_id.pid::<Ipc>().ok().map(|p| p.value());
-            CallbackProgression::Stop
-        });
-        if holder.is_some_and(lifecycle::pid_alive) {
+        if lifecycle::publisher_pid(service).is_some_and(lifecycle::pid_alive) {
             return Err(err.into());
         }
         if Instant::now() >= until || signals::received().is_some() {

@@ -291,8 +291,8 @@ fn soak_watches_a_fleet_with_chaos_for_growth() {
     // must not grow. Four quantities are the machine's as much as the
     // fleet's: PSS divides shared pages (the binaries, libc) among every
     // process that maps them, the other tests' too; /dev/shm and
-    // /tmp/iceoryx2 hold every fleet's files; and when a killed planner
-    // goes silent the world lists the nodes of every fleet on the machine,
+    // /tmp/iceoryx2 hold every fleet's files; and after a planner's death
+    // the world's reaper lists the nodes of every fleet on the machine,
     // so a large fleet started beside it raises the world's memory once
     // (docs/guide.md: "Run a soak alone on its machine"). The tests beside
     // this one start and end fleets all the time: the verdict is PASS

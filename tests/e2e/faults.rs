@@ -282,14 +282,7 @@ fn hand_kill_refusal_and_hand_restart() {
 
     kill(pids.planners[&0], libc::SIGKILL);
     wait_all_dead(&[pids.planners[&0]], Duration::from_secs(30));
-    let stdout = std::fs::File::create(dir.path().join("hand.out")).unwrap();
-    let mut by_hand = Guard(Some(
-        Command::new(FLEET)
-            .args(["planner", "--fleet", &bg.fleet, "--robot", "0"])
-            .stdout(stdout)
-            .spawn()
-            .unwrap(),
-    ));
+    let mut by_hand = start_planner_by_hand(&bg.fleet, 0, &dir.path().join("hand.log"));
     let status = bg.guard.wait(Duration::from_secs(60));
     let by_hand_status = by_hand.wait(Duration::from_secs(5));
     let r = bg.report();

@@ -162,13 +162,7 @@ fn resetting_a_fleet_spares_the_fleet_whose_name_it_starts() {
     assert_eq!(after, files, "fleet {short} touched {}", long.fleet);
     kill(pids.planners[&3], libc::SIGKILL);
     wait_all_dead(&[pids.planners[&3]], Duration::from_secs(30));
-    let mut by_hand = Guard(Some(
-        std::process::Command::new(FLEET)
-            .args(["planner", "--fleet", &long.fleet, "--robot", "3"])
-            .stdout(std::process::Stdio::null())
-            .spawn()
-            .unwrap(),
-    ));
+    let mut by_hand = start_planner_by_hand(&long.fleet, 3, &long_dir.path().join("by-hand.log"));
     let mut long = long;
     let status = long.guard.wait(Duration::from_secs(60));
     assert!(

@@ -129,18 +129,9 @@ impl Ports {
             > 0
     }
 
-    /// The pid of the process that publishes robot `robot`'s plans, from
-    /// the publisher's node id: O(1), where the node list reads the files
-    /// of every node of the machine.
+    /// The pid of the process that publishes robot `robot`'s plans.
     pub fn planner_pid(&self, robot: usize) -> Option<i32> {
-        let mut pid = None;
-        self.plan_services[robot]
-            .dynamic_config()
-            .list_publishers(|d| {
-                pid = d.node_id.pid::<Ipc>().ok().map(|p| p.value());
-                CallbackProgression::Stop
-            });
-        pid
+        lifecycle::publisher_pid(&self.plan_services[robot])
     }
 
     /// Whether robot `robot` has a planner whose process runs. A dead

@@ -197,7 +197,7 @@ fn kill_planner(ports: &Ports, sim: &mut Sim, robot: usize) {
 fn signal_planner(ports: &Ports, sim: &Sim, robot: usize, signal: i32, fault: &str) -> Option<i32> {
     let pid = ports
         .planner_pid(robot)
-        .filter(|&pid| lifecycle::pid_alive(pid) && plans_for(pid, robot));
+        .filter(|&pid| plans_for(pid, robot));
     let Some(pid) = pid else {
         warn!(
             robot,
@@ -219,9 +219,10 @@ fn signal_planner(ports: &Ports, sim: &Sim, robot: usize, signal: i32, fault: &s
     Some(pid)
 }
 
-/// Whether process `pid` was started as robot `robot`'s planner: its
+/// Whether process `pid` runs, started as robot `robot`'s planner: its
 /// arguments hold `--robot ROBOT` (a planner's, whether the launcher or a
-/// user started it). The process that publishes a robot's plans may be
+/// user started it). A dead process has none: a zombie's cmdline is empty,
+/// a reaped one's is not there. The process that publishes a robot's plans may be
 /// another: a remote robot's come through the link to its host, which a
 /// fault meant for a planner must not hit.
 fn plans_for(pid: i32, robot: usize) -> bool {

@@ -308,6 +308,24 @@ pub fn live_node_pid(node: &Node<Ipc>, name: &str) -> Option<i32> {
     pid
 }
 
+/// The pid of the process that publishes on `service` (its first
+/// publisher), from the publisher's node id: O(1), where the node list
+/// reads the files of every node of the machine. None without a publisher.
+pub fn publisher_pid<Payload, Header>(
+    service: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, Payload, Header>,
+) -> Option<i32>
+where
+    Payload: IceoryxSend + std::fmt::Debug + ?Sized,
+    Header: std::fmt::Debug + ZeroCopySend,
+{
+    let mut pid = None;
+    service.dynamic_config().list_publishers(|d| {
+        pid = d.node_id.pid::<Ipc>().ok().map(|p| p.value());
+        CallbackProgression::Stop
+    });
+    pid
+}
+
 /// A `/proc/PID/<file>` field in kB (`VmRSS:` of `status`, `Pss:` of
 /// `smaps_rollup`).
 pub fn proc_kib(pid: u32, file: &str, field: &str) -> Option<u64> {
@@ -386,10 +404,7 @@ impl<'a> WorldWatch<'a> {
     }
 
     fn find_pid(&mut self) {
-        self.service.dynamic_config().list_publishers(|d| {
-            self.pid = d.node_id.pid::<Ipc>().ok().map(|p| p.value());
-            CallbackProgression::Stop
-        });
+        self.pid = publisher_pid(self.service);
     }
 
     /// False once the world process has gone. Without a publisher pid

@@ -147,7 +147,7 @@ impl Sampler {
         let world_gone = self
             .run
             .pids()
-            .is_ok_and(|p| proc_kib(p.world, "status", "VmRSS:").is_none());
+            .is_ok_and(|p| !runtime::lifecycle::pid_alive(p.world as i32));
         ended || world_gone
     }
 

@@ -74,12 +74,18 @@ impl Family {
             Self::Random => random(&mut rng, seed),
             Self::Circle => circle(&mut rng, seed),
         };
-        d.scenario.name = run_name(self, point).to_string();
+        d.scenario.name = self.name().to_string();
         if point {
             d = d.with_point_kinematics();
-            d.scenario.name = run_name(self, true).to_string();
         }
         d
+    }
+
+    /// The name of its runs in rows: `corridor`, and `corridor-point` for
+    /// point kinematics (as [`Draft::with_point_kinematics`] names them).
+    pub fn run_name(self, point: bool) -> String {
+        let suffix = if point { "-point" } else { "" };
+        format!("{}{suffix}", self.name())
     }
 
     /// The scenario file of [`Family::scene`].
@@ -90,31 +96,6 @@ impl Family {
         );
         self.scene(seed, point)
             .text_by("# Drawn by crates/lab/src/suite/families.rs.\n", &note)
-    }
-}
-
-/// The name of a family's runs in rows: `corridor`, `corridor-point`.
-pub fn run_name(family: Family, point: bool) -> &'static str {
-    const UNICYCLE: [&str; 6] = [
-        "formation",
-        "corridor",
-        "bottleneck",
-        "crossing",
-        "random",
-        "circle",
-    ];
-    const POINT: [&str; 6] = [
-        "formation-point",
-        "corridor-point",
-        "bottleneck-point",
-        "crossing-point",
-        "random-point",
-        "circle-point",
-    ];
-    if point {
-        POINT[family as usize]
-    } else {
-        UNICYCLE[family as usize]
     }
 }
 
@@ -481,7 +462,7 @@ mod tests {
                     assert_eq!(text, family.text(seed, point), "{family:?} {seed}");
                     let s = Scenario::parse(&text, "family")
                         .unwrap_or_else(|e| panic!("{family:?} seed {seed}: {e}\n{text}"));
-                    assert_eq!(s.name, run_name(family, point));
+                    assert_eq!(s.name, family.run_name(point));
                     assert_eq!(s.seed, seed);
                     let kinematics = if point {
                         Kinematics::Point

@@ -4,7 +4,7 @@
 
 use crate::suite::args::SuiteArgs;
 use crate::suite::catalogue::{for_run, planner_name, PLANNERS, SCENARIOS};
-use crate::suite::families::{self, Family};
+use crate::suite::families::Family;
 use crate::suite::row::{csv, table_header, table_row, Row};
 use crate::suite::setting::Setting;
 use crate::suite::{figure, scenarios, summary};
@@ -141,8 +141,8 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
         }
     }
     for &family in args.family.iter().filter(|_| !args.settings.is_empty()) {
-        let name = families::run_name(family, false);
-        for_run(name, &family.text(1, false), planners[0], &args.settings)?;
+        let name = family.run_name(false);
+        for_run(&name, &family.text(1, false), planners[0], &args.settings)?;
     }
     if !args.quiet && !args.settings.is_empty() {
         let shown: Vec<String> = args.settings.iter().map(Setting::to_string).collect();
@@ -150,18 +150,16 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
     }
     let only = dedup(&args.only);
     // A family runs in both kinematics, as `NAME` and `NAME-point`.
-    let selected: Vec<(&str, Option<(Family, bool)>)> = if args.family.is_empty() {
+    let selected: Vec<(String, Option<(Family, bool)>)> = if args.family.is_empty() {
         SCENARIOS
             .iter()
-            .map(|(n, _)| (*n, None))
+            .map(|(n, _)| (n.to_string(), None))
             .filter(|(n, _)| only.is_empty() || only.iter().any(|o| o == n))
             .collect()
     } else {
         dedup(&args.family)
             .into_iter()
-            .flat_map(|f| {
-                [false, true].map(|point| (families::run_name(f, point), Some((f, point))))
-            })
+            .flat_map(|f| [false, true].map(|point| (f.run_name(point), Some((f, point)))))
             .collect()
     };
     let seeds: Vec<Option<u64>> = match &args.seeds {
@@ -170,13 +168,13 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
     };
     let mut jobs_list = Vec::new();
     for &seed in &seeds {
-        for &(name, family) in &selected {
+        for (name, family) in &selected {
             for &planner in &planners {
                 jobs_list.push(Job {
                     seed,
                     name,
                     planner,
-                    family,
+                    family: *family,
                 });
             }
         }
