@@ -19,6 +19,7 @@ use crate::step::OwnedStep;
 use crate::{plan_step, EabcParams, StepRequest};
 use nalgebra::Vector2;
 use shared::grid::GridError;
+use shared::scenario::DeadlockRule;
 use shared::seed::step_seed;
 use shared::{
     ObstacleState, PlannerAlgorithm, PlannerSettings, RobotState, RobotStatus, SafetyLayer,
@@ -320,6 +321,7 @@ impl Decider {
             let bodies = me.radius + other.radius + s.safety_margin;
             safety::robot_reach(r, bodies, my_speed, other.velocity.norm(), s.dt)
         };
+        let goal_course = DeadlockParams::from(s).on(DeadlockRule::GoalCourse);
         self.robot_bodies.clear();
         self.obstacle_bodies.clear();
         self.moving_robots.clear();
@@ -364,8 +366,9 @@ impl Decider {
             if o.status == RobotStatus::PlannerLost as u32 {
                 self.moving_robots.push(deadlock::lost(body));
             } else {
-                self.moving_robots
-                    .extend(deadlock::courses(body, vector(o.goal), r, s.dt));
+                let courses = deadlock::courses(body, vector(o.goal), r, s.dt);
+                let kept = if goal_course { 2 } else { 1 };
+                self.moving_robots.extend_from_slice(&courses[..kept]);
             }
         }
         SafeRegion::new(&SafetyInputs {
@@ -394,6 +397,7 @@ impl Decider {
         let s = snapshot.settings;
         let goal = vector(me.goal);
         let position = vector(me.position);
+        let params = DeadlockParams::from(s);
         let sub_goal = self.deadlock.goal(&DeadlockInputs {
             tick: snapshot.tick,
             position,
@@ -406,10 +410,10 @@ impl Decider {
             robots: &self.moving_robots,
             bodies: &self.side_bodies,
             region,
-            params: DeadlockParams::from(s),
+            params,
         });
         let detour = sub_goal != goal;
-        let sub_goal = if detour {
+        let sub_goal = if detour || !params.on(DeadlockRule::Lookahead) {
             sub_goal
         } else {
             let standing = near

@@ -286,6 +286,95 @@ pub struct DeadlockConfig {
     /// Step radii farther from its goal by which a crossing robot stands
     /// on; within that, both robots give way.
     pub priority_steps: f64,
+    /// Rules turned off, e.g. `off = ["give_way"]` (`fleet suite
+    /// --ablation` measures each one's worth this way).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub off: Vec<DeadlockRule>,
+}
+
+/// One of deadlock breaking's rules, or a part of one, that
+/// `[planner.deadlock] off` can turn off (`planner/src/deadlock/` says what
+/// each does).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum DeadlockRule {
+    /// Stalled robots detour at all (rules 1 and 3 to 5).
+    Detour,
+    /// A detour ends early when the straight way opens.
+    WayOpen,
+    /// A detour ends early when it stalls in turn.
+    DetourStall,
+    /// A robot near its goal heads straight for it (rule 2).
+    FinishStraight,
+    /// A wedged robot backs away (rule 3).
+    BackAway,
+    /// A detour after one that ended pinned takes the other side (rule 4).
+    OtherSide,
+    /// A detour after one that did not help lasts longer.
+    Backoff,
+    /// A detour's side is the one with fewer bodies ahead (rule 5).
+    DetourSide,
+    /// A robot in conflict ahead gives way (rule 6).
+    GiveWay,
+    /// Of two crossing robots, the one with farther to go stands on.
+    StandOn,
+    /// A moving obstacle barring one of two robots decides who stands on.
+    Barred,
+    /// Giving way to one crossing from the left passes behind it.
+    PassBehind,
+    /// Giving way turns further while still in the other's way.
+    TurnFurther,
+    /// Conflicts are judged on where the other heads, not only its velocity.
+    GoalCourse,
+    /// A plain way home aims past the standing obstacles ahead.
+    Lookahead,
+}
+
+impl DeadlockRule {
+    /// Every rule, in the order `fleet suite --ablation` reports them.
+    pub const ALL: [Self; 15] = [
+        Self::Detour,
+        Self::WayOpen,
+        Self::DetourStall,
+        Self::FinishStraight,
+        Self::BackAway,
+        Self::OtherSide,
+        Self::Backoff,
+        Self::DetourSide,
+        Self::GiveWay,
+        Self::StandOn,
+        Self::Barred,
+        Self::PassBehind,
+        Self::TurnFurther,
+        Self::GoalCourse,
+        Self::Lookahead,
+    ];
+
+    /// Its bit in [`DeadlockSettings::off`].
+    pub fn bit(self) -> u32 {
+        1 << self as u32
+    }
+
+    /// Its name in a scenario file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Detour => "detour",
+            Self::WayOpen => "way_open",
+            Self::DetourStall => "detour_stall",
+            Self::FinishStraight => "finish_straight",
+            Self::BackAway => "back_away",
+            Self::OtherSide => "other_side",
+            Self::Backoff => "backoff",
+            Self::DetourSide => "detour_side",
+            Self::GiveWay => "give_way",
+            Self::StandOn => "stand_on",
+            Self::Barred => "barred",
+            Self::PassBehind => "pass_behind",
+            Self::TurnFurther => "turn_further",
+            Self::GoalCourse => "goal_course",
+            Self::Lookahead => "lookahead",
+        }
+    }
 }
 
 impl Default for DeadlockConfig {
@@ -305,6 +394,7 @@ impl Default for DeadlockConfig {
             keep_right_step_degrees: 5.0,
             keep_right_steps: 6,
             priority_steps: 2.0,
+            off: Vec::new(),
         }
     }
 }
@@ -328,7 +418,7 @@ impl DeadlockConfig {
             max_backoff: d.max_backoff,
             retreat_ticks: d.retreat_ticks,
             keep_right_steps: d.keep_right_steps,
-            _reserved: 0,
+            off: d.off.iter().fold(0, |bits, rule| bits | rule.bit()),
         }
     }
 }

@@ -167,7 +167,8 @@ pub struct DeadlockSettings {
     /// Ticks.
     pub retreat_ticks: u32,
     pub keep_right_steps: u32,
-    pub _reserved: u32,
+    /// The rules turned off, one bit each (`scenario::DeadlockRule::bit`).
+    pub off: u32,
 }
 
 /// The decision a planner makes, on the wire.

@@ -296,6 +296,116 @@ fn a_family_draws_one_scene_per_seed_in_both_kinematics() {
     );
 }
 
+/// `--ablation give_way`: EABC runs once more per seed with giving way
+/// turned off, that rule reaches the planners (the runs move otherwise),
+/// and the table's line for it is the median over ORCA of those runs.
+#[test]
+fn an_ablation_runs_eabc_again_with_the_rule_off() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("rows.json");
+    let keep = dir.path().join("runs");
+    let out = Command::new(FLEET)
+        .args([
+            "suite",
+            "--family",
+            "crossing",
+            "--seeds",
+            "1,2",
+            "--ablation",
+            "give_way",
+        ])
+        .arg("--json")
+        .arg(&json)
+        .arg("--keep")
+        .arg(&keep)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: Vec<Value> = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(rows.len(), 2 * 2 * 3, "{rows:#?}");
+    let off: Vec<&Value> = rows
+        .iter()
+        .filter(|r| r["rule_off"] == "give_way")
+        .collect();
+    assert_eq!(off.len(), 4);
+    assert!(off
+        .iter()
+        .all(|r| r["planner"] == "eabc" && r["collisions"] == 0));
+    // The rule is off in the runs' scenarios, and it changes them.
+    let mut moved = false;
+    for seed in [1, 2] {
+        for scene in ["crossing", "crossing-point"] {
+            let ablated = keep.join(format!("{scene}-eabc-no-give_way-seed{seed}"));
+            let text = std::fs::read_to_string(ablated.join("scenario.toml")).unwrap();
+            assert!(text.contains("off = [\"give_way\"]"), "{text}");
+            let on = keep.join(format!("{scene}-eabc-seed{seed}"));
+            let trajectory = |d: &Path| std::fs::read(d.join("run/trajectory.csv")).unwrap();
+            moved |= trajectory(&ablated) != trajectory(&on);
+        }
+    }
+    assert!(moved, "turning giving way off changed no run");
+    // The line for it: its median makespan over ORCA's, per scene.
+    let makespan = |scene: &str, planner: &str, off: Option<&str>| -> Vec<f64> {
+        rows.iter()
+            .filter(|r| r["scenario"] == scene && r["planner"] == planner)
+            .filter(|r| r["rule_off"].as_str() == off)
+            .map(|r| r["makespan_ticks"].as_f64().unwrap())
+            .collect()
+    };
+    let median = |v: Vec<f64>| (v[0] + v[1]) / 2.0;
+    let line = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("crossing-point "))
+        .unwrap_or_else(|| panic!("{stdout}"));
+    let cells: Vec<f64> = line
+        .split_whitespace()
+        .skip(1)
+        .map(|c| c.parse().unwrap())
+        .collect();
+    let orca = median(makespan("crossing-point", "orca", None));
+    for (cell, off) in cells.iter().zip([None, Some("give_way")]) {
+        let expected = median(makespan("crossing-point", "eabc", off)) / orca;
+        assert!(
+            (cell - expected).abs() < 5e-4,
+            "{off:?}: {cell} vs {expected}\n{stdout}"
+        );
+    }
+    assert!(stdout.contains("no give_way"), "{stdout}");
+}
+
+/// An ablation compares with ORCA and turns the rules off itself.
+#[test]
+fn an_ablation_without_orca_or_with_rules_set_off_exits_2() {
+    let stderr = refused(&[
+        "--family",
+        "crossing",
+        "--seeds",
+        "1",
+        "--ablation",
+        "--planners",
+        "eabc",
+    ]);
+    assert!(stderr.contains("ORCA"), "{stderr}");
+    let stderr = refused(&[
+        "--family",
+        "crossing",
+        "--seeds",
+        "1",
+        "--ablation",
+        "--set",
+        "planner.deadlock.off=[\"backoff\"]",
+    ]);
+    assert!(stderr.contains("--ablation"), "{stderr}");
+    let stderr = refused(&["--ablation", "no_such_rule", "--seeds", "1"]);
+    assert!(stderr.contains("give_way"), "{stderr}");
+}
+
 /// Runs `fleet suite ARGS`, which must be refused with exit code 2 before
 /// anything starts; its stderr.
 fn refused(args: &[&str]) -> String {

@@ -4,6 +4,7 @@
 
 use super::detour::{Chosen, Detour, NewDetour};
 use super::params::DeadlockParams;
+use shared::scenario::DeadlockRule;
 
 /// The count of detours and of those in a row that failed.
 #[derive(Clone, Debug, Default)]
@@ -39,7 +40,11 @@ impl Backoff {
         }
         self.detours += 1;
         self.last_start = Some(distance);
-        let doublings = self.failed.min(p.max_backoff).min(u32::BITS - 1);
+        let doublings = if p.on(DeadlockRule::Backoff) {
+            self.failed.min(p.max_backoff).min(u32::BITS - 1)
+        } else {
+            0
+        };
         p.detour_ticks.saturating_mul(1 << doublings)
     }
 }

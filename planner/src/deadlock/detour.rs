@@ -5,6 +5,7 @@ use super::inputs::{Aim, DeadlockInputs};
 use super::progress::Progress;
 use crate::step::straight_step;
 use nalgebra::Vector2;
+use shared::scenario::DeadlockRule as Rule;
 
 /// The detour a robot is on, or what the last one leaves to the next.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -101,13 +102,17 @@ impl Detour {
         let Detour::Turning { turn, left, chosen } = *self else {
             return None;
         };
-        if way_open(inputs) {
+        let p = &inputs.params;
+        if p.on(Rule::WayOpen) && way_open(inputs) {
             *self = Detour::None;
             progress.clear();
             return None;
         }
         progress.remember(distance, inputs.position, &inputs.params);
-        if let Some(stall) = detour_stall(progress, distance, inputs, chosen) {
+        let stall = p
+            .on(Rule::DetourStall)
+            .then(|| detour_stall(progress, distance, inputs, chosen));
+        if let Some(stall) = stall.flatten() {
             // Back to the goal; a new stall, a window on, starts the next
             // detour.
             *self = if stall == DetourStall::Pinned && !chosen.by_road() {
@@ -159,7 +164,11 @@ fn detour_stall(
 /// on the right, otherwise (more on the left, or none) right, by the rule
 /// of the road.
 pub(super) fn to_side(inputs: &DeadlockInputs, to_goal: Vector2<f64>, ticks: u32) -> NewDetour {
-    let weight = side_weights(inputs, to_goal);
+    let weight = if inputs.params.on(Rule::DetourSide) {
+        side_weights(inputs, to_goal)
+    } else {
+        SideWeights::default()
+    };
     let angle = inputs.params.detour_angle();
     NewDetour {
         turn: if weight.all < 0.0 { angle } else { -angle },

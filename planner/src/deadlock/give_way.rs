@@ -5,6 +5,7 @@
 use super::inputs::{DeadlockInputs, MovingBody, MovingRobot};
 use crate::safety::nearest_on_sweep;
 use nalgebra::{Rotation2, Vector2};
+use shared::scenario::DeadlockRule as Rule;
 
 /// The courses along which deadlock breaking looks for a conflict with a
 /// robot still moving: the velocity it has, and straight at its goal at
@@ -98,7 +99,8 @@ fn conflict_side(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) 
         if !head_on && first_crossing.is_none_or(|(first, _)| t < first) {
             let o = &robot.course;
             let from_left = left_of(o.position - inputs.position) && left_of(-o.velocity);
-            first_crossing = Some((t, way == RightOfWay::Theirs && from_left));
+            let behind = inputs.params.on(Rule::PassBehind) && way == RightOfWay::Theirs;
+            first_crossing = Some((t, behind && from_left));
         }
     }
     conflict.then_some(if first_crossing.is_some_and(|(_, left)| left) {
@@ -201,18 +203,22 @@ impl Run {
     /// one on its next step home, the other on its course,
     /// [`barred_course`]); otherwise neither, and both give way.
     fn right_of_way(&self, inputs: &DeadlockInputs, robot: &MovingRobot) -> RightOfWay {
-        if self.distance > robot.to_go + self.priority {
-            RightOfWay::Mine
-        } else if robot.to_go > self.distance + self.priority {
-            RightOfWay::Theirs
-        } else if robot.to_go.is_nan() {
-            RightOfWay::Shared // no distance to compare
-        } else {
-            match (self.barred, barred_course(inputs, robot)) {
-                (false, true) => RightOfWay::Mine,
-                (true, false) => RightOfWay::Theirs,
-                _ => RightOfWay::Shared,
+        let p = &inputs.params;
+        if p.on(Rule::StandOn) {
+            if self.distance > robot.to_go + self.priority {
+                return RightOfWay::Mine;
             }
+            if robot.to_go > self.distance + self.priority {
+                return RightOfWay::Theirs;
+            }
+        }
+        if robot.to_go.is_nan() || !p.on(Rule::Barred) {
+            return RightOfWay::Shared; // no distance to compare, or not weighed
+        }
+        match (self.barred, barred_course(inputs, robot)) {
+            (false, true) => RightOfWay::Mine,
+            (true, false) => RightOfWay::Theirs,
+            _ => RightOfWay::Shared,
         }
     }
 
@@ -297,7 +303,12 @@ fn give_way_angle(
     let p = &inputs.params;
     let (least, step) = (p.keep_right_angle(), p.keep_right_step());
     let (mut angle, mut aim) = (least, turned(least));
-    for _ in 0..p.keep_right_steps {
+    let further = if p.on(Rule::TurnFurther) {
+        p.keep_right_steps
+    } else {
+        0
+    };
+    for _ in 0..further {
         if !meets(aim) {
             break;
         }

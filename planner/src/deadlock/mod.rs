@@ -129,6 +129,7 @@ use detour::Detour;
 use inputs::Aim;
 use nalgebra::{Rotation2, Vector2};
 use progress::Progress;
+use shared::scenario::DeadlockRule as Rule;
 
 /// One robot's progress history and current detour.
 #[derive(Clone, Debug, Default)]
@@ -193,22 +194,30 @@ impl DeadlockBreaker {
         }
         self.progress.remember(distance, inputs.position, p);
         // 2. Finish straight.
-        if distance <= p.far_steps * r {
+        if p.on(Rule::FinishStraight) && distance <= p.far_steps * r {
             return Aim::Goal;
         }
         // 3.-5. Stalled: a new detour, as long as the back-off makes it.
-        if self.progress.stalled(distance, r, p) {
+        if p.on(Rule::Detour) && self.progress.stalled(distance, r, p) {
             let ticks = self.backoff.start(distance, r, p);
             self.progress.clear();
             let last = std::mem::take(&mut self.detour);
-            let new = wedge::back_away(inputs, to_goal, distance, ticks) // 3. back away
-                .or_else(|| backoff::other_side(last, ticks)) // 4. the other side
+            let new = (p.on(Rule::BackAway))
+                .then(|| wedge::back_away(inputs, to_goal, distance, ticks)) // 3. back away
+                .flatten()
+                .or_else(|| {
+                    p.on(Rule::OtherSide)
+                        .then(|| backoff::other_side(last, ticks))?
+                }) // 4.
                 .unwrap_or_else(|| detour::to_side(inputs, to_goal, ticks)); // 5. detour
             self.detour = Detour::start(new);
             return Aim::Turn(new.turn);
         }
         // 6. Give way; 7. otherwise straight at the goal.
-        give_way::turn(inputs, to_goal, distance).map_or(Aim::Goal, Aim::Turn)
+        (p.on(Rule::GiveWay))
+            .then(|| give_way::turn(inputs, to_goal, distance))
+            .flatten()
+            .map_or(Aim::Goal, Aim::Turn)
     }
 }
 

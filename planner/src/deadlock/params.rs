@@ -1,7 +1,7 @@
 //! Deadlock breaking's knobs, with the defaults the benchmark suite runs
 //! with (the scenario schema's, `[planner.deadlock]`).
 
-use shared::scenario::{DeadlockConfig, MAX_KEEP_RIGHT_STEPS};
+use shared::scenario::{DeadlockConfig, DeadlockRule, MAX_KEEP_RIGHT_STEPS};
 use shared::world_state::DeadlockSettings;
 use std::f64::consts::{FRAC_PI_3, PI};
 use thiserror::Error;
@@ -57,6 +57,9 @@ pub struct DeadlockParams {
     /// Step radii farther from its goal by which a crossing robot stands on
     /// (rule 6).
     pub priority_steps: f64,
+    /// The rules turned off, a bit each ([`DeadlockRule::bit`]); bits of no
+    /// rule turn nothing off.
+    pub off: u32,
 }
 
 /// The scenario schema's defaults, so they are written down once.
@@ -84,6 +87,7 @@ impl From<&DeadlockSettings> for DeadlockParams {
             keep_right_step_degrees: s.keep_right_step_degrees,
             keep_right_steps: s.keep_right_steps,
             priority_steps: s.priority_steps,
+            off: s.off,
         }
     }
 }
@@ -147,6 +151,11 @@ pub enum DeadlockParamsError {
 }
 
 impl DeadlockParams {
+    /// Whether `rule` is on (not turned off by `[planner.deadlock] off`).
+    pub fn on(&self, rule: DeadlockRule) -> bool {
+        self.off & rule.bit() == 0
+    }
+
     /// Checks the knobs; callers that take them from users should call
     /// this and report the error. The scenario's validation refuses the
     /// same values.

@@ -4,7 +4,7 @@ use crate::suite::catalogue::{planner_name, PLANNERS, SCENARIOS};
 use crate::suite::families::{Family, FAMILIES};
 use crate::suite::setting::Setting;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
-use shared::scenario::Algorithm;
+use shared::scenario::{Algorithm, DeadlockRule};
 use std::path::PathBuf;
 
 fn planner_parser() -> impl TypedValueParser<Value = Algorithm> {
@@ -19,6 +19,15 @@ fn planner_parser() -> impl TypedValueParser<Value = Algorithm> {
 fn family_parser() -> impl TypedValueParser<Value = Family> {
     PossibleValuesParser::new(FAMILIES.map(Family::name))
         .map(|name| Family::named(&name).expect("a possible value"))
+}
+
+fn rule_parser() -> impl TypedValueParser<Value = DeadlockRule> {
+    PossibleValuesParser::new(DeadlockRule::ALL.map(DeadlockRule::name)).map(|name| {
+        *DeadlockRule::ALL
+            .iter()
+            .find(|r| r.name() == name)
+            .expect("a possible value")
+    })
 }
 
 fn scenario_parser() -> PossibleValuesParser {
@@ -44,6 +53,13 @@ pub struct SuiteArgs {
     /// 1001-1100 are held out, for reporting.
     #[arg(long, value_delimiter = ',', value_parser = family_parser(), value_name = "NAME,...", requires = "seeds", conflicts_with = "only")]
     pub family: Vec<Family>,
+    /// Run EABC once more for each of these deadlock-breaking rules (comma
+    /// separated; default: every rule) with that rule turned off
+    /// (`[planner.deadlock] off`), and report, rule by rule, EABC's median
+    /// and worst makespan against ORCA's on the same seeds, instead of the
+    /// per-run table. A rule whose removal worsens neither earns no place.
+    #[arg(long, value_delimiter = ',', value_parser = rule_parser(), value_name = "RULE,...", num_args = 0.., requires = "seeds")]
+    pub ablation: Option<Vec<DeadlockRule>>,
     /// Keep each run's directory here, as DIR/<scenario>-<planner>/ (with
     /// --seeds, DIR/<scenario>-<planner>-seed<N>/; default: a temp dir,
     /// removed at the end).

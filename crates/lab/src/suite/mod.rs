@@ -3,6 +3,7 @@
 //! their reports say: success, collisions, clearance, makespan, path
 //! length and compute time.
 
+pub mod ablation;
 pub mod args;
 pub mod catalogue;
 pub mod families;

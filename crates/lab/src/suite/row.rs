@@ -53,6 +53,9 @@ pub struct Row {
     /// runs repeat exactly only while this is 0: a plan lost to a starved
     /// machine changes the run.
     pub plans_missing: u64,
+    /// The deadlock-breaking rule turned off for this run (`--ablation`);
+    /// null: every rule on.
+    pub rule_off: Option<&'static str>,
 }
 
 impl Row {
@@ -87,6 +90,7 @@ impl Row {
                 .then(|| r.per_robot.iter().filter_map(|p| p.arrived_tick).sum()),
             stalls: r.stalls,
             plans_missing: r.plans_missing,
+            rule_off: None,
         }
     }
 }
@@ -166,6 +170,7 @@ const CSV_COLUMNS: &[CsvColumn] = &[
     ("compute_us_p50", |r| format!("{:.3}", r.compute_us_p50)),
     ("ticks", |r| r.ticks.to_string()),
     ("plans_missing", |r| r.plans_missing.to_string()),
+    ("rule_off", |r| or_empty(r.rule_off)),
 ];
 
 /// A CSV field for a value a run may not have: empty when absent.

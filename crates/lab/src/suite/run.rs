@@ -7,7 +7,7 @@ use crate::suite::catalogue::{for_run, planner_name, PLANNERS, SCENARIOS};
 use crate::suite::families::Family;
 use crate::suite::row::{csv, table_header, table_row, Row};
 use crate::suite::setting::Setting;
-use crate::suite::{figure, scenarios, summary};
+use crate::suite::{ablation, figure, scenarios, summary};
 use crate::work_dir::WorkDir;
 use anyhow::Context;
 use launch::children::{self, Output, Program};
@@ -15,7 +15,7 @@ use launch::RunArgs;
 use runtime::exit::BadInput;
 use runtime::signals;
 use shared::run_dir::{Outcome, RunDir};
-use shared::scenario::Algorithm;
+use shared::scenario::{Algorithm, DeadlockRule};
 use shared::FleetName;
 use std::io::{IsTerminal, Write};
 use std::path::Path;
@@ -47,7 +47,9 @@ fn run_one(job: &Job, settings: &[Setting], dir: &Path, fleet: &str) -> anyhow::
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let input = dir.join("scenario.toml");
     let text = job.scenario_text();
-    std::fs::write(&input, for_run(name, &text, planner, settings)?)
+    let mut settings = settings.to_vec();
+    settings.extend(job.rule_off.map(ablation::setting));
+    std::fs::write(&input, for_run(name, &text, planner, &settings)?)
         .with_context(|| format!("cannot write {}", input.display()))?;
     let run = RunDir::new(dir.join("run"));
     let log = dir.join("fleet-run.log");
@@ -93,7 +95,10 @@ fn run_one(job: &Job, settings: &[Setting], dir: &Path, fleet: &str) -> anyhow::
             log_tail(&log)
         )));
     }
-    Ok(RunEnd::Done(Row::new(name, planner, seed, &report)))
+    Ok(RunEnd::Done(Row {
+        rule_off: job.rule_off.map(DeadlockRule::name),
+        ..Row::new(name, planner, seed, &report)
+    }))
 }
 
 fn write_scenarios(dir: &Path) -> anyhow::Result<i32> {
@@ -144,6 +149,7 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
         let name = family.run_name(false);
         for_run(&name, &family.text(1, false), planners[0], &args.settings)?;
     }
+    let ablated = ablation::rules(&args)?;
     if !args.quiet && !args.settings.is_empty() {
         let shown: Vec<String> = args.settings.iter().map(Setting::to_string).collect();
         println!("every run with {}", shown.join(", "));
@@ -166,15 +172,24 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
         Some(list) => list.0.iter().map(|&s| Some(u64::from(s))).collect(),
         None => vec![args.seed],
     };
+    // With --ablation, EABC runs once more per rule, with it off.
+    let variants: Vec<(Algorithm, Option<DeadlockRule>)> = planners
+        .iter()
+        .flat_map(|&planner| {
+            let off = ablated.iter().filter(move |_| planner == Algorithm::Eabc);
+            std::iter::once((planner, None)).chain(off.map(move |&rule| (planner, Some(rule))))
+        })
+        .collect();
     let mut jobs_list = Vec::new();
     for &seed in &seeds {
         for (name, family) in &selected {
-            for &planner in &planners {
+            for &(planner, rule_off) in &variants {
                 jobs_list.push(Job {
                     seed,
                     name,
                     planner,
                     family: *family,
+                    rule_off,
                 });
             }
         }
@@ -186,7 +201,9 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
         |j| j as usize,
     );
     let progress = !args.quiet && std::io::stderr().is_terminal();
-    if !args.quiet {
+    // An ablation's runs are too many to list; its table says what counts.
+    let listing = !args.quiet && args.ablation.is_none();
+    if listing {
         println!("{}", table_header());
     }
     let started = Instant::now();
@@ -195,7 +212,7 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
         jobs.min(total.max(1)),
         &work.path,
         &args,
-        progress,
+        (progress, listing),
     )?;
     let (mut rows, failed) = match outcome {
         JobsEnd::Done { rows, failed } => (rows, failed),
@@ -221,7 +238,9 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
         shared::run_dir::write_json(path, &summaries)?;
     }
     if !args.quiet {
-        if args.seeds.is_some() {
+        if args.ablation.is_some() {
+            print!("{}", ablation::table(&summaries, &ablated));
+        } else if args.seeds.is_some() {
             println!();
             print_summaries(&summaries);
         }
@@ -275,6 +294,8 @@ struct Job<'a> {
     /// A family's scene (point kinematics when true), drawn from `seed`,
     /// instead of the benchmark file `name`.
     family: Option<(Family, bool)>,
+    /// A deadlock-breaking rule turned off (`--ablation`).
+    rule_off: Option<DeadlockRule>,
 }
 
 impl Job<'_> {
@@ -333,7 +354,7 @@ fn run_jobs(
     jobs: usize,
     work: &Path,
     args: &SuiteArgs,
-    progress: bool,
+    (progress, listing): (bool, bool),
 ) -> anyhow::Result<JobsEnd> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
@@ -360,7 +381,10 @@ fn run_jobs(
                 (Some(s), Some(_)) => format!("-seed{s}"),
                 _ => String::new(),
             };
-            let dir = work.join(format!("{}-{planner_s}{seed_s}", job.name));
+            let off_s = job
+                .rule_off
+                .map_or_else(String::new, |r| format!("-no-{}", r.name()));
+            let dir = work.join(format!("{}-{planner_s}{off_s}{seed_s}", job.name));
             let fleet = format!("suite-{}-{k}", std::process::id());
             let end = run_one(job, &args.settings, &dir, &fleet)?;
             let mut r = results.lock().expect("no panics");
@@ -373,7 +397,7 @@ fn run_jobs(
                 RunEnd::Failed(why) => {
                     r.failed += 1;
                     eprintln!(
-                        "error: {} with {planner_s}{seed_s} did not complete: {why}",
+                        "error: {} with {planner_s}{off_s}{seed_s} did not complete: {why}",
                         job.name
                     );
                 }
@@ -383,7 +407,7 @@ fn run_jobs(
                 }
             }
             r.ended[k] = true;
-            if !args.quiet {
+            if listing {
                 r.print_in_order();
             }
             if progress && finished < total {
@@ -468,9 +492,13 @@ mod tests {
         let starved = Row::new("t", Algorithm::Orca, Some(5), &starved);
         let text = csv(&[healthy.clone(), starved.clone()]);
         let lines: Vec<&str> = text.lines().collect();
-        assert!(lines[0].ends_with(",plans_missing"), "{}", lines[0]);
         assert!(
-            lines[1].ends_with(",0") && lines[2].ends_with(",3"),
+            lines[0].ends_with(",plans_missing,rule_off"),
+            "{}",
+            lines[0]
+        );
+        assert!(
+            lines[1].ends_with(",0,") && lines[2].ends_with(",3,"),
             "{text}"
         );
         assert_eq!(

@@ -11,6 +11,8 @@ use stats::MeanCi;
 pub struct Summary {
     pub scenario: String,
     pub planner: &'static str,
+    /// The deadlock-breaking rule turned off in these runs (`--ablation`).
+    pub rule_off: Option<&'static str>,
     pub runs: usize,
     /// Runs in which every robot arrived, over all runs.
     pub success_rate: f64,
@@ -29,26 +31,29 @@ pub struct Summary {
     pub makespan_vs_orca_worst: Option<f64>,
 }
 
-/// Summaries of `rows`, per scenario and planner, in first-seen order.
+/// Summaries of `rows`, per scenario, planner and rule turned off, in
+/// first-seen order.
 pub fn summarise(rows: &[Row]) -> Vec<Summary> {
-    let mut keys: Vec<(String, &'static str)> = Vec::new();
+    let mut keys: Vec<(String, &'static str, Option<&'static str>)> = Vec::new();
     for r in rows {
-        let key = (r.scenario.clone(), r.planner);
+        let key = (r.scenario.clone(), r.planner, r.rule_off);
         if !keys.contains(&key) {
             keys.push(key);
         }
     }
     keys.into_iter()
-        .map(|(scenario, planner)| {
+        .map(|(scenario, planner, rule_off)| {
             let runs: Vec<&Row> = rows
                 .iter()
-                .filter(|r| r.scenario == scenario && r.planner == planner)
+                .filter(|r| {
+                    r.scenario == scenario && r.planner == planner && r.rule_off == rule_off
+                })
                 .collect();
             let ok: Vec<&&Row> = runs.iter().filter(|r| r.success).collect();
             let values = |f: fn(&Row) -> Option<u64>| -> Vec<f64> {
                 ok.iter().filter_map(|r| f(r)).map(|v| v as f64).collect()
             };
-            let (median_ratio, worst_ratio) = versus_orca(rows, &scenario, planner);
+            let (median_ratio, worst_ratio) = versus_orca(&runs, rows, planner);
             Summary {
                 runs: runs.len(),
                 success_rate: ok.len() as f64 / runs.len() as f64,
@@ -66,32 +71,35 @@ pub fn summarise(rows: &[Row]) -> Vec<Summary> {
                 makespan_vs_orca_worst: worst_ratio,
                 scenario,
                 planner,
+                rule_off,
             }
         })
         .collect()
 }
 
-/// `planner`'s makespan over ORCA's, seed by seed where both succeeded:
-/// the median of the planner's makespans over ORCA's median, and the
-/// largest per-seed ratio.
-fn versus_orca(rows: &[Row], scenario: &str, planner: &str) -> (Option<f64>, Option<f64>) {
+/// The makespans of `runs` (one scenario, planner and rule off) over
+/// ORCA's in `rows` (its runs of the scenario with every rule on), seed by
+/// seed where both succeeded: the median of the runs' makespans over
+/// ORCA's median, and the largest per-seed ratio.
+fn versus_orca(runs: &[&Row], rows: &[Row], planner: &str) -> (Option<f64>, Option<f64>) {
     if planner == "orca" {
         return (None, None);
     }
-    let makespan = |p: &str, seed: Option<u64>| {
+    let orca = |of: &Row| {
         rows.iter()
-            .find(|r| r.scenario == scenario && r.planner == p && r.seed == seed && r.success)
+            .find(|r| {
+                r.scenario == of.scenario
+                    && r.planner == "orca"
+                    && r.rule_off.is_none()
+                    && r.seed == of.seed
+                    && r.success
+            })
             .and_then(|r| r.makespan_ticks)
     };
-    let pairs: Vec<(f64, f64)> = rows
+    let pairs: Vec<(f64, f64)> = runs
         .iter()
-        .filter(|r| r.scenario == scenario && r.planner == planner)
-        .filter_map(|r| {
-            Some((
-                makespan(planner, r.seed)? as f64,
-                makespan("orca", r.seed)? as f64,
-            ))
-        })
+        .filter(|r| r.success)
+        .filter_map(|r| Some((r.makespan_ticks? as f64, orca(r)? as f64)))
         .collect();
     if pairs.is_empty() {
         return (None, None);
