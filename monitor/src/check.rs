@@ -118,6 +118,11 @@ struct PlannerTrack {
     /// there and turned round: one more leg.
     goal: [f64; 2],
     legs: u64,
+    /// Made way after arriving: steps taken, and ticks away from its goal;
+    /// where it stood in the last state, if arrived.
+    make_way_moves: u64,
+    ticks_away: u64,
+    parked_at: Option<[f64; 2]>,
     /// The index in `stops` of its stop not yet answered.
     open_stop: Option<usize>,
 }
@@ -452,6 +457,14 @@ impl Observer {
                 }
             }
             self.track_planner(i, r, tick);
+            let track = &mut self.planners[i];
+            if status == Some(RobotStatus::Arrived) {
+                track.make_way_moves += u64::from(track.parked_at.is_some_and(|p| p != r.position));
+                track.parked_at = Some(r.position);
+            } else {
+                track.parked_at = None;
+            }
+            track.ticks_away += u64::from(r.away != 0);
             let turned = r.goal != self.planners[i].goal;
             if turned {
                 self.planners[i].goal = r.goal;
@@ -697,6 +710,8 @@ impl Observer {
                         },
                         round_trip_max_us: track.round_trip_max_ns as f64 / 1e3,
                         legs: track.legs,
+                        make_way_moves: track.make_way_moves,
+                        ticks_away: track.ticks_away,
                         ..RobotReport::new(
                             i as u32,
                             self.arrived_tick[i],

@@ -103,6 +103,13 @@ struct RobotRecord {
     plans_rejected: u32,
     plans_late: u32,
     stopped: bool,
+    /// Of an arrived robot: the robot that asked it to make way (absent
+    /// from older recordings, as `away`).
+    #[serde(default)]
+    way_asked_by: Option<u32>,
+    /// Of an arrived robot: away from its goal after making way.
+    #[serde(default)]
+    away: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -170,6 +177,8 @@ impl StateRecord {
                     plans_rejected: r.plans_rejected,
                     plans_late: r.plans_late,
                     stopped: r.stopped != 0,
+                    way_asked_by: r.way_asked_by.checked_sub(1),
+                    away: r.away != 0,
                 })
                 .collect(),
             obstacles: view
@@ -217,6 +226,8 @@ impl StateRecord {
                 plans_rejected: r.plans_rejected,
                 plans_late: r.plans_late,
                 stopped: r.stopped as u32,
+                way_asked_by: r.way_asked_by.map_or(0, |k| k.saturating_add(1)),
+                away: u32::from(r.away),
             })
             .collect();
         let obstacles: Vec<ObstacleState> = self
@@ -356,6 +367,8 @@ fn schema(topic: &str) -> (&'static str, serde_json::Value) {
                 ("plans_rejected", &integer),
                 ("plans_late", &integer),
                 ("stopped", &boolean),
+                ("way_asked_by", &nullable_integer),
+                ("away", &boolean),
             ]);
             let obstacle = object(&[
                 ("x", &number),
@@ -939,6 +952,8 @@ mod tests {
                 plans_rejected: 2,
                 plans_late: 1,
                 stopped: 1,
+                way_asked_by: 3,
+                away: 1,
             },
             RobotState {
                 id: 1,

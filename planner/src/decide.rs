@@ -11,11 +11,12 @@ use crate::deadlock::{
     self, DeadlockBreaker, DeadlockInputs, DeadlockParams, MovingBody, MovingRobot,
 };
 use crate::lookahead::{self, Lookahead};
+use crate::make_way::{self, MakeWay, Patience};
 use crate::objective::{self, can_contribute, ObstacleTerm, PlanningObjective, Terms, Weights};
 use crate::orca::{self, orca_step, OrcaNeighbour, OrcaRequest};
 use crate::safety::{self, Body, SafeRegion, SafetyInputs};
 use crate::sight::{Extents, Sight};
-use crate::step::OwnedStep;
+use crate::step::{straight_step, OwnedStep};
 use crate::{plan_step, EabcParams, StepRequest};
 use nalgebra::Vector2;
 use shared::grid::GridError;
@@ -162,6 +163,8 @@ pub struct Decision {
     pub target: Vector2<f64>,
     pub terms: Terms,
     pub evaluations: u64,
+    /// The arrived robot this robot asks to make way ([`make_way`]).
+    pub asks_way_of: Option<u32>,
 }
 
 /// A robot's decision maker: deadlock breaking's history and the buffers
@@ -184,6 +187,11 @@ pub struct Decider {
     /// side.
     moving_robots: Vec<MovingRobot>,
     side_bodies: Vec<MovingBody>,
+    /// The arrived robots near, by id: the ones this robot may ask to make
+    /// way.
+    parked: Vec<(u32, MovingBody)>,
+    make_way: MakeWay,
+    patience: Patience,
     neighbours: Vec<OrcaNeighbour>,
     deadlock: DeadlockBreaker,
     lookahead: Lookahead,
@@ -226,7 +234,11 @@ impl Decider {
         let mut near = std::mem::take(&mut self.near);
         let decision = near.gather(method, snapshot, me).map(|()| {
             self.cull_for_objective(snapshot, &near, me);
+            let arrived = me.status == RobotStatus::Arrived as u32;
             match method {
+                Method::Eabc { safe: true } if arrived => self.make_way(snapshot, &near, me),
+                // Only EABC's safety layer asks parked robots to make way.
+                _ if arrived => self.hold(snapshot.settings, me),
                 Method::Eabc { safe } => self.eabc(snapshot, &near, me, safe),
                 Method::Orca => self.orca(snapshot, &near, me),
             }
@@ -267,16 +279,63 @@ impl Decider {
     }
 
     fn eabc(&mut self, snapshot: &Snapshot, near: &Near, me: &RobotState, safe: bool) -> Decision {
+        let goal = vector(me.goal);
+        if !safe {
+            // The paper's planner has no cells, so no deadlocks to break.
+            return self.eabc_step(snapshot, me, None, goal);
+        }
+        let region = self.safe_region(snapshot, near, me);
+        let s = snapshot.settings;
+        let asking = make_way::Asking {
+            position: vector(me.position),
+            radius: me.radius,
+            goal,
+            step_radius: s.step_radius,
+            margin: s.safety_margin,
+        };
+        let blocked = straight_step(asking.position, goal, s.step_radius)
+            .is_some_and(|step| !region.contains_point(step));
+        let asks_way_of = make_way::asked_of(&asking, blocked, &self.parked);
+        if self.patience.waits(asks_way_of) {
+            self.deadlock.hold_off_stall();
+        }
+        let plan_goal = self.sub_goal(snapshot, near, me, &region);
+        Decision {
+            asks_way_of,
+            ..self.eabc_step(snapshot, me, Some(region), plan_goal)
+        }
+    }
+
+    /// An arrived robot's step: aside of a robot it makes way for, or back
+    /// to its goal ([`make_way`]), inside its safe region.
+    fn make_way(&mut self, snapshot: &Snapshot, near: &Near, me: &RobotState) -> Decision {
+        let s = snapshot.settings;
+        let region = self.safe_region(snapshot, near, me);
+        let aim = self.make_way.aim(snapshot.robots, me, s);
+        self.eabc_step(snapshot, me, Some(region), aim)
+    }
+
+    /// An arrived robot that stays where it is.
+    fn hold(&self, s: &PlannerSettings, me: &RobotState) -> Decision {
+        let at = vector(me.position);
+        Decision {
+            target: at,
+            terms: self.objective_terms(s, vector(me.goal), at),
+            evaluations: 0,
+            asks_way_of: None,
+        }
+    }
+
+    /// EABC's step towards `plan_goal`, within `region` if there is one.
+    fn eabc_step(
+        &mut self,
+        snapshot: &Snapshot,
+        me: &RobotState,
+        region: Option<SafeRegion>,
+        plan_goal: Vector2<f64>,
+    ) -> Decision {
         let s = snapshot.settings;
         let goal = vector(me.goal);
-        let (region, plan_goal) = if safe {
-            let region = self.safe_region(snapshot, near, me);
-            let plan_goal = self.sub_goal(snapshot, near, me, &region);
-            (Some(region), plan_goal)
-        } else {
-            // The paper's planner has no cells, so no deadlocks to break.
-            (None, goal)
-        };
         let params = EabcParams::from(s);
         let request = StepRequest {
             position: vector(me.position),
@@ -305,6 +364,7 @@ impl Decider {
             target: result.target,
             terms,
             evaluations: result.evaluations,
+            asks_way_of: None,
         }
     }
 
@@ -326,6 +386,7 @@ impl Decider {
         self.obstacle_bodies.clear();
         self.moving_robots.clear();
         self.side_bodies.clear();
+        self.parked.clear();
         for o in near.obstacles(snapshot) {
             self.obstacle_bodies.push(Body {
                 center: vector(o.center),
@@ -346,15 +407,26 @@ impl Decider {
                 radius: o.radius,
             };
             if o.status == RobotStatus::Arrived as u32 {
-                // Stopped for good: a standing body, cut like a static
-                // obstacle (it will never take its half of a cell), and a
-                // body to go round.
-                self.obstacle_bodies
-                    .push(Body::still(body.position, o.radius));
-                self.side_bodies.push(MovingBody {
+                // Parked: a body to go round, and one to ask to make way.
+                let standing = MovingBody {
                     velocity: Vector2::zeros(),
                     ..body
-                });
+                };
+                self.side_bodies.push(standing);
+                self.parked.push((o.id, standing));
+                if o.way_asked_by == 0 && o.away == 0 {
+                    // It does not move this tick: cut like a static
+                    // obstacle (it will not take its half of a cell).
+                    self.obstacle_bodies
+                        .push(Body::still(body.position, o.radius));
+                } else if (body.position - position).norm() < reach(&body) {
+                    // Making way, it may step this tick: it keeps its half
+                    // of the cell as any robot does.
+                    self.robot_bodies.push(Body {
+                        velocity: body.velocity,
+                        ..Body::still(body.position, o.radius)
+                    });
+                }
                 continue;
             }
             if (body.position - position).norm() < reach(&body) {
@@ -475,6 +547,7 @@ impl Decider {
             target: out.target,
             terms: self.objective_terms(s, goal, out.target),
             evaluations: 0,
+            asks_way_of: None,
         }
     }
 

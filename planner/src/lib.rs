@@ -10,6 +10,7 @@ pub mod fault;
 pub mod functions;
 pub mod gap;
 pub mod lookahead;
+pub mod make_way;
 pub mod objective;
 pub mod optimizer;
 pub mod orca;

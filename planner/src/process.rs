@@ -338,7 +338,7 @@ impl Planner {
         let compute_ns = started.elapsed().as_nanos() as u64;
         let mut plan = Plan {
             robot_id: self.robot,
-            _reserved: 0,
+            asks_way_of: decision.asks_way_of.map_or(0, |k| k + 1),
             tick: header.tick,
             target: [decision.target.x, decision.target.y],
             g: decision.terms.g,
@@ -398,7 +398,11 @@ impl Planner {
             return Ok(self.reject(format_args!("robot {robot}'s slot holds robot {}", me.id)));
         }
         match RobotStatus::from_wire(me.status) {
-            Some(RobotStatus::Arrived | RobotStatus::PlannerLost) => return Ok(Verdict::Skip),
+            // An arrived robot plans only to make way and to return.
+            Some(RobotStatus::Arrived) if me.way_asked_by == 0 && me.away == 0 => {
+                return Ok(Verdict::Skip)
+            }
+            Some(RobotStatus::PlannerLost) => return Ok(Verdict::Skip),
             Some(_) => {}
             None => return Ok(self.reject(format_args!("unknown robot status {}", me.status))),
         }

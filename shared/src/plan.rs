@@ -7,7 +7,9 @@ use iceoryx2::prelude::ZeroCopySend;
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 pub struct Plan {
     pub robot_id: u32,
-    pub _reserved: u32,
+    /// 1 + the id of an arrived robot in this robot's way that it asks to
+    /// make way, else 0.
+    pub asks_way_of: u32,
     /// The world-state tick this plan answers.
     pub tick: u64,
     /// The next reference point, within `step_radius` of the robot.
@@ -32,7 +34,7 @@ impl Plan {
     pub fn to(robot_id: u32, tick: u64, target: [f64; 2]) -> Self {
         Self {
             robot_id,
-            _reserved: 0,
+            asks_way_of: 0,
             tick,
             target,
             g: 0.0,

@@ -637,6 +637,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("paper-3", include_str!("../../scenarios/paper-3.toml")),
     ("paper-4", include_str!("../../scenarios/paper-4.toml")),
     ("crowd-20", include_str!("../../scenarios/crowd-20.toml")),
+    (
+        "converging-5",
+        include_str!("../../scenarios/converging-5.toml"),
+    ),
     // Large fleets, generated with the benchmark scenarios.
     (
         "circle-256",

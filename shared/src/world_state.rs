@@ -339,6 +339,13 @@ pub struct RobotState {
     /// 1 while the world holds this robot's planner stopped (SIGSTOP,
     /// `--stop`), else 0.
     pub stopped: u32,
+    /// Of an arrived robot: 1 + the id of the robot whose last plan asked
+    /// it to make way (the lowest id, if several did), else 0.
+    pub way_asked_by: u32,
+    /// Of an arrived robot: 1 while it is away from its goal (farther than
+    /// the goal tolerance) after making way, else 0. Its planner plans
+    /// while it is asked or away.
+    pub away: u32,
 }
 
 /// "No tick" in tick fields.
@@ -380,6 +387,8 @@ impl RobotState {
         plans_rejected: 0,
         plans_late: 0,
         stopped: 0,
+        way_asked_by: 0,
+        away: 0,
     };
 }
 
@@ -447,7 +456,7 @@ const _: () = {
 };
 
 /// Words one robot takes.
-const ROBOT_WORDS: usize = 21;
+const ROBOT_WORDS: usize = 22;
 /// Words one obstacle takes.
 const OBSTACLE_WORDS: usize = 7;
 

@@ -2,8 +2,10 @@
 //! half-planes, deadlock breaking) in real fleets of real processes.
 
 use crate::common::*;
+use shared::run_dir::TrajectoryRow;
 use shared::run_dir::{Outcome, Report};
-use shared::scenario::{Algorithm, Scenario};
+use shared::scenario::{Algorithm, Kinematics, Scenario};
+use shared::world_state::RobotStatus;
 use std::collections::HashMap;
 
 fn tmp() -> tempfile::TempDir {
@@ -121,4 +123,55 @@ fn orca_plans_in_the_same_fleet() {
         "{r:#?}\n{}",
         run.stderr
     );
+}
+
+/// Five robots converge on a small pentagon; the last must pass two robots
+/// already parked on its edge (`converging-5`). The parked robots step
+/// aside and come back, so it finishes within 1.1x of ORCA in both
+/// kinematics and never stands still for more than 5 ticks, and nobody
+/// touches.
+#[test]
+fn parked_robots_make_way_for_the_last_to_arrive() {
+    let text = Scenario::load("converging-5").unwrap().to_toml();
+    for kinematics in [Kinematics::Unicycle, Kinematics::Point] {
+        let mut makespans = Vec::new();
+        for algorithm in [Algorithm::Eabc, Algorithm::Orca] {
+            let mut scene = Scenario::parse(&text, "converging-5").unwrap();
+            scene.planner.algorithm = algorithm;
+            scene.world.kinematics = kinematics;
+            let dir = tmp();
+            let file = dir.path().join("scene.toml");
+            std::fs::write(&file, scene.to_toml()).unwrap();
+            let run = run_fleet(
+                &format!("make-way-{kinematics:?}-{algorithm:?}"),
+                &file.display().to_string(),
+                &[],
+                dir.path(),
+            );
+            let r = run.report();
+            makespans.push(r.makespan_ticks.expect("every robot arrived"));
+            if algorithm == Algorithm::Orca {
+                continue;
+            }
+            assert_safe_and_arrived(&r);
+            let moves: u64 = r.per_robot.iter().map(|p| p.make_way_moves).sum();
+            assert!(moves > 0, "no parked robot moved: {r:#?}");
+            // The last robot never stands still for long on its way.
+            let mut still = 0;
+            let mut last: Option<(f64, f64)> = None;
+            let on_its_way =
+                |row: &&TrajectoryRow| row.robot == 0 && row.status != Some(RobotStatus::Arrived);
+            for row in run.rows().iter().filter(on_its_way) {
+                let moved = last.is_none_or(|(x, y)| (row.x - x).hypot(row.y - y) > 1e-3);
+                still = if moved { 0 } else { still + 1 };
+                assert!(still <= 5, "robot 0 stood still to tick {}", row.tick);
+                last = Some((row.x, row.y));
+            }
+        }
+        let (eabc, orca) = (makespans[0] as f64, makespans[1] as f64);
+        assert!(
+            eabc <= 1.1 * orca,
+            "{kinematics:?}: EABC {eabc} ticks, ORCA {orca}"
+        );
+    }
 }

@@ -3,7 +3,7 @@
 //! check each, and find out whether a silent planner is dead.
 
 use crate::ports::Ports;
-use crate::sim::{check_plan, AcceptedPlan, PlanRejection, Sim};
+use crate::sim::{check_ask, check_plan, AcceptedPlan, PlanRejection, Sim};
 use anyhow::Context;
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::prelude::*;
@@ -146,7 +146,9 @@ impl Collector {
                 None => self.publishers[i] = Some(publisher),
             }
             let plan = *sample.payload();
-            match check_plan(&plan, sim.robot(i), sim.tick, step_radius) {
+            let checked = check_plan(&plan, sim.robot(i), sim.tick, step_radius)
+                .and_then(|()| check_ask(&plan, sim.robots(), i));
+            match checked {
                 Ok(()) if self.expected[i] && self.accepted[i].is_none() => {
                     self.accepted[i] = Some(AcceptedPlan { plan, arrival_ns });
                     newly = 1;

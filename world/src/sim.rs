@@ -25,6 +25,11 @@ pub enum PlanRejection {
     /// The plan answers a tick other than the open one.
     #[error("plan answers tick {got}, the open tick is {open}")]
     WrongTick { open: u64, got: u64 },
+    /// The plan asks a robot to make way that is not another arrived
+    /// robot (every ask names one the planner saw parked, and an arrived
+    /// robot stays arrived).
+    #[error("plan asks {asked} to make way, which is not another arrived robot")]
+    BadAsk { asked: u32 },
 }
 
 /// A plan that passed [`check_plan`], with the world's receive time.
@@ -75,6 +80,21 @@ pub fn check_plan(
         });
     }
     Ok(())
+}
+
+/// Checks the make-way ask of robot `i`'s plan against the fleet.
+pub fn check_ask(plan: &Plan, robots: &[RobotState], i: usize) -> Result<(), PlanRejection> {
+    let Some(asked) = plan.asks_way_of.checked_sub(1) else {
+        return Ok(());
+    };
+    let parked = robots
+        .get(asked as usize)
+        .is_some_and(|r| r.status == RobotStatus::Arrived as u32);
+    if parked && asked as usize != i {
+        Ok(())
+    } else {
+        Err(PlanRejection::BadAsk { asked })
+    }
 }
 
 /// Counters the world publishes cumulatively.
@@ -213,21 +233,27 @@ impl Sim {
         &self.obstacles
     }
 
-    /// Whether the world waits for a plan from robot `i` this tick.
+    /// Whether the world waits for a plan from robot `i` this tick: from
+    /// every robot still on its way, and from an arrived one while it is
+    /// asked to make way or away from its goal.
     pub fn expects_plan(&self, i: usize) -> bool {
-        !matches!(
-            self.status(i),
-            RobotStatus::Arrived | RobotStatus::PlannerLost
-        )
+        let r = &self.robots[i];
+        match self.status(i) {
+            RobotStatus::Arrived => r.way_asked_by != 0 || r.away != 0,
+            RobotStatus::PlannerLost => false,
+            RobotStatus::Moving | RobotStatus::Holding => true,
+        }
     }
 
     pub fn all_arrived(&self) -> bool {
         (0..self.robot_count()).all(|i| self.status(i) == RobotStatus::Arrived)
     }
 
-    /// The run ends when every robot arrived or the tick budget is spent.
+    /// The run ends when every robot arrived and none is away from its
+    /// goal after making way, or the tick budget is spent.
     pub fn finished(&self) -> bool {
-        self.all_arrived() || self.tick >= self.scenario.world.max_ticks
+        let home = self.robots.iter().all(|r| r.away == 0);
+        (self.all_arrived() && home) || self.tick >= self.scenario.world.max_ticks
     }
 
     pub fn header(&self, phase: Phase, publish_ns: u64) -> WorldHeader {
@@ -270,9 +296,9 @@ impl Sim {
             let robot = &mut self.robots[i];
             let before = robot.position;
             match (status, plans.get(i).copied().flatten()) {
-                // Stopped for good: no plan, so none of its stamps may be
-                // read as the next tick's (the monitor would count them).
-                (RobotStatus::Arrived, _) => robot.clear_plan(),
+                // Parked: no plan, so none of its stamps may be read as the
+                // next tick's (the monitor would count them).
+                (RobotStatus::Arrived, None) => robot.clear_plan(),
                 (_, Some(accepted)) => {
                     let pose = follow(
                         Pose {
@@ -320,8 +346,28 @@ impl Sim {
             }
             o.course_time = course_time(spec, o.center, self.next_waypoint[k]);
         }
+        self.pass_asks(plans);
         self.tick += 1;
         self.update_arrivals();
+    }
+
+    /// Tells each arrived robot whether a plan asked it to make way (the
+    /// lowest asking id when several did); plans were checked
+    /// ([`check_ask`]).
+    fn pass_asks(&mut self, plans: &[Option<AcceptedPlan>]) {
+        for r in &mut self.robots {
+            r.way_asked_by = 0;
+        }
+        for (i, accepted) in plans.iter().enumerate() {
+            let Some(asked) = accepted.and_then(|a| a.plan.asks_way_of.checked_sub(1)) else {
+                continue;
+            };
+            if let Some(r) = self.robots.get_mut(asked as usize) {
+                if r.way_asked_by == 0 {
+                    r.way_asked_by = i as u32 + 1;
+                }
+            }
+        }
     }
 
     fn update_arrivals(&mut self) {
@@ -329,6 +375,9 @@ impl Sim {
         let shuttle = self.scenario.world.shuttle;
         for (robot, spec) in self.robots.iter_mut().zip(&self.scenario.robots) {
             let d = (robot.position[0] - robot.goal[0]).hypot(robot.position[1] - robot.goal[1]);
+            if robot.status == RobotStatus::Arrived as u32 {
+                robot.away = u32::from(d >= tolerance);
+            }
             if d >= tolerance {
                 continue;
             }
@@ -410,7 +459,7 @@ mod tests {
     fn plan(robot: u32, tick: u64, target: [f64; 2]) -> Plan {
         Plan {
             robot_id: robot,
-            _reserved: 0,
+            asks_way_of: 0,
             tick,
             target,
             g: 1.0,
@@ -502,20 +551,89 @@ mod tests {
         assert!(s.all_arrived());
         assert_eq!(s.robot(0).plan_arrival_ns, 7, "the plan it arrived by");
         assert!(s.finished());
+        assert!(!s.expects_plan(0), "parked, unasked: no plans");
         let at = s.robot(0).position;
-        s.step(&[Some(AcceptedPlan {
-            plan: plan(0, 9, [0.5, 0.0]),
-            arrival_ns: 0,
-        })]);
-        assert_eq!(
-            s.robot(0).position,
-            at,
-            "an arrived robot never moves again"
-        );
+        s.step(&[None]);
+        assert_eq!(s.robot(0).position, at, "an arrived robot stays");
+        assert_eq!(s.status(0), RobotStatus::Arrived);
         assert_eq!(
             (s.robot(0).plan_arrival_ns, s.robot(0).plan_send_ns),
             (0, 0),
             "and has no plan its state could be read as"
+        );
+    }
+
+    const TWO: &str = "name = \"t\"\n[world]\nkinematics = \"point\"\nmax_ticks = 50\n\
+                       [[robots]]\nstart = [0.0, 0.0]\ngoal = [2.0, 0.0]\n\
+                       [[robots]]\nstart = [1.0, 0.0]\ngoal = [1.0, 0.0]\n";
+
+    fn accepted(plan: Plan) -> Option<AcceptedPlan> {
+        Some(AcceptedPlan {
+            plan,
+            arrival_ns: 0,
+        })
+    }
+
+    /// An arrived robot asked to make way is asked for plans, moves, and is
+    /// asked for plans while away; back home, it is parked again, and the
+    /// run does not end while it is away.
+    #[test]
+    fn a_parked_robot_asked_to_make_way_plans_until_home_again() {
+        let mut s = sim(TWO);
+        s.step(&[accepted(plan(0, 0, [0.1, 0.0])), None]);
+        assert_eq!(s.status(1), RobotStatus::Arrived, "it starts on its goal");
+        assert!(!s.expects_plan(1));
+        let ask = Plan {
+            asks_way_of: 2,
+            ..plan(0, 1, [0.2, 0.0])
+        };
+        assert_eq!(check_ask(&ask, s.robots(), 0), Ok(()));
+        s.step(&[accepted(ask), None]);
+        assert_eq!(s.robot(1).way_asked_by, 1);
+        assert!(s.expects_plan(1));
+        s.step(&[
+            accepted(plan(0, 2, [0.3, 0.0])),
+            accepted(plan(1, 2, [1.0, 0.14])),
+        ]);
+        assert_eq!(s.robot(1).position, [1.0, 0.14], "it stepped aside");
+        assert_eq!(s.status(1), RobotStatus::Arrived, "still counted arrived");
+        assert_eq!((s.robot(1).way_asked_by, s.robot(1).away), (0, 1));
+        assert!(s.expects_plan(1), "away: its planner brings it back");
+        s.robots[0].position = [1.9, 0.0];
+        s.step(&[accepted(plan(0, 3, [2.0, 0.0])), None]);
+        assert!(s.all_arrived() && !s.finished(), "one robot is away");
+        s.step(&[None, accepted(plan(1, 4, [1.0, 0.0]))]);
+        assert_eq!(s.robot(1).away, 0);
+        assert!(!s.expects_plan(1) && s.finished());
+    }
+
+    /// An ask must name another robot that has arrived.
+    #[test]
+    fn an_ask_of_a_robot_not_parked_is_refused() {
+        let mut s = sim(TWO);
+        s.step(&[None, None]);
+        let asking = |asks_way_of| Plan {
+            asks_way_of,
+            ..plan(0, 1, [0.1, 0.0])
+        };
+        for (asks, ok) in [
+            (0, true),
+            (2, true),
+            (1, false),
+            (3, false),
+            (u32::MAX, false),
+        ] {
+            let got = check_ask(&asking(asks), s.robots(), 0);
+            assert_eq!(got.is_ok(), ok, "{asks}: {got:?}");
+        }
+        // A robot still moving is not parked.
+        let of_mover = Plan {
+            asks_way_of: 1,
+            ..plan(1, 1, [1.0, 0.0])
+        };
+        assert_eq!(
+            check_ask(&of_mover, s.robots(), 1),
+            Err(PlanRejection::BadAsk { asked: 0 })
         );
     }
 

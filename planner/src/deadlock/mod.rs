@@ -19,7 +19,10 @@
 //! | 7 | straight          | otherwise                     | the goal               |               |
 //!
 //! The names in code font are the knobs, [`DeadlockParams`], which a
-//! scenario sets in `[planner.deadlock]`.
+//! scenario sets in `[planner.deadlock]`. `off` there turns rules, or parts
+//! of them, off (`shared::scenario::DeadlockRule` names them); `fleet suite
+//! --ablation` measures what each is worth on held-out scenes, and
+//! `docs/benchmarks.md` has the table.
 //!
 //! 1. **Follow the detour.** A robot on a detour plans towards its goal
 //!    direction turned by the detour's angle until the detour's ticks are
@@ -155,6 +158,12 @@ impl DeadlockBreaker {
     /// Whether the detour goes on next tick (after [`Self::goal`]).
     pub fn on_detour(&self) -> bool {
         matches!(self.detour, Detour::Turning { .. })
+    }
+
+    /// Starts the stall window afresh: the robot waits for a parked robot
+    /// to make way (`make_way.rs`), so standing still is no stall yet.
+    pub fn hold_off_stall(&mut self) {
+        self.progress.clear();
     }
 
     /// The point to plan towards: the goal, or a sub-goal beside it. Call

@@ -104,6 +104,14 @@ pub struct RobotReport {
     /// heading for (its first is `arrived_tick`); 0 otherwise.
     #[serde(default)]
     pub legs: u64,
+    /// Steps it took after arriving, making way for other robots and
+    /// coming back.
+    #[serde(default)]
+    pub make_way_moves: u64,
+    /// Ticks it spent away from its goal (beyond the goal tolerance) after
+    /// arriving.
+    #[serde(default)]
+    pub ticks_away: u64,
 }
 
 impl RobotReport {
@@ -121,6 +129,8 @@ impl RobotReport {
             round_trip_mean_us: 0.0,
             round_trip_max_us: 0.0,
             legs: 0,
+            make_way_moves: 0,
+            ticks_away: 0,
         }
     }
 }

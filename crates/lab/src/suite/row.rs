@@ -155,6 +155,7 @@ const CSV_COLUMNS: &[CsvColumn] = &[
     ("scenario", |r| r.scenario.clone()),
     ("planner", |r| r.planner.to_string()),
     ("seed", |r| or_empty(r.seed)),
+    ("rule_off", |r| or_empty(r.rule_off)),
     ("robots", |r| r.robots.to_string()),
     ("success", |r| r.success.to_string()),
     ("collisions", |r| r.collisions.to_string()),
@@ -170,7 +171,6 @@ const CSV_COLUMNS: &[CsvColumn] = &[
     ("compute_us_p50", |r| format!("{:.3}", r.compute_us_p50)),
     ("ticks", |r| r.ticks.to_string()),
     ("plans_missing", |r| r.plans_missing.to_string()),
-    ("rule_off", |r| or_empty(r.rule_off)),
 ];
 
 /// A CSV field for a value a run may not have: empty when absent.

@@ -492,13 +492,9 @@ mod tests {
         let starved = Row::new("t", Algorithm::Orca, Some(5), &starved);
         let text = csv(&[healthy.clone(), starved.clone()]);
         let lines: Vec<&str> = text.lines().collect();
+        assert!(lines[0].ends_with(",plans_missing"), "{}", lines[0]);
         assert!(
-            lines[0].ends_with(",plans_missing,rule_off"),
-            "{}",
-            lines[0]
-        );
-        assert!(
-            lines[1].ends_with(",0,") && lines[2].ends_with(",3,"),
+            lines[1].ends_with(",0") && lines[2].ends_with(",3"),
             "{text}"
         );
         assert_eq!(
