@@ -575,7 +575,7 @@ fn orca_jitter(seed: u64, max_speed: f64) -> Vector2<f64> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use shared::scenario::PlannerConfig;
 
@@ -588,7 +588,7 @@ mod tests {
         }
     }
 
-    fn robot(id: u32, position: [f64; 2], goal: [f64; 2]) -> RobotState {
+    pub(crate) fn robot(id: u32, position: [f64; 2], goal: [f64; 2]) -> RobotState {
         RobotState {
             id,
             position,

@@ -187,6 +187,7 @@ impl MakeWay {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::decide::tests::robot;
 
     const R: f64 = 0.146;
 
@@ -224,16 +225,6 @@ mod tests {
         // Off the way, or beyond two steps: not in the way.
         let beside = [(7, body(0.3, 0.6)), (8, body(1.0, 0.0))];
         assert_eq!(asked_of(&asking(), true, &beside), None);
-    }
-
-    fn robot(id: u32, position: [f64; 2], goal: [f64; 2]) -> RobotState {
-        RobotState {
-            id,
-            position,
-            goal,
-            radius: 0.1,
-            ..RobotState::EMPTY
-        }
     }
 
     #[test]

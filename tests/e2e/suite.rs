@@ -382,25 +382,11 @@ fn an_ablation_runs_eabc_again_with_the_rule_off() {
 /// An ablation compares with ORCA and turns the rules off itself.
 #[test]
 fn an_ablation_without_orca_or_with_rules_set_off_exits_2() {
-    let stderr = refused(&[
-        "--family",
-        "crossing",
-        "--seeds",
-        "1",
-        "--ablation",
-        "--planners",
-        "eabc",
-    ]);
+    let ablation = ["--family", "crossing", "--seeds", "1", "--ablation"];
+    let stderr = refused(&[&ablation[..], &["--planners", "eabc"]].concat());
     assert!(stderr.contains("ORCA"), "{stderr}");
-    let stderr = refused(&[
-        "--family",
-        "crossing",
-        "--seeds",
-        "1",
-        "--ablation",
-        "--set",
-        "planner.deadlock.off=[\"backoff\"]",
-    ]);
+    let off = "planner.deadlock.off=[\"backoff\"]";
+    let stderr = refused(&[&ablation[..], &["--set", off]].concat());
     assert!(stderr.contains("--ablation"), "{stderr}");
     let stderr = refused(&["--ablation", "no_such_rule", "--seeds", "1"]);
     assert!(stderr.contains("give_way"), "{stderr}");
