@@ -763,10 +763,11 @@ pub(crate) mod tests {
         decide(Method::Eabc { safe: true }, &s, &[me(), other], &[], 1).target
     }
 
-    /// An arrived robot never moves again, so the whole gap to it is this
-    /// robot's: a robot passing it gets farther than past one that stands
-    /// still but may move, which keeps half, and still keeps the bodies and
-    /// the margin apart.
+    /// An arrived robot does not move unless asked to make way, so the
+    /// whole gap to it is this robot's: a robot passing it gets farther
+    /// than past one that stands still but may move, which keeps half, and
+    /// still keeps the bodies and the margin apart. Asked to make way, or
+    /// away from its goal, it may step this tick: it keeps half again.
     #[test]
     fn an_arrived_robot_leaves_its_whole_gap() {
         let s = settings(PlannerAlgorithm::Eabc, SafetyLayer::Bvc);
@@ -785,6 +786,18 @@ pub(crate) mod tests {
         assert!(normal.dot(&standing) <= gap / 2.0 + 1e-9, "{standing:?}");
         assert!(normal.dot(&arrived) <= gap + 1e-9, "{arrived:?}");
         assert!(arrived.x > standing.x + 0.01, "{arrived:?} {standing:?}");
+        for (way_asked_by, away) in [(5, 0), (0, 1)] {
+            let making_way = beside_the_way(RobotState {
+                status: RobotStatus::Arrived as u32,
+                way_asked_by,
+                away,
+                ..other
+            });
+            assert!(
+                normal.dot(&making_way) <= gap / 2.0 + 1e-9,
+                "{making_way:?}"
+            );
+        }
     }
 
     /// A robot whose velocity misses this one's way but whose goal lies

@@ -61,7 +61,8 @@ impl Phase {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RobotStatus {
     Moving = 0,
-    /// Within `goal_tolerance` of its goal; stopped for good.
+    /// Came within `goal_tolerance` of its goal; it stands there, unless
+    /// asked to make way (then it steps aside and back, still arrived).
     Arrived = 1,
     /// Its plan for the last tick was missing or rejected; it stayed put.
     Holding = 2,
