@@ -414,7 +414,7 @@ impl Decider {
                 };
                 self.side_bodies.push(standing);
                 self.parked.push((o.id, standing));
-                if o.way_asked_by == 0 && o.away == 0 {
+                if !o.making_way() {
                     // It does not move this tick: cut like a static
                     // obstacle (it will not take its half of a cell).
                     self.obstacle_bodies

@@ -34,6 +34,7 @@
 //! forgotten; it heads home, and is asked again if it is still in the way.
 
 use crate::deadlock::MovingBody;
+use crate::safety::nearest_on_sweep;
 use nalgebra::Vector2;
 use shared::world_state::{PlannerSettings, RobotState, RobotStatus};
 
@@ -46,16 +47,6 @@ pub const WAIT_TICKS: u32 = 3;
 
 fn vector(v: [f64; 2]) -> Vector2<f64> {
     Vector2::new(v[0], v[1])
-}
-
-/// The point of the segment `from`–`to` nearest `p`.
-fn nearest_on_segment(from: Vector2<f64>, to: Vector2<f64>, p: Vector2<f64>) -> Vector2<f64> {
-    let along = to - from;
-    let length2 = along.norm_squared();
-    if length2 <= 0.0 || length2.is_nan() {
-        return from;
-    }
-    from + along * ((p - from).dot(&along) / length2).clamp(0.0, 1.0)
 }
 
 /// What a robot asks of the parked robots around it.
@@ -86,7 +77,7 @@ pub fn asked_of(a: &Asking, blocked: bool, parked: &[(u32, MovingBody)]) -> Opti
     parked
         .iter()
         .filter(|(_, b)| {
-            let nearest = nearest_on_segment(a.position, run_end, b.position);
+            let nearest = nearest_on_sweep(a.position, run_end - a.position, b.position);
             (b.position - nearest).norm() < a.radius + b.radius + a.margin
         })
         .min_by(|x, y| {
@@ -109,7 +100,7 @@ pub fn clearance(radius: f64, other: f64, s: &PlannerSettings) -> f64 {
 /// `home` lies on it). `None` when `home` is already that clear.
 pub fn aside(home: Vector2<f64>, other: &RobotState, clear: f64) -> Option<Vector2<f64>> {
     let (from, to) = (vector(other.position), vector(other.goal));
-    let nearest = nearest_on_segment(from, to, home);
+    let nearest = nearest_on_sweep(from, to - from, home);
     let off = home - nearest;
     if off.norm() >= clear {
         return None;

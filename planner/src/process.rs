@@ -399,9 +399,7 @@ impl Planner {
         }
         match RobotStatus::from_wire(me.status) {
             // An arrived robot plans only to make way and to return.
-            Some(RobotStatus::Arrived) if me.way_asked_by == 0 && me.away == 0 => {
-                return Ok(Verdict::Skip)
-            }
+            Some(RobotStatus::Arrived) if !me.making_way() => return Ok(Verdict::Skip),
             Some(RobotStatus::PlannerLost) => return Ok(Verdict::Skip),
             Some(_) => {}
             None => return Ok(self.reject(format_args!("unknown robot status {}", me.status))),

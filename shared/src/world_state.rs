@@ -394,6 +394,13 @@ impl RobotState {
 }
 
 impl RobotState {
+    /// Of an arrived robot: whether it may step this tick, being asked to
+    /// make way or away from its goal. The world then expects its plan,
+    /// its planner plans, and the others' cells keep half the gap to it.
+    pub fn making_way(&self) -> bool {
+        self.way_asked_by != 0 || self.away != 0
+    }
+
     /// Says that no plan was accepted for the previous tick.
     pub fn clear_plan(&mut self) {
         self.plan_receive_ns = 0;

@@ -237,9 +237,8 @@ impl Sim {
     /// every robot still on its way, and from an arrived one while it is
     /// asked to make way or away from its goal.
     pub fn expects_plan(&self, i: usize) -> bool {
-        let r = &self.robots[i];
         match self.status(i) {
-            RobotStatus::Arrived => r.way_asked_by != 0 || r.away != 0,
+            RobotStatus::Arrived => self.robots[i].making_way(),
             RobotStatus::PlannerLost => false,
             RobotStatus::Moving | RobotStatus::Holding => true,
         }

@@ -3,6 +3,7 @@
 //! against ORCA on the same seeds.
 
 use crate::suite::args::SuiteArgs;
+use crate::suite::distinct;
 use crate::suite::setting::Setting;
 use crate::suite::summary::Summary;
 use runtime::exit::BadInput;
@@ -41,18 +42,11 @@ pub fn rules(args: &SuiteArgs) -> anyhow::Result<Vec<DeadlockRule>> {
         ))
         .into());
     }
-    let mut rules: Vec<DeadlockRule> = Vec::new();
-    let chosen = if asked.is_empty() {
-        &DeadlockRule::ALL[..]
+    Ok(if asked.is_empty() {
+        DeadlockRule::ALL.to_vec()
     } else {
-        asked
-    };
-    for &rule in chosen {
-        if !rules.contains(&rule) {
-            rules.push(rule);
-        }
-    }
-    Ok(rules)
+        distinct::in_order(asked)
+    })
 }
 
 /// What EABC's runs with one set of rules come to over every scenario.
@@ -133,12 +127,12 @@ pub fn table(summaries: &[Summary], rules: &[DeadlockRule]) -> String {
             t.collisions
         );
     }
-    let mut scenarios: Vec<&str> = Vec::new();
-    for s in summaries.iter().filter(|s| s.planner == "eabc") {
-        if !scenarios.contains(&s.scenario.as_str()) {
-            scenarios.push(&s.scenario);
-        }
-    }
+    let eabc: Vec<&str> = summaries
+        .iter()
+        .filter(|s| s.planner == "eabc")
+        .map(|s| s.scenario.as_str())
+        .collect();
+    let scenarios = distinct::in_order(&eabc);
     let _ = writeln!(
         out,
         "\nmedian against ORCA, per scenario, under each line above"

@@ -6,6 +6,7 @@
 pub mod ablation;
 pub mod args;
 pub mod catalogue;
+pub mod distinct;
 pub mod families;
 pub mod figure;
 pub mod row;

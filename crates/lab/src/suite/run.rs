@@ -7,7 +7,7 @@ use crate::suite::catalogue::{for_run, planner_name, PLANNERS, SCENARIOS};
 use crate::suite::families::Family;
 use crate::suite::row::{csv, table_header, table_row, Row};
 use crate::suite::setting::Setting;
-use crate::suite::{ablation, figure, scenarios, summary};
+use crate::suite::{ablation, distinct, figure, scenarios, summary};
 use crate::work_dir::WorkDir;
 use anyhow::Context;
 use launch::children::{self, Output, Program};
@@ -115,22 +115,11 @@ fn write_scenarios(dir: &Path) -> anyhow::Result<i32> {
     Ok(runtime::exit::OK)
 }
 
-/// `xs` without repeats, in first-seen order.
-fn dedup<T: PartialEq + Clone>(xs: &[T]) -> Vec<T> {
-    let mut out: Vec<T> = Vec::new();
-    for x in xs {
-        if !out.contains(x) {
-            out.push(x.clone());
-        }
-    }
-    out
-}
-
 pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
     if let Some(dir) = &args.write_scenarios {
         return write_scenarios(dir);
     }
-    let planners = dedup(&args.planners);
+    let planners = distinct::in_order(&args.planners);
     if planners.is_empty() {
         return Err(BadInput(format!(
             "--planners: name at least one of {}",
@@ -154,7 +143,7 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
         let shown: Vec<String> = args.settings.iter().map(Setting::to_string).collect();
         println!("every run with {}", shown.join(", "));
     }
-    let only = dedup(&args.only);
+    let only = distinct::in_order(&args.only);
     // A family runs in both kinematics, as `NAME` and `NAME-point`.
     let selected: Vec<(String, Option<(Family, bool)>)> = if args.family.is_empty() {
         SCENARIOS
@@ -163,7 +152,7 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<i32> {
             .filter(|(n, _)| only.is_empty() || only.iter().any(|o| o == n))
             .collect()
     } else {
-        dedup(&args.family)
+        distinct::in_order(&args.family)
             .into_iter()
             .flat_map(|f| [false, true].map(|point| (f.run_name(point), Some((f, point)))))
             .collect()
