@@ -7,7 +7,8 @@
 //! [`HELD_OUT_SEEDS`] are the ones to report, measured only.
 
 use crate::suite::scenarios::{
-    generous_ticks, lanes, num, rounded, Draft, SplitMix64, ROBOT_RADIUS, SECURITY,
+    generous_ticks, lanes, moving_obstacle, num, rounded, Draft, Motion, SplitMix64, ROBOT_RADIUS,
+    SECURITY,
 };
 use std::f64::consts::PI;
 
@@ -32,16 +33,19 @@ pub enum Family {
     Random,
     /// The antipodal circle swap with its starts jittered.
     Circle,
+    /// Groups cross the middle while obstacles move through it.
+    Traffic,
 }
 
 /// Every family, in the order the suite runs them.
-pub const FAMILIES: [Family; 6] = [
+pub const FAMILIES: [Family; 7] = [
     Family::Formation,
     Family::Corridor,
     Family::Bottleneck,
     Family::Crossing,
     Family::Random,
     Family::Circle,
+    Family::Traffic,
 ];
 
 impl Family {
@@ -55,6 +59,7 @@ impl Family {
             Self::Crossing => "crossing",
             Self::Random => "random",
             Self::Circle => "circle",
+            Self::Traffic => "traffic",
         }
     }
 
@@ -73,6 +78,7 @@ impl Family {
             Self::Crossing => crossing(&mut rng, seed),
             Self::Random => random(&mut rng, seed),
             Self::Circle => circle(&mut rng, seed),
+            Self::Traffic => traffic(&mut rng, seed),
         };
         d.scenario.name = self.name().to_string();
         if point {
@@ -101,13 +107,14 @@ impl Family {
 
 /// Mixed into the seed per family, so that seed 7 of two families are
 /// unrelated draws.
-const FAMILY_SALT: [u64; 6] = [
+const FAMILY_SALT: [u64; 7] = [
     0x1f0a_7d3c_55e1_0001,
     0x2c94_1b6e_03a7_0002,
     0x3b27_90c4_e81d_0003,
     0x4e6d_a215_7c3b_0004,
     0x5a81_3ef0_9d62_0005,
     0x6d3f_c7a8_14b9_0006,
+    0x7b52_e09d_36c4_0007,
 ];
 
 /// Closest two robot centres may start or end: two bodies and a margin.
@@ -244,6 +251,9 @@ fn wall(d: &mut Draft, a: [f64; 2], b: [f64; 2], r: f64) {
         );
     }
 }
+
+/// Width of a lane a robot passes through: its body and a margin each side.
+const LANE: f64 = 2.0 * ROBOT_RADIUS + 0.1;
 
 /// The body radius of wall discs.
 const WALL: f64 = 0.1;
@@ -429,6 +439,119 @@ fn circle(rng: &mut SplitMix64, seed: u64) -> Draft {
     d
 }
 
+/// The distance from `p` to the segment from `a` to `b`.
+fn to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (ab, ap) = ([b[0] - a[0], b[1] - a[1]], [p[0] - a[0], p[1] - a[1]]);
+    let length2 = ab[0] * ab[0] + ab[1] * ab[1];
+    let t = if length2 > 0.0 {
+        ((ap[0] * ab[0] + ap[1] * ab[1]) / length2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    dist(p, [a[0] + t * ab[0], a[1] + t * ab[1]])
+}
+
+/// The distance between the segments `a`–`b` and `c`–`d`: zero where they
+/// cross, else the least of each end's distance to the other segment.
+fn between_segments(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> f64 {
+    let side = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
+        (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+    };
+    let crosses = side(a, b, c) * side(a, b, d) < 0.0 && side(c, d, a) * side(c, d, b) < 0.0;
+    if crosses {
+        return 0.0;
+    }
+    [
+        to_segment(a, c, d),
+        to_segment(b, c, d),
+        to_segment(c, a, b),
+        to_segment(d, a, b),
+    ]
+    .into_iter()
+    .fold(f64::INFINITY, f64::min)
+}
+
+/// Traffic: 2–4 groups of 2–3 robots cross the middle from as many
+/// directions (as in [`crossing`]) while 2–4 obstacles of radius
+/// 0.15–0.25 m shuttle through it between two points, at 0.04–0.1 m/s
+/// (slower than the robots). No obstacle's path comes within its security
+/// circle and a body of any start or goal, and between any two paths
+/// there is a robot's lane beyond both security circles: the obstacles
+/// cross the robots' ways, never their parking places, and two of them
+/// never close in on a robot from both sides with nowhere for it to go
+/// (no planner can keep clear of that; see `planner/src/safety.rs`).
+fn traffic(rng: &mut SplitMix64, seed: u64) -> Draft {
+    let ways = int(rng, 2, 4);
+    let per = int(rng, 2, 3);
+    let turn = rng.uniform(0.0, 2.0 * PI);
+    let reach = rng.uniform(2.5, 3.5);
+    let count = int(rng, 2, 4);
+    let mut d = Draft::new(&[], "traffic", seed, 0);
+    let offsets = lanes(per, 0.5);
+    for w in 0..ways {
+        let a = turn + 2.0 * PI * w as f64 / ways as f64;
+        let (u, v) = ([a.cos(), a.sin()], [-a.sin(), a.cos()]);
+        for &o in &offsets {
+            let at = |s: f64| rounded([s * u[0] + o * v[0], s * u[1] + o * v[1]]);
+            d.robot(at(-reach), at(reach));
+        }
+    }
+    dedup_robots(&mut d);
+    let ends: Vec<[f64; 2]> = (d.scenario.robots.iter())
+        .flat_map(|r| [r.start, r.goal])
+        .collect();
+    let mut paths: Vec<([f64; 2], [f64; 2], f64, f64)> = Vec::new();
+    for _ in 0..10_000 {
+        if paths.len() == count {
+            break;
+        }
+        let radius = (rng.uniform(0.15, 0.25) * 1e3).round() / 1e3;
+        let (a, r) = (rng.uniform(0.0, 2.0 * PI), rng.uniform(0.0, reach - 1.2));
+        let heading = rng.uniform(0.0, 2.0 * PI);
+        let length = rng.uniform(1.5, 3.0);
+        let from = rounded([r * a.cos(), r * a.sin()]);
+        let to = rounded([
+            from[0] + length * heading.cos(),
+            from[1] + length * heading.sin(),
+        ]);
+        let speed = (rng.uniform(0.04, 0.1) * 1e3).round() / 1e3;
+        let clear_of_ends = (ends.iter())
+            .all(|&p| to_segment(p, from, to) >= radius + SECURITY + ROBOT_RADIUS + 0.1);
+        let clear_of_paths = (paths.iter()).all(|&(c, e, b, _)| {
+            between_segments(from, to, c, e) >= radius + b + 2.0 * SECURITY + LANE
+        });
+        if clear_of_ends && clear_of_paths {
+            paths.push((from, to, radius, speed));
+        }
+    }
+    for &(from, to, radius, speed) in &paths {
+        moving_obstacle(
+            &mut d,
+            from,
+            radius,
+            &Motion::Waypoints(vec![to, from], speed),
+        );
+    }
+    let comment = vec![
+        format!(
+            "Family `traffic`, seed {seed}: {ways} groups of {per} robots from {ways} directions"
+        ),
+        format!(
+            "cross the middle, {} m out each way, while {} obstacles shuttle through it.",
+            num(reach),
+            paths.len()
+        ),
+    ];
+    // The comment names what was drawn, so the scene is copied into a
+    // draft that carries it.
+    let scene = d.scenario;
+    let mut d = Draft::new(&comment, "traffic", seed, 0);
+    (d.scenario.robots, d.scenario.obstacles) = (scene.robots, scene.obstacles);
+    let robots = d.scenario.robots.len();
+    d.scenario.world.max_ticks = budget(longest(&d), robots);
+    d
+}
+
 /// Drops every robot whose start or goal is within [`ROBOT_GAP`] of an
 /// earlier robot's: a scene with no two robots on top of each other.
 fn dedup_robots(d: &mut Draft) {
@@ -485,6 +608,40 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Traffic's obstacles all move, slower than the robots, along paths
+    /// that keep clear of every start and goal and a lane apart from each
+    /// other: a robot parked, or starting, is never in an obstacle's way.
+    #[test]
+    fn traffic_obstacles_move_clear_of_parking_places_and_of_each_other() {
+        for seed in TUNING_SEEDS.map(u64::from) {
+            let s = Family::Traffic.scene(seed, false).scenario;
+            assert!(s.obstacles.len() >= 2, "seed {seed}");
+            let path = |o: &shared::scenario::ObstacleSpec| (o.center, o.waypoints[0]);
+            for (i, o) in s.obstacles.iter().enumerate() {
+                assert_eq!(o.waypoints, [o.waypoints[0], o.center], "seed {seed}");
+                assert!(o.speed > 0.0 && o.speed < 0.146, "seed {seed}");
+                let (a, b) = path(o);
+                for r in &s.robots {
+                    for p in [r.start, r.goal] {
+                        assert!(to_segment(p, a, b) > o.safety + r.radius, "seed {seed}");
+                    }
+                }
+                for other in &s.obstacles[i + 1..] {
+                    let (c, d) = path(other);
+                    let lane = o.safety + other.safety + LANE;
+                    assert!(between_segments(a, b, c, d) >= lane, "seed {seed}");
+                }
+            }
+        }
+        let square = ([0.0, 0.0], [1.0, 0.0], [0.5, -1.0], [0.5, 1.0]);
+        assert_eq!(
+            between_segments(square.0, square.1, square.2, square.3),
+            0.0
+        );
+        let apart = between_segments([0.0, 0.0], [1.0, 0.0], [2.0, 1.0], [2.0, -1.0]);
+        assert!((apart - 1.0).abs() < 1e-12);
     }
 
     #[test]

@@ -536,12 +536,12 @@ pub fn doorway() -> Draft {
 }
 
 /// A moving obstacle: either a constant velocity or a waypoint loop.
-enum Motion {
+pub(crate) enum Motion {
     Velocity([f64; 2]),
     Waypoints(Vec<[f64; 2]>, f64),
 }
 
-fn moving_obstacle(d: &mut Draft, center: [f64; 2], radius: f64, motion: &Motion) {
+pub(crate) fn moving_obstacle(d: &mut Draft, center: [f64; 2], radius: f64, motion: &Motion) {
     let obstacle = d.obstacle(center, radius);
     match motion {
         Motion::Velocity(v) => obstacle.velocity = v.map(micrometres),
