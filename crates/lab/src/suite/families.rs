@@ -252,6 +252,10 @@ fn wall(d: &mut Draft, a: [f64; 2], b: [f64; 2], r: f64) {
     }
 }
 
+/// Metres of a straight mover's path checked for clearance: farther than
+/// any start or goal of a traffic scene.
+const STRAIGHT_PATH: f64 = 100.0;
+
 /// Width of a lane a robot passes through: its body and a margin each side.
 const LANE: f64 = 2.0 * ROBOT_RADIUS + 0.1;
 
@@ -473,8 +477,9 @@ fn between_segments(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> f64 {
 
 /// Traffic: 2–4 groups of 2–3 robots cross the middle from as many
 /// directions (as in [`crossing`]) while 2–4 obstacles of radius
-/// 0.15–0.25 m shuttle through it between two points, at 0.04–0.1 m/s
-/// (slower than the robots). No obstacle's path comes within its security
+/// 0.15–0.25 m move through it at 0.04–0.1 m/s (slower than the robots):
+/// two in three shuttle between two points, the others cross in a
+/// straight line and go on for ever. No obstacle's path comes within its security
 /// circle and a body of any start or goal, and between any two paths
 /// there is a robot's lane beyond both security circles: the obstacles
 /// cross the robots' ways, never their parking places, and two of them
@@ -500,7 +505,9 @@ fn traffic(rng: &mut SplitMix64, seed: u64) -> Draft {
     let ends: Vec<[f64; 2]> = (d.scenario.robots.iter())
         .flat_map(|r| [r.start, r.goal])
         .collect();
-    let mut paths: Vec<([f64; 2], [f64; 2], f64, f64)> = Vec::new();
+    // (from, to, body radius, speed, whether it shuttles); a straight
+    // mover's path runs on past `to`, as far as any robot.
+    let mut paths: Vec<([f64; 2], [f64; 2], f64, f64, bool)> = Vec::new();
     for _ in 0..10_000 {
         if paths.len() == count {
             break;
@@ -508,7 +515,12 @@ fn traffic(rng: &mut SplitMix64, seed: u64) -> Draft {
         let radius = (rng.uniform(0.15, 0.25) * 1e3).round() / 1e3;
         let (a, r) = (rng.uniform(0.0, 2.0 * PI), rng.uniform(0.0, reach - 1.2));
         let heading = rng.uniform(0.0, 2.0 * PI);
-        let length = rng.uniform(1.5, 3.0);
+        let shuttles = rng.uniform(0.0, 1.0) < 2.0 / 3.0;
+        let length = if shuttles {
+            rng.uniform(1.5, 3.0)
+        } else {
+            STRAIGHT_PATH
+        };
         let from = rounded([r * a.cos(), r * a.sin()]);
         let to = rounded([
             from[0] + length * heading.cos(),
@@ -517,30 +529,33 @@ fn traffic(rng: &mut SplitMix64, seed: u64) -> Draft {
         let speed = (rng.uniform(0.04, 0.1) * 1e3).round() / 1e3;
         let clear_of_ends = (ends.iter())
             .all(|&p| to_segment(p, from, to) >= radius + SECURITY + ROBOT_RADIUS + 0.1);
-        let clear_of_paths = (paths.iter()).all(|&(c, e, b, _)| {
+        let clear_of_paths = (paths.iter()).all(|&(c, e, b, _, _)| {
             between_segments(from, to, c, e) >= radius + b + 2.0 * SECURITY + LANE
         });
         if clear_of_ends && clear_of_paths {
-            paths.push((from, to, radius, speed));
+            paths.push((from, to, radius, speed, shuttles));
         }
     }
-    for &(from, to, radius, speed) in &paths {
-        moving_obstacle(
-            &mut d,
-            from,
-            radius,
-            &Motion::Waypoints(vec![to, from], speed),
-        );
+    for &(from, to, radius, speed, shuttles) in &paths {
+        let motion = if shuttles {
+            Motion::Waypoints(vec![to, from], speed)
+        } else {
+            let heading = (to[1] - from[1]).atan2(to[0] - from[0]);
+            Motion::Velocity([speed * heading.cos(), speed * heading.sin()])
+        };
+        moving_obstacle(&mut d, from, radius, &motion);
     }
+    let straight = paths.iter().filter(|p| !p.4).count();
     let comment = vec![
         format!(
             "Family `traffic`, seed {seed}: {ways} groups of {per} robots from {ways} directions"
         ),
         format!(
-            "cross the middle, {} m out each way, while {} obstacles shuttle through it.",
+            "cross the middle, {} m out each way, while {} obstacles shuttle through it",
             num(reach),
-            paths.len()
+            paths.len() - straight
         ),
+        format!("and {straight} cross it in a straight line."),
     ];
     // The comment names what was drawn, so the scene is copied into a
     // draft that carries it.
@@ -618,10 +633,25 @@ mod tests {
         for seed in TUNING_SEEDS.map(u64::from) {
             let s = Family::Traffic.scene(seed, false).scenario;
             assert!(s.obstacles.len() >= 2, "seed {seed}");
-            let path = |o: &shared::scenario::ObstacleSpec| (o.center, o.waypoints[0]);
+            let path = |o: &shared::scenario::ObstacleSpec| {
+                let v = o.velocity;
+                let far = STRAIGHT_PATH / v[0].hypot(v[1]);
+                match o.waypoints.first() {
+                    Some(&to) => (o.center, to),
+                    None => (
+                        o.center,
+                        [o.center[0] + far * v[0], o.center[1] + far * v[1]],
+                    ),
+                }
+            };
             for (i, o) in s.obstacles.iter().enumerate() {
-                assert_eq!(o.waypoints, [o.waypoints[0], o.center], "seed {seed}");
-                assert!(o.speed > 0.0 && o.speed < 0.146, "seed {seed}");
+                let speed = if o.waypoints.is_empty() {
+                    o.velocity[0].hypot(o.velocity[1])
+                } else {
+                    assert_eq!(o.waypoints, [o.waypoints[0], o.center], "seed {seed}");
+                    o.speed
+                };
+                assert!(speed > 0.0 && speed < 0.146, "seed {seed}");
                 let (a, b) = path(o);
                 for r in &s.robots {
                     for p in [r.start, r.goal] {
