@@ -253,18 +253,11 @@ pub struct DeadlockConfig {
     /// Stalled: progress below this fraction (0 to 1) of what full steps
     /// would make over the window.
     pub progress_fraction: f64,
-    /// Step radii from its goal within which a robot neither detours nor
-    /// gives way: it is finishing.
-    pub far_steps: f64,
     /// Ticks a first detour lasts.
     pub detour_ticks: u32,
     /// Degrees off the goal direction a detour heads (more than 0, at most
     /// 180).
     pub detour_degrees: f64,
-    /// Doublings, at most, of the length of a detour that keeps failing.
-    pub max_backoff: u32,
-    /// Ticks a robot wedged against another backs away.
-    pub retreat_ticks: u32,
     /// Metres from the robot within which a body's surface (an obstacle's,
     /// an arrived robot's) decides a detour's side.
     pub body_range: f64,
@@ -298,23 +291,15 @@ pub struct DeadlockConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum DeadlockRule {
-    /// Stalled robots detour at all (rules 1 and 3 to 5).
+    /// Stalled robots detour at all (rules 1 and 2).
     Detour,
     /// A detour ends early when the straight way opens.
     WayOpen,
     /// A detour ends early when it stalls in turn.
     DetourStall,
-    /// A robot near its goal heads straight for it (rule 2).
-    FinishStraight,
-    /// A wedged robot backs away (rule 3).
-    BackAway,
-    /// A detour after one that ended pinned takes the other side (rule 4).
-    OtherSide,
-    /// A detour after one that did not help lasts longer.
-    Backoff,
-    /// A detour's side is the one with fewer bodies ahead (rule 5).
+    /// A detour's side is the one with fewer bodies ahead (rule 2).
     DetourSide,
-    /// A robot in conflict ahead gives way (rule 6).
+    /// A robot in conflict ahead gives way (rule 3).
     GiveWay,
     /// Of two crossing robots, the one with farther to go stands on.
     StandOn,
@@ -332,14 +317,10 @@ pub enum DeadlockRule {
 
 impl DeadlockRule {
     /// Every rule, in the order `fleet suite --ablation` reports them.
-    pub const ALL: [Self; 15] = [
+    pub const ALL: [Self; 11] = [
         Self::Detour,
         Self::WayOpen,
         Self::DetourStall,
-        Self::FinishStraight,
-        Self::BackAway,
-        Self::OtherSide,
-        Self::Backoff,
         Self::DetourSide,
         Self::GiveWay,
         Self::StandOn,
@@ -361,10 +342,6 @@ impl DeadlockRule {
             Self::Detour => "detour",
             Self::WayOpen => "way_open",
             Self::DetourStall => "detour_stall",
-            Self::FinishStraight => "finish_straight",
-            Self::BackAway => "back_away",
-            Self::OtherSide => "other_side",
-            Self::Backoff => "backoff",
             Self::DetourSide => "detour_side",
             Self::GiveWay => "give_way",
             Self::StandOn => "stand_on",
@@ -382,11 +359,8 @@ impl Default for DeadlockConfig {
         Self {
             window: 3,
             progress_fraction: 0.4,
-            far_steps: 2.0,
             detour_ticks: 4,
             detour_degrees: 60.0,
-            max_backoff: 3,
-            retreat_ticks: 2,
             body_range: 1.0,
             conflict_horizon_ticks: 5.0,
             head_on_cos: -std::f64::consts::FRAC_1_SQRT_2,
@@ -405,7 +379,6 @@ impl DeadlockConfig {
         let d = self;
         DeadlockSettings {
             progress_fraction: d.progress_fraction,
-            far_steps: d.far_steps,
             detour_degrees: d.detour_degrees,
             body_range: d.body_range,
             conflict_horizon_ticks: d.conflict_horizon_ticks,
@@ -415,8 +388,6 @@ impl DeadlockConfig {
             priority_steps: d.priority_steps,
             window: d.window,
             detour_ticks: d.detour_ticks,
-            max_backoff: d.max_backoff,
-            retreat_ticks: d.retreat_ticks,
             keep_right_steps: d.keep_right_steps,
             off: d.off.iter().fold(0, |bits, rule| bits | rule.bit()),
         }
@@ -439,7 +410,6 @@ impl DeadlockConfig {
         };
         let numbers = [
             ("progress_fraction", self.progress_fraction),
-            ("far_steps", self.far_steps),
             ("detour_degrees", self.detour_degrees),
             ("body_range", self.body_range),
             ("conflict_horizon_ticks", self.conflict_horizon_ticks),
@@ -455,11 +425,7 @@ impl DeadlockConfig {
                 "write a finite number",
             );
         }
-        let counts = [
-            ("window", self.window),
-            ("detour_ticks", self.detour_ticks),
-            ("retreat_ticks", self.retreat_ticks),
-        ];
+        let counts = [("window", self.window), ("detour_ticks", self.detour_ticks)];
         if let Some((key, _)) = counts.iter().find(|(_, n)| *n == 0) {
             return bad(
                 key,
@@ -468,7 +434,6 @@ impl DeadlockConfig {
             );
         }
         let non_negative = [
-            ("far_steps", self.far_steps),
             ("body_range", self.body_range),
             ("conflict_horizon_ticks", self.conflict_horizon_ticks),
             ("keep_right_degrees", self.keep_right_degrees),
@@ -501,18 +466,6 @@ impl DeadlockConfig {
                 "head_on_cos",
                 format!("a cosine lies in [-1, 1], got {}", self.head_on_cos),
                 "the default is -0.7071067811865476 (cos 135°)",
-            );
-        }
-        let longest = (self.max_backoff < u32::BITS)
-            .then(|| u64::from(self.detour_ticks) << self.max_backoff);
-        if longest.is_none_or(|ticks| ticks > u64::from(u32::MAX)) {
-            return bad(
-                "max_backoff",
-                format!(
-                    "detour_ticks {} doubled {} times does not fit in a tick count",
-                    self.detour_ticks, self.max_backoff
-                ),
-                "the default is 3",
             );
         }
         if self.keep_right_steps > MAX_KEEP_RIGHT_STEPS {
@@ -1213,12 +1166,9 @@ mod tests {
             ("window = 0", "window"),
             ("progress_fraction = 0.0", "progress_fraction"),
             ("progress_fraction = 1.5", "progress_fraction"),
-            ("far_steps = -1.0", "far_steps"),
             ("detour_ticks = 0", "detour_ticks"),
             ("detour_degrees = 0.0", "detour_degrees"),
             ("detour_degrees = 181.0", "detour_degrees"),
-            ("max_backoff = 32", "max_backoff"),
-            ("retreat_ticks = 0", "retreat_ticks"),
             ("body_range = nan", "body_range"),
             ("conflict_horizon_ticks = -5.0", "conflict_horizon_ticks"),
             ("head_on_cos = -1.5", "head_on_cos"),
@@ -1236,16 +1186,6 @@ mod tests {
             assert_eq!(e.field.as_deref(), Some(field.as_str()), "{line}: {e}");
             assert_eq!(e.line, Some(6), "{line}: {e}");
         }
-        // The longest detour must fit in a tick count.
-        let e = err(&format!(
-            "{MINIMAL}[planner.deadlock]\ndetour_ticks = 1073741824\nmax_backoff = 2\n"
-        ));
-        assert_eq!(
-            e.field.as_deref(),
-            Some("planner.deadlock.max_backoff"),
-            "{e}"
-        );
-        assert_eq!(e.line, Some(7), "{e}");
     }
 
     #[test]

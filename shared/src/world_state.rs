@@ -145,8 +145,6 @@ pub struct PlannerSettings {
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 pub struct DeadlockSettings {
     pub progress_fraction: f64,
-    /// Step radii.
-    pub far_steps: f64,
     /// Degrees.
     pub detour_degrees: f64,
     /// Metres.
@@ -164,9 +162,6 @@ pub struct DeadlockSettings {
     pub window: u32,
     /// Ticks.
     pub detour_ticks: u32,
-    pub max_backoff: u32,
-    /// Ticks.
-    pub retreat_ticks: u32,
     pub keep_right_steps: u32,
     /// The rules turned off, one bit each (`scenario::DeadlockRule::bit`).
     pub off: u32,

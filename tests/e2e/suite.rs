@@ -385,7 +385,7 @@ fn an_ablation_without_orca_or_with_rules_set_off_exits_2() {
     let ablation = ["--family", "crossing", "--seeds", "1", "--ablation"];
     let stderr = refused(&[&ablation[..], &["--planners", "eabc"]].concat());
     assert!(stderr.contains("ORCA"), "{stderr}");
-    let off = "planner.deadlock.off=[\"backoff\"]";
+    let off = "planner.deadlock.off=[\"barred\"]";
     let stderr = refused(&[&ablation[..], &["--set", off]].concat());
     assert!(stderr.contains("--ablation"), "{stderr}");
     let stderr = refused(&["--ablation", "no_such_rule", "--seeds", "1"]);

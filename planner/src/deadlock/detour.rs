@@ -1,5 +1,5 @@
 //! The stall detour: the detour a robot is on and how it ends (rule 1),
-//! and the side a new one takes (rule 5).
+//! and the side a new one takes (rule 2).
 
 use super::inputs::{Aim, DeadlockInputs};
 use super::progress::Progress;
@@ -7,7 +7,7 @@ use crate::step::straight_step;
 use nalgebra::Vector2;
 use shared::scenario::DeadlockRule as Rule;
 
-/// The detour a robot is on, or what the last one leaves to the next.
+/// The detour a robot is on.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(super) enum Detour {
     /// Straight at the goal.
@@ -15,66 +15,24 @@ pub(super) enum Detour {
     None,
     /// On a detour: the goal direction turned by `turn` radians (negative
     /// to the right), for `left` more ticks after this one (at least one).
+    /// `along_still`: bodies standing still chose its side, so it is not
+    /// cut for bringing the robot no closer.
     Turning {
         turn: f64,
         left: u32,
-        chosen: Chosen,
+        along_still: bool,
     },
-    /// Straight at the goal after a detour that ended pinned on a side
-    /// that bodies chose (its turn `turn`): the next detour takes the
-    /// mirror side (rule 4).
-    Blocked { turn: f64 },
 }
 
-/// What chose a detour's side, which decides how the detour may end and
-/// what the next one does.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) enum Chosen {
-    /// The bodies ahead (rule 5). `road`: none weighed, and the rule of the
-    /// road chose the right; `still`: bodies standing still weighed.
-    Weighed { road: bool, still: bool },
-    /// Backing away from a wedge (rule 3).
-    Wedge,
-    /// The mirror side of a detour that ended pinned (rule 4).
-    OtherSide,
-}
-
-impl Chosen {
-    /// Whether the detour goes along bodies standing still, so that it is
-    /// not cut for bringing the robot no closer. A retreat from a wedge and
-    /// the other side of a pinned detour count as such.
-    fn along_still(self) -> bool {
-        match self {
-            Chosen::Weighed { still, .. } => still,
-            Chosen::Wedge | Chosen::OtherSide => true,
-        }
-    }
-
-    /// Whether the rule of the road chose the side: one that ends pinned
-    /// does not send the next detour to the other side.
-    fn by_road(self) -> bool {
-        matches!(self, Chosen::Weighed { road: true, .. })
-    }
-}
-
-/// A detour a stalled robot starts (rules 3 to 5).
+/// A detour a stalled robot starts (rule 2).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct NewDetour {
     /// Radians off the goal direction, negative to the right.
     pub(super) turn: f64,
     /// Ticks it lasts, this one included.
     pub(super) ticks: u32,
-    pub(super) chosen: Chosen,
-}
-
-/// Why a detour ends before its time, besides the way opening.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum DetourStall {
-    /// The robot barely moves: the detour leads into bodies.
-    Pinned,
-    /// A detour that no standing body chose and that brings the robot
-    /// no closer.
-    Carried,
+    /// Whether bodies standing still weighed in its side.
+    pub(super) along_still: bool,
 }
 
 impl Detour {
@@ -85,7 +43,7 @@ impl Detour {
             left => Detour::Turning {
                 turn: new.turn,
                 left,
-                chosen: new.chosen,
+                along_still: new.along_still,
             },
         }
     }
@@ -99,7 +57,12 @@ impl Detour {
         inputs: &DeadlockInputs,
         distance: f64,
     ) -> Option<Aim> {
-        let Detour::Turning { turn, left, chosen } = *self else {
+        let Detour::Turning {
+            turn,
+            left,
+            along_still,
+        } = *self
+        else {
             return None;
         };
         let p = &inputs.params;
@@ -109,17 +72,10 @@ impl Detour {
             return None;
         }
         progress.remember(distance, inputs.position, &inputs.params);
-        let stall = p
-            .on(Rule::DetourStall)
-            .then(|| detour_stall(progress, distance, inputs, chosen));
-        if let Some(stall) = stall.flatten() {
+        if p.on(Rule::DetourStall) && detour_stalled(progress, distance, inputs, along_still) {
             // Back to the goal; a new stall, a window on, starts the next
             // detour.
-            *self = if stall == DetourStall::Pinned && !chosen.by_road() {
-                Detour::Blocked { turn }
-            } else {
-                Detour::None
-            };
+            *self = Detour::None;
             progress.clear();
             progress.remember(distance, inputs.position, &inputs.params);
             return Some(Aim::Goal);
@@ -128,7 +84,7 @@ impl Detour {
             Detour::Turning {
                 turn,
                 left: left - 1,
-                chosen,
+                along_still,
             }
         } else {
             // The straight run's window starts after the detour.
@@ -140,26 +96,25 @@ impl Detour {
 }
 
 /// Whether, over the last window of the current detour (its `progress`,
-/// now `distance` from the goal), the detour stalled.
-fn detour_stall(
+/// now `distance` from the goal), the detour stalled: the robot barely
+/// moved (the detour leads into bodies), or, on a detour whose side no
+/// standing body chose (`along_still` false), it came no closer.
+fn detour_stalled(
     progress: &Progress,
     distance: f64,
     inputs: &DeadlockInputs,
-    chosen: Chosen,
-) -> Option<DetourStall> {
+    along_still: bool,
+) -> bool {
     let p = &inputs.params;
-    let (then_distance, then_position) = progress.window_ago(p)?;
+    let Some((then_distance, then_position)) = progress.window_ago(p) else {
+        return false;
+    };
     let possible = f64::from(p.window) * inputs.step_radius;
-    if (inputs.position - then_position).norm() < p.progress_fraction * possible {
-        Some(DetourStall::Pinned)
-    } else if !chosen.along_still() && then_distance - distance <= 0.0 {
-        Some(DetourStall::Carried)
-    } else {
-        None
-    }
+    let pinned = (inputs.position - then_position).norm() < p.progress_fraction * possible;
+    pinned || (!along_still && then_distance - distance <= 0.0)
 }
 
-/// Rule 5: a detour of `ticks` ticks off the goal direction `to_goal` to
+/// Rule 2: a detour of `ticks` ticks off the goal direction `to_goal` to
 /// the side with less body ahead ([`side_weights`]): left where more lies
 /// on the right, otherwise (more on the left, or none) right, by the rule
 /// of the road.
@@ -173,10 +128,7 @@ pub(super) fn to_side(inputs: &DeadlockInputs, to_goal: Vector2<f64>, ticks: u32
     NewDetour {
         turn: if weight.all < 0.0 { angle } else { -angle },
         ticks,
-        chosen: Chosen::Weighed {
-            road: weight.all == 0.0,
-            still: weight.still != 0.0,
-        },
+        along_still: weight.still != 0.0,
     }
 }
 
@@ -310,12 +262,13 @@ mod tests {
     /// among robots alone every detour keeps right.
     #[test]
     fn a_pinned_detour_ends_after_a_window() {
+        let long = *LONG_DETOURS;
         let mut b = DeadlockBreaker::new();
-        let goals = stuck(&mut b, 60, &[]);
+        let goals = blocked_on(&mut b, long, 60, |_| Vector2::zeros(), &[]);
         let runs = detour_runs(&goals);
-        // The first detour is over before a window of it has passed.
-        let cut = D.window + 1;
-        assert_eq!(runs[..4], [D.detour_ticks, cut, cut, cut], "{runs:?}");
+        let cut = long.window + 1;
+        assert!(cut < long.detour_ticks);
+        assert_eq!(runs[..4], [cut; 4], "{runs:?}");
         let p = Vector2::zeros();
         assert!(goals
             .iter()
@@ -329,19 +282,18 @@ mod tests {
     /// wall, it lasts its time.
     #[test]
     fn a_detour_that_brings_the_robot_no_closer_ends_unless_standing_bodies_chose_it() {
-        // Along y, away from the wall's long side; the goal stays ahead.
-        let across = |t: u64| Vector2::new(0.0, -R * t.saturating_sub(u64::from(D.window)) as f64);
+        let long = *LONG_DETOURS;
+        // Standing still for a window, then along y, away from the wall's
+        // long side; the goal stays ahead.
+        let across =
+            |t: u64| Vector2::new(0.0, -R * t.saturating_sub(u64::from(long.window)) as f64);
         let first_run = |bodies: &[MovingBody]| {
             let mut b = DeadlockBreaker::new();
-            detour_runs(&blocked_on(&mut b, 40, across, bodies))[..2].to_vec()
+            detour_runs(&blocked_on(&mut b, long, 40, across, bodies))[0]
         };
-        // Before the first stall the robot stands still.
-        let cut = D.window + 1;
-        assert_eq!(first_run(&[]), [D.detour_ticks, cut]);
-        assert_eq!(
-            first_run(&wall_right_of_the_way()),
-            [D.detour_ticks, 2 * D.detour_ticks]
-        );
+        let cut = long.window + 1;
+        assert_eq!(first_run(&[]), cut);
+        assert_eq!(first_run(&wall_right_of_the_way()), long.detour_ticks);
         // The same posts drifting at 1 cm/s still send it right, but carry.
         let drifting: Vec<MovingBody> = wall_right_of_the_way()
             .into_iter()
@@ -351,12 +303,12 @@ mod tests {
             })
             .collect();
         let mut b = DeadlockBreaker::new();
-        let goals = blocked_on(&mut b, 40, across, &drifting);
+        let goals = blocked_on(&mut b, long, 40, across, &drifting);
         assert!(turns_right(
-            across(u64::from(D.window)),
-            goals[D.window as usize]
+            across(u64::from(long.window)),
+            goals[long.window as usize]
         ));
-        assert_eq!(detour_runs(&goals)[..2], [D.detour_ticks, cut]);
+        assert_eq!(detour_runs(&goals)[0], cut);
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! Giving way ahead of a conflict (rule 6): keeping right, or passing
+//! Giving way ahead of a conflict (rule 3): keeping right, or passing
 //! behind a robot that stands on; and the courses of the others that a
 //! conflict is judged on.
 
@@ -51,7 +51,7 @@ pub fn lost(body: MovingBody) -> MovingRobot {
     }
 }
 
-/// Rule 6: how far off the goal direction `to_goal` (of length `distance`)
+/// Rule 3: how far off the goal direction `to_goal` (of length `distance`)
 /// a robot in conflict aims, in radians, positive to the left
 /// ([`conflict_side`], [`give_way_angle`]); `None`: no conflict.
 pub(super) fn turn(inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> Option<f64> {

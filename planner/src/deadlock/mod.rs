@@ -11,70 +11,50 @@
 //! | # | rule              | applies when                  | plans towards          | in            |
 //! |---|-------------------|-------------------------------|------------------------|---------------|
 //! | 1 | follow the detour | on a detour, the way shut     | the detour's direction | `detour.rs`   |
-//! | 2 | finish straight   | within `far_steps` of goal    | the goal               |               |
-//! | 3 | back away         | stalled, wedged               | away from the wedge    | `wedge.rs`    |
-//! | 4 | other side        | stalled, last detour blocked  | its mirror side        | `backoff.rs`  |
-//! | 5 | detour            | stalled                       | the freer side         | `detour.rs`   |
-//! | 6 | give way          | a conflict ahead              | right, or behind left  | `give_way.rs` |
-//! | 7 | straight          | otherwise                     | the goal               |               |
+//! | 2 | detour            | stalled                       | the freer side         | `detour.rs`   |
+//! | 3 | give way          | a conflict ahead              | right, or behind left  | `give_way.rs` |
+//! | 4 | straight          | otherwise                     | the goal               |               |
 //!
 //! The names in code font are the knobs, [`DeadlockParams`], which a
 //! scenario sets in `[planner.deadlock]`. `off` there turns rules, or parts
 //! of them, off (`shared::scenario::DeadlockRule` names them); `fleet suite
-//! --ablation` measures what each is worth on held-out scenes, and
-//! `docs/benchmarks.md` has the table.
+//! --ablation` measures what each is worth on held-out scenes.
+//!
+//! Each rule and part stays because turning it off worsens EABC's median
+//! or worst makespan against ORCA's on the held-out seeds (1001-1100) of
+//! the seven scene families (`fleet suite --family ... --ablation`; the
+//! table and its date are in `docs/benchmarks.md`). The figures below are
+//! with it off, against all rules on; "worst" is the worst run's ratio.
 //!
 //! 1. **Follow the detour.** A robot on a detour plans towards its goal
-//!    direction turned by the detour's angle until the detour's ticks are
-//!    up. It heads for its goal again sooner once a full step straight at
-//!    the goal is inside the safe region (then the rules below decide this
-//!    tick), or at once when the detour stalls in turn: the robot moves
-//!    less than `progress_fraction` of what it could over a `window` (the
-//!    detour leads into bodies: pinned), or comes no closer to its goal
-//!    over a window (it is being carried along beside the robots or moving
-//!    obstacles it meant to pass). A detour that bodies standing still
-//!    (obstacles, arrived robots) sent to its side is not cut for coming
-//!    no closer: along a wall to its door a robot comes no closer for a
-//!    while.
-//! 2. **Finish straight.** A robot within `far_steps` step radii of its
-//!    goal heads straight for it: it is finishing, and a detour or a turn
-//!    would only delay it.
-//!
-//! A robot that has come less than `progress_fraction` of full steps closer
-//! to its goal over the last `window` ticks has *stalled*, and starts a
-//! detour by the first of rules 3 to 5 that applies. The detour lasts
-//! `detour_ticks`, twice as long after a detour that did not help (it
-//! started less than a step closer to the goal than the one before), and
-//! so on up to `max_backoff` doublings (`backoff.rs`): three robots wedged
-//! in a gap between obstacles, each detouring into the others, need one of
-//! them to get through and free the rest. A long detour still ends early
-//! by rule 1; the count of failures stays, so the next one is as long
-//! again.
-//!
-//! 3. **Back away from a wedge.** A stalled robot within a step of contact
-//!    with a moving robot that has farther to go, while a standing body is
-//!    within a step of its own body, backs straight away from that robot
-//!    for `retreat_ticks`. Two robots crossing in a gap between obstacles
-//!    hold each other there otherwise: each on the edge of an obstacle's
-//!    security circle (the paper's penalty), each one's way home leading
-//!    into the other, and each detour into a penalty. The one nearer home
-//!    makes room; the other, with farther to go, is the one that sets the
-//!    makespan.
-//! 4. **Take the other side.** After a detour that ended pinned on a side
-//!    that bodies chose (rules 3 to 5, not the rule of the road), the next
-//!    detour takes the mirror side: that end is blocked. Among robots
-//!    alone the side stays the right, so that all keep the same rule of
-//!    the road.
-//! 5. **Detour.** Otherwise the stalled robot plans towards its goal
-//!    direction turned `detour_degrees` to one side. Among robots the side
-//!    is the right. A robot pinned against obstacles or parked robots (a
-//!    wall between it and its goal, say) turns to the side with less of
-//!    them ahead within `body_range`, the way round the shorter end: the
-//!    right-hand rule would send half the robots along a wall away from
-//!    its door. A moving obstacle counts where it will be once the robot
-//!    could have reached it and moved aside, so the detour passes behind
-//!    it rather than racing it across the way.
-//! 6. **Give way.** A robot whose straight run at its goal would bring it
+//!    direction turned by the detour's angle for `detour_ticks`. It heads
+//!    for its goal again sooner once a full step straight at the goal is
+//!    inside the safe region (`way_open`: without it the mean of the
+//!    families' medians goes from 1.00 to 1.02, the worst run from 1.49 to
+//!    1.76), or at once when the detour stalls in turn (`detour_stall`:
+//!    traffic's worst run, point kinematics, 1.27 to 1.41): the robot
+//!    moves less than `progress_fraction` of what it could over a
+//!    `window` (the detour leads into bodies: pinned), or comes no closer
+//!    to its goal over a window (it is being carried along beside the
+//!    robots or moving obstacles it meant to pass). A detour that bodies
+//!    standing still (obstacles, arrived robots) sent to its side is not
+//!    cut for coming no closer: along a wall to its door a robot comes no
+//!    closer for a while.
+//! 2. **Detour.** A robot that has come less than `progress_fraction` of
+//!    full steps closer to its goal over the last `window` ticks has
+//!    *stalled*, and plans towards its goal direction turned
+//!    `detour_degrees` to one side (`detour`: without any detour the
+//!    worst run is 2.27 and 0.2% of robots never arrive). Among robots
+//!    the side is the right. A robot pinned against obstacles or parked
+//!    robots (a wall between it and its goal, say) turns to the side with
+//!    less of them ahead within `body_range`, the way round the shorter
+//!    end: the right-hand rule would send half the robots along a wall
+//!    away from its door (`detour_side`: the mean to 1.02, the worst run
+//!    to 7.3, 4.2% of runs with a robot that never arrives). A moving
+//!    obstacle counts where it will be once the robot could have reached
+//!    it and moved aside, so the detour passes behind it rather than
+//!    racing it across the way.
+//! 3. **Give way.** A robot whose straight run at its goal would bring it
 //!    into contact with a moving robot within `conflict_horizon_ticks`
 //!    (that robot keeping its velocity, or heading straight at its own
 //!    goal: a robot keeping right for a tick turns its velocity away and
@@ -101,9 +81,13 @@
 //!    it. The one giving way turns as far as it takes to clear the other
 //!    (`keep_right_steps` further turns of `keep_right_step_degrees` at
 //!    most), but not onto an obstacle or a parked robot. Robots that have
-//!    arrived are not conflicts; they are parked bodies to go round (rules
-//!    3 to 5).
-//! 7. **Straight.** Otherwise the robot plans straight at its goal.
+//!    arrived are not conflicts; they are parked bodies to go round (rule
+//!    2). Off, `give_way` raises the mean of medians to 1.10 and the worst
+//!    run to 1.92; `stand_on` the mean to 1.006; `turn_further` the mean
+//!    to 1.03; `pass_behind` the converging formations' worst runs from
+//!    1.42 to 1.67 (unicycle) and 1.33 to 1.56 (point); `barred` traffic's
+//!    worst runs from 1.47 to 1.55 and 1.27 to 1.40.
+//! 4. **Straight.** Otherwise the robot plans straight at its goal.
 //!
 //! The rules only read the snapshot and the robot's own history, so they
 //! are deterministic: the same snapshots give the same sub-goals. A
@@ -111,7 +95,6 @@
 //! before it detects a stall. How far the rules see, and so which bodies a
 //! planner must read, is [`sight`].
 
-mod backoff;
 mod detour;
 mod give_way;
 mod inputs;
@@ -120,14 +103,12 @@ mod progress;
 mod sight;
 #[cfg(test)]
 mod testing;
-mod wedge;
 
 pub use give_way::{courses, lost};
 pub use inputs::{DeadlockInputs, MovingBody, MovingRobot};
 pub use params::{DeadlockParams, DeadlockParamsError};
 pub use sight::sight;
 
-use backoff::Backoff;
 use detour::Detour;
 use inputs::Aim;
 use nalgebra::{Rotation2, Vector2};
@@ -142,7 +123,8 @@ pub struct DeadlockBreaker {
     progress: Progress,
     last_tick: Option<u64>,
     detour: Detour,
-    backoff: Backoff,
+    /// Detours taken so far.
+    detours: u64,
 }
 
 impl DeadlockBreaker {
@@ -152,7 +134,7 @@ impl DeadlockBreaker {
 
     /// Detours taken so far.
     pub fn detours(&self) -> u64 {
-        self.backoff.detours()
+        self.detours
     }
 
     /// Whether the detour goes on next tick (after [`Self::goal`]).
@@ -202,27 +184,15 @@ impl DeadlockBreaker {
             return aim;
         }
         self.progress.remember(distance, inputs.position, p);
-        // 2. Finish straight.
-        if p.on(Rule::FinishStraight) && distance <= p.far_steps * r {
-            return Aim::Goal;
-        }
-        // 3.-5. Stalled: a new detour, as long as the back-off makes it.
+        // 2. Stalled: a new detour.
         if p.on(Rule::Detour) && self.progress.stalled(distance, r, p) {
-            let ticks = self.backoff.start(distance, r, p);
+            self.detours += 1;
             self.progress.clear();
-            let last = std::mem::take(&mut self.detour);
-            let new = (p.on(Rule::BackAway))
-                .then(|| wedge::back_away(inputs, to_goal, distance, ticks)) // 3. back away
-                .flatten()
-                .or_else(|| {
-                    p.on(Rule::OtherSide)
-                        .then(|| backoff::other_side(last, ticks))?
-                }) // 4.
-                .unwrap_or_else(|| detour::to_side(inputs, to_goal, ticks)); // 5. detour
+            let new = detour::to_side(inputs, to_goal, p.detour_ticks);
             self.detour = Detour::start(new);
             return Aim::Turn(new.turn);
         }
-        // 6. Give way; 7. otherwise straight at the goal.
+        // 3. Give way; 4. otherwise straight at the goal.
         (p.on(Rule::GiveWay))
             .then(|| give_way::turn(inputs, to_goal, distance))
             .flatten()
@@ -246,26 +216,6 @@ mod tests {
             assert_eq!(b.goal(&inputs(t, p, goal, &[], &[], &open)), goal);
         }
         assert_eq!(b.detours(), 0);
-    }
-
-    #[test]
-    fn a_robot_near_its_goal_never_detours() {
-        let mut b = DeadlockBreaker::new();
-        let goal = Vector2::new(0.2, 0.0);
-        let p = Vector2::zeros();
-        let blocked = region(p, &[blocker_ahead(p)]);
-        let oncoming = moving(
-            &[MovingBody {
-                position: Vector2::new(0.6, 0.0),
-                velocity: Vector2::new(-R, 0.0),
-                radius: 0.1,
-            }],
-            goal.norm(),
-        );
-        for t in 0..20 {
-            let g = b.goal(&inputs(t, p, goal, &oncoming, &[], &blocked));
-            assert_eq!(g, goal);
-        }
     }
 
     /// The knobs are read: a longer window makes a stalled robot detour a

@@ -26,36 +26,29 @@ pub struct DeadlockParams {
     /// Stalled: progress below this fraction of what full steps would make
     /// over the window.
     pub progress_fraction: f64,
-    /// Step radii from its goal within which a robot neither detours nor
-    /// gives way (rule 2).
-    pub far_steps: f64,
-    /// Ticks a first detour lasts (rules 3 to 5).
+    /// Ticks a detour lasts (rule 2).
     pub detour_ticks: u32,
-    /// Degrees off the goal direction a detour heads (rule 5).
+    /// Degrees off the goal direction a detour heads (rule 2).
     pub detour_degrees: f64,
-    /// Doublings, at most, of the length of a detour that keeps failing.
-    pub max_backoff: u32,
-    /// Ticks a robot wedged against another backs away (rule 3).
-    pub retreat_ticks: u32,
     /// Metres from the robot within which a body's surface decides a
-    /// detour's side (rule 5).
+    /// detour's side (rule 2).
     pub body_range: f64,
     /// Ticks ahead within which a predicted contact with a moving robot is
-    /// a conflict (rule 6).
+    /// a conflict (rule 3).
     pub conflict_horizon_ticks: f64,
     /// Two robots meet head-on when the cosine of the angle between their
-    /// velocities is at most this (rule 6).
+    /// velocities is at most this (rule 3).
     pub head_on_cos: f64,
     /// Degrees off the goal direction a robot giving way aims at least
-    /// (rule 6).
+    /// (rule 3).
     pub keep_right_degrees: f64,
     /// Degrees of each further turn while a crossing robot it gives way to
-    /// is still in its way (rule 6).
+    /// is still in its way (rule 3).
     pub keep_right_step_degrees: f64,
-    /// Further turns, at most (rule 6).
+    /// Further turns, at most (rule 3).
     pub keep_right_steps: u32,
     /// Step radii farther from its goal by which a crossing robot stands on
-    /// (rule 6).
+    /// (rule 3).
     pub priority_steps: f64,
     /// The rules turned off, a bit each ([`DeadlockRule::bit`]); bits of no
     /// rule turn nothing off.
@@ -75,11 +68,8 @@ impl From<&DeadlockSettings> for DeadlockParams {
         Self {
             window: s.window,
             progress_fraction: s.progress_fraction,
-            far_steps: s.far_steps,
             detour_ticks: s.detour_ticks,
             detour_degrees: s.detour_degrees,
-            max_backoff: s.max_backoff,
-            retreat_ticks: s.retreat_ticks,
             body_range: s.body_range,
             conflict_horizon_ticks: s.conflict_horizon_ticks,
             head_on_cos: s.head_on_cos,
@@ -111,7 +101,7 @@ pub enum DeadlockParamsError {
         /// Its value.
         value: f64,
     },
-    /// A tick count (`window`, `detour_ticks`, `retreat_ticks`) is 0.
+    /// A tick count (`window`, `detour_ticks`) is 0.
     #[error("{0} must be at least 1 tick")]
     NoTicks(&'static str),
     /// A distance, an angle or a horizon is negative.
@@ -131,15 +121,6 @@ pub enum DeadlockParamsError {
     /// `head_on_cos` is not a cosine, in [-1, 1].
     #[error("head_on_cos must lie in [-1, 1], got {0}")]
     HeadOnCos(f64),
-    /// The longest detour, `detour_ticks` doubled `max_backoff` times, does
-    /// not fit in a tick count (u32).
-    #[error("detour_ticks {detour_ticks} doubled {max_backoff} times does not fit in a u32")]
-    Backoff {
-        /// `detour_ticks` as given.
-        detour_ticks: u32,
-        /// `max_backoff` as given.
-        max_backoff: u32,
-    },
     /// `keep_right_steps` is over [`MAX_KEEP_RIGHT_STEPS`]: each further
     /// turn is checked against the robots in sight, every tick.
     #[error("keep_right_steps {0} is more than {MAX_KEEP_RIGHT_STEPS}")]
@@ -163,7 +144,6 @@ impl DeadlockParams {
         use DeadlockParamsError as E;
         let numbers = [
             ("progress_fraction", self.progress_fraction),
-            ("far_steps", self.far_steps),
             ("detour_degrees", self.detour_degrees),
             ("body_range", self.body_range),
             ("conflict_horizon_ticks", self.conflict_horizon_ticks),
@@ -175,16 +155,11 @@ impl DeadlockParams {
         if let Some(&(name, value)) = numbers.iter().find(|(_, v)| !v.is_finite()) {
             return Err(E::NotFinite { name, value });
         }
-        let counts = [
-            ("window", self.window),
-            ("detour_ticks", self.detour_ticks),
-            ("retreat_ticks", self.retreat_ticks),
-        ];
+        let counts = [("window", self.window), ("detour_ticks", self.detour_ticks)];
         if let Some(&(name, _)) = counts.iter().find(|(_, n)| *n == 0) {
             return Err(E::NoTicks(name));
         }
         let non_negative = [
-            ("far_steps", self.far_steps),
             ("body_range", self.body_range),
             ("conflict_horizon_ticks", self.conflict_horizon_ticks),
             ("keep_right_degrees", self.keep_right_degrees),
@@ -202,14 +177,6 @@ impl DeadlockParams {
         }
         if !(-1.0..=1.0).contains(&self.head_on_cos) {
             return Err(E::HeadOnCos(self.head_on_cos));
-        }
-        let longest = (self.max_backoff < u32::BITS)
-            .then(|| u64::from(self.detour_ticks) << self.max_backoff);
-        if longest.is_none_or(|ticks| ticks > u64::from(u32::MAX)) {
-            return Err(E::Backoff {
-                detour_ticks: self.detour_ticks,
-                max_backoff: self.max_backoff,
-            });
         }
         if self.keep_right_steps > MAX_KEEP_RIGHT_STEPS {
             return Err(E::KeepRightSteps(self.keep_right_steps));
@@ -256,14 +223,10 @@ mod tests {
     fn defaults_are_the_tuned_values_to_the_bit() {
         let d = DeadlockParams::default();
         assert_eq!(d.validate(), Ok(()));
-        assert_eq!(
-            (d.window, d.detour_ticks, d.max_backoff, d.retreat_ticks),
-            (3, 4, 3, 2)
-        );
+        assert_eq!((d.window, d.detour_ticks), (3, 4));
         assert_eq!(d.keep_right_steps, 6);
         let bits = |v: f64| v.to_bits();
         assert_eq!(bits(d.progress_fraction), bits(0.4));
-        assert_eq!(bits(d.far_steps), bits(2.0));
         assert_eq!(bits(d.body_range), bits(1.0));
         assert_eq!(bits(d.conflict_horizon_ticks), bits(5.0));
         assert_eq!(bits(d.priority_steps), bits(2.0));
@@ -301,18 +264,14 @@ mod tests {
         };
         // A change that breaks one knob, and the knob's name.
         type Break = fn(&mut DeadlockParams);
-        let cases: [(Break, &str); 20] = [
+        let cases: [(Break, &str); 16] = [
             (|p| p.window = 0, "window"),
             (|p| p.progress_fraction = 0.0, "progress_fraction"),
             (|p| p.progress_fraction = 1.5, "progress_fraction"),
             (|p| p.progress_fraction = f64::NAN, "progress_fraction"),
-            (|p| p.far_steps = -1.0, "far_steps"),
             (|p| p.detour_ticks = 0, "detour_ticks"),
             (|p| p.detour_degrees = 0.0, "detour_degrees"),
             (|p| p.detour_degrees = 181.0, "detour_degrees"),
-            (|p| p.max_backoff = 32, "max_backoff"),
-            (|p| p.detour_ticks = 1 << 30, "max_backoff"),
-            (|p| p.retreat_ticks = 0, "retreat_ticks"),
             (|p| p.body_range = f64::INFINITY, "body_range"),
             (|p| p.body_range = -0.5, "body_range"),
             (
@@ -341,7 +300,6 @@ mod tests {
                 E::ProgressFraction(_) => key == "progress_fraction",
                 E::DetourDegrees(_) => key == "detour_degrees",
                 E::HeadOnCos(_) => key == "head_on_cos",
-                E::Backoff { .. } => key == "max_backoff",
                 E::KeepRightSteps(_) | E::KeepRightTurn(_) => key == "keep_right_steps",
             };
             assert!(named, "{key}: {e}");
@@ -365,14 +323,12 @@ mod tests {
             ("progress_fraction = 1.01", false),
             ("detour_degrees = 180.0", true),
             ("detour_degrees = 180.5", false),
-            ("max_backoff = 29", true),
-            ("max_backoff = 30", false),
             ("head_on_cos = -1.0", true),
             ("head_on_cos = 1.1", false),
             ("keep_right_steps = 33", true),
             ("keep_right_steps = 34", false),
-            ("far_steps = 0.0", true),
-            ("far_steps = -0.1", false),
+            ("body_range = 0.0", true),
+            ("body_range = -0.1", false),
         ] {
             let text = format!("{base}[planner.deadlock]\n{line}\n");
             let parsed = Scenario::parse(&text, "t.toml");
@@ -382,12 +338,11 @@ mod tests {
             let value = line.split(" = ").nth(1).unwrap();
             match key {
                 "window" => config.window = value.parse().unwrap(),
-                "max_backoff" => config.max_backoff = value.parse().unwrap(),
                 "keep_right_steps" => config.keep_right_steps = value.parse().unwrap(),
                 "progress_fraction" => config.progress_fraction = value.parse().unwrap(),
                 "detour_degrees" => config.detour_degrees = value.parse().unwrap(),
                 "head_on_cos" => config.head_on_cos = value.parse().unwrap(),
-                "far_steps" => config.far_steps = value.parse().unwrap(),
+                "body_range" => config.body_range = value.parse().unwrap(),
                 _ => unreachable!("{key}"),
             }
             let params = DeadlockParams::from(&config.settings());

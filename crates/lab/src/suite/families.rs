@@ -475,6 +475,18 @@ fn between_segments(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> f64 {
     .fold(f64::INFINITY, f64::min)
 }
 
+/// A moving obstacle's path in a traffic scene.
+#[derive(Clone, Copy)]
+struct MoverPath {
+    from: [f64; 2],
+    /// The far end of a shuttle; for a straight mover, a point far past
+    /// every robot on its line.
+    to: [f64; 2],
+    radius: f64,
+    speed: f64,
+    shuttles: bool,
+}
+
 /// Traffic: 2–4 groups of 2–3 robots cross the middle from as many
 /// directions (as in [`crossing`]) while 2–4 obstacles of radius
 /// 0.15–0.25 m move through it at 0.04–0.1 m/s (slower than the robots):
@@ -505,9 +517,7 @@ fn traffic(rng: &mut SplitMix64, seed: u64) -> Draft {
     let ends: Vec<[f64; 2]> = (d.scenario.robots.iter())
         .flat_map(|r| [r.start, r.goal])
         .collect();
-    // (from, to, body radius, speed, whether it shuttles); a straight
-    // mover's path runs on past `to`, as far as any robot.
-    let mut paths: Vec<([f64; 2], [f64; 2], f64, f64, bool)> = Vec::new();
+    let mut paths: Vec<MoverPath> = Vec::new();
     for _ in 0..10_000 {
         if paths.len() == count {
             break;
@@ -529,14 +539,27 @@ fn traffic(rng: &mut SplitMix64, seed: u64) -> Draft {
         let speed = (rng.uniform(0.04, 0.1) * 1e3).round() / 1e3;
         let clear_of_ends = (ends.iter())
             .all(|&p| to_segment(p, from, to) >= radius + SECURITY + ROBOT_RADIUS + 0.1);
-        let clear_of_paths = (paths.iter()).all(|&(c, e, b, _, _)| {
-            between_segments(from, to, c, e) >= radius + b + 2.0 * SECURITY + LANE
+        let clear_of_paths = (paths.iter()).all(|p| {
+            between_segments(from, to, p.from, p.to) >= radius + p.radius + 2.0 * SECURITY + LANE
         });
         if clear_of_ends && clear_of_paths {
-            paths.push((from, to, radius, speed, shuttles));
+            paths.push(MoverPath {
+                from,
+                to,
+                radius,
+                speed,
+                shuttles,
+            });
         }
     }
-    for &(from, to, radius, speed, shuttles) in &paths {
+    for &MoverPath {
+        from,
+        to,
+        radius,
+        speed,
+        shuttles,
+    } in &paths
+    {
         let motion = if shuttles {
             Motion::Waypoints(vec![to, from], speed)
         } else {
@@ -545,7 +568,7 @@ fn traffic(rng: &mut SplitMix64, seed: u64) -> Draft {
         };
         moving_obstacle(&mut d, from, radius, &motion);
     }
-    let straight = paths.iter().filter(|p| !p.4).count();
+    let straight = paths.iter().filter(|p| !p.shuttles).count();
     let comment = vec![
         format!(
             "Family `traffic`, seed {seed}: {ways} groups of {per} robots from {ways} directions"
