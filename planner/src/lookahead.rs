@@ -16,6 +16,13 @@
 //! Only obstacles standing still count: a moving one's tangent moves with
 //! it, and the safety layer keeps the robot out of its way. Arrived robots
 //! are not looked past either: the paper's robot term has its own radius.
+//!
+//! `[planner.deadlock] off = ["lookahead"]` turns it off. On the held-out
+//! seeds of the scene families that raises the random scenes' median
+//! makespan against ORCA's from 0.99 to 1.01 (unicycle) and their worst
+//! run (point) from 1.10 to 1.11, and lowers the bottleneck's medians
+//! (1.171 to 1.157): it stays for the obstacle fields it was made for
+//! (`docs/benchmarks.md`, the ablation).
 
 use crate::sight::{Extents, Sight};
 use nalgebra::{Rotation2, Vector2};

@@ -230,7 +230,7 @@ mod tests {
     fn frames_have_no_padding() {
         let grid = 3 * 8 + 2 * 4;
         let extents = 5 * 8;
-        let deadlock = 9 * 8 + 6 * 4;
+        let deadlock = 8 * 8 + 6 * 4;
         let planner = 3 * 8 + 4 * 8 + 4 * 4 + 8 + 4 * 8 + 2 * 4 + deadlock;
         assert_eq!(size_of::<GridShape>(), grid);
         assert_eq!(size_of::<DeadlockSettings>(), deadlock);

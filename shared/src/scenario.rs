@@ -258,6 +258,8 @@ pub struct DeadlockConfig {
     /// Degrees off the goal direction a detour heads (more than 0, at most
     /// 180).
     pub detour_degrees: f64,
+    /// Ticks a robot wedged against another backs away.
+    pub retreat_ticks: u32,
     /// Metres from the robot within which a body's surface (an obstacle's,
     /// an arrived robot's) decides a detour's side.
     pub body_range: f64,
@@ -295,8 +297,8 @@ pub enum DeadlockRule {
     Detour,
     /// A detour ends early when the straight way opens.
     WayOpen,
-    /// A detour ends early when it stalls in turn.
-    DetourStall,
+    /// A wedged robot backs away (rule 2).
+    BackAway,
     /// A detour's side is the one with fewer bodies ahead (rule 2).
     DetourSide,
     /// A robot in conflict ahead gives way (rule 3).
@@ -320,7 +322,7 @@ impl DeadlockRule {
     pub const ALL: [Self; 11] = [
         Self::Detour,
         Self::WayOpen,
-        Self::DetourStall,
+        Self::BackAway,
         Self::DetourSide,
         Self::GiveWay,
         Self::StandOn,
@@ -341,7 +343,7 @@ impl DeadlockRule {
         match self {
             Self::Detour => "detour",
             Self::WayOpen => "way_open",
-            Self::DetourStall => "detour_stall",
+            Self::BackAway => "back_away",
             Self::DetourSide => "detour_side",
             Self::GiveWay => "give_way",
             Self::StandOn => "stand_on",
@@ -361,6 +363,7 @@ impl Default for DeadlockConfig {
             progress_fraction: 0.4,
             detour_ticks: 4,
             detour_degrees: 60.0,
+            retreat_ticks: 2,
             body_range: 1.0,
             conflict_horizon_ticks: 5.0,
             head_on_cos: -std::f64::consts::FRAC_1_SQRT_2,
@@ -388,8 +391,10 @@ impl DeadlockConfig {
             priority_steps: d.priority_steps,
             window: d.window,
             detour_ticks: d.detour_ticks,
+            retreat_ticks: d.retreat_ticks,
             keep_right_steps: d.keep_right_steps,
             off: d.off.iter().fold(0, |bits, rule| bits | rule.bit()),
+            _reserved: 0,
         }
     }
 }
@@ -425,7 +430,11 @@ impl DeadlockConfig {
                 "write a finite number",
             );
         }
-        let counts = [("window", self.window), ("detour_ticks", self.detour_ticks)];
+        let counts = [
+            ("window", self.window),
+            ("detour_ticks", self.detour_ticks),
+            ("retreat_ticks", self.retreat_ticks),
+        ];
         if let Some((key, _)) = counts.iter().find(|(_, n)| *n == 0) {
             return bad(
                 key,
@@ -1169,6 +1178,7 @@ mod tests {
             ("detour_ticks = 0", "detour_ticks"),
             ("detour_degrees = 0.0", "detour_degrees"),
             ("detour_degrees = 181.0", "detour_degrees"),
+            ("retreat_ticks = 0", "retreat_ticks"),
             ("body_range = nan", "body_range"),
             ("conflict_horizon_ticks = -5.0", "conflict_horizon_ticks"),
             ("head_on_cos = -1.5", "head_on_cos"),

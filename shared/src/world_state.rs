@@ -162,9 +162,13 @@ pub struct DeadlockSettings {
     pub window: u32,
     /// Ticks.
     pub detour_ticks: u32,
+    /// Ticks.
+    pub retreat_ticks: u32,
     pub keep_right_steps: u32,
     /// The rules turned off, one bit each (`scenario::DeadlockRule::bit`).
     pub off: u32,
+    /// Zero: keeps the struct free of padding.
+    pub _reserved: u32,
 }
 
 /// The decision a planner makes, on the wire.

@@ -15,13 +15,7 @@ pub(super) enum Detour {
     None,
     /// On a detour: the goal direction turned by `turn` radians (negative
     /// to the right), for `left` more ticks after this one (at least one).
-    /// `along_still`: bodies standing still chose its side, so it is not
-    /// cut for bringing the robot no closer.
-    Turning {
-        turn: f64,
-        left: u32,
-        along_still: bool,
-    },
+    Turning { turn: f64, left: u32 },
 }
 
 /// A detour a stalled robot starts (rule 2).
@@ -31,8 +25,6 @@ pub(super) struct NewDetour {
     pub(super) turn: f64,
     /// Ticks it lasts, this one included.
     pub(super) ticks: u32,
-    /// Whether bodies standing still weighed in its side.
-    pub(super) along_still: bool,
 }
 
 impl Detour {
@@ -43,48 +35,30 @@ impl Detour {
             left => Detour::Turning {
                 turn: new.turn,
                 left,
-                along_still: new.along_still,
             },
         }
     }
 
-    /// Rule 1: the aim of a robot on a detour, `distance` from its goal,
-    /// with its `progress`. `None` when there is no detour to follow, or
-    /// the way is open again and the detour is over.
+    /// Rule 1: the aim of a robot on a detour, with its `progress`. `None`
+    /// when there is no detour to follow, or the way is open again and the
+    /// detour is over.
     pub(super) fn follow(
         &mut self,
         progress: &mut Progress,
         inputs: &DeadlockInputs,
-        distance: f64,
     ) -> Option<Aim> {
-        let Detour::Turning {
-            turn,
-            left,
-            along_still,
-        } = *self
-        else {
+        let Detour::Turning { turn, left } = *self else {
             return None;
         };
-        let p = &inputs.params;
-        if p.on(Rule::WayOpen) && way_open(inputs) {
+        if inputs.params.on(Rule::WayOpen) && way_open(inputs) {
             *self = Detour::None;
             progress.clear();
             return None;
-        }
-        progress.remember(distance, inputs.position, &inputs.params);
-        if p.on(Rule::DetourStall) && detour_stalled(progress, distance, inputs, along_still) {
-            // Back to the goal; a new stall, a window on, starts the next
-            // detour.
-            *self = Detour::None;
-            progress.clear();
-            progress.remember(distance, inputs.position, &inputs.params);
-            return Some(Aim::Goal);
         }
         *self = if left > 1 {
             Detour::Turning {
                 turn,
                 left: left - 1,
-                along_still,
             }
         } else {
             // The straight run's window starts after the detour.
@@ -95,40 +69,20 @@ impl Detour {
     }
 }
 
-/// Whether, over the last window of the current detour (its `progress`,
-/// now `distance` from the goal), the detour stalled: the robot barely
-/// moved (the detour leads into bodies), or, on a detour whose side no
-/// standing body chose (`along_still` false), it came no closer.
-fn detour_stalled(
-    progress: &Progress,
-    distance: f64,
-    inputs: &DeadlockInputs,
-    along_still: bool,
-) -> bool {
-    let p = &inputs.params;
-    let Some((then_distance, then_position)) = progress.window_ago(p) else {
-        return false;
-    };
-    let possible = f64::from(p.window) * inputs.step_radius;
-    let pinned = (inputs.position - then_position).norm() < p.progress_fraction * possible;
-    pinned || (!along_still && then_distance - distance <= 0.0)
-}
-
 /// Rule 2: a detour of `ticks` ticks off the goal direction `to_goal` to
-/// the side with less body ahead ([`side_weights`]): left where more lies
+/// the side with less body ahead ([`side_weight`]): left where more lies
 /// on the right, otherwise (more on the left, or none) right, by the rule
 /// of the road.
 pub(super) fn to_side(inputs: &DeadlockInputs, to_goal: Vector2<f64>, ticks: u32) -> NewDetour {
     let weight = if inputs.params.on(Rule::DetourSide) {
-        side_weights(inputs, to_goal)
+        side_weight(inputs, to_goal)
     } else {
-        SideWeights::default()
+        0.0
     };
     let angle = inputs.params.detour_angle();
     NewDetour {
-        turn: if weight.all < 0.0 { angle } else { -angle },
+        turn: if weight < 0.0 { angle } else { -angle },
         ticks,
-        along_still: weight.still != 0.0,
     }
 }
 
@@ -142,7 +96,7 @@ fn way_open(inputs: &DeadlockInputs) -> bool {
 
 /// The time a robot (body `radius`, keeping `margin`) at `speed` needs to
 /// move aside by its clearance from a body of radius `other`: how much
-/// longer [`side_weights`] carries a moving obstacle on, and so how much
+/// longer [`side_weight`] carries a moving obstacle on, and so how much
 /// farther [`sight`](super::sight) reaches.
 pub(super) fn clear_time(radius: f64, other: f64, margin: f64, speed: f64) -> f64 {
     (other + radius + margin) / speed
@@ -157,9 +111,8 @@ pub(super) fn clear_time(radius: f64, other: f64, margin: f64, speed: f64) -> f6
 /// lateral offset y (> 0 left) that moves sideways at v, with clearance c
 /// and speed s, going left takes (c + y) / (s - v) and going right
 /// (c - y) / (s + v); left is quicker exactly when y + v c / s < 0, when
-/// the body carried on for c / s is on the right. `still` is the part of
-/// that weight that bodies standing still make.
-fn side_weights(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> SideWeights {
+/// the body carried on for c / s is on the right. > 0: more on the left.
+fn side_weight(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> f64 {
     let speed = inputs.step_radius / inputs.dt;
     let range = inputs.params.body_range;
     let horizon = inputs.params.conflict_horizon_ticks * inputs.dt;
@@ -185,30 +138,10 @@ fn side_weights(inputs: &DeadlockInputs, to_goal: Vector2<f64>) -> SideWeights {
             } else {
                 0.0
             };
-            (
-                sign * (range - surface.max(0.0)),
-                o.velocity == Vector2::zeros(),
-            )
+            sign * (range - surface.max(0.0))
         })
     });
-    let mut weights = SideWeights::default();
-    for (weight, standing) in weighed {
-        weights.all += weight;
-        if standing {
-            weights.still += weight;
-        }
-    }
-    weights
-}
-
-/// How much nearby body lies on the left minus on the right of the way
-/// ahead ([`side_weights`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-struct SideWeights {
-    /// Of every body: > 0 means more on the left.
-    all: f64,
-    /// Of the bodies standing still alone.
-    still: f64,
+    weighed.fold(0.0, |sum, w| sum + w)
 }
 
 #[cfg(test)]
@@ -255,60 +188,6 @@ mod tests {
         let t = u64::from(D.window) + 1;
         assert_eq!(b.goal(&inputs(t, p, goal, &[], &[], &open)), goal);
         assert!(!b.on_detour());
-    }
-
-    /// A robot that cannot move at all: every detour longer than a window
-    /// ends once a window of it has passed without the robot moving, and
-    /// among robots alone every detour keeps right.
-    #[test]
-    fn a_pinned_detour_ends_after_a_window() {
-        let long = *LONG_DETOURS;
-        let mut b = DeadlockBreaker::new();
-        let goals = blocked_on(&mut b, long, 60, |_| Vector2::zeros(), &[]);
-        let runs = detour_runs(&goals);
-        let cut = long.window + 1;
-        assert!(cut < long.detour_ticks);
-        assert_eq!(runs[..4], [cut; 4], "{runs:?}");
-        let p = Vector2::zeros();
-        assert!(goals
-            .iter()
-            .filter(|&&g| g != STUCK_GOAL)
-            .all(|&g| turns_right(p, g)));
-    }
-
-    /// A robot whose detour moves it at full speed square to its goal, so
-    /// that it comes no closer: among robots alone, or sent by obstacles
-    /// that move, the detour ends after a window; sent along a wall by the
-    /// wall, it lasts its time.
-    #[test]
-    fn a_detour_that_brings_the_robot_no_closer_ends_unless_standing_bodies_chose_it() {
-        let long = *LONG_DETOURS;
-        // Standing still for a window, then along y, away from the wall's
-        // long side; the goal stays ahead.
-        let across =
-            |t: u64| Vector2::new(0.0, -R * t.saturating_sub(u64::from(long.window)) as f64);
-        let first_run = |bodies: &[MovingBody]| {
-            let mut b = DeadlockBreaker::new();
-            detour_runs(&blocked_on(&mut b, long, 40, across, bodies))[0]
-        };
-        let cut = long.window + 1;
-        assert_eq!(first_run(&[]), cut);
-        assert_eq!(first_run(&wall_right_of_the_way()), long.detour_ticks);
-        // The same posts drifting at 1 cm/s still send it right, but carry.
-        let drifting: Vec<MovingBody> = wall_right_of_the_way()
-            .into_iter()
-            .map(|o| MovingBody {
-                velocity: Vector2::new(0.0, 0.01),
-                ..o
-            })
-            .collect();
-        let mut b = DeadlockBreaker::new();
-        let goals = blocked_on(&mut b, long, 40, across, &drifting);
-        assert!(turns_right(
-            across(u64::from(long.window)),
-            goals[long.window as usize]
-        ));
-        assert_eq!(detour_runs(&goals)[0], cut);
     }
 
     #[test]

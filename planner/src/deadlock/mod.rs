@@ -11,7 +11,7 @@
 //! | # | rule              | applies when                  | plans towards          | in            |
 //! |---|-------------------|-------------------------------|------------------------|---------------|
 //! | 1 | follow the detour | on a detour, the way shut     | the detour's direction | `detour.rs`   |
-//! | 2 | detour            | stalled                       | the freer side         | `detour.rs`   |
+//! | 2 | detour            | stalled                       | away, or a freer side  | `detour.rs`   |
 //! | 3 | give way          | a conflict ahead              | right, or behind left  | `give_way.rs` |
 //! | 4 | straight          | otherwise                     | the goal               |               |
 //!
@@ -20,40 +20,43 @@
 //! of them, off (`shared::scenario::DeadlockRule` names them); `fleet suite
 //! --ablation` measures what each is worth on held-out scenes.
 //!
-//! Each rule and part stays because turning it off worsens EABC's median
-//! or worst makespan against ORCA's on the held-out seeds (1001-1100) of
-//! the seven scene families (`fleet suite --family ... --ablation`; the
-//! table and its date are in `docs/benchmarks.md`). The figures below are
-//! with it off, against all rules on; "worst" is the worst run's ratio.
+//! Each rule, and each part that `off` names, stays because turning it
+//! off worsens EABC's median or worst makespan against ORCA's on the
+//! held-out seeds (1001-1100) of the seven scene families, both
+//! kinematics (`fleet suite --family ... --ablation`; the table is in
+//! `docs/benchmarks.md`). The figures below are with it off; with every
+//! rule on, the mean of the families' median ratios is 1.009 and the worst
+//! run 1.47.
 //!
 //! 1. **Follow the detour.** A robot on a detour plans towards its goal
-//!    direction turned by the detour's angle for `detour_ticks`. It heads
-//!    for its goal again sooner once a full step straight at the goal is
-//!    inside the safe region (`way_open`: without it the mean of the
-//!    families' medians goes from 1.00 to 1.02, the worst run from 1.49 to
-//!    1.76), or at once when the detour stalls in turn (`detour_stall`:
-//!    traffic's worst run, point kinematics, 1.27 to 1.41): the robot
-//!    moves less than `progress_fraction` of what it could over a
-//!    `window` (the detour leads into bodies: pinned), or comes no closer
-//!    to its goal over a window (it is being carried along beside the
-//!    robots or moving obstacles it meant to pass). A detour that bodies
-//!    standing still (obstacles, arrived robots) sent to its side is not
-//!    cut for coming no closer: along a wall to its door a robot comes no
-//!    closer for a while.
+//!    direction turned by the detour's angle for `detour_ticks`, or until
+//!    a full step straight at the goal is inside the safe region, when it
+//!    heads for its goal again at once (`way_open`: the mean 1.025, the
+//!    worst run 1.71).
 //! 2. **Detour.** A robot that has come less than `progress_fraction` of
 //!    full steps closer to its goal over the last `window` ticks has
 //!    *stalled*, and plans towards its goal direction turned
-//!    `detour_degrees` to one side (`detour`: without any detour the
-//!    worst run is 2.27 and 0.2% of robots never arrive). Among robots
-//!    the side is the right. A robot pinned against obstacles or parked
+//!    `detour_degrees` to one side (`detour`: the worst run 2.27, and one
+//!    run in a thousand with a robot that never arrives). Among robots the
+//!    side is the right. A robot pinned against obstacles or parked
 //!    robots (a wall between it and its goal, say) turns to the side with
 //!    less of them ahead within `body_range`, the way round the shorter
 //!    end: the right-hand rule would send half the robots along a wall
-//!    away from its door (`detour_side`: the mean to 1.02, the worst run
-//!    to 7.3, 4.2% of runs with a robot that never arrives). A moving
+//!    away from its door (`detour_side`: the mean 1.022, the worst run
+//!    7.7, 4.3% of runs with a robot that never arrives). A moving
 //!    obstacle counts where it will be once the robot could have reached
 //!    it and moved aside, so the detour passes behind it rather than
-//!    racing it across the way.
+//!    racing it across the way. A stalled robot within a step of contact
+//!    with a moving robot that has farther to go, while a standing body is
+//!    within a step of its own body, backs straight away from that robot
+//!    for `retreat_ticks` instead (`wedge.rs`): two robots crossing in a
+//!    gap between obstacles hold each other there otherwise, and the one
+//!    nearer home makes room for the one that sets the makespan
+//!    (`back_away`: the formations' worst run, point kinematics, 1.37 to
+//!    1.44; bottleneck's worst runs are better without it, 1.49 to 1.46
+//!    and 1.43 to 1.37, but on the benchmark suite's seeds 1-8 two runs,
+//!    of crossing-32 and dense-16-point, take 1.7x ORCA's time without it
+//!    against at most 1.06x with it).
 //! 3. **Give way.** A robot whose straight run at its goal would bring it
 //!    into contact with a moving robot within `conflict_horizon_ticks`
 //!    (that robot keeping its velocity, or heading straight at its own
@@ -82,11 +85,14 @@
 //!    (`keep_right_steps` further turns of `keep_right_step_degrees` at
 //!    most), but not onto an obstacle or a parked robot. Robots that have
 //!    arrived are not conflicts; they are parked bodies to go round (rule
-//!    2). Off, `give_way` raises the mean of medians to 1.10 and the worst
-//!    run to 1.92; `stand_on` the mean to 1.006; `turn_further` the mean
-//!    to 1.03; `pass_behind` the converging formations' worst runs from
-//!    1.42 to 1.67 (unicycle) and 1.33 to 1.56 (point); `barred` traffic's
-//!    worst runs from 1.47 to 1.55 and 1.27 to 1.40.
+//!    2). Off, `give_way` raises the mean to 1.105 (crossing's median
+//!    1.06 to 1.23); `stand_on` the mean to 1.015 and the worst run to
+//!    1.55; `turn_further` the mean to 1.043; `goal_course` (conflicts
+//!    judged on where the other heads as well as on its velocity) the
+//!    mean to 1.020; `pass_behind` the converging formations' worst run
+//!    (unicycle) from 1.42 to 1.59 and traffic's (point) from 1.27 to
+//!    1.35; `barred` traffic's worst runs from 1.47 to 1.52 and 1.27 to
+//!    1.40.
 //! 4. **Straight.** Otherwise the robot plans straight at its goal.
 //!
 //! The rules only read the snapshot and the robot's own history, so they
@@ -103,6 +109,7 @@ mod progress;
 mod sight;
 #[cfg(test)]
 mod testing;
+mod wedge;
 
 pub use give_way::{courses, lost};
 pub use inputs::{DeadlockInputs, MovingBody, MovingRobot};
@@ -180,7 +187,7 @@ impl DeadlockBreaker {
     fn aim(&mut self, inputs: &DeadlockInputs, to_goal: Vector2<f64>, distance: f64) -> Aim {
         let (p, r) = (&inputs.params, inputs.step_radius);
         // 1. Follow the detour; past its end (the way open), go on below.
-        if let Some(aim) = self.detour.follow(&mut self.progress, inputs, distance) {
+        if let Some(aim) = self.detour.follow(&mut self.progress, inputs) {
             return aim;
         }
         self.progress.remember(distance, inputs.position, p);
@@ -188,7 +195,11 @@ impl DeadlockBreaker {
         if p.on(Rule::Detour) && self.progress.stalled(distance, r, p) {
             self.detours += 1;
             self.progress.clear();
-            let new = detour::to_side(inputs, to_goal, p.detour_ticks);
+            let ticks = p.detour_ticks;
+            let new = (p.on(Rule::BackAway))
+                .then(|| wedge::back_away(inputs, to_goal, distance, ticks))
+                .flatten()
+                .unwrap_or_else(|| detour::to_side(inputs, to_goal, ticks));
             self.detour = Detour::start(new);
             return Aim::Turn(new.turn);
         }

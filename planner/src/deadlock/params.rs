@@ -30,6 +30,8 @@ pub struct DeadlockParams {
     pub detour_ticks: u32,
     /// Degrees off the goal direction a detour heads (rule 2).
     pub detour_degrees: f64,
+    /// Ticks a robot wedged against another backs away (rule 2).
+    pub retreat_ticks: u32,
     /// Metres from the robot within which a body's surface decides a
     /// detour's side (rule 2).
     pub body_range: f64,
@@ -70,6 +72,7 @@ impl From<&DeadlockSettings> for DeadlockParams {
             progress_fraction: s.progress_fraction,
             detour_ticks: s.detour_ticks,
             detour_degrees: s.detour_degrees,
+            retreat_ticks: s.retreat_ticks,
             body_range: s.body_range,
             conflict_horizon_ticks: s.conflict_horizon_ticks,
             head_on_cos: s.head_on_cos,
@@ -101,7 +104,7 @@ pub enum DeadlockParamsError {
         /// Its value.
         value: f64,
     },
-    /// A tick count (`window`, `detour_ticks`) is 0.
+    /// A tick count (`window`, `detour_ticks`, `retreat_ticks`) is 0.
     #[error("{0} must be at least 1 tick")]
     NoTicks(&'static str),
     /// A distance, an angle or a horizon is negative.
@@ -155,7 +158,11 @@ impl DeadlockParams {
         if let Some(&(name, value)) = numbers.iter().find(|(_, v)| !v.is_finite()) {
             return Err(E::NotFinite { name, value });
         }
-        let counts = [("window", self.window), ("detour_ticks", self.detour_ticks)];
+        let counts = [
+            ("window", self.window),
+            ("detour_ticks", self.detour_ticks),
+            ("retreat_ticks", self.retreat_ticks),
+        ];
         if let Some(&(name, _)) = counts.iter().find(|(_, n)| *n == 0) {
             return Err(E::NoTicks(name));
         }
@@ -223,7 +230,7 @@ mod tests {
     fn defaults_are_the_tuned_values_to_the_bit() {
         let d = DeadlockParams::default();
         assert_eq!(d.validate(), Ok(()));
-        assert_eq!((d.window, d.detour_ticks), (3, 4));
+        assert_eq!((d.window, d.detour_ticks, d.retreat_ticks), (3, 4, 2));
         assert_eq!(d.keep_right_steps, 6);
         let bits = |v: f64| v.to_bits();
         assert_eq!(bits(d.progress_fraction), bits(0.4));
@@ -264,7 +271,7 @@ mod tests {
         };
         // A change that breaks one knob, and the knob's name.
         type Break = fn(&mut DeadlockParams);
-        let cases: [(Break, &str); 16] = [
+        let cases: [(Break, &str); 17] = [
             (|p| p.window = 0, "window"),
             (|p| p.progress_fraction = 0.0, "progress_fraction"),
             (|p| p.progress_fraction = 1.5, "progress_fraction"),
@@ -272,6 +279,7 @@ mod tests {
             (|p| p.detour_ticks = 0, "detour_ticks"),
             (|p| p.detour_degrees = 0.0, "detour_degrees"),
             (|p| p.detour_degrees = 181.0, "detour_degrees"),
+            (|p| p.retreat_ticks = 0, "retreat_ticks"),
             (|p| p.body_range = f64::INFINITY, "body_range"),
             (|p| p.body_range = -0.5, "body_range"),
             (

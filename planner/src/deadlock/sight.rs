@@ -10,7 +10,7 @@ use crate::sight::{Extents, Sight};
 /// within the horizon, on its velocity or on its way home at full speed,
 /// [`courses`](super::courses)) or, arrived, as a body beside a detour;
 /// an obstacle where it will be within the horizon and the time to move
-/// aside by the clearance (see `side_weights` in `detour.rs`), and only
+/// aside by the clearance (see `side_weight` in `detour.rs`), and only
 /// within `body_range` of its surface. Either also matters as a body under
 /// the end of a step turned to give way (`give_way_angle`). A moving
 /// obstacle matters as well where it bars a robot in sight, or this one,

@@ -1,5 +1,5 @@
 //! What the deadlock tests share: a robot's inputs, its safe region, and
-//! robots held in place or moved along a path.
+//! robots held in place.
 
 #![allow(dead_code)]
 
@@ -68,43 +68,19 @@ pub(super) fn moving(bodies: &[MovingBody], to_go: f64) -> Vec<MovingRobot> {
 /// Where [`stuck`] robots head.
 pub(super) const STUCK_GOAL: Vector2<f64> = Vector2::new(10.0, 0.0);
 
-/// The default knobs with detours twice as long as a stall window and
-/// more, so that a detour cut after a window ends visibly early.
-pub(super) static LONG_DETOURS: LazyLock<DeadlockParams> = LazyLock::new(|| DeadlockParams {
-    detour_ticks: 2 * D.window + 2,
-    ..*D
-});
-
-/// The sub-goals, tick by tick, of a robot deciding with `params` that
-/// heads for [`STUCK_GOAL`] at `path(tick)`, with a robot always just
-/// ahead of it on its way.
-pub(super) fn blocked_on(
-    b: &mut DeadlockBreaker,
-    params: DeadlockParams,
-    ticks: u64,
-    path: impl Fn(u64) -> Vector2<f64>,
-    bodies: &[MovingBody],
-) -> Vec<Vector2<f64>> {
-    let goal = STUCK_GOAL;
-    (0..ticks)
-        .map(|t| {
-            let p = path(t);
-            let ahead = Body::still(p + (goal - p).normalize() * 0.25, 0.1);
-            let region = region(p, &[ahead]);
-            let i = inputs(t, p, goal, &[], bodies, &region);
-            b.goal(&DeadlockInputs { params, ..i })
-        })
-        .collect()
-}
-
 /// The sub-goals, tick by tick, of a blocked robot at the origin that
-/// never moves, heading for [`STUCK_GOAL`], with the default knobs.
+/// never moves, heading for [`STUCK_GOAL`], with a robot always just ahead
+/// of it on its way.
 pub(super) fn stuck(
     b: &mut DeadlockBreaker,
     ticks: u64,
     bodies: &[MovingBody],
 ) -> Vec<Vector2<f64>> {
-    blocked_on(b, *D, ticks, |_| Vector2::zeros(), bodies)
+    let (p, goal) = (Vector2::zeros(), STUCK_GOAL);
+    let held = region(p, &[blocker_ahead(p)]);
+    (0..ticks)
+        .map(|t| b.goal(&inputs(t, p, goal, &[], bodies, &held)))
+        .collect()
 }
 
 /// The lengths of the runs of detour ticks, in order.
