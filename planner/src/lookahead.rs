@@ -20,9 +20,8 @@
 //! `[planner.deadlock] off = ["lookahead"]` turns it off. On the held-out
 //! seeds of the scene families that raises the random scenes' median
 //! makespan against ORCA's from 0.99 to 1.01 (unicycle) and their worst
-//! run (point) from 1.10 to 1.11, and lowers the bottleneck's medians
-//! (1.171 to 1.157): it stays for the obstacle fields it was made for
-//! (`docs/benchmarks.md`, the ablation).
+//! run (point) from 1.10 to 1.11, and the bottleneck's worst run (point)
+//! from 1.43 to 1.46 (`docs/benchmarks.md`, the ablation).
 
 use crate::sight::{Extents, Sight};
 use nalgebra::{Rotation2, Vector2};

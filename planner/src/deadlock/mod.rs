@@ -26,24 +26,24 @@
 //! kinematics (`fleet suite --family ... --ablation`; the table is in
 //! `docs/benchmarks.md`). The figures below are with it off; with every
 //! rule on, the mean of the families' median ratios is 1.009 and the worst
-//! run 1.47.
+//! run 1.49.
 //!
 //! 1. **Follow the detour.** A robot on a detour plans towards its goal
 //!    direction turned by the detour's angle for `detour_ticks`, or until
 //!    a full step straight at the goal is inside the safe region, when it
-//!    heads for its goal again at once (`way_open`: the mean 1.025, the
+//!    heads for its goal again at once (`way_open`: the mean 1.026, the
 //!    worst run 1.71).
 //! 2. **Detour.** A robot that has come less than `progress_fraction` of
 //!    full steps closer to its goal over the last `window` ticks has
 //!    *stalled*, and plans towards its goal direction turned
-//!    `detour_degrees` to one side (`detour`: the worst run 2.27, and one
-//!    run in a thousand with a robot that never arrives). Among robots the
+//!    `detour_degrees` to one side (`detour`: the worst run 2.27, and 2
+//!    runs of 1400 with a robot that never arrives). Among robots the
 //!    side is the right. A robot pinned against obstacles or parked
 //!    robots (a wall between it and its goal, say) turns to the side with
 //!    less of them ahead within `body_range`, the way round the shorter
 //!    end: the right-hand rule would send half the robots along a wall
-//!    away from its door (`detour_side`: the mean 1.022, the worst run
-//!    7.7, 4.3% of runs with a robot that never arrives). A moving
+//!    away from its door (`detour_side`: the mean 1.025, the worst run
+//!    6.9, 3.6% of runs with a robot that never arrives). A moving
 //!    obstacle counts where it will be once the robot could have reached
 //!    it and moved aside, so the detour passes behind it rather than
 //!    racing it across the way. A stalled robot within a step of contact
@@ -85,12 +85,12 @@
 //!    (`keep_right_steps` further turns of `keep_right_step_degrees` at
 //!    most), but not onto an obstacle or a parked robot. Robots that have
 //!    arrived are not conflicts; they are parked bodies to go round (rule
-//!    2). Off, `give_way` raises the mean to 1.105 (crossing's median
+//!    2). Off, `give_way` raises the mean to 1.107 (crossing's median
 //!    1.06 to 1.23); `stand_on` the mean to 1.015 and the worst run to
 //!    1.55; `turn_further` the mean to 1.043; `goal_course` (conflicts
 //!    judged on where the other heads as well as on its velocity) the
 //!    mean to 1.020; `pass_behind` the converging formations' worst run
-//!    (unicycle) from 1.42 to 1.59 and traffic's (point) from 1.27 to
+//!    (unicycle) from 1.42 to 1.48 and traffic's (point) from 1.27 to
 //!    1.35; `barred` traffic's worst runs from 1.47 to 1.52 and 1.27 to
 //!    1.40.
 //! 4. **Straight.** Otherwise the robot plans straight at its goal.
