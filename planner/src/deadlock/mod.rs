@@ -53,10 +53,7 @@
 //!    gap between obstacles hold each other there otherwise, and the one
 //!    nearer home makes room for the one that sets the makespan
 //!    (`back_away`: the formations' worst run, point kinematics, 1.37 to
-//!    1.44; bottleneck's worst runs are better without it, 1.49 to 1.46
-//!    and 1.43 to 1.37, but on the benchmark suite's seeds 1-8 two runs,
-//!    of crossing-32 and dense-16-point, take 1.7x ORCA's time without it
-//!    against at most 1.06x with it).
+//!    1.44, though the bottleneck's worst runs are lower without it).
 //! 3. **Give way.** A robot whose straight run at its goal would bring it
 //!    into contact with a moving robot within `conflict_horizon_ticks`
 //!    (that robot keeping its velocity, or heading straight at its own

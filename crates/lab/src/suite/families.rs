@@ -348,6 +348,15 @@ fn crossing(rng: &mut SplitMix64, seed: u64) -> Draft {
         format!("cross the middle, {} m out each way.", num(reach)),
     ];
     let mut d = Draft::new(&comment, "crossing", seed, 0);
+    cross(&mut d, ways, per, turn, reach);
+    d.scenario.world.max_ticks = budget(longest(&d), ways * per);
+    d
+}
+
+/// Groups of `per` robots, from `ways` directions evenly spread and turned
+/// by `turn`, each driving `reach` out through the middle to as far the
+/// other side, in lanes 0.5 m apart; robots on top of others are dropped.
+fn cross(d: &mut Draft, ways: usize, per: usize, turn: f64, reach: f64) {
     let offsets = lanes(per, 0.5);
     for w in 0..ways {
         let a = turn + 2.0 * PI * w as f64 / ways as f64;
@@ -357,9 +366,7 @@ fn crossing(rng: &mut SplitMix64, seed: u64) -> Draft {
             d.robot(at(-reach), at(reach));
         }
     }
-    dedup_robots(&mut d);
-    d.scenario.world.max_ticks = budget(longest(&d), ways * per);
-    d
+    dedup_robots(d);
 }
 
 /// Random: 6–14 robots with starts and goals drawn in a 6 m square among
@@ -504,16 +511,7 @@ fn traffic(rng: &mut SplitMix64, seed: u64) -> Draft {
     let reach = rng.uniform(2.5, 3.5);
     let count = int(rng, 2, 4);
     let mut d = Draft::new(&[], "traffic", seed, 0);
-    let offsets = lanes(per, 0.5);
-    for w in 0..ways {
-        let a = turn + 2.0 * PI * w as f64 / ways as f64;
-        let (u, v) = ([a.cos(), a.sin()], [-a.sin(), a.cos()]);
-        for &o in &offsets {
-            let at = |s: f64| rounded([s * u[0] + o * v[0], s * u[1] + o * v[1]]);
-            d.robot(at(-reach), at(reach));
-        }
-    }
-    dedup_robots(&mut d);
+    cross(&mut d, ways, per, turn, reach);
     let ends: Vec<[f64; 2]> = (d.scenario.robots.iter())
         .flat_map(|r| [r.start, r.goal])
         .collect();
@@ -580,11 +578,7 @@ fn traffic(rng: &mut SplitMix64, seed: u64) -> Draft {
         ),
         format!("and {straight} cross it in a straight line."),
     ];
-    // The comment names what was drawn, so the scene is copied into a
-    // draft that carries it.
-    let scene = d.scenario;
-    let mut d = Draft::new(&comment, "traffic", seed, 0);
-    (d.scenario.robots, d.scenario.obstacles) = (scene.robots, scene.obstacles);
+    d.describe(&comment);
     let robots = d.scenario.robots.len();
     d.scenario.world.max_ticks = budget(longest(&d), robots);
     d

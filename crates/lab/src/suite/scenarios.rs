@@ -77,6 +77,12 @@ impl Draft {
         }
     }
 
+    /// Replaces the comment: for a scene whose description depends on
+    /// what was drawn.
+    pub(crate) fn describe(&mut self, comment: &[String]) {
+        self.comment = comment.to_vec();
+    }
+
     /// A robot facing its goal.
     pub(crate) fn robot(&mut self, start: [f64; 2], goal: [f64; 2]) {
         let heading = (goal[1] - start[1]).atan2(goal[0] - start[0]);
