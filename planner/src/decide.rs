@@ -16,8 +16,8 @@ use crate::objective::{self, can_contribute, ObstacleTerm, PlanningObjective, Te
 use crate::orca::{self, orca_step, OrcaNeighbour, OrcaRequest};
 use crate::safety::{self, Body, SafeRegion, SafetyInputs};
 use crate::sight::{Extents, Sight};
-use crate::step::{straight_step, OwnedStep};
-use crate::{plan_step, EabcParams, StepRequest};
+use crate::step::{plan_step_in, straight_step, OwnedStep, StepScratch};
+use crate::{EabcParams, StepRequest};
 use nalgebra::Vector2;
 use shared::grid::GridError;
 use shared::scenario::DeadlockRule;
@@ -196,6 +196,14 @@ pub struct Decider {
     deadlock: DeadlockBreaker,
     lookahead: Lookahead,
     near: Near,
+    /// The safety layer's region of this tick, rebuilt in place.
+    region: SafeRegion,
+    /// EABC's buffers, and the objective a plan reports, kept between
+    /// ticks.
+    scratch: StepScratch,
+    report: Option<PlanningObjective>,
+    /// Whether the lists have been given room for the whole fleet.
+    reserved: bool,
     /// `None`: steps are not recorded. `Some(step)`: they are (see
     /// [`Decider::keep_steps`]), with the last EABC step's problem if the
     /// last decision was one and it has not been taken.
@@ -231,6 +239,9 @@ impl Decider {
         if let Some(kept) = &mut self.kept {
             *kept = None;
         }
+        if !self.reserved {
+            self.reserve(snapshot);
+        }
         let mut near = std::mem::take(&mut self.near);
         let decision = near.gather(method, snapshot, me).map(|()| {
             self.cull_for_objective(snapshot, &near, me);
@@ -245,6 +256,34 @@ impl Decider {
         });
         self.near = near;
         decision
+    }
+
+    /// Gives every list room for the snapshot's whole fleet, so
+    /// that no tick allocates: the fleet's size is fixed for a run, and
+    /// the pages of room never used are never touched, so they cost no
+    /// memory.
+    fn reserve(&mut self, snapshot: &Snapshot) {
+        let (robots, obstacles) = (snapshot.robots.len(), snapshot.obstacles.len());
+        let bodies = robots + obstacles;
+        self.deadlock
+            .reserve(&DeadlockParams::from(snapshot.settings));
+        self.near.robots.reserve(robots);
+        self.near.obstacles.reserve(obstacles);
+        self.others.reserve(robots);
+        self.obstacles.reserve(obstacles);
+        self.robot_bodies.reserve(robots);
+        self.obstacle_bodies.reserve(bodies);
+        self.moving_robots.reserve(2 * robots);
+        self.side_bodies.reserve(bodies);
+        self.parked.reserve(robots);
+        self.neighbours.reserve(bodies);
+        self.region.reserve(bodies);
+        self.scratch.reserve(robots, obstacles);
+        self.report
+            .get_or_insert_with(StepScratch::empty_objective)
+            .reserve(robots, obstacles);
+        self.lookahead.reserve(obstacles);
+        self.reserved = true;
     }
 
     /// Keeps only what can matter to the paper's objective from this disk.
@@ -316,7 +355,7 @@ impl Decider {
     }
 
     /// An arrived robot that stays where it is.
-    fn hold(&self, s: &PlannerSettings, me: &RobotState) -> Decision {
+    fn hold(&mut self, s: &PlannerSettings, me: &RobotState) -> Decision {
         let at = vector(me.position);
         Decision {
             target: at,
@@ -349,9 +388,12 @@ impl Decider {
             seed: step_seed(s.seed, me.id, snapshot.tick),
             safe_region: region.as_ref(),
         };
-        let result = plan_step(&request);
+        let result = plan_step_in(&request, &mut self.scratch);
         if let Some(kept) = &mut self.kept {
             *kept = Some(OwnedStep::of(&request));
+        }
+        if let Some(region) = region {
+            self.region = region; // its buffers, for the next tick
         }
         // Report the objective towards the real goal, so that plots and the
         // monitor do not see a detour as a jump in g.
@@ -443,7 +485,8 @@ impl Decider {
                 self.moving_robots.extend_from_slice(&courses[..kept]);
             }
         }
-        SafeRegion::new(&SafetyInputs {
+        let mut region = std::mem::take(&mut self.region);
+        region.rebuild(&SafetyInputs {
             position,
             radius: me.radius,
             step_radius: r,
@@ -453,7 +496,8 @@ impl Decider {
             dt: s.dt,
             margin: s.safety_margin,
             turn_around: s.turn_around,
-        })
+        });
+        region
     }
 
     /// The point to plan towards this tick: deadlock breaking's detour
@@ -552,15 +596,21 @@ impl Decider {
     }
 
     /// The paper's objective terms at `at`, for the plan's report.
-    fn objective_terms(&self, s: &PlannerSettings, goal: Vector2<f64>, at: Vector2<f64>) -> Terms {
-        PlanningObjective::new(
+    fn objective_terms(
+        &mut self,
+        s: &PlannerSettings,
+        goal: Vector2<f64>,
+        at: Vector2<f64>,
+    ) -> Terms {
+        let report = self.report.get_or_insert_with(StepScratch::empty_objective);
+        report.renew(
             goal,
             Self::weights(s),
             s.robot_safety,
             &self.others,
             &self.obstacles,
-        )
-        .terms(at)
+        );
+        report.terms(at)
     }
 }
 

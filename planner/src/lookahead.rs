@@ -59,6 +59,11 @@ pub struct Lookahead {
 }
 
 impl Lookahead {
+    /// Room for the arcs of `obstacles` circles.
+    pub fn reserve(&mut self, obstacles: usize) {
+        self.arcs.reserve(obstacles);
+    }
+
     /// The point to plan towards from `position`: `goal`, or `goal` turned
     /// about the robot to the nearer edge of the security circles that the
     /// straight run meets. A circle counts if its near side is within

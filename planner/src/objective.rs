@@ -121,6 +121,28 @@ impl PlanningObjective {
         }
     }
 
+    /// Room for `robots` and `obstacles` in the lists.
+    pub fn reserve(&mut self, robots: usize, obstacles: usize) {
+        self.robots.reserve(robots);
+        self.obstacles.reserve(obstacles);
+    }
+
+    /// [`Self::new`] in place, keeping the lists' buffers.
+    pub fn renew(
+        &mut self,
+        goal: Vector2<f64>,
+        weights: Weights,
+        robot_safety: f64,
+        others: &[Vector2<f64>],
+        obstacles: &[ObstacleTerm],
+    ) {
+        (self.goal, self.weights, self.robot_safety) = (goal, weights, robot_safety);
+        self.obstacles.clear();
+        self.obstacles.extend_from_slice(obstacles);
+        self.robots.clear();
+        self.robots.extend_from_slice(others);
+    }
+
     /// The same objective restricted exactly to the disk of `radius` around
     /// `position`: items that cannot reach the disk are dropped (see
     /// [`can_contribute`]); on the disk the values are bit-identical to
@@ -134,21 +156,52 @@ impl PlanningObjective {
         others: &[Vector2<f64>],
         obstacles: &[ObstacleTerm],
     ) -> Self {
-        Self {
-            goal,
-            weights,
-            robot_safety,
-            obstacles: obstacles
+        let mut objective = Self::new(goal, weights, robot_safety, &[], &[]);
+        objective.cull_from(position, radius, others, obstacles);
+        objective
+    }
+
+    /// [`Self::culled`] in place, keeping the lists' buffers (a planner
+    /// builds one objective a tick and allocates nothing for it).
+    #[allow(clippy::too_many_arguments)]
+    pub fn reculled(
+        &mut self,
+        position: Vector2<f64>,
+        radius: f64,
+        goal: Vector2<f64>,
+        weights: Weights,
+        robot_safety: f64,
+        others: &[Vector2<f64>],
+        obstacles: &[ObstacleTerm],
+    ) {
+        self.goal = goal;
+        self.weights = weights;
+        self.robot_safety = robot_safety;
+        self.cull_from(position, radius, others, obstacles);
+    }
+
+    fn cull_from(
+        &mut self,
+        position: Vector2<f64>,
+        radius: f64,
+        others: &[Vector2<f64>],
+        obstacles: &[ObstacleTerm],
+    ) {
+        let robot_safety = self.robot_safety;
+        self.obstacles.clear();
+        self.obstacles.extend(
+            obstacles
                 .iter()
                 .filter(|o| can_contribute(position, radius, o.center, o.safety))
-                .copied()
-                .collect(),
-            robots: others
+                .copied(),
+        );
+        self.robots.clear();
+        self.robots.extend(
+            others
                 .iter()
                 .filter(|&&c| can_contribute(position, radius, c, robot_safety))
-                .copied()
-                .collect(),
-        }
+                .copied(),
+        );
     }
 
     /// The goal of the distance term g1.

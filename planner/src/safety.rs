@@ -227,6 +227,13 @@ pub struct SafeRegion {
     anchor: Vector2<f64>,
 }
 
+/// The region {origin}: a buffer to rebuild in place.
+impl Default for SafeRegion {
+    fn default() -> Self {
+        Self::disk(Disk::new([0.0, 0.0], 0.0).expect("the origin is a disk"))
+    }
+}
+
 impl SafeRegion {
     /// The plain step disk: no constraints (the paper's region).
     pub fn disk(disk: Disk) -> Self {
@@ -243,14 +250,34 @@ impl SafeRegion {
     /// The safe region of one robot in this snapshot. A non-finite input
     /// gives the region {position} (hold), which is always safe from robots.
     pub fn new(inputs: &SafetyInputs) -> Self {
+        let mut region = Self::default();
+        region.rebuild(inputs);
+        region
+    }
+
+    /// [`Self::new`] in place, keeping the cuts' buffer: a planner builds
+    /// one region a tick, and once the buffer has room for its neighbours
+    /// this allocates nothing (but for a cornered robot's loosening, which
+    /// tries copies of the region).
+    pub fn rebuild(&mut self, inputs: &SafetyInputs) {
         let p = inputs.position;
         let r = if inputs.step_radius.is_finite() && inputs.step_radius > 0.0 {
             inputs.step_radius
         } else {
             0.0
         };
+        let mut planes = std::mem::take(&mut self.planes);
+        planes.clear();
+        let hold = |planes: Vec<HalfPlane>, at: Vector2<f64>| {
+            let disk = Disk::new([at.x, at.y], 0.0).expect("a finite point");
+            Self {
+                planes,
+                ..Self::disk(disk)
+            }
+        };
         let Ok(disk) = Disk::new([p.x, p.y], r) else {
-            return Self::disk(Disk::new([0.0, 0.0], 0.0).expect("the unit point is a disk"));
+            *self = hold(planes, Vector2::zeros());
+            return;
         };
         let finite_vector = |v: Vector2<f64>| v.x.is_finite() && v.y.is_finite();
         let finite =
@@ -263,9 +290,9 @@ impl SafeRegion {
             && inputs.robots.iter().all(finite)
             && inputs.obstacles.iter().all(finite))
         {
-            return Self::disk(Disk::new([p.x, p.y], 0.0).expect("a finite point"));
+            *self = hold(planes, p);
+            return;
         }
-        let mut planes = Vec::new();
         let horizon = obstacle_horizon(inputs.dt, inputs.turn_around);
         // Whether a moving obstacle may reach into the step disk of a robot
         // at `q`: the same answer in every robot's planner, since each
@@ -322,19 +349,18 @@ impl SafeRegion {
             };
             push_cut(&mut planes, normal, distance - keep - ROUNDING_SLACK, r);
         }
-        let mut region = Self {
+        *self = Self {
             disk,
             center: p,
             planes,
             anchor: p,
         };
-        if !region.contains_point(p) {
-            match region.retreat_point() {
-                Some(a) => region.anchor = a,
-                None => region.least_violation(hard),
+        if !self.contains_point(p) {
+            match self.retreat_point() {
+                Some(a) => self.anchor = a,
+                None => self.least_violation(hard),
             }
         }
-        region
     }
 
     /// Cornered: no point of the disk clears every moving obstacle as far
@@ -380,6 +406,12 @@ impl SafeRegion {
             best.anchor = best.center;
         }
         *self = best;
+    }
+
+    /// Room for `cuts` half-planes, so that [`Self::rebuild`] allocates
+    /// nothing.
+    pub fn reserve(&mut self, cuts: usize) {
+        self.planes.reserve(cuts);
     }
 
     /// The centre of the step disk (the robot's position).

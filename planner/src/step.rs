@@ -189,13 +189,77 @@ fn build(req: &StepRequest, culling: Culling) -> (PlanningObjective, Option<Safe
             req.obstacles,
         ),
     };
-    let region = Disk::new([req.position.x, req.position.y], r)
-        .ok()
-        .map(|disk| match req.safe_region {
-            Some(safe) => safe.clone(),
-            None => SafeRegion::disk(disk),
-        });
-    (objective, region)
+    (
+        objective,
+        search_region(req).map(std::borrow::Cow::into_owned),
+    )
+}
+
+/// The region a step searches: the safety layer's, or the paper's disk;
+/// `None` for a position that is not finite.
+fn search_region<'a>(req: &StepRequest<'a>) -> Option<std::borrow::Cow<'a, SafeRegion>> {
+    let disk = Disk::new(
+        [req.position.x, req.position.y],
+        clean_radius(req.step_radius),
+    )
+    .ok()?;
+    Some(match req.safe_region {
+        Some(safe) => std::borrow::Cow::Borrowed(safe),
+        None => std::borrow::Cow::Owned(SafeRegion::disk(disk)),
+    })
+}
+
+/// What one step builds, kept between steps so that a planner's step
+/// allocates nothing once the buffers have grown to its neighbourhood:
+/// the culled objective and EABC's colony.
+#[derive(Clone, Debug)]
+pub struct StepScratch {
+    objective: PlanningObjective,
+    colony: Option<optimizer::Colony>,
+}
+
+impl Default for StepScratch {
+    fn default() -> Self {
+        Self {
+            objective: Self::empty_objective(),
+            colony: None,
+        }
+    }
+}
+
+impl StepScratch {
+    /// An objective with no terms, to be renewed.
+    pub fn empty_objective() -> PlanningObjective {
+        let none = Weights {
+            goal: 0.0,
+            obstacle: 0.0,
+            robot: 0.0,
+        };
+        PlanningObjective::new(Vector2::zeros(), none, 0.0, &[], &[])
+    }
+
+    /// Room for `robots` and `obstacles` in the objective.
+    pub fn reserve(&mut self, robots: usize, obstacles: usize) {
+        self.objective.reserve(robots, obstacles);
+    }
+}
+
+/// A step's problem in [`StepScratch`]: the objective there, the region
+/// borrowed.
+struct ScratchProblem<'a> {
+    objective: &'a PlanningObjective,
+    region: &'a SafeRegion,
+}
+
+impl Problem for ScratchProblem<'_> {
+    type Region = SafeRegion;
+    fn region(&self) -> &SafeRegion {
+        self.region
+    }
+    #[inline]
+    fn evaluate(&mut self, x: &[f64]) -> f64 {
+        self.objective.value(Vector2::new(x[0], x[1]))
+    }
 }
 
 /// Plans one step. A pure function of `req`: the same request gives the same
@@ -213,6 +277,13 @@ fn build(req: &StepRequest, culling: Culling) -> (PlanningObjective, Option<Safe
 /// (no layer) is EABC alone.
 pub fn plan_step(req: &StepRequest) -> StepResult {
     plan_step_with(req, Culling::On)
+}
+
+/// [`plan_step`] in `scratch`'s buffers, with the same result: what a
+/// planner calls every tick, allocating nothing once the buffers are
+/// grown.
+pub fn plan_step_in(req: &StepRequest, scratch: &mut StepScratch) -> StepResult {
+    solve_in(req, scratch, req.safe_region.is_some())
 }
 
 /// [`plan_step`] with culling chosen explicitly; both choices give the same
@@ -247,24 +318,55 @@ pub(crate) fn straight_step(
 }
 
 fn solve(req: &StepRequest, culling: Culling, offer_straight: bool) -> StepResult {
+    match culling {
+        Culling::On => solve_in(req, &mut StepScratch::default(), offer_straight),
+        Culling::Off => {
+            let (objective, _) = build(req, culling);
+            let mut scratch = StepScratch {
+                objective,
+                colony: None,
+            };
+            solve_with(req, &mut scratch, offer_straight)
+        }
+    }
+}
+
+/// [`solve`] with culling, in `scratch`.
+fn solve_in(req: &StepRequest, scratch: &mut StepScratch, offer_straight: bool) -> StepResult {
+    scratch.objective.reculled(
+        req.position,
+        clean_radius(req.step_radius),
+        req.goal,
+        req.weights,
+        req.robot_safety,
+        req.others,
+        req.obstacles,
+    );
+    solve_with(req, scratch, offer_straight)
+}
+
+/// The step of `req` over the objective already in `scratch`.
+fn solve_with(req: &StepRequest, scratch: &mut StepScratch, offer_straight: bool) -> StepResult {
     let r = clean_radius(req.step_radius);
-    let (objective, region) = build(req, culling);
-    let Some(region) = region else {
+    let objective = &scratch.objective;
+    let Some(region) = search_region(req) else {
         return StepResult {
             target: req.position,
             terms: objective.terms(req.position),
             evaluations: 0,
         };
     };
-    let mut problem = StepProblem { objective, region };
+    let region = region.as_ref();
+    let mut problem = ScratchProblem { objective, region };
     let mut rng = PlannerRng::seed_from_u64(req.seed);
-    let out = optimizer::run(&mut problem, req.params, &mut rng);
-    let mut target = Vector2::new(out.best[0], out.best[1]);
-    let mut evaluations = out.evaluations;
+    let colony = optimizer::run_in(&mut scratch.colony, &mut problem, req.params, &mut rng);
+    let (best, value) = (colony.best(), colony.best_value());
+    let mut target = Vector2::new(best[0], best[1]);
+    let mut evaluations = colony.evaluations();
     if let Some(straight) = straight_step(req.position, req.goal, r).filter(|_| offer_straight) {
-        if problem.region.contains(&[straight.x, straight.y]) {
+        if region.contains(&[straight.x, straight.y]) {
             evaluations += 1;
-            if problem.objective.value(straight) <= out.value {
+            if objective.value(straight) <= value {
                 target = straight;
             }
         }
@@ -279,12 +381,12 @@ fn solve(req: &StepRequest, culling: Culling, offer_straight: bool) -> StepResul
     }
     // The optimiser only keeps points of its region; a safe region built
     // for another position would break that, so fall back to its anchor.
-    if !problem.region.contains(&[target.x, target.y]) {
-        target = problem.region.anchor();
+    if !region.contains(&[target.x, target.y]) {
+        target = region.anchor();
     }
     StepResult {
         target,
-        terms: problem.objective.terms(target),
+        terms: objective.terms(target),
         evaluations,
     }
 }

@@ -136,6 +136,12 @@ impl DeadlockBreaker {
         Self::default()
     }
 
+    /// Room for the history of a window of `p`'s, so that no tick
+    /// allocates.
+    pub fn reserve(&mut self, p: &DeadlockParams) {
+        self.progress.reserve(p);
+    }
+
     /// Detours taken so far.
     pub fn detours(&self) -> u64 {
         self.detours

@@ -18,6 +18,12 @@ impl Progress {
         self.history.clear();
     }
 
+    /// Room for a whole window, so that [`Self::remember`] allocates
+    /// nothing.
+    pub(super) fn reserve(&mut self, p: &DeadlockParams) {
+        self.history.reserve(p.window as usize + 2);
+    }
+
     /// Adds this tick to the history, keeping a window of it.
     pub(super) fn remember(&mut self, distance: f64, position: Vector2<f64>, p: &DeadlockParams) {
         self.history.push_back((distance, position));

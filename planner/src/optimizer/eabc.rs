@@ -93,35 +93,18 @@ impl Colony {
         rng: &mut R,
     ) -> Self {
         let params = params.sanitized();
-        let dim = problem.region().dim();
-        let mut points = vec![0.0; params.population * dim];
-        for i in 0..params.population {
-            problem
-                .region()
-                .sample(rng, &mut points[i * dim..(i + 1) * dim]);
-        }
-        Self::with_points(problem, &params, &points)
+        let mut colony = Self::sized(problem.region().dim(), params);
+        colony.restart(problem, rng);
+        colony
     }
 
-    /// A colony whose population is exactly `points` (flat, stride D),
-    /// projected into the region and evaluated; PS is `points.len() / D`,
-    /// which must lie in the sanitized `[PS_min, PS_max]`. For tests.
-    pub(crate) fn with_points<P: Problem>(
-        problem: &mut P,
-        params: &EabcParams,
-        points: &[f64],
-    ) -> Self {
-        let params = params.sanitized();
-        let dim = problem.region().dim();
+    /// Empty buffers for a colony of up to PS_max points of dimension
+    /// `dim`; `params` must be sanitized.
+    fn sized(dim: usize, params: EabcParams) -> Self {
         let cap = params.max_population;
-        let len = points.len().checked_div(dim).unwrap_or(params.population);
-        assert!(
-            (params.min_population..=cap).contains(&len),
-            "with_points needs PS in [PS_min, PS_max]"
-        );
-        let mut colony = Self {
+        Self {
             dim,
-            len,
+            len: 0,
             xs: vec![0.0; cap * dim],
             gs: vec![f64::INFINITY; cap],
             fit: vec![0.0; cap],
@@ -135,21 +118,90 @@ impl Colony {
             cd: 0,
             ci: 0,
             params,
-        };
+        }
+    }
+
+    /// Step 1 again, in this colony's buffers: the colony [`Self::new`]
+    /// would build from the same arguments, bit for bit, without
+    /// allocating when the dimension and PS_max are the ones it was built
+    /// for (a planner runs one colony a tick).
+    pub fn renew<P: Problem, R: Rng + ?Sized>(
+        &mut self,
+        problem: &mut P,
+        params: &EabcParams,
+        rng: &mut R,
+    ) {
+        let params = params.sanitized();
+        let dim = problem.region().dim();
+        if dim != self.dim || params.max_population != self.params.max_population {
+            *self = Self::sized(dim, params);
+        } else {
+            self.params = params;
+            self.xs.fill(0.0);
+            self.gs.fill(f64::INFINITY);
+            self.fit.fill(0.0);
+            self.best_x.fill(0.0);
+            self.best_g = f64::INFINITY;
+            self.trial.fill(0.0);
+            self.tmp_xs.fill(0.0);
+            self.tmp_gs.fill(0.0);
+            self.order.fill(0);
+            (self.evaluations, self.cd, self.ci) = (0, 0, 0);
+        }
+        self.restart(problem, rng);
+    }
+
+    /// Draws PS points from the region into the emptied buffers and
+    /// evaluates them.
+    fn restart<P: Problem, R: Rng + ?Sized>(&mut self, problem: &mut P, rng: &mut R) {
+        let dim = self.dim;
+        self.len = self.params.population;
+        for i in 0..self.len {
+            problem
+                .region()
+                .sample(rng, &mut self.xs[i * dim..(i + 1) * dim]);
+        }
+        self.evaluate_all(problem);
+    }
+
+    /// A colony whose population is exactly `points` (flat, stride D),
+    /// projected into the region and evaluated; PS is `points.len() / D`,
+    /// which must lie in the sanitized `[PS_min, PS_max]`. For tests.
+    #[cfg(test)]
+    pub(crate) fn with_points<P: Problem>(
+        problem: &mut P,
+        params: &EabcParams,
+        points: &[f64],
+    ) -> Self {
+        let params = params.sanitized();
+        let dim = problem.region().dim();
+        let len = points.len().checked_div(dim).unwrap_or(params.population);
+        assert!(
+            (params.min_population..=params.max_population).contains(&len),
+            "with_points needs PS in [PS_min, PS_max]"
+        );
+        let mut colony = Self::sized(dim, params);
+        colony.len = len;
         colony.xs[..len * dim].copy_from_slice(&points[..len * dim]);
-        for i in 0..len {
-            let x = &mut colony.xs[i * dim..(i + 1) * dim];
+        colony.evaluate_all(problem);
+        colony
+    }
+
+    /// Projects the live points into the region and evaluates them, in
+    /// order, keeping the best.
+    fn evaluate_all<P: Problem>(&mut self, problem: &mut P) {
+        let dim = self.dim;
+        for i in 0..self.len {
+            let x = &mut self.xs[i * dim..(i + 1) * dim];
             problem.region().project(x);
-            let g = evaluate(problem, &mut colony.evaluations, x);
-            colony.gs[i] = g;
-            if i == 0 || g <= colony.best_g {
-                colony.best_g = g;
-                colony
-                    .best_x
-                    .copy_from_slice(&colony.xs[i * dim..(i + 1) * dim]);
+            let g = evaluate(problem, &mut self.evaluations, x);
+            self.gs[i] = g;
+            if i == 0 || g <= self.best_g {
+                self.best_g = g;
+                self.best_x
+                    .copy_from_slice(&self.xs[i * dim..(i + 1) * dim]);
             }
         }
-        colony
     }
 
     /// One generation, in the order of the paper's flowchart (Fig. 4).
@@ -501,6 +553,29 @@ where
         observe(&colony);
     }
     colony.outcome(params.generations)
+}
+
+/// [`run`] in `colony`'s buffers (built on the first call): it allocates
+/// nothing once the colony exists. The result is the colony's
+/// [`Colony::best`], [`Colony::best_value`] and [`Colony::evaluations`],
+/// the same as [`run`]'s outcome.
+pub fn run_in<'c, P: Problem, R: Rng + ?Sized>(
+    colony: &'c mut Option<Colony>,
+    problem: &mut P,
+    params: &EabcParams,
+    rng: &mut R,
+) -> &'c Colony {
+    let colony = match colony {
+        Some(c) => {
+            c.renew(problem, params, rng);
+            c
+        }
+        None => colony.insert(Colony::new(problem, params, rng)),
+    };
+    for _ in 0..colony.params.generations {
+        colony.generation(problem, rng);
+    }
+    colony
 }
 
 #[cfg(test)]

@@ -10,7 +10,7 @@ mod params;
 mod problem;
 mod region;
 
-pub use eabc::{run, run_with_observer, Colony, EabcOutcome};
+pub use eabc::{run, run_in, run_with_observer, Colony, EabcOutcome};
 pub use params::{EabcParams, EabcParamsError};
 pub use problem::{PlannerRng, Problem};
 pub use region::{BoxRegion, Disk, Region, RegionBuildError};
