@@ -14,6 +14,7 @@ mod link;
 mod link_floor;
 mod man;
 mod monitor;
+mod os_floor_child;
 mod planner;
 mod plot;
 mod reference;
@@ -74,6 +75,8 @@ pub enum Command {
     FloorPublisher(floor_publisher::FloorPublisher),
     #[command(hide = true)]
     FloorSubscriber(floor_subscriber::FloorSubscriber),
+    #[command(hide = true)]
+    OsFloorChild(os_floor_child::OsFloorChild),
     Join(join::Join),
     #[cfg(feature = "remote")]
     #[command(hide = true)]
@@ -105,6 +108,7 @@ impl Execute for Command {
             Self::Top(c) => c.execute(),
             Self::FloorPublisher(c) => c.execute(),
             Self::FloorSubscriber(c) => c.execute(),
+            Self::OsFloorChild(c) => c.execute(),
             Self::Join(c) => c.execute(),
             #[cfg(feature = "remote")]
             Self::Link(c) => c.execute(),

@@ -491,6 +491,14 @@ fn bench_measures_each_size_beside_its_floor() {
         // test checks that the ratio is there and is the two medians'.
         assert!(ratio.is_finite() && ratio > 0.0, "ratio {ratio}: {row:?}");
         assert!((ratio - row.round_trip_us.p50 / floor.p50).abs() < 1e-9);
+        // The OS floor, with the planners' compute and without: each
+        // child burns the compute p50, so with it takes at least that.
+        let with = row.os_floor_round_trip_us.unwrap();
+        let without = row.os_floor_no_compute_round_trip_us.unwrap();
+        assert!(
+            without.p50 > 0.0 && with.p50 >= row.compute_us.p50,
+            "{row:?}"
+        );
     }
     for name in [
         format!("bench-{pid}-1"),

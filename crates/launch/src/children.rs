@@ -9,6 +9,7 @@
 //! unless it was reaped, so no error path leaves a process running.
 
 use anyhow::Context;
+use std::os::fd::{AsRawFd, BorrowedFd, OwnedFd};
 use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -65,7 +66,41 @@ pub fn start(program: Program, args: &[String], output: Output) -> anyhow::Resul
     };
     command.args(args);
     direct_output(&mut command, &output)?;
-    spawn(command, name)
+    spawn(command, name, Stdio::null())
+}
+
+/// Starts `fleet <subcommand> <args>` with `stdin` and `stdout` as given
+/// and `shared` as its descriptor 3 (stderr inherited): the plain OS
+/// channels of `fleet bench`'s OS floor.
+pub fn start_with_descriptors(
+    subcommand: &'static str,
+    args: &[String],
+    stdin: OwnedFd,
+    stdout: OwnedFd,
+    shared: BorrowedFd<'_>,
+) -> anyhow::Result<ChildGuard> {
+    let exe = std::env::current_exe().context("cannot find the fleet executable")?;
+    let mut command = Command::new(exe);
+    command.arg(subcommand).args(args).stdout(stdout);
+    let raw = shared.as_raw_fd();
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        command.pre_exec(move || {
+            // dup2 leaves the copy open across exec; a descriptor that
+            // already is 3 needs its close-on-exec flag cleared instead.
+            let ok = if raw == 3 {
+                libc::fcntl(3, libc::F_SETFD, 0) == 0
+            } else {
+                libc::dup2(raw, 3) == 3
+            };
+            if ok {
+                Ok(())
+            } else {
+                Err(std::io::Error::last_os_error())
+            }
+        });
+    }
+    spawn(command, subcommand, Stdio::from(stdin))
 }
 
 /// Starts `fleet <subcommand> <args>` under `wrapper`, a command that execs
@@ -84,7 +119,7 @@ pub fn start_under(
     let mut command = Command::new(first);
     command.args(rest).arg(exe).arg(subcommand).args(args);
     direct_output(&mut command, &output)?;
-    spawn(command, subcommand)
+    spawn(command, subcommand, Stdio::null())
 }
 
 fn direct_output(command: &mut Command, output: &Output) -> anyhow::Result<()> {
@@ -108,10 +143,10 @@ fn direct_output(command: &mut Command, output: &Output) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Spawns `command` as a child of the fleet: no stdin, its own process
+/// Spawns `command` as a child of the fleet: `stdin`, its own process
 /// group, PDEATHSIG, the fleet's signals blocked until its handler runs.
-fn spawn(mut command: Command, name: &str) -> anyhow::Result<ChildGuard> {
-    command.stdin(Stdio::null());
+fn spawn(mut command: Command, name: &str, stdin: Stdio) -> anyhow::Result<ChildGuard> {
+    command.stdin(stdin);
     let parent = std::process::id() as libc::pid_t;
     // SAFETY: only async-signal-safe calls between fork and exec.
     unsafe {
@@ -304,7 +339,7 @@ mod tests {
         command
             .args(["-c", script])
             .stdout(std::fs::File::create(out).unwrap());
-        spawn(command, "sh")
+        spawn(command, "sh", Stdio::null())
     }
 
     /// A child starts in its own process group with the fleet's signals
@@ -318,7 +353,7 @@ mod tests {
         command
             .args(["-E", "^(SigBlk|NSpgid)", "/proc/self/status"])
             .stdout(std::fs::File::create(&out).unwrap());
-        let mut guard = spawn(command, "grep").unwrap();
+        let mut guard = spawn(command, "grep", Stdio::null()).unwrap();
         let pid = guard.id();
         assert!(guard
             .wait_for(Duration::from_secs(10))
@@ -355,7 +390,11 @@ mod tests {
         let mut both = || -> anyhow::Result<(ChildGuard, ChildGuard)> {
             let a = sh("exec sleep 30", &dir.path().join("a"))?;
             first = Some(a.id());
-            let b = spawn(Command::new("/nonexistent/monitor"), "monitor")?;
+            let b = spawn(
+                Command::new("/nonexistent/monitor"),
+                "monitor",
+                Stdio::null(),
+            )?;
             Ok((a, b))
         };
         let e = both().unwrap_err();

@@ -2,6 +2,7 @@
 //! the bare transport's floor measured in the same run.
 
 pub mod floor;
+pub mod os_floor;
 #[cfg(feature = "remote")]
 pub mod remote;
 
@@ -135,6 +136,13 @@ pub struct BenchRow {
     pub floor_round_trip_us: Option<Median>,
     /// Round trip p50 over the floor's p50.
     pub floor_ratio: Option<f64>,
+    /// The OS floor's round trip, same size, same moment: as many
+    /// processes woken through a pipe each, reading a shared state and
+    /// answering on one pipe, no iceoryx2; each burning the planners'
+    /// compute p50 (null without `--floor` or `--json`).
+    pub os_floor_round_trip_us: Option<Median>,
+    /// The same with no compute: the machine's own cost of the wake-ups.
+    pub os_floor_no_compute_round_trip_us: Option<Median>,
     /// Robots planned on the joined host (`--remote`), 0 without.
     pub remote_robots: u32,
     /// With `--remote`: per host (`local`, `joined`).
@@ -144,7 +152,7 @@ pub struct BenchRow {
 }
 
 /// The keys of every `--json` row; the README documents each.
-pub const BENCH_KEYS: [&str; 17] = [
+pub const BENCH_KEYS: [&str; 19] = [
     "robots",
     "mode",
     "ticks",
@@ -159,6 +167,8 @@ pub const BENCH_KEYS: [&str; 17] = [
     "startup_ms",
     "floor_round_trip_us",
     "floor_ratio",
+    "os_floor_round_trip_us",
+    "os_floor_no_compute_round_trip_us",
     "remote_robots",
     "round_trip_by_host",
     "link_floor_round_trip_us",
@@ -413,14 +423,27 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
         };
         let lat = r.report.latency_us;
         let planners: Vec<_> = r.memory.of("planner-").collect();
+        let burn_ns = (lat.compute.p50 * 1e3) as u64;
         let floor = if with_floor {
-            let burn_ns = (lat.compute.p50 * 1e3) as u64;
             match floor::measure(n, args.ticks, burn_ns, args.floor_wake)? {
                 Ok(floor) => Some(floor),
                 Err(signal) => return Ok(stopped(signal, &rows)),
             }
         } else {
             None
+        };
+        let mut os_floor = [None, None];
+        if with_floor {
+            for (slot, burn_ns) in os_floor.iter_mut().zip([burn_ns, 0]) {
+                match os_floor::measure(n, args.ticks, burn_ns)? {
+                    Ok(floor) => *slot = Some(floor),
+                    Err(signal) => return Ok(stopped(signal, &rows)),
+                }
+            }
+        }
+        let median = |f: floor::FloorResult| Median {
+            p50: f.p50,
+            p99: f.p99,
         };
         let link_floor = match link_floor(&args, n)? {
             Ok(floor) => floor,
@@ -453,11 +476,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
             planner_pss_kib: planners.iter().map(|p| p.pss_kib).max().unwrap_or(0),
             fleet_pss_kib: r.memory.processes.iter().map(|p| p.pss_kib).sum(),
             startup_ms: r.startup_ms,
-            floor_round_trip_us: floor.map(|f| Median {
-                p50: f.p50,
-                p99: f.p99,
-            }),
+            floor_round_trip_us: floor.map(median),
             floor_ratio: floor.map(|f| lat.round_trip.p50 / f.p50.max(1e-9)),
+            os_floor_round_trip_us: os_floor[0].map(median),
+            os_floor_no_compute_round_trip_us: os_floor[1].map(median),
         };
         let floor_text = match (row.floor_round_trip_us, row.floor_ratio) {
             (Some(f), Some(ratio)) => format!("{:.0} / {:.0} us ({ratio:.2}x)", f.p50, f.p99),
@@ -480,6 +502,15 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
             row.startup_ms,
             floor_text
         );
+        if let (Some(with), Some(without)) = (
+            row.os_floor_round_trip_us,
+            row.os_floor_no_compute_round_trip_us,
+        ) {
+            println!(
+                "{:>6} {:>9} {:>9.0} {:>9.0}   (the OS floor: pipes, no iceoryx2; {:.0} / {:.0} us with no compute)",
+                "", "os floor", with.p50, with.p99, without.p50, without.p99
+            );
+        }
         for host in &row.round_trip_by_host {
             println!(
                 "{:>6} {:>9} {:>9.0} {:>9.0} {:>9.0} {:>9.0} {:>8} {:>8.0} {:>8.0}   ({} robots; up p50 {:.0} us)",
@@ -538,6 +569,8 @@ mod tests {
             startup_ms: 80.0,
             floor_round_trip_us: Some(median),
             floor_ratio: Some(1.1),
+            os_floor_round_trip_us: Some(median),
+            os_floor_no_compute_round_trip_us: Some(median),
             remote_robots: 1,
             round_trip_by_host: vec![HostTail {
                 host: "joined".into(),
