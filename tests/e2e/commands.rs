@@ -444,7 +444,9 @@ fn bench_measures_each_size_beside_its_floor() {
         &[
             "bench",
             "--robots",
-            "1,3",
+            // 12: the OS floor's child 10, whose id is a newline byte,
+            // once had its answers split in two.
+            "1,12",
             "--ticks",
             "30",
             "--json",
@@ -459,7 +461,7 @@ fn bench_measures_each_size_beside_its_floor() {
     let rows: Vec<serde_json::Value> =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(rows.len(), 2);
-    for (row, robots) in rows.iter().zip([1, 3]) {
+    for (row, robots) in rows.iter().zip([1, 12]) {
         let keys: Vec<&String> = row.as_object().unwrap().keys().collect();
         assert_eq!(keys.len(), lab::bench::BENCH_KEYS.len(), "{row}");
         // Without --remote the link's floor is not measured.
@@ -502,9 +504,9 @@ fn bench_measures_each_size_beside_its_floor() {
     }
     for name in [
         format!("bench-{pid}-1"),
-        format!("bench-{pid}-3"),
+        format!("bench-{pid}-12"),
         format!("floor-{pid}-1"),
-        format!("floor-{pid}-3"),
+        format!("floor-{pid}-12"),
     ] {
         assert_nothing_left(&name, &[]);
     }

@@ -193,7 +193,20 @@ pub fn measure(robots: u32, ticks: u64, burn_ns: u64) -> anyhow::Result<Result<F
             partial = partial + got - whole;
         }
         if tick == 0 {
-            anyhow::ensure!(pending == 0, "os floor: {pending} children did not start");
+            if pending > 0 {
+                let mut missing = Vec::new();
+                for (i, g) in guards.iter_mut().enumerate().filter(|(i, _)| !answered[*i]) {
+                    let state = match g.try_wait()? {
+                        None => "running".to_string(),
+                        Some(status) => status.to_string(),
+                    };
+                    missing.push(format!("{i} ({state})"));
+                }
+                anyhow::bail!(
+                    "os floor: {pending} children did not answer the first tick: {}",
+                    missing.join(", ")
+                );
+            }
             continue;
         }
         if pending == 0 {
@@ -262,7 +275,13 @@ pub fn child(args: OsFloorChildArgs) -> anyhow::Result<i32> {
     );
     let state = map(&file, len, libc::PROT_READ)?;
     let mut wake = std::io::stdin().lock();
-    let mut answer = std::io::stdout().lock();
+    // Stdout itself is line-buffered: an answer with a newline byte in it
+    // (robot 10's id, tick 10) would go out in two writes, which other
+    // children's answers could come between. One write of 8 bytes to a
+    // pipe is atomic.
+    // SAFETY: descriptor 1 is ours, and nothing else in this process
+    // writes to it.
+    let mut answer = std::mem::ManuallyDrop::new(unsafe { File::from_raw_fd(1) });
     let mut tick = [0u8; 8];
     loop {
         match wake.read_exact(&mut tick) {
@@ -289,10 +308,7 @@ pub fn child(args: OsFloorChildArgs) -> anyhow::Result<i32> {
         let mut out = [0u8; 8];
         out[..4].copy_from_slice(&args.robot.to_le_bytes());
         out[4..].copy_from_slice(&((woken & 0xffff_ffff) as u32).to_le_bytes());
-        answer
-            .write_all(&out)
-            .and_then(|()| answer.flush())
-            .context("os floor: answering")?;
+        answer.write_all(&out).context("os floor: answering")?;
     }
 }
 
