@@ -6,11 +6,15 @@
 //! f8 (D = 10), and one robot's whole decision (EABC with the safety
 //! layer) in a fleet of 1000 against the same robot with only its 20
 //! nearest neighbours there: culling through the world's grids should make
-//! the fleet's size cost next to nothing.
+//! the fleet's size cost next to nothing; and one robot's decision in the
+//! middle of `fleet bench`'s synthetic fleet.
 //!
 //! Run: `cargo bench -p planner --bench eabc -- --warm-up-time 1 --measurement-time 3`
 
-use criterion::{black_box, criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
+use criterion::measurement::WallTime;
+use criterion::{
+    black_box, criterion_group, criterion_main, BatchSize, BenchmarkGroup, BenchmarkId, Criterion,
+};
 use nalgebra::Vector2;
 use planner::decide::{Decider, Method, Snapshot};
 use planner::functions::{FunctionProblem, TestFunction};
@@ -223,6 +227,58 @@ fn nearest(fleet: &[RobotState], n: usize) -> Vec<RobotState> {
         .collect()
 }
 
+/// Benchmarks robot `me`'s decision at tick 1 among `robots` (read
+/// through the world's grids, or every one without `grid`), each time by
+/// a fresh decider that has planned tick 0. One that has seen tick 1 keeps
+/// state (stalls, detours) that would make later calls differ; and the
+/// first call gives the lists room for the whole fleet, which a running
+/// planner did long ago.
+fn decision(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    settings: PlannerSettings,
+    robots: &[RobotState],
+    grid: bool,
+    me: usize,
+) {
+    let mut header = WorldHeader {
+        tick: 1,
+        planner: settings,
+        ..WorldHeader::default()
+    };
+    // The world's cell: two steps and two bodies, plus the margin.
+    let min_cell = 2.0 * settings.step_radius + 2.0 * 0.1 + 0.01;
+    let words = WorldWriter::default()
+        .write(&mut header, robots, &[], min_cell)
+        .to_vec();
+    let view = WorldView::new(&header, &words).expect("a valid sample");
+    let at = |tick| Snapshot {
+        tick,
+        settings: &settings,
+        robots,
+        obstacles: &[],
+        index: grid.then_some(&view),
+    };
+    let (before, snapshot, me) = (at(0), at(1), &robots[me]);
+    let decide = |decider: &mut Decider, snapshot: &Snapshot| {
+        decider
+            .decide(Method::Eabc { safe: true }, snapshot, me)
+            .expect("the grid is whole")
+    };
+    let warm = || {
+        let mut decider = Decider::default();
+        decide(&mut decider, &before);
+        decider
+    };
+    g.bench_function(name, |b| {
+        b.iter_batched(
+            warm,
+            |mut decider| decide(&mut decider, black_box(&snapshot)),
+            BatchSize::SmallInput,
+        )
+    });
+}
+
 fn culling(c: &mut Criterion) {
     let settings = PlannerSettings {
         weights: [0.4, 0.3, 0.3],
@@ -236,41 +292,37 @@ fn culling(c: &mut Criterion) {
         ("20_nearest", nearest(&fleet, 20), true),
         ("1000_robots_no_grid", fleet.clone(), false),
     ] {
-        let mut header = WorldHeader {
-            planner: settings,
-            ..WorldHeader::default()
-        };
-        // The world's cell: two steps and two bodies, plus the margin.
-        let min_cell = 2.0 * 0.146 + 2.0 * 0.1 + 0.01;
-        let words = WorldWriter::default()
-            .write(&mut header, &robots, &[], min_cell)
-            .to_vec();
-        let view = WorldView::new(&header, &words).expect("a valid sample");
-        let snapshot = Snapshot {
-            tick: 1,
-            settings: &settings,
-            robots: &robots,
-            obstacles: &[],
-            index: grid.then_some(&view),
-        };
-        // A fresh decider each time: one that has seen this tick keeps
-        // state (stalls, detours) that would make later calls differ.
-        g.bench_function(name, |b| {
-            b.iter_batched(
-                Decider::default,
-                |mut decider| {
-                    decider
-                        .decide(
-                            Method::Eabc { safe: true },
-                            black_box(&snapshot),
-                            &robots[0],
-                        )
-                        .expect("the grid is whole")
-                },
-                BatchSize::SmallInput,
-            )
-        });
+        decision(&mut g, name, settings, &robots, grid, 0);
     }
+    g.finish();
+}
+
+/// One robot's decision in the middle of `fleet bench`'s synthetic fleet:
+/// 1024 robots on a grid 0.5 m apart, all driving east at full speed, the
+/// scene whose compute `fleet bench` reports.
+fn bench_grid(c: &mut Criterion) {
+    let settings = PlannerSettings {
+        weights: [0.4, 0.3, 0.3],
+        ..PlannerConfig::default().settings(1, 1.0, 0.0)
+    };
+    let side = 32;
+    let robots: Vec<RobotState> = (0..side * side)
+        .map(|i| {
+            let (x, y) = ((i % side) as f64 * 0.5, (i / side) as f64 * 0.5);
+            RobotState {
+                id: i,
+                status: RobotStatus::Moving as u32,
+                position: [x, y],
+                velocity: [settings.step_radius / settings.dt, 0.0],
+                goal: [x + 1000.0, y],
+                radius: 0.1,
+                ..RobotState::EMPTY
+            }
+        })
+        .collect();
+    let mut g = c.benchmark_group("decision_in_the_bench_grid");
+    let middle = (side * side / 2 + side / 2) as usize;
+    decision(&mut g, "1024_robots", settings, &robots, true, middle);
     g.finish();
 }
 
@@ -280,6 +332,7 @@ criterion_group!(
     step,
     safe_step_and_orca,
     eabc_runs,
-    culling
+    culling,
+    bench_grid
 );
 criterion_main!(benches);

@@ -3,7 +3,7 @@
 use crate::commands::execute::Execute;
 use lab::bench::BenchArgs;
 
-/// Measure latency per hop and fleet size, beside the transport's floor.
+/// Measure latency per hop and fleet size, beside the iceoryx2 and OS floors.
 ///
 /// Example: fleet bench --robots 10,100 --ticks 500 --json b.json
 ///

@@ -1,5 +1,5 @@
 //! `fleet bench`: latency and scale of a whole fleet, per fleet size, with
-//! the bare transport's floor measured in the same run.
+//! the iceoryx2 transport's floor and the OS's measured in the same run.
 
 pub mod floor;
 pub mod os_floor;
@@ -35,7 +35,8 @@ pub struct BenchArgs {
     /// Write one JSON object per size here (measures the floor too).
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Measure the bare transport's floor beside each size.
+    /// Measure the bare iceoryx2 transport's floor and the OS floor (pipes)
+    /// beside each size.
     #[arg(long)]
     pub floor: bool,
     /// Keep each size's run directory here (default: a temp dir, removed).
