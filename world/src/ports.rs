@@ -16,7 +16,7 @@ use shared::services::{
 use shared::world_state::WorldWriter;
 use shared::{FleetName, Phase, RobotStatus};
 use std::time::{Duration, Instant};
-use tracing::{info, warn};
+use tracing::{debug_span, info, warn};
 
 /// Everything the world publishes on and listens to.
 pub struct Ports {
@@ -218,6 +218,9 @@ impl Ports {
         monitor
             .send()
             .context("cannot send the world state to the monitor")?;
+        // One datagram per planner: timed apart from the layout and the
+        // sends, since the planners it wakes share the cores with it.
+        let _span = debug_span!(target: "tick", "notify", tick = sim.tick).entered();
         self.tick.notify().context("cannot notify planners")?;
         Ok(header.publish_ns)
     }

@@ -394,10 +394,12 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         }
         sim.previous_round_trip_ns = collector.round_trip_ns(publish_ns);
         if let Some(t) = trajectory.as_mut() {
+            let _span = debug_span!(target: "tick", "record", tick = sim.tick).entered();
             record(t, &sim, Some(collector.accepted()))?;
             recorded = Some(sim.tick);
         }
         if !stop {
+            let _span = debug_span!(target: "tick", "step", tick = sim.tick).entered();
             sim.step(collector.accepted());
         }
     }
