@@ -30,6 +30,30 @@ pub struct FloorResult {
     pub ticks: u64,
 }
 
+impl FloorResult {
+    /// A histogram for round trips in ns, from 1 ns to 100 s.
+    pub(crate) fn histogram() -> anyhow::Result<hdrhistogram::Histogram<u64>> {
+        Ok(hdrhistogram::Histogram::new_with_bounds(
+            1,
+            100_000_000_000,
+            3,
+        )?)
+    }
+
+    /// The distribution of the round trips in `histogram` (ns), in µs.
+    pub(crate) fn of(histogram: &hdrhistogram::Histogram<u64>, misses: u64) -> Self {
+        let us = |q: f64| histogram.value_at_quantile(q) as f64 / 1e3;
+        Self {
+            p50: us(0.5),
+            p99: us(0.99),
+            p999: us(0.999),
+            max: histogram.max() as f64 / 1e3,
+            misses,
+            ticks: histogram.len(),
+        }
+    }
+}
+
 impl Wake {
     fn name(self) -> &'static str {
         match self {
@@ -148,7 +172,9 @@ pub struct FloorSubscriberArgs {
     pub wake: Wake,
 }
 
-fn burn(ns: u64) {
+/// Busy CPU for `ns` nanoseconds: the planners' compute, without its
+/// work.
+pub(crate) fn burn(ns: u64) {
     let until = monotonic_ns() + ns;
     while monotonic_ns() < until {
         std::hint::spin_loop();
@@ -246,7 +272,7 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
             Duration::from_millis(10),
         );
     }
-    let mut histogram = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 100_000_000_000, 3)?;
+    let mut histogram = FloorResult::histogram()?;
     let mut answered = vec![false; n];
     let mut woken = Vec::with_capacity(n);
     let deadline = Duration::from_millis(args.deadline_ms);
@@ -314,15 +340,7 @@ pub fn publisher(args: FloorPublisherArgs) -> anyhow::Result<i32> {
             histogram.record(last_ns.saturating_sub(publish.publish_ns).max(1))?;
         }
     }
-    let us = |q: f64| histogram.value_at_quantile(q) as f64 / 1e3;
-    let result = FloorResult {
-        p50: us(0.5),
-        p99: us(0.99),
-        p999: us(0.999),
-        max: histogram.max() as f64 / 1e3,
-        misses,
-        ticks: histogram.len(),
-    };
+    let result = FloorResult::of(&histogram, misses);
     println!("{}", serde_json::to_string(&result)?);
     Ok(runtime::exit::OK)
 }

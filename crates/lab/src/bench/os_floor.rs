@@ -9,7 +9,7 @@
 //! the iceoryx2 hops cost on top of the plainest wake-up there is, and
 //! beside the fleet how far the fleet is from the machine.
 
-use crate::bench::floor::FloorResult;
+use crate::bench::floor::{burn, FloorResult};
 use anyhow::Context;
 use launch::children::{self, ChildGuard};
 use runtime::signals;
@@ -148,7 +148,7 @@ pub fn measure(robots: u32, ticks: u64, burn_ns: u64) -> anyhow::Result<Result<F
     // Only the children hold the answer pipe's write end now: if they all
     // die, the bench reads end of file instead of waiting.
     drop(answer_end);
-    let mut histogram = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 100_000_000_000, 3)?;
+    let mut histogram = FloorResult::histogram()?;
     let mut answered = vec![false; n];
     let mut buffer = vec![0u8; 8 * n];
     let mut misses = 0u64;
@@ -218,15 +218,7 @@ pub fn measure(robots: u32, ticks: u64, burn_ns: u64) -> anyhow::Result<Result<F
     // End of file on its wake pipe ends each child.
     drop(wakes);
     children::reap_together(guards.iter_mut(), Duration::from_secs(3))?;
-    let us = |q: f64| histogram.value_at_quantile(q) as f64 / 1e3;
-    Ok(Ok(FloorResult {
-        p50: us(0.5),
-        p99: us(0.99),
-        p999: us(0.999),
-        max: histogram.max() as f64 / 1e3,
-        misses,
-        ticks: histogram.len(),
-    }))
+    Ok(Ok(FloorResult::of(&histogram, misses)))
 }
 
 /// Whether `file` has bytes to read within `timeout` (false on a signal,
@@ -309,12 +301,5 @@ pub fn child(args: OsFloorChildArgs) -> anyhow::Result<i32> {
         out[..4].copy_from_slice(&args.robot.to_le_bytes());
         out[4..].copy_from_slice(&((woken & 0xffff_ffff) as u32).to_le_bytes());
         answer.write_all(&out).context("os floor: answering")?;
-    }
-}
-
-fn burn(ns: u64) {
-    let until = monotonic_ns() + ns;
-    while monotonic_ns() < until {
-        std::hint::spin_loop();
     }
 }
