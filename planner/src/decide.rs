@@ -201,7 +201,7 @@ pub struct Decider {
     /// EABC's buffers, and the objective a plan reports, kept between
     /// ticks.
     scratch: StepScratch,
-    report: Option<PlanningObjective>,
+    report: PlanningObjective,
     /// Whether the lists have been given room for the whole fleet.
     reserved: bool,
     /// `None`: steps are not recorded. `Some(step)`: they are (see
@@ -279,9 +279,7 @@ impl Decider {
         self.neighbours.reserve(bodies);
         self.region.reserve(bodies);
         self.scratch.reserve(robots, obstacles);
-        self.report
-            .get_or_insert_with(StepScratch::empty_objective)
-            .reserve(robots, obstacles);
+        self.report.reserve(robots, obstacles);
         self.lookahead.reserve(obstacles);
         self.reserved = true;
     }
@@ -602,15 +600,14 @@ impl Decider {
         goal: Vector2<f64>,
         at: Vector2<f64>,
     ) -> Terms {
-        let report = self.report.get_or_insert_with(StepScratch::empty_objective);
-        report.renew(
+        self.report.renew(
             goal,
             Self::weights(s),
             s.robot_safety,
             &self.others,
             &self.obstacles,
         );
-        report.terms(at)
+        self.report.terms(at)
     }
 }
 

@@ -70,6 +70,18 @@ pub struct PlanningObjective {
     robots: Vec<Vector2<f64>>,
 }
 
+/// The objective with no terms and no weights: a buffer to renew.
+impl Default for PlanningObjective {
+    fn default() -> Self {
+        let none = Weights {
+            goal: 0.0,
+            obstacle: 0.0,
+            robot: 0.0,
+        };
+        Self::new(Vector2::zeros(), none, 0.0, &[], &[])
+    }
+}
+
 /// How far from `position` a centre can lie and [`can_contribute`] still
 /// keep it: its reach, with the allowance for rounding.
 fn reach(radius: f64, safety: f64) -> f64 {
@@ -156,8 +168,16 @@ impl PlanningObjective {
         others: &[Vector2<f64>],
         obstacles: &[ObstacleTerm],
     ) -> Self {
-        let mut objective = Self::new(goal, weights, robot_safety, &[], &[]);
-        objective.cull_from(position, radius, others, obstacles);
+        let mut objective = Self::default();
+        objective.reculled(
+            position,
+            radius,
+            goal,
+            weights,
+            robot_safety,
+            others,
+            obstacles,
+        );
         objective
     }
 
@@ -174,20 +194,7 @@ impl PlanningObjective {
         others: &[Vector2<f64>],
         obstacles: &[ObstacleTerm],
     ) {
-        self.goal = goal;
-        self.weights = weights;
-        self.robot_safety = robot_safety;
-        self.cull_from(position, radius, others, obstacles);
-    }
-
-    fn cull_from(
-        &mut self,
-        position: Vector2<f64>,
-        radius: f64,
-        others: &[Vector2<f64>],
-        obstacles: &[ObstacleTerm],
-    ) {
-        let robot_safety = self.robot_safety;
+        (self.goal, self.weights, self.robot_safety) = (goal, weights, robot_safety);
         self.obstacles.clear();
         self.obstacles.extend(
             obstacles

@@ -67,8 +67,10 @@ impl StepProblem {
     /// The problem of `req`, or `None` for a position that is not finite
     /// (no region to search: `plan_step` holds the robot still).
     pub fn of(req: &StepRequest) -> Option<Self> {
-        let (objective, region) = build(req, Culling::On);
-        region.map(|region| Self { objective, region })
+        let region = search_region(req)?.into_owned();
+        let mut objective = PlanningObjective::default();
+        fill_objective(req, Culling::On, &mut objective);
+        Some(Self { objective, region })
     }
 
     /// The objective g.
@@ -167,32 +169,22 @@ fn clean_radius(r: f64) -> f64 {
     }
 }
 
-/// The objective of `req`, and its region unless the position is not
-/// finite.
-fn build(req: &StepRequest, culling: Culling) -> (PlanningObjective, Option<SafeRegion>) {
-    let r = clean_radius(req.step_radius);
-    let objective = match culling {
-        Culling::On => PlanningObjective::culled(
+/// Puts `req`'s objective into `objective`, culled or not, keeping the
+/// lists' buffers.
+fn fill_objective(req: &StepRequest, culling: Culling, objective: &mut PlanningObjective) {
+    let (goal, weights, safety) = (req.goal, req.weights, req.robot_safety);
+    match culling {
+        Culling::On => objective.reculled(
             req.position,
-            r,
-            req.goal,
-            req.weights,
-            req.robot_safety,
+            clean_radius(req.step_radius),
+            goal,
+            weights,
+            safety,
             req.others,
             req.obstacles,
         ),
-        Culling::Off => PlanningObjective::new(
-            req.goal,
-            req.weights,
-            req.robot_safety,
-            req.others,
-            req.obstacles,
-        ),
-    };
-    (
-        objective,
-        search_region(req).map(std::borrow::Cow::into_owned),
-    )
+        Culling::Off => objective.renew(goal, weights, safety, req.others, req.obstacles),
+    }
 }
 
 /// The region a step searches: the safety layer's, or the paper's disk;
@@ -212,32 +204,13 @@ fn search_region<'a>(req: &StepRequest<'a>) -> Option<std::borrow::Cow<'a, SafeR
 /// What one step builds, kept between steps so that a planner's step
 /// allocates nothing once the buffers have grown to its neighbourhood:
 /// the culled objective and EABC's colony.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct StepScratch {
     objective: PlanningObjective,
     colony: Option<optimizer::Colony>,
 }
 
-impl Default for StepScratch {
-    fn default() -> Self {
-        Self {
-            objective: Self::empty_objective(),
-            colony: None,
-        }
-    }
-}
-
 impl StepScratch {
-    /// An objective with no terms, to be renewed.
-    pub fn empty_objective() -> PlanningObjective {
-        let none = Weights {
-            goal: 0.0,
-            obstacle: 0.0,
-            robot: 0.0,
-        };
-        PlanningObjective::new(Vector2::zeros(), none, 0.0, &[], &[])
-    }
-
     /// Room for `robots` and `obstacles` in the objective.
     pub fn reserve(&mut self, robots: usize, obstacles: usize) {
         self.objective.reserve(robots, obstacles);
@@ -283,7 +256,8 @@ pub fn plan_step(req: &StepRequest) -> StepResult {
 /// planner calls every tick, allocating nothing once the buffers are
 /// grown.
 pub fn plan_step_in(req: &StepRequest, scratch: &mut StepScratch) -> StepResult {
-    solve_in(req, scratch, req.safe_region.is_some())
+    fill_objective(req, Culling::On, &mut scratch.objective);
+    solve_with(req, scratch, req.safe_region.is_some())
 }
 
 /// [`plan_step`] with culling chosen explicitly; both choices give the same
@@ -318,31 +292,9 @@ pub(crate) fn straight_step(
 }
 
 fn solve(req: &StepRequest, culling: Culling, offer_straight: bool) -> StepResult {
-    match culling {
-        Culling::On => solve_in(req, &mut StepScratch::default(), offer_straight),
-        Culling::Off => {
-            let (objective, _) = build(req, culling);
-            let mut scratch = StepScratch {
-                objective,
-                colony: None,
-            };
-            solve_with(req, &mut scratch, offer_straight)
-        }
-    }
-}
-
-/// [`solve`] with culling, in `scratch`.
-fn solve_in(req: &StepRequest, scratch: &mut StepScratch, offer_straight: bool) -> StepResult {
-    scratch.objective.reculled(
-        req.position,
-        clean_radius(req.step_radius),
-        req.goal,
-        req.weights,
-        req.robot_safety,
-        req.others,
-        req.obstacles,
-    );
-    solve_with(req, scratch, offer_straight)
+    let mut scratch = StepScratch::default();
+    fill_objective(req, culling, &mut scratch.objective);
+    solve_with(req, &mut scratch, offer_straight)
 }
 
 /// The step of `req` over the objective already in `scratch`.

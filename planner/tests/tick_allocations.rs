@@ -1,7 +1,7 @@
 //! A planner's tick path allocates nothing once it runs: reading the world
 //! state in place, culling the neighbours through the grids, the safety
 //! layer, deadlock breaking, making way and EABC's step, for every robot of
-//! a fleet, tick after tick. Counted by a global allocator that counts, as
+//! a fleet that the world's own simulation moves, tick after tick. Counted by a global allocator that counts, as
 //! the world's tick test does. (Receiving the state and sending the plan
 //! are iceoryx2's, zero-copy.)
 //!
@@ -9,12 +9,13 @@
 //! from, to find one that crept in.
 
 use planner::decide::{Decider, Method, Snapshot};
-use shared::scenario::{builtin, Kinematics, Scenario};
-use shared::world_state::WorldWriter;
-use shared::{ObstacleState, RobotState, RobotStatus, WorldHeader, WorldView};
+use shared::scenario::{builtin, Scenario};
+use shared::world_state::{Phase, WorldWriter};
+use shared::{Plan, RobotStatus, WorldView};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use world::sim::{check_plan, AcceptedPlan, Sim};
 
 struct Counting;
 
@@ -61,134 +62,92 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// A fleet as its planners see it: the state the world lays out each
-/// tick, and one decider per robot (each is a process of its own).
+/// A fleet as its planners see it: the world's own simulation, the state
+/// laid out as the world publishes it, and one decider per robot (each is
+/// a process of its own).
 struct Fleet {
-    scenario: Scenario,
-    robots: Vec<RobotState>,
-    obstacles: Vec<ObstacleState>,
+    sim: Sim,
     deciders: Vec<Decider>,
     writer: WorldWriter,
-    tick: u64,
+    plans: Vec<Option<AcceptedPlan>>,
 }
 
 impl Fleet {
     fn new(name: &str) -> Self {
         let scenario = Scenario::parse(builtin(name).unwrap(), name).unwrap();
-        let robots = scenario
-            .robots
-            .iter()
-            .enumerate()
-            .map(|(id, r)| RobotState {
-                id: id as u32,
-                position: r.start,
-                heading: r.heading,
-                goal: r.goal,
-                radius: r.radius,
-                ..RobotState::EMPTY
-            })
-            .collect::<Vec<_>>();
-        let obstacles = scenario
-            .obstacles
-            .iter()
-            .map(|o| ObstacleState {
-                center: o.center,
-                radius: o.radius,
-                safety: o.safety,
-                velocity: o.velocity,
-                course_time: f64::INFINITY,
-            })
-            .collect();
-        let deciders = robots.iter().map(|_| Decider::default()).collect();
+        let n = scenario.robots.len();
         Self {
-            scenario,
-            robots,
-            obstacles,
-            deciders,
+            sim: Sim::new(scenario),
+            deciders: (0..n).map(|_| Decider::default()).collect(),
             writer: WorldWriter::default(),
-            tick: 0,
+            plans: vec![None; n],
         }
     }
 
-    /// One tick: every robot that plans decides on the same state, then
-    /// every robot jumps to its target (point kinematics: the planner's
-    /// work, not the world's, is what is counted) and arrives within the
-    /// goal tolerance. Returns how many robots planned.
-    fn tick(&mut self) -> usize {
-        let world = &self.scenario.world;
-        let turn_around = match world.kinematics {
-            Kinematics::Unicycle => std::f64::consts::PI / world.max_turn_rate,
-            Kinematics::Point => 0.0,
-        };
-        let settings = self
-            .scenario
-            .planner
-            .settings(self.scenario.seed, world.dt, turn_around);
-        let mut header = WorldHeader {
-            tick: self.tick,
-            planner: settings,
-            ..WorldHeader::default()
-        };
+    /// One tick: every robot that plans decides on the same state (the
+    /// only part counted when `count`), the world checks and applies the
+    /// plans. Returns how many robots planned.
+    fn tick(&mut self, count: bool) -> usize {
+        let sim = &self.sim;
+        let mut header = sim.header(Phase::Running, 0);
+        let step = sim.scenario.planner.step_radius;
         // The world's cell: two steps and two bodies, plus the margin.
-        let min_cell = 2.0 * settings.step_radius + 0.21;
+        let min_cell = 2.0 * step + 0.21;
         let words = self
             .writer
-            .write(&mut header, &self.robots, &self.obstacles, min_cell);
+            .write(&mut header, sim.robots(), sim.obstacles(), min_cell);
         let view = WorldView::new(&header, words).expect("a valid state");
         let snapshot = Snapshot {
-            tick: self.tick,
+            tick: sim.tick,
             settings: &header.planner,
             robots: view.robots(),
             obstacles: view.obstacles(),
             index: Some(&view),
         };
-        let mut targets = [[f64::NAN; 2]; 1024];
         let mut planned = 0;
-        for (me, decider) in view.robots().iter().zip(&mut self.deciders) {
+        COUNTING.store(count, Ordering::SeqCst);
+        for ((me, decider), slot) in view
+            .robots()
+            .iter()
+            .zip(&mut self.deciders)
+            .zip(&mut self.plans)
+        {
+            *slot = None;
             if me.status == RobotStatus::Arrived as u32 && !me.making_way() {
                 continue;
             }
             let decision = decider
                 .decide(Method::Eabc { safe: true }, &snapshot, me)
                 .expect("a whole state");
-            targets[me.id as usize] = [decision.target.x, decision.target.y];
+            let plan = Plan {
+                asks_way_of: decision.asks_way_of.map_or(0, |k| k + 1),
+                ..Plan::to(me.id, sim.tick, [decision.target.x, decision.target.y])
+            };
+            *slot = check_plan(&plan, me, sim.tick, step)
+                .is_ok()
+                .then_some(AcceptedPlan {
+                    plan,
+                    arrival_ns: 0,
+                });
             planned += 1;
         }
-        for r in &mut self.robots {
-            let target = targets[r.id as usize];
-            if target[0].is_nan() {
-                r.velocity = [0.0; 2];
-                continue;
-            }
-            r.velocity = [
-                (target[0] - r.position[0]) / world.dt,
-                (target[1] - r.position[1]) / world.dt,
-            ];
-            r.position = target;
-            let to_goal = (r.goal[0] - r.position[0]).hypot(r.goal[1] - r.position[1]);
-            if to_goal <= world.goal_tolerance {
-                r.status = RobotStatus::Arrived as u32;
-            }
-        }
-        self.tick += 1;
+        COUNTING.store(false, Ordering::SeqCst);
+        self.sim.step(&self.plans);
         planned
     }
 }
 
-/// Allocations in `ticks` ticks of `name`'s fleet after `warm` ticks, and
-/// how many plans were made in them.
+/// Allocations in the decisions of `ticks` ticks of `name`'s fleet after
+/// `warm` ticks, and how many plans were made in them.
 fn allocations(name: &str, warm: u64, ticks: u64) -> (u64, usize) {
     let mut fleet = Fleet::new(name);
-    assert!(fleet.robots.len() <= 1024);
     for _ in 0..warm {
-        fleet.tick();
+        fleet.tick(false);
     }
     let backtrace = std::env::var_os("TICK_ALLOCATIONS_BACKTRACE").is_some();
     BACKTRACE.store(backtrace, Ordering::SeqCst);
     ALLOCATIONS.store(0, Ordering::SeqCst);
-    COUNTING.store(true, Ordering::SeqCst);
-    let plans = (0..ticks).map(|_| fleet.tick()).sum();
-    COUNTING.store(false, Ordering::SeqCst);
+    let plans = (0..ticks).map(|_| fleet.tick(true)).sum();
     (ALLOCATIONS.load(Ordering::SeqCst), plans)
 }
 
