@@ -8,5 +8,6 @@
 pub mod check;
 pub mod recording;
 pub mod run;
+pub mod topics;
 
 pub use run::{run, MonitorArgs};

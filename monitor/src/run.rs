@@ -3,7 +3,8 @@
 //! current now and then, and write the final report however the run ends.
 
 use crate::check::Observer;
-use crate::recording::{Recorder, RunInfo};
+use crate::recording::Recorder;
+use crate::topics::RunInfo;
 use anyhow::Context;
 
 use iceoryx2::prelude::*;
@@ -102,10 +103,11 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<i32> {
         Some(path) => Some(Recorder::create(
             path,
             &RunInfo {
-                format: 1,
+                format: crate::topics::FORMAT,
                 scenario: args.scenario_name.clone(),
                 fleet: fleet.as_str().to_string(),
                 hosts: args.hosts.iter().map(ToString::to_string).collect(),
+                clock: Some(crate::topics::Clock::Simulated),
             },
         )?),
         None => None,
