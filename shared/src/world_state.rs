@@ -220,7 +220,10 @@ pub struct WorldHeader {
     pub phase: u32,
     pub robot_count: u32,
     pub obstacle_count: u32,
-    pub _reserved: u32,
+    /// 1 when ticks follow the wall clock at a fixed rate (real-time mode),
+    /// 0 in lockstep (a tick as soon as its plans are in): which clock a
+    /// viewer shows the run on.
+    pub realtime: u32,
     /// The grid of the robots' centres and the one of the obstacles'.
     pub robot_grid: GridShape,
     pub obstacle_grid: GridShape,

@@ -14,7 +14,7 @@ use shared::services::{
     self, Access, Capacity, Ipc, PlanService, PlanSubscriber, WorldStatePublisher,
 };
 use shared::world_state::WorldWriter;
-use shared::{FleetName, Phase, RobotStatus};
+use shared::{FleetName, Phase, RobotStatus, WorldHeader};
 use std::time::{Duration, Instant};
 use tracing::{debug_span, info, warn};
 
@@ -195,14 +195,18 @@ impl Ports {
     /// from tick to tick). Both samples carry one publish stamp, taken
     /// just before the planners' is sent, so the round trip and the down
     /// hop the monitor computes start where the planners' wait ends.
-    /// Returns that stamp.
+    /// `realtime`: whether ticks follow the wall clock. Returns that stamp.
     pub fn publish(
         &self,
         writer: &mut WorldWriter,
         sim: &Sim,
         phase: Phase,
+        realtime: bool,
     ) -> anyhow::Result<u64> {
-        let mut header = sim.header(phase, 0);
+        let mut header = WorldHeader {
+            realtime: u32::from(realtime),
+            ..sim.header(phase, 0)
+        };
         let words = writer.write(&mut header, sim.robots(), sim.obstacles(), self.min_cell);
         let loan = |publisher: &WorldStatePublisher| {
             publisher

@@ -351,7 +351,7 @@ pub fn run(args: WorldArgs) -> anyhow::Result<WorldExit> {
         };
         let publish_ns = {
             let _span = debug_span!(target: "tick", "publish", tick = sim.tick).entered();
-            ports.publish(&mut writer, &sim, phase)?
+            ports.publish(&mut writer, &sim, phase, clock.period.is_some())?
         };
         if phase != Phase::Running {
             // A run stopped mid-tick has recorded this tick already.

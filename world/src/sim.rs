@@ -264,7 +264,7 @@ impl Sim {
             phase: phase as u32,
             robot_count: self.robot_count() as u32,
             obstacle_count: self.scenario.obstacles.len() as u32,
-            _reserved: 0,
+            realtime: 0,
             planner: p.settings(
                 self.scenario.seed,
                 self.scenario.world.dt,
