@@ -3,6 +3,7 @@
 //! read only a run directory (through `shared::run_dir`) or the world's
 //! state stream, never a fleet's processes.
 
+pub mod attach;
 pub mod plot;
 pub mod replay;
 pub mod top;

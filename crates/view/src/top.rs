@@ -16,20 +16,16 @@
 //! scheduling class ([`yield_to_the_fleet`]), so what it does on a tick
 //! waits until the planners are done with theirs.
 //!
-//! It changes nothing in the fleet: it makes no node until the world is
-//! up, cleans no dead node, and sends nothing.
+//! It changes nothing in the fleet ([`crate::attach`]).
 
+use crate::attach::Attachment;
 use anyhow::Context;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
-use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
-use runtime::lifecycle::{self, WorldWatch};
+use runtime::lifecycle::WorldWatch;
 use runtime::signals;
 use serde::Serialize;
-use shared::services::{
-    self, node_names, Access, DeadNodeCleanup, Ipc, TransportError, WorldStateService,
-    WorldStateSubscriber,
-};
+use shared::services::{self, node_names, Access, Ipc, WorldStateService, WorldStateSubscriber};
 use shared::{FleetName, Phase, RobotState, RobotStatus, WorldView};
 use std::collections::VecDeque;
 use std::io::{self, IsTerminal, Write};
@@ -68,13 +64,9 @@ pub struct TopArgs {
 pub fn run(args: TopArgs) -> anyhow::Result<i32> {
     let fleet = FleetName::new(&args.fleet)?;
     yield_to_the_fleet();
-    let mut node = None;
-    let watched = join_and_watch(&fleet, &args, &mut node);
-    let had_node = node.is_some();
-    drop(node);
-    if had_node {
-        clear_after_the_run(&fleet);
-    }
+    let mut attachment = Attachment::new(&fleet, node_names::TOP);
+    let watched = join_and_watch(&fleet, &args, &mut attachment);
+    drop(attachment);
     match watched {
         Err(e) if reader_gone(&e) => Ok(runtime::exit::OK),
         other => other,
@@ -96,63 +88,23 @@ fn yield_to_the_fleet() {
     }
 }
 
-/// Waits for the fleet, making top's node in `node`, and shows it until
-/// its run ends.
+/// Waits for the fleet, making top's node, and shows it until its run
+/// ends.
 fn join_and_watch(
     fleet: &FleetName,
     args: &TopArgs,
-    node: &mut Option<Node<Ipc>>,
+    attachment: &mut Attachment,
 ) -> anyhow::Result<i32> {
     let timeout = Duration::from_millis(args.connect_timeout_ms);
-    let service = match lifecycle::await_service(fleet, timeout, || open_world_state(fleet, node)) {
+    let service = match attachment.world_state(timeout) {
         Ok(Some(service)) => service,
         Ok(None) => return Ok(signals::stop_code()),
         Err(e) => return Err(e.into()),
     };
-    let node = node.as_ref().expect("made before the service was opened");
+    let node = attachment
+        .node()
+        .expect("made before the service was opened");
     watch(node, fleet, &service, args)
-}
-
-/// Opens the world's state stream once the world has made it, making
-/// top's node only then: a live node of the fleet that came before the
-/// launcher's claim on the name would make the claim fail, and the run
-/// would not start. The node cleans no dead nodes: a viewer must not
-/// change what the world finds when it looks for dead planners.
-fn open_world_state(
-    fleet: &FleetName,
-    node: &mut Option<Node<Ipc>>,
-) -> Result<WorldStateService, TransportError> {
-    if node.is_none() {
-        if !world_state_exists(fleet) {
-            return Err(TransportError::OpenStream {
-                name: fleet.world_state(),
-                source: PublishSubscribeOpenError::DoesNotExist,
-            });
-        }
-        *node = Some(services::node_with(
-            fleet,
-            node_names::TOP,
-            DeadNodeCleanup::Explicit,
-        )?);
-    }
-    let node = node.as_ref().expect("made above");
-    services::world_state(node, fleet, Access::Open)
-}
-
-/// Whether the world has made its state stream, asked without a node.
-fn world_state_exists(fleet: &FleetName) -> bool {
-    ServiceName::new(&fleet.world_state()).is_ok_and(|name| {
-        Ipc::does_exist(&name, &fleet.config(), MessagingPattern::PublishSubscribe).unwrap_or(false)
-    })
-}
-
-/// The launcher clears a fleet's files once its run is over, but not
-/// while a node of the fleet lives: if top outlived the run, that was
-/// refused, and the fleet's files (the management file top's node made
-/// among them) would stay. So the last one out clears, as the launcher
-/// would have; while anything of the fleet runs, this is refused.
-fn clear_after_the_run(fleet: &FleetName) {
-    let _ = lifecycle::reset_stale_fleet(fleet);
 }
 
 /// Whether `e` is stdout's reader having gone (`fleet top --json | head`):
