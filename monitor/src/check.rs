@@ -282,6 +282,11 @@ impl Observer {
         self.arrived_tick.iter().filter(|t| t.is_some()).count()
     }
 
+    /// The tick robot `robot` (by index) first arrived at, if it has.
+    pub fn arrived_tick(&self, robot: usize) -> Option<u64> {
+        self.arrived_tick.get(robot).copied().flatten()
+    }
+
     pub fn last_tick(&self) -> Option<u64> {
         self.last.map(|(t, _)| t)
     }

@@ -14,9 +14,13 @@
 //!   g, g1, g2, g3 and the latency of each hop (Plot panel).
 //! - `/monitor/findings`: what the monitor has found so far, per tick.
 //! - `/fleet/outcome`: once, last: how the run ended.
+//! - `/fleet/log`: a `foxglove.Log` line per event worth reading in a Log
+//!   panel: a planner lost or back, stopped or continued, a robot's first
+//!   arrival.
 //!
-//! `/world/scene` is the Foxglove SDK's own message, in protobuf with the
-//! SDK's schema, so Foxglove's 3D panel reads it as it reads any robot's.
+//! `/world/scene` and `/fleet/log` are the Foxglove SDK's own messages, in
+//! protobuf with the SDK's schemas, so Foxglove's panels read them as they
+//! read any robot's.
 //! The project's own messages are JSON, with JSON schemas derived from the
 //! structs below (draft 7, every definition inline: Foxglove follows no
 //! `$ref`), so a schema cannot drift from what is written.
@@ -39,6 +43,7 @@ pub mod topic {
     pub const PLANS: &str = "/planner/plans";
     pub const FINDINGS: &str = "/monitor/findings";
     pub const OUTCOME: &str = "/fleet/outcome";
+    pub const LOG: &str = "/fleet/log";
 }
 
 /// [`RunInfo::format`] of what this module writes: 2 since `/world/scene`
@@ -416,6 +421,11 @@ pub fn channels() -> Vec<Channel> {
             topic::OUTCOME,
             json_schema::<OutcomeRecord>("fleet.Outcome"),
         ),
+        Channel {
+            topic: topic::LOG,
+            schema: foxglove::messages::Log::get_schema().expect("the SDK's messages have schemas"),
+            message_encoding: "protobuf",
+        },
     ]
 }
 
@@ -436,6 +446,17 @@ fn json_schema<T: JsonSchema>(name: &str) -> Schema {
 #[derive(Default)]
 pub struct Encoder {
     buffer: Vec<u8>,
+    /// Per robot, what the last state encoded said of it, for
+    /// `/fleet/log`'s events (the robots of a run do not change).
+    last: Vec<RobotMark>,
+}
+
+/// What `/fleet/log` compares from state to state.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct RobotMark {
+    lost: bool,
+    stopped: bool,
+    arrived: bool,
 }
 
 impl Encoder {
@@ -467,7 +488,71 @@ impl Encoder {
         emit(
             topic::FINDINGS,
             self.json(&findings(view.header.tick, observer))?,
-        )
+        )?;
+        self.log_events(view, observer, at_ns, &mut emit)
+    }
+
+    /// `/fleet/log`: what changed for each robot since the last state
+    /// encoded (across any states skipped in between), a line each.
+    fn log_events(
+        &mut self,
+        view: &WorldView,
+        observer: &Observer,
+        at_ns: u64,
+        emit: &mut impl FnMut(&'static str, &[u8]) -> Result<()>,
+    ) -> Result<()> {
+        use foxglove::messages::log::Level;
+        let robots = view.robots();
+        // The first state seen is where the log starts, not a change: a
+        // view that joins mid-run does not report what happened before.
+        let first = self.last.is_empty();
+        self.last.resize(robots.len(), RobotMark::default());
+        let tick = view.header.tick;
+        for (i, (r, last)) in robots.iter().zip(self.last.iter_mut()).enumerate() {
+            let now = RobotMark {
+                lost: RobotStatus::from_wire(r.status) == Some(RobotStatus::PlannerLost),
+                stopped: r.stopped != 0,
+                // The monitor's verdict (a shuttling robot arrives when it
+                // turns for home, without ever standing as arrived).
+                arrived: observer.arrived_tick(i).is_some(),
+            };
+            let mut events: [Option<(Level, &str)>; 3] = [None; 3];
+            if now.lost != last.lost {
+                events[0] = Some(if now.lost {
+                    (Level::Warning, "planner lost")
+                } else {
+                    (Level::Info, "planner back")
+                });
+            }
+            if now.stopped != last.stopped {
+                events[1] = Some(if now.stopped {
+                    (Level::Warning, "planner stopped")
+                } else {
+                    (Level::Info, "planner continued")
+                });
+            }
+            if now.arrived && !last.arrived {
+                events[2] = Some((Level::Info, "arrived"));
+            }
+            *last = now;
+            if first {
+                continue;
+            }
+            for (level, what) in events.into_iter().flatten() {
+                let line = foxglove::messages::Log {
+                    timestamp: Some(scene::timestamp(at_ns)),
+                    level: level as i32,
+                    message: format!("tick {tick}: robot {}: {what}", r.id),
+                    name: "fleet".into(),
+                    file: String::new(),
+                    line: 0,
+                };
+                self.buffer.clear();
+                line.encode(&mut self.buffer)?;
+                emit(topic::LOG, &self.buffer)?;
+            }
+        }
+        Ok(())
     }
 
     fn json<T: Serialize>(&mut self, message: &T) -> Result<&[u8]> {
@@ -530,12 +615,16 @@ mod scene {
     /// its security circle, and an arrow for its heading; its metadata
     /// holds the tick), `goals` (a cube per robot) and `obstacles` (body,
     /// then security circle).
-    pub fn of(view: &WorldView, at_ns: u64) -> SceneUpdate {
-        // A Timestamp's seconds are 32 bits: good until 2106.
-        let timestamp = Some(Timestamp::new(
+    /// A Timestamp's seconds are 32 bits: good until 2106.
+    pub fn timestamp(at_ns: u64) -> Timestamp {
+        Timestamp::new(
             (at_ns / 1_000_000_000) as u32,
             (at_ns % 1_000_000_000) as u32,
-        ));
+        )
+    }
+
+    pub fn of(view: &WorldView, at_ns: u64) -> SceneUpdate {
+        let timestamp = Some(timestamp(at_ns));
         let entity = |id: &str| SceneEntity {
             timestamp,
             frame_id: "world".into(),
