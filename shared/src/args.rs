@@ -1,6 +1,10 @@
 //! Command-line values that several binaries take, parsed the same way
 //! everywhere (clap value parsers: a bad value is a usage error, exit 2).
 
+/// Where `fleet foxglove` (and `fleet run --foxglove`) listens unless
+/// told: Foxglove's own default port, on loopback.
+pub const FOXGLOVE_LISTEN: &str = "127.0.0.1:8765";
+
 /// The slowest and fastest tick rates: below, a tick would outlast any
 /// run; above, a tick is shorter than one wake-up of a planner.
 pub const RATE_RANGE: std::ops::RangeInclusive<f64> = 0.001..=100_000.0;

@@ -172,6 +172,8 @@ pub mod node_names {
     /// parse as a planner's ([`planner_robot`]), or the world would take
     /// a killed `top` for a lost robot.
     pub const TOP: &str = "top";
+    /// `fleet foxglove`, a viewer like `top`.
+    pub const FOXGLOVE: &str = "foxglove";
     pub fn planner(robot: u32) -> String {
         format!("planner-{robot}")
     }
@@ -536,6 +538,7 @@ mod tests {
         );
         assert_eq!(node_names::planner_robot("world"), None);
         assert_eq!(node_names::planner_robot(node_names::TOP), None);
+        assert_eq!(node_names::planner_robot(node_names::FOXGLOVE), None);
     }
 
     /// No fleet's prefix starts another's, whatever the two names.

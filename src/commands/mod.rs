@@ -6,6 +6,7 @@ mod completions;
 mod execute;
 mod floor_publisher;
 mod floor_subscriber;
+mod foxglove;
 mod gap;
 mod join;
 #[cfg(feature = "remote")]
@@ -43,6 +44,7 @@ use clap::{CommandFactory, Parser, Subcommand};
 ///   fleet suite --planners eabc,orca --json suite.json
 ///   fleet scenarios
 ///   fleet soak --minutes 30           # a long run with chaos, watched for growth
+///   fleet run crowd-20 --rate 10 --foxglove   # watch it in Foxglove (--features foxglove)
 ///   fleet run paper-4 --remote hostb=3,4 --listen tcp/0.0.0.0:7447   # --features remote
 ///   fleet join tcp/192.168.1.10:7447 --fleet NAME --robots 3,4       # on hostb
 ///
@@ -71,6 +73,7 @@ pub enum Command {
     Soak(soak::Soak),
     Replay(replay::Replay),
     Top(top::Top),
+    Foxglove(foxglove::Foxglove),
     #[command(hide = true)]
     FloorPublisher(floor_publisher::FloorPublisher),
     #[command(hide = true)]
@@ -106,6 +109,7 @@ impl Execute for Command {
             Self::Soak(c) => c.execute(),
             Self::Replay(c) => c.execute(),
             Self::Top(c) => c.execute(),
+            Self::Foxglove(c) => c.execute(),
             Self::FloorPublisher(c) => c.execute(),
             Self::FloorSubscriber(c) => c.execute(),
             Self::OsFloorChild(c) => c.execute(),

@@ -528,3 +528,40 @@ pub fn soft_and_hard(limits: &str) -> (u64, u64) {
         .map(|v| v.parse().unwrap_or(u64::MAX));
     (values.next().unwrap(), values.next().unwrap())
 }
+
+/// The README.
+pub fn readme() -> String {
+    std::fs::read_to_string(format!("{}/README.md", env!("CARGO_MANIFEST_DIR"))).unwrap()
+}
+
+/// The commands of the ```sh blocks of the README section `heading`, one
+/// per line, in their order.
+pub fn commands_of(heading: &str) -> Vec<String> {
+    let text = readme();
+    let start = text
+        .find(&format!("\n## {heading}\n"))
+        .unwrap_or_else(|| panic!("the README has no section {heading}"));
+    let rest = &text[start + heading.len() + 4..];
+    let section = &rest[..rest.find("\n## ").unwrap_or(rest.len())];
+    let mut out = Vec::new();
+    for (k, block) in section.split("```").enumerate() {
+        if k % 2 == 1 && block.starts_with("sh\n") {
+            out.extend(
+                block["sh\n".len()..]
+                    .lines()
+                    .map(str::trim)
+                    .filter(|l| !l.is_empty() && !l.starts_with('#'))
+                    .map(str::to_string),
+            );
+        }
+    }
+    out
+}
+
+/// A README command as this test runs it: the binary under test, and a
+/// fleet name of its own.
+pub fn as_run(command: &str, fleet: &str) -> String {
+    command
+        .replace("target/release/fleet", FLEET)
+        .replace("--fleet demo", &format!("--fleet {fleet}"))
+}

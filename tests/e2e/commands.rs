@@ -682,3 +682,34 @@ fn remote_commands_need_the_feature_and_the_default_build_has_no_zenoh() {
     }
     assert_eq!(names("zenoh"), 0, "the default build links zenoh");
 }
+
+/// A build without `--features foxglove` (the README's) says how to get
+/// the live Foxglove view, with the bad-input code, and has neither tokio
+/// nor a WebSocket server in it.
+#[cfg(not(feature = "foxglove"))]
+#[test]
+fn the_foxglove_view_needs_the_feature_and_the_default_build_has_no_tokio() {
+    for argv in [
+        &["foxglove", "--fleet", "x"][..],
+        &["run", "paper-4", "--foxglove"],
+        &["run", "paper-4", "--foxglove", "127.0.0.1:9"],
+    ] {
+        let out = Command::new(FLEET).args(argv).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{argv:?}: {stderr}");
+        assert!(stderr.contains("--features foxglove"), "{argv:?}: {stderr}");
+    }
+    // Read from the binary, as for zenoh above: the SDK's message types
+    // are linked (the recording's scene is one), its server is not.
+    let binary = std::fs::read(FLEET).unwrap();
+    let names = |crate_name: &str| {
+        binary
+            .windows(crate_name.len())
+            .filter(|w| *w == crate_name.as_bytes())
+            .count()
+    };
+    assert!(names("foxglove") > 0, "no trace of the SDK's messages");
+    for absent in ["tokio", "tungstenite"] {
+        assert_eq!(names(absent), 0, "the default build links {absent}");
+    }
+}

@@ -2,46 +2,10 @@
 //! blocks in their order (the binary is the one under test, the fleet name
 //! this test's own), the demo, and every subcommand its table names.
 
-use crate::common::FLEET;
+use crate::common::{as_run, commands_of, readme, FLEET};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn readme() -> String {
-    std::fs::read_to_string(format!("{}/README.md", env!("CARGO_MANIFEST_DIR"))).unwrap()
-}
-
-/// The commands of the ```sh blocks of the README section `heading`, one
-/// per line, in their order.
-fn commands_of(heading: &str) -> Vec<String> {
-    let text = readme();
-    let start = text
-        .find(&format!("\n## {heading}\n"))
-        .unwrap_or_else(|| panic!("the README has no section {heading}"));
-    let rest = &text[start + heading.len() + 4..];
-    let section = &rest[..rest.find("\n## ").unwrap_or(rest.len())];
-    let mut out = Vec::new();
-    for (k, block) in section.split("```").enumerate() {
-        if k % 2 == 1 && block.starts_with("sh\n") {
-            out.extend(
-                block["sh\n".len()..]
-                    .lines()
-                    .map(str::trim)
-                    .filter(|l| !l.is_empty() && !l.starts_with('#'))
-                    .map(str::to_string),
-            );
-        }
-    }
-    out
-}
-
-/// A README command as this test runs it: the binary under test, and a
-/// fleet name of its own.
-fn as_run(command: &str, fleet: &str) -> String {
-    command
-        .replace("target/release/fleet", FLEET)
-        .replace("--fleet demo", &format!("--fleet {fleet}"))
-}
 
 /// Starts `command` under `sh -c` in `dir`, its output in `log`.
 fn start(command: &str, dir: &Path, log: &str) -> crate::common::Guard {
@@ -68,6 +32,8 @@ fn run(command: &str, dir: &Path) -> std::process::Output {
 /// The walkthrough, step by step: a real-time run, `fleet top` on it, a
 /// planner killed with `kill -9` and brought back by hand, then the
 /// scheduled kill and the latency bench. Each command is the README's.
+/// The last step, Foxglove, needs the feature's build: tests/foxglove.rs
+/// runs it.
 #[test]
 fn the_walkthrough_works_as_written() {
     let commands = commands_of("Walkthrough");
@@ -78,11 +44,15 @@ fn the_walkthrough_works_as_written() {
         "target/release/fleet planner",
         "target/release/fleet run crowd-20 --kill",
         "target/release/fleet bench",
+        // 5. runs in tests/foxglove.rs, in the build with the feature.
+        "cargo build --release --features foxglove",
+        "target/release/fleet run crowd-20",
     ];
     assert_eq!(commands.len(), shapes.len(), "{commands:#?}");
     for (command, shape) in commands.iter().zip(shapes) {
         assert!(command.starts_with(shape), "{command} is not `{shape} ...`");
     }
+    assert!(commands[7].ends_with("--foxglove"), "{}", commands[7]);
     let dir = tempfile::tempdir().unwrap();
     let fleet = crate::common::fleet_name("readme");
     let out = dir.path().join("runs/demo");

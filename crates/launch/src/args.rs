@@ -3,6 +3,7 @@
 
 use planner::fault::Fault;
 use shared::faults::Kill;
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::str::FromStr;
 use world::run::Mode;
@@ -46,10 +47,18 @@ pub struct RunArgs {
     #[arg(long)]
     pub no_plot: bool,
     /// Record the run to run.mcap in the run directory: every world state,
-    /// the plans and the monitor's findings, as JSON messages Foxglove
-    /// opens. `fleet replay RUN_DIR/run.mcap` checks it again.
+    /// the plans and the monitor's findings, on the topics `fleet foxglove`
+    /// serves (the scene as the Foxglove SDK's SceneUpdate, the rest JSON),
+    /// for Foxglove to open. `fleet replay RUN_DIR/run.mcap` checks it
+    /// again.
     #[arg(long)]
     pub record: bool,
+    /// Serve the run to Foxglove, live, at ADDR (default 127.0.0.1:8765;
+    /// give it after the scenario): `fleet foxglove` started beside the
+    /// fleet, which prints the ws:// address to open. Needs a build with
+    /// `--features foxglove`.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = shared::args::FOXGLOVE_LISTEN)]
+    pub foxglove: Option<SocketAddr>,
     /// Lockstep: how long the world waits for a tick's plans.
     #[arg(long, default_value_t = 1000)]
     pub deadline_ms: u64,
@@ -144,6 +153,7 @@ impl RunArgs {
             quiet: false,
             no_plot: false,
             record: false,
+            foxglove: None,
             deadline_ms: 1000,
             kills: Vec::new(),
             kill_random: None,
@@ -186,6 +196,7 @@ impl RunArgs {
             self.sample_memory_at.map(|t| t.to_string()),
         );
         opt("--listen", self.listen.clone());
+        opt("--foxglove", self.foxglove.map(|a| a.to_string()));
         for group in &self.remote {
             a.extend(["--remote".into(), group.to_string()]);
         }
@@ -255,6 +266,7 @@ mod tests {
             sample_memory_at: Some(9),
             remote: vec!["hostb=3,4".parse().unwrap(), "7".parse().unwrap()],
             listen: Some("tcp/127.0.0.1:7447".into()),
+            foxglove: Some("127.0.0.1:9000".parse().unwrap()),
             ..plain.clone()
         };
         for args in [plain, full] {

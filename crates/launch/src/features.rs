@@ -12,3 +12,13 @@ pub fn no_remote() -> BadInput {
             .into(),
     )
 }
+
+/// The error of `fleet foxglove` and `fleet run --foxglove` in a build
+/// without the Foxglove view.
+pub fn no_foxglove() -> BadInput {
+    BadInput(
+        "this fleet was built without the Foxglove view; build it with \
+         `cargo build --release --features foxglove`"
+            .into(),
+    )
+}

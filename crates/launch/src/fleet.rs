@@ -26,6 +26,11 @@ pub struct Fleet {
     pub planners: Vec<Option<ChildGuard>>,
     /// The network endpoint, with `--remote`.
     pub link: Option<ChildGuard>,
+    /// The Foxglove view, with `--foxglove`: a viewer, whose end ends
+    /// nothing else.
+    pub viewer: Option<ChildGuard>,
+    /// Whether the viewer's end has been noticed.
+    viewer_ended: bool,
 }
 
 /// On any path out, error paths included, the fleet stops in order, so
@@ -116,8 +121,31 @@ fn start_link(_: &RunPlan, _: &RunArgs) -> anyhow::Result<Option<ChildGuard>> {
     Ok(None)
 }
 
+/// `fleet foxglove`, with `--foxglove`, given the scenario's name for
+/// `/fleet/run` (tests/foxglove.rs runs this command line).
+fn start_viewer(plan: &RunPlan, args: &RunArgs) -> anyhow::Result<Option<ChildGuard>> {
+    let Some(listen) = args.foxglove else {
+        return Ok(None);
+    };
+    let viewer = [
+        "--fleet".into(),
+        plan.fleet.to_string(),
+        "--listen".into(),
+        listen.to_string(),
+        "--scenario-name".into(),
+        plan.scenario.name.clone(),
+        "--connect-timeout-ms".into(),
+        startup_ms(plan).to_string(),
+    ];
+    Ok(Some(children::start(
+        Program::Fleet("foxglove"),
+        &viewer,
+        output(args),
+    )?))
+}
+
 impl Fleet {
-    /// Starts the world, the monitor and every planner.
+    /// Starts the world, the monitor, every planner and the viewer asked for.
     pub fn start(plan: &RunPlan, args: &RunArgs) -> anyhow::Result<Self> {
         let world = WorldArgs {
             out: Some(plan.run_dir.path().to_path_buf()),
@@ -154,6 +182,7 @@ impl Fleet {
         };
         let monitor = children::start(Program::Role("monitor"), &monitor.to_args(), output(args))?;
         let link = start_link(plan, args)?;
+        let viewer = start_viewer(plan, args)?;
         let mut planners = Vec::with_capacity(plan.faults.len());
         for robot in 0..plan.faults.len() {
             planners.push(if plan.is_remote(robot) {
@@ -167,7 +196,30 @@ impl Fleet {
             monitor,
             planners,
             link,
+            viewer,
+            viewer_ended: false,
         })
+    }
+
+    /// A viewer that ended (it could not listen, say) has said why; the
+    /// run goes on without it, and this says so, once.
+    pub fn notice_viewer_end(&mut self) -> anyhow::Result<()> {
+        let Some(viewer) = self.viewer.as_mut() else {
+            return Ok(());
+        };
+        if self.viewer_ended {
+            return Ok(());
+        }
+        if let Some(status) = viewer.try_wait()? {
+            self.viewer_ended = true;
+            if !status.success() {
+                eprintln!(
+                    "the Foxglove view (pid {}) ended: {status}; the run goes on without it",
+                    viewer.id()
+                );
+            }
+        }
+        Ok(())
     }
 
     pub fn pids(&self) -> Pids {
@@ -181,14 +233,16 @@ impl Fleet {
                 .filter_map(|(i, c)| Some((i as u32, c.as_ref()?.id())))
                 .collect(),
             link: self.link.as_ref().map(ChildGuard::id),
+            foxglove: self.viewer.as_ref().map(ChildGuard::id),
         }
     }
 
-    /// Every child: world, monitor, link, planners.
+    /// Every child: world, monitor, link, viewer, planners.
     pub fn all(&mut self) -> impl Iterator<Item = &mut ChildGuard> {
         std::iter::once(&mut self.world)
             .chain(std::iter::once(&mut self.monitor))
             .chain(self.link.iter_mut())
+            .chain(self.viewer.iter_mut())
             .chain(self.planners.iter_mut().flatten())
     }
 
@@ -253,6 +307,9 @@ impl Fleet {
                 );
             }
         }
+        if let Some(viewer) = &self.viewer {
+            println!("Foxglove view pid {}", viewer.id());
+        }
         if !plan.kills.is_empty() {
             let list: Vec<String> = plan
                 .kills
@@ -308,6 +365,7 @@ impl Fleet {
                     return Ok(Ended::Link(status));
                 }
             }
+            self.notice_viewer_end()?;
             let seen = ticks.look();
             let latest = seen.map(|(tick, _)| tick);
             // Once the world has said its last word, planners leave: that

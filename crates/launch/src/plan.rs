@@ -100,6 +100,9 @@ impl RunPlan {
         if !remote.is_empty() && !cfg!(feature = "remote") {
             return Err(crate::features::no_remote().into());
         }
+        if args.foxglove.is_some() && !cfg!(feature = "foxglove") {
+            return Err(crate::features::no_foxglove().into());
+        }
         in_fleet("--remote", &remote, |&r| r, robots)?;
         if (args.kill_random.is_some() || args.chaos.is_some()) && !remote.is_empty() {
             return Err(BadInput(

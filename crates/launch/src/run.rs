@@ -125,6 +125,12 @@ fn run_fleet(
         procs
             .monitor
             .wait_unless_signalled(GRACE + Duration::from_secs(1))?;
+        // The Foxglove view sends the last state and the outcome, then
+        // closes its clients' connections.
+        if let Some(viewer) = procs.viewer.as_mut() {
+            viewer.wait_unless_signalled(GRACE)?;
+        }
+        procs.notice_viewer_end()?;
     }
     // What is still running goes now, all at once: after a signal, the
     // world publishes its last state, the monitor writes what it saw and

@@ -148,14 +148,19 @@ pub struct Pids {
     /// The network endpoint for joined hosts, with `--remote`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub link: Option<u32>,
+    /// The Foxglove view, with `fleet run --foxglove`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub foxglove: Option<u32>,
 }
 
 impl Pids {
-    /// Every pid: world, monitor, the link, then the planners in robot order.
+    /// Every pid: world, monitor, the link, the Foxglove view, then the
+    /// planners in robot order.
     pub fn all(&self) -> Vec<u32> {
         [self.world, self.monitor]
             .into_iter()
             .chain(self.link)
+            .chain(self.foxglove)
             .chain(self.planners.values().copied())
             .collect()
     }
@@ -538,12 +543,14 @@ mod tests {
             monitor: 11,
             planners: [(0, 12), (1, 13), (10, 14)].into_iter().collect(),
             link: None,
+            foxglove: None,
         };
         run.write_pids(&pids).unwrap();
         let value: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(run.file(PIDS)).unwrap()).unwrap();
         assert_eq!(value["planners"]["10"], 14);
         assert!(value.get("link").is_none(), "only with --remote");
+        assert!(value.get("foxglove").is_none(), "only with --foxglove");
         assert_eq!(value["world"], 10);
         assert_eq!(run.pids().unwrap(), pids);
         assert_eq!(pids.all(), vec![10, 11, 12, 13, 14]);
@@ -554,6 +561,13 @@ mod tests {
         run.write_pids(&remote).unwrap();
         assert_eq!(run.pids().unwrap(), remote);
         assert_eq!(remote.all(), vec![10, 11, 15, 12, 13, 14]);
+        let viewed = Pids {
+            foxglove: Some(16),
+            ..remote
+        };
+        run.write_pids(&viewed).unwrap();
+        assert_eq!(run.pids().unwrap(), viewed);
+        assert_eq!(viewed.all(), vec![10, 11, 15, 16, 12, 13, 14]);
     }
 
     /// The temporary file is gone after the rename; an old file is

@@ -321,6 +321,7 @@ mod tests {
             monitor: me,
             planners: [(0, me)].into(),
             link: None,
+            foxglove: None,
         };
         run.write_pids(&pids(me)).unwrap();
         let report = |outcome| Report::nothing_seen("s", "f", outcome);
