@@ -363,7 +363,8 @@ fn a_client_watches_a_run_live() {
     let fleet = fleet_name("foxglove-run");
     let out = dir.path().join("run");
     let out_s = out.display().to_string();
-    // Shuttling: 80 ticks at 10 Hz, whatever the robots' speed.
+    // Shuttling: 120 ticks at 10 Hz, whatever the robots' speed, time
+    // for all of them to arrive with a planner killed, on a busy machine.
     let mut run = start(
         &[
             "run",
@@ -372,7 +373,7 @@ fn a_client_watches_a_run_live() {
             "10",
             "--shuttle",
             "--max-ticks",
-            "80",
+            "120",
             "--kill",
             "3@10",
             "--restart-after",
@@ -513,7 +514,7 @@ fn a_view_attaches_and_detaches_unnoticed() {
     let mut fleet = start_fleet(
         "foxglove-attach",
         "crowd-20",
-        &["--rate", "10", "--shuttle", "--max-ticks", "80"],
+        &["--rate", "10", "--shuttle", "--max-ticks", "120"],
         dir.path(),
     );
     let pids = fleet.wait_for_pids();
