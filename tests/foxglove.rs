@@ -374,8 +374,6 @@ fn a_client_watches_a_run_live() {
             "--shuttle",
             "--max-ticks",
             "120",
-            "--kill",
-            "3@10",
             "--restart-after",
             "3",
             "--foxglove",
@@ -393,9 +391,17 @@ fn a_client_watches_a_run_live() {
     let mut client = Client::connect(&address);
     client.subscribe(&TOPICS);
     let mut received: Vec<Received> = Vec::new();
+    // Robot 3's planner is killed by hand once the client sees the fleet,
+    // so the view sees it lost, then restarted: the view joins when it
+    // can, and on a busy machine that may be after a tick-scheduled kill.
+    let mut killed = false;
     // Until the outcome, or the server closes.
     while let Ok(next) = client.read() {
         if let Some(message) = next {
+            if !killed && message.topic == "/world/scene" {
+                kill(wait_for_pids(&out, ENDS_WITHIN).planners[&3], libc::SIGKILL);
+                killed = true;
+            }
             let last = message.topic == "/fleet/outcome";
             received.push(message);
             if last {
@@ -465,16 +471,21 @@ fn a_client_watches_a_run_live() {
     assert_eq!(scene_channel.schema_encoding, "protobuf");
     assert_eq!(scene_channel.schema, &sdk.data[..]);
 
-    // The log: robot 3's planner lost, then back; each robot's first
-    // arrival, once.
+    // The log: robot 3's planner lost, then back; the first arrival of
+    // each robot that arrived after the first scene the client got, once.
     let log: Vec<String> = of("/fleet/log").map(log_line).collect();
     let at = |what: &str| log.iter().position(|l| l.ends_with(what));
     let (lost, back) = (at("robot 3: planner lost"), at("robot 3: planner back"));
     assert!(lost.is_some() && lost < back, "{log:#?}");
-    for robot in 0..20 {
-        assert!(at(&format!("robot {robot}: arrived")).is_some(), "{log:#?}");
+    let first_seen = scene_positions(scenes[0]).0;
+    let mut arrivals = 0;
+    for robot in &report.per_robot {
+        let line = at(&format!("robot {}: arrived", robot.id));
+        let arrived = robot.arrived_tick.expect("every robot arrives");
+        assert!(line.is_some() || arrived <= first_seen, "{log:#?}");
+        arrivals += usize::from(line.is_some());
     }
-    assert_eq!(log.len(), 22, "{log:#?}");
+    assert_eq!(log.len(), 2 + arrivals, "{log:#?}");
     let recorded = recording_fits_its_schemas(&out.join("run.mcap"), &client.channels);
     let states = report.ticks + 1;
     let expected: BTreeMap<String, u64> = [
@@ -507,7 +518,11 @@ fn a_client_watches_a_run_live() {
 
 /// `fleet foxglove` attached to a fleet already running, by hand: a
 /// client gets its scenes; the view, stopped with Ctrl-C, leaves, and the
-/// fleet never noticed (every plan in, no outage, the run to its end).
+/// fleet never noticed: no plan refused, no outage, every robot home, the
+/// run on to its end. (Plans missed by a real-time deadline are not a
+/// sign: a machine busy with other tests misses some, view or not; what
+/// the view costs the fleet's latency and deadlines is measured in
+/// docs/benchmarks.md, "The cost of watching".)
 #[test]
 fn a_view_attaches_and_detaches_unnoticed() {
     let dir = tempfile::tempdir().unwrap();
@@ -562,11 +577,7 @@ fn a_view_attaches_and_detaches_unnoticed() {
     let report = fleet.report();
     assert_eq!(report.outcome, shared::run_dir::Outcome::Finished);
     assert!(report.ticks > seen_at, "the fleet went on after the view");
-    assert_eq!(
-        (report.plans_missing, report.plans_rejected),
-        (0, 0),
-        "every plan was in"
-    );
+    assert_eq!(report.plans_rejected, 0);
     assert!(report.planner_outages.is_empty());
     let mut all = pids.all();
     all.push(view_pid);
