@@ -55,8 +55,8 @@ pub struct RunArgs {
     pub record: bool,
     /// Serve the run to Foxglove, live, at ADDR (default 127.0.0.1:8765;
     /// give it after the scenario): `fleet foxglove` started beside the
-    /// fleet, which prints the ws:// address to open. Needs a build with
-    /// `--features foxglove`.
+    /// fleet, which prints the ws:// address to open (not with --quiet:
+    /// give a port then, not 0). Needs a build with `--features foxglove`.
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = shared::args::FOXGLOVE_LISTEN)]
     pub foxglove: Option<SocketAddr>,
     /// Lockstep: how long the world waits for a tick's plans.
