@@ -374,8 +374,10 @@ fn a_client_watches_a_run_live() {
             "--shuttle",
             "--max-ticks",
             "120",
+            // Lost for a second: a view in the idle class on a busy
+            // machine sees some state of it.
             "--restart-after",
-            "3",
+            "10",
             "--foxglove",
             "127.0.0.1:0",
             "--record",

@@ -56,7 +56,8 @@ pub struct RunInfo {
     pub format: u32,
     pub scenario: String,
     pub fleet: String,
-    /// `--host` groups of the monitor, as given.
+    /// `--host` groups of the monitor, as given (empty in the live view:
+    /// it does not split latency by host).
     pub hosts: Vec<String>,
     /// The clock of the messages' times (absent from format 1, whose
     /// times are all simulated).

@@ -6,7 +6,8 @@ use view::foxglove_live::FoxgloveArgs;
 /// Serve a running fleet to Foxglove, live: a WebSocket server speaking
 /// the Foxglove protocol, with the topics of a recording (`/world/scene`
 /// for the 3D panel, `/world/state`, `/planner/plans`,
-/// `/monitor/findings`, `/fleet/run`, `/fleet/outcome`). In Foxglove:
+/// `/monitor/findings`, `/fleet/run`, `/fleet/outcome`, and `/fleet/log`
+/// for lost planners and arrivals). In Foxglove:
 /// Open connection, Foxglove WebSocket, the printed ws:// address. It
 /// never holds the fleet up: it runs in the idle scheduling class and
 /// skips ticks when it falls behind (it counts them). Times are the wall

@@ -201,9 +201,10 @@ impl Fleet {
         })
     }
 
-    /// A viewer that ended (it could not listen, say) has said why; the
-    /// run goes on without it, and this says so, once.
-    pub fn notice_viewer_end(&mut self) -> anyhow::Result<()> {
+    /// A viewer that ended (it could not listen, say) has said why; this
+    /// says that it ended, once, and, while the run is on (`running`),
+    /// that the run goes on without it.
+    pub fn notice_viewer_end(&mut self, running: bool) -> anyhow::Result<()> {
         let Some(viewer) = self.viewer.as_mut() else {
             return Ok(());
         };
@@ -213,8 +214,13 @@ impl Fleet {
         if let Some(status) = viewer.try_wait()? {
             self.viewer_ended = true;
             if !status.success() {
+                let on = if running {
+                    "; the run goes on without it"
+                } else {
+                    ""
+                };
                 eprintln!(
-                    "the Foxglove view (pid {}) ended: {status}; the run goes on without it",
+                    "the Foxglove view (pid {}) ended: {status}{on}",
                     viewer.id()
                 );
             }
@@ -365,7 +371,7 @@ impl Fleet {
                     return Ok(Ended::Link(status));
                 }
             }
-            self.notice_viewer_end()?;
+            self.notice_viewer_end(true)?;
             let seen = ticks.look();
             let latest = seen.map(|(tick, _)| tick);
             // Once the world has said its last word, planners leave: that

@@ -130,7 +130,7 @@ fn run_fleet(
         if let Some(viewer) = procs.viewer.as_mut() {
             viewer.wait_unless_signalled(GRACE)?;
         }
-        procs.notice_viewer_end()?;
+        procs.notice_viewer_end(false)?;
     }
     // What is still running goes now, all at once: after a signal, the
     // world publishes its last state, the monitor writes what it saw and

@@ -403,6 +403,11 @@ impl Feed {
             Err(e) => {
                 self.rejected += 1;
                 warn!("a world state rejected: {e}");
+                // Its tick was published and seen, not skipped (if the
+                // stamp itself is to be believed).
+                if self.last_tick.is_none_or(|t| header.tick > t) {
+                    self.last_tick = Some(header.tick);
+                }
                 return Ok(());
             }
         };
