@@ -7,12 +7,12 @@ use view::foxglove_live::FoxgloveArgs;
 /// the Foxglove protocol, with the topics of a recording (`/world/scene`
 /// for the 3D panel, `/world/state`, `/planner/plans`,
 /// `/monitor/findings`, `/fleet/run`, `/fleet/outcome`, and `/fleet/log`
-/// for lost planners and arrivals). In Foxglove:
-/// Open connection, Foxglove WebSocket, the printed ws:// address. It
-/// never holds the fleet up: it runs in the idle scheduling class and
-/// skips ticks when it falls behind (it counts them). Times are the wall
-/// clock in a real-time run and simulated time in lockstep; `/fleet/run`
-/// says which. Needs a build with `--features foxglove`. With
+/// for lost planners and arrivals). In Foxglove: Open connection,
+/// Foxglove WebSocket, the printed ws:// address. It never holds the
+/// fleet up: it runs in the idle scheduling class and skips ticks when
+/// it falls behind (it counts them). Times are the wall clock in a
+/// real-time run and simulated time in lockstep; `/fleet/run` says
+/// which. Needs a build with `--features foxglove`. With
 /// `fleet run --foxglove`, the run starts it beside the fleet.
 ///
 /// Examples:
