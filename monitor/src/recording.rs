@@ -15,7 +15,7 @@ use anyhow::{bail, Context, Result};
 use shared::args::HostGroup;
 use shared::run_dir::{Outcome, Report};
 use shared::world_state::WorldWriter;
-use shared::{Phase, WorldView};
+use shared::WorldView;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
@@ -242,11 +242,9 @@ pub fn replay(path: &Path) -> Result<Replayed> {
         );
     };
     torn |= outcome.is_none();
-    let outcome = outcome.unwrap_or(match last_phase {
-        Some(Phase::Finished) => Outcome::Finished,
-        Some(Phase::Aborted) => Outcome::Aborted,
-        _ => Outcome::Running,
-    });
+    let outcome = outcome
+        .or(last_phase.and_then(Outcome::after))
+        .unwrap_or(Outcome::Running);
     Ok(Replayed {
         report: observer.report(&run.scenario, &run.fleet, outcome),
         run,

@@ -12,7 +12,7 @@ use runtime::lifecycle::{self, WorldWatch};
 use runtime::signals;
 use shared::run_dir::{HostLatencyRow, LatencyRow, Outcome, RobotLatencyRow, RunDir, TableWriter};
 use shared::services::{self, node_names, Access, Ipc, WorldStateService, WorldStateSubscriber};
-use shared::{FleetName, Phase, WorldView};
+use shared::{FleetName, WorldView};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -302,12 +302,10 @@ impl Stream {
                     w.push(row);
                 }
             }
-            ended = match view.phase {
-                Phase::Running => continue,
-                Phase::Finished => Some(Outcome::Finished),
-                Phase::Aborted => Some(Outcome::Aborted),
-            };
-            break;
+            ended = Outcome::after(view.phase);
+            if ended.is_some() {
+                break;
+            }
         }
         if let Some(w) = self.latency.as_mut() {
             w.commit()?;

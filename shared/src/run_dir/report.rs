@@ -1,6 +1,7 @@
 //! `report.json`: the monitor's account of a run. Scripts read these keys:
 //! renaming a field here breaks the build of every reader, not a script.
 
+use crate::world_state::Phase;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -23,6 +24,16 @@ pub enum Outcome {
 }
 
 impl Outcome {
+    /// How a run ended, once the world's phase says it has (`None` while
+    /// it runs).
+    pub fn after(phase: Phase) -> Option<Self> {
+        match phase {
+            Phase::Running => None,
+            Phase::Finished => Some(Self::Finished),
+            Phase::Aborted => Some(Self::Aborted),
+        }
+    }
+
     /// The name in `report.json`.
     pub fn name(self) -> &'static str {
         match self {

@@ -10,6 +10,7 @@ use monitor::check::Observer;
 use monitor::topics::{self, topic, Clock, Encoder, RunInfo};
 use runtime::lifecycle::WorldWatch;
 use runtime::signals;
+use shared::run_dir::Outcome;
 use shared::services::{self, node_names, Access, Ipc, WorldStateService};
 use shared::{FleetName, Phase, WorldHeader, WorldView};
 use std::collections::{BTreeMap, VecDeque};
@@ -241,11 +242,7 @@ fn serve(
         }
         let wait = pending.send_due(&mut feed, server, world_gone)?;
         if let Some(outcome) = feed.outcome {
-            server.log(
-                topic::OUTCOME,
-                Encoder::default().outcome(outcome)?,
-                feed.last_ns,
-            );
+            server.log(topic::OUTCOME, feed.encoder.outcome(outcome)?, feed.last_ns);
             return Ok(feed.ended(runtime::exit::OK));
         }
         if world_gone {
@@ -364,7 +361,7 @@ struct Feed {
     last_tick: Option<u64>,
     last_ns: u64,
     /// How the run ended, once a state said so.
-    outcome: Option<shared::run_dir::Outcome>,
+    outcome: Option<Outcome>,
     sent: u64,
     skipped: u64,
     rejected: u64,
@@ -441,11 +438,7 @@ impl Feed {
             })?;
         server.handle.broadcast_time(at_ns);
         self.sent += 1;
-        self.outcome = match view.phase {
-            Phase::Running => None,
-            Phase::Finished => Some(shared::run_dir::Outcome::Finished),
-            Phase::Aborted => Some(shared::run_dir::Outcome::Aborted),
-        };
+        self.outcome = Outcome::after(view.phase);
         Ok(())
     }
 
