@@ -656,22 +656,9 @@ fn remote_commands_need_the_feature_and_the_default_build_has_no_zenoh() {
         ],
         &["bench", "--robots", "2", "--remote", "1"],
     ] {
-        let out = Command::new(FLEET).args(argv).output().unwrap();
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{argv:?}: {stderr}");
-        assert!(stderr.contains("--features remote"), "{argv:?}: {stderr}");
+        assert_needs_feature(argv, "remote");
     }
-    // What is in the build, read from the binary itself rather than from
-    // `cargo tree` (which needs the registry index): every crate linked
-    // into it leaves its name there, in its symbols and in the line
-    // tables' source paths (`.../iceoryx2-0.10.0/src/...`).
-    let binary = std::fs::read(FLEET).unwrap();
-    let names = |crate_name: &str| {
-        binary
-            .windows(crate_name.len())
-            .filter(|w| *w == crate_name.as_bytes())
-            .count()
-    };
+    let names = names_in_the_binary();
     // The lookup finds the crates that are linked: were the binary
     // stripped, it would find no zenoh either, and prove nothing.
     for linked in ["iceoryx2", "serde_json", "clap_builder"] {
@@ -694,22 +681,42 @@ fn the_foxglove_view_needs_the_feature_and_the_default_build_has_no_tokio() {
         &["run", "paper-4", "--foxglove"],
         &["run", "paper-4", "--foxglove", "127.0.0.1:9"],
     ] {
-        let out = Command::new(FLEET).args(argv).output().unwrap();
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{argv:?}: {stderr}");
-        assert!(stderr.contains("--features foxglove"), "{argv:?}: {stderr}");
+        assert_needs_feature(argv, "foxglove");
     }
-    // Read from the binary, as for zenoh above: the SDK's message types
-    // are linked (the recording's scene is one), its server is not.
+    // The SDK's message types are linked (the recording's scene is one),
+    // its server is not.
+    let names = names_in_the_binary();
+    assert!(names("foxglove") > 0, "no trace of the SDK's messages");
+    for absent in ["tokio", "tungstenite"] {
+        assert_eq!(names(absent), 0, "the default build links {absent}");
+    }
+}
+
+/// `fleet ARGV` in a build without `feature`: a usage error (exit 2)
+/// saying how to build it.
+#[cfg(not(all(feature = "remote", feature = "foxglove")))]
+fn assert_needs_feature(argv: &[&str], feature: &str) {
+    let out = Command::new(FLEET).args(argv).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{argv:?}: {stderr}");
+    assert!(
+        stderr.contains(&format!("--features {feature}")),
+        "{argv:?}: {stderr}"
+    );
+}
+
+/// How often a crate's name stands in the binary under test. What is in
+/// the build is read from the binary itself rather than from `cargo tree`
+/// (which needs the registry index): every crate linked into it leaves its
+/// name there, in its symbols and in the line tables' source paths
+/// (`.../iceoryx2-0.10.0/src/...`).
+#[cfg(not(all(feature = "remote", feature = "foxglove")))]
+fn names_in_the_binary() -> impl Fn(&str) -> usize {
     let binary = std::fs::read(FLEET).unwrap();
-    let names = |crate_name: &str| {
+    move |crate_name: &str| {
         binary
             .windows(crate_name.len())
             .filter(|w| *w == crate_name.as_bytes())
             .count()
-    };
-    assert!(names("foxglove") > 0, "no trace of the SDK's messages");
-    for absent in ["tokio", "tungstenite"] {
-        assert_eq!(names(absent), 0, "the default build links {absent}");
     }
 }
